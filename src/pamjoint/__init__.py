@@ -1,0 +1,25 @@
+"""pamjoint: joints that oscillate by phasic activation of McKibben muscles.
+
+A pendulum driven by two antagonistic pneumatic muscles; a pressure pulse triggered at
+each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
+"""
+
+from . import errors
+from .joint import Joint, Pulse
+from .limit_cycle import LimitCycle, find_limit_cycle
+from .simulate import Impulse, TorquePulse, Trajectory, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Impulse",
+    "Joint",
+    "LimitCycle",
+    "Pulse",
+    "TorquePulse",
+    "Trajectory",
+    "__version__",
+    "errors",
+    "find_limit_cycle",
+    "simulate",
+]
