@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .errors import ParameterError
 
+
 def check_number(name: str, value, unit: str = "", *, low=0.0, low_open=True, high=None):
     """Return ``value`` as a float if it is finite and inside the range, else raise.
 
@@ -236,9 +237,7 @@ def _unknown_message(what: str, name: str) -> str:
 
     close = difflib.get_close_matches(name, list(_JOINT_FIELDS), n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
-    return (
-        f"unknown {what} {name!r}{hint}; expected one of: {', '.join(_JOINT_FIELDS)}"
-    )
+    return f"unknown {what} {name!r}{hint}; expected one of: {', '.join(_JOINT_FIELDS)}"
 
 
 JOINT_FIELDS = tuple(_JOINT_FIELDS)

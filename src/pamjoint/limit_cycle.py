@@ -36,8 +36,10 @@ def raise_for_status(code: int, pulse: Pulse) -> None:
     """Raise the exception that matches a negative kernel status."""
     if code >= 0:
         return
-    where = f"at p_nominal={pulse.p_nominal:g} Pa, delta_p={pulse.delta_p:g} Pa, " \
+    where = (
+        f"at p_nominal={pulse.p_nominal:g} Pa, delta_p={pulse.delta_p:g} Pa, "
         f"width={pulse.width:g} s"
+    )
     msg = f"no limit cycle {where}: {status_reason(code)}"
     if code in _NO_CYCLE:
         raise NoLimitCycle(msg)

@@ -42,15 +42,22 @@ def plot_trajectory(traj, ax=None):
         return ax
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 6.5), constrained_layout=True)
     axes[0].plot(traj.t, np.degrees(traj.theta), lw=1.2)
-    axes[0].plot(traj.trigger_times, np.degrees(traj.peaks), "v", ms=4, color="tab:red",
-                 label="trigger (peak)")
+    axes[0].plot(
+        traj.trigger_times,
+        np.degrees(traj.peaks),
+        "v",
+        ms=4,
+        color="tab:red",
+        label="trigger (peak)",
+    )
     axes[0].set_ylabel("theta [deg]")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[1].plot(traj.t, traj.omega, lw=1.2, color="tab:green")
     axes[1].set_ylabel("omega [rad/s]")
     axes[2].plot(traj.t, traj.p_activation / 1e3, lw=1.2, color="tab:purple", label="P_AM")
-    axes[2].step(traj.t, traj.p_supply / 1e3, where="post", lw=0.8, color="0.4",
-                 label="P_S (supply)")
+    axes[2].step(
+        traj.t, traj.p_supply / 1e3, where="post", lw=0.8, color="0.4", label="P_S (supply)"
+    )
     axes[2].set_ylabel("pressure [kPa]")
     axes[2].set_xlabel("time [s]")
     axes[2].legend(loc="upper right", fontsize=8)

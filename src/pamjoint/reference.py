@@ -27,23 +27,30 @@ class ReferenceModel:
         self.pulse = pulse
         L0 = joint.thread_length / math.sqrt(3.0)
         self.L0 = L0
-        self.tau = joint.hose_resistance * joint.muscle_volume / (
-            joint.gas_constant * joint.gas_temperature
+        self.tau = (
+            joint.hose_resistance
+            * joint.muscle_volume
+            / (joint.gas_constant * joint.gas_temperature)
         )
         b, n = joint.thread_length, joint.turns
         self.c = b * b / (4.0 * math.pi * n * n)
         eps0 = joint.pre_elongation / L0
         pn = pulse.p_nominal
         stiffness = 2.0 * joint.radius**2 * self.c * pn * (2.0 + 2.0 * eps0) / L0
-        self.omega_b = math.sqrt((joint.mass * joint.gravity * joint.com_distance
-                                  + stiffness) / joint.inertia)
+        self.omega_b = math.sqrt(
+            (joint.mass * joint.gravity * joint.com_distance + stiffness) / joint.inertia
+        )
 
     def muscle_force(self, eps, p):
         e = max(eps, 0.0)
         b = self.j.thread_length
         # eq. (5) in its original form, 3 L0^2 (1+eps)^2 / b^2 - 1, zero when slack
-        return b * b * p / (4.0 * math.pi * self.j.turns**2) * (
-            3.0 * self.L0**2 * (1.0 + e) ** 2 / b**2 - 1.0
+        return (
+            b
+            * b
+            * p
+            / (4.0 * math.pi * self.j.turns**2)
+            * (3.0 * self.L0**2 * (1.0 + e) ** 2 / b**2 - 1.0)
         )
 
     def f(self, t, x, supply, torque=0.0):
@@ -53,23 +60,47 @@ class ReferenceModel:
         e2 = (j.pre_elongation - j.radius * th) / self.L0
         pn = self.pulse.p_nominal
         k = j.beta * self.omega_b * j.inertia / j.radius**2  # eq. (8)
-        acc = (-j.mass * j.gravity * j.com_distance * math.sin(th)
-               - self.muscle_force(e1, p) * j.radius + self.muscle_force(e2, pn) * j.radius
-               - 2.0 * k * j.radius**2 * om + torque) / j.inertia
+        acc = (
+            -j.mass * j.gravity * j.com_distance * math.sin(th)
+            - self.muscle_force(e1, p) * j.radius
+            + self.muscle_force(e2, pn) * j.radius
+            - 2.0 * k * j.radius**2 * om
+            + torque
+        ) / j.inertia
         L1 = self.L0 * (1.0 + e1)
         dV = (j.thread_length**2 - 3.0 * L1**2) / (4.0 * math.pi * j.turns**2)
-        return [om, acc, (supply - p) / self.tau, p * dV * j.radius * om,
-                2.0 * k * j.radius**2 * om * om]
+        return [
+            om,
+            acc,
+            (supply - p) / self.tau,
+            p * dV * j.radius * om,
+            2.0 * k * j.radius**2 * om * om,
+        ]
 
     def one_cycle(self, theta0, p0, width=None):
         """(theta_1, P_1, T, work, dissipation) from a trigger to the next one."""
         width = self.pulse.width if width is None else width
         on = self.pulse.p_nominal + self.pulse.delta_p
-        s1 = solve_ivp(self.f, (0.0, width), [theta0, 0.0, p0, 0.0, 0.0], method="DOP853",
-                       rtol=RTOL, atol=ATOL, args=(on,))
+        s1 = solve_ivp(
+            self.f,
+            (0.0, width),
+            [theta0, 0.0, p0, 0.0, 0.0],
+            method="DOP853",
+            rtol=RTOL,
+            atol=ATOL,
+            args=(on,),
+        )
         peak = _peak_event()
-        s2 = solve_ivp(self.f, (width, width + 10.0), s1.y[:, -1], method="DOP853",
-                       rtol=RTOL, atol=ATOL, args=(self.pulse.p_nominal,), events=peak)
+        s2 = solve_ivp(
+            self.f,
+            (width, width + 10.0),
+            s1.y[:, -1],
+            method="DOP853",
+            rtol=RTOL,
+            atol=ATOL,
+            args=(self.pulse.p_nominal,),
+            events=peak,
+        )
         if len(s2.t_events[0]) == 0:
             raise RuntimeError("no return")
         t1 = s2.t_events[0][0]
@@ -114,8 +145,9 @@ def reference_cycle(pulse, joint, guess=0.13, fd_step=1e-6):
     eig = np.linalg.eigvals(jac)
     dom = eig[np.argmax(np.abs(eig))]
     hw = 1e-6
-    dwidth = (m.one_cycle(th, p, pulse.width + hw)[0]
-              - m.one_cycle(th, p, pulse.width - hw)[0]) / (2 * hw)
+    dwidth = (m.one_cycle(th, p, pulse.width + hw)[0] - m.one_cycle(th, p, pulse.width - hw)[0]) / (
+        2 * hw
+    )
     return {
         "amplitude_rad": th,
         "amplitude_deg": math.degrees(th),
@@ -144,8 +176,16 @@ def reference_simulation(pulse, joint, theta0, duration, p0=None):
         x, t = s.y[:, -1], end
         if t >= duration:
             break
-        s = solve_ivp(m.f, (t, duration), x, method="DOP853", rtol=RTOL, atol=ATOL,
-                      args=(pulse.p_nominal,), events=_peak_event())
+        s = solve_ivp(
+            m.f,
+            (t, duration),
+            x,
+            method="DOP853",
+            rtol=RTOL,
+            atol=ATOL,
+            args=(pulse.p_nominal,),
+            events=_peak_event(),
+        )
         if s.status != 1:
             break
         t = s.t_events[0][0]

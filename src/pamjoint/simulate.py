@@ -76,9 +76,7 @@ class Trajectory:
 
     def to_csv(self, path) -> None:
         """Write t, theta, omega, p_activation, p_supply with units in the header."""
-        data = np.column_stack(
-            [self.t, self.theta, self.omega, self.p_activation, self.p_supply]
-        )
+        data = np.column_stack([self.t, self.theta, self.omega, self.p_activation, self.p_supply])
         header = "time_s,theta_rad,omega_rad_s,p_activation_pa,p_supply_pa"
         np.savetxt(Path(path), data, delimiter=",", header=header, comments="", fmt="%.10g")
 
@@ -147,8 +145,7 @@ def simulate(
     duration = check_number("duration", duration, "s")
     theta0 = check_number("theta0", theta0, "rad", low=None)
     omega0 = check_number("omega0", omega0, "rad/s", low=None)
-    p0 = pulse.p_nominal if p0 is None else check_number("p0", p0, "Pa", low=0.0,
-                                                          low_open=False)
+    p0 = pulse.p_nominal if p0 is None else check_number("p0", p0, "Pa", low=0.0, low_open=False)
     period_b = 2.0 * math.pi / joint.natural_frequency(pulse.p_nominal)
     if max_step is None:
         max_step = period_b / 100.0

@@ -1,0 +1,341 @@
+"""The ``pamjoint`` command line (DESIGN.md section 3)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import click
+
+from .errors import ConvergenceError, NoLimitCycle, PamjointError, ParameterError
+from .joint import JOINT_DESCRIPTIONS, JOINT_FIELDS, JOINT_UNITS, Joint, Pulse
+from .units import parse_quantity
+
+EXIT_BAD_INPUT = 2
+EXIT_NO_CYCLE = 1
+
+
+class _Quantity(click.ParamType):
+    """A number in SI units or with a unit suffix (``150kPa``, ``1.5bar``, ``100ms``)."""
+
+    def __init__(self, kind):
+        self.kind = kind
+        self.name = kind
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        try:
+            return parse_quantity(value, self.kind, param.name if param else "value")
+        except ParameterError as exc:
+            self.fail(str(exc), param, ctx)
+
+
+PRESSURE = _Quantity("pressure")
+TIME = _Quantity("time")
+ANGLE = _Quantity("angle")
+
+
+class _Group(click.Group):
+    """Turns usage errors and pamjoint's own errors into one line on stderr, exit code 2."""
+
+    def main(self, args=None, prog_name=None, **kwargs):
+        try:
+            rv = super().main(args=args, prog_name=prog_name, standalone_mode=False, **kwargs)
+        except click.UsageError as exc:
+            hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx else ""
+            click.echo(f"pamjoint: error: {exc.format_message()}{hint}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
+        except click.ClickException as exc:
+            click.echo(f"pamjoint: error: {exc.format_message()}", err=True)
+            sys.exit(exc.exit_code)
+        except click.Abort:
+            click.echo("pamjoint: interrupted", err=True)
+            sys.exit(130)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except (NoLimitCycle, ConvergenceError) as exc:
+            click.echo(f"pamjoint: {exc}", err=True)
+            ctx.exit(EXIT_NO_CYCLE)
+        except PamjointError as exc:
+            click.echo(f"pamjoint: error: {exc}", err=True)
+            ctx.exit(EXIT_BAD_INPUT)
+        except KeyboardInterrupt:
+            click.echo("pamjoint: interrupted", err=True)
+            ctx.exit(130)
+
+
+def _joint_options(f):
+    f = click.option(
+        "--set",
+        "sets",
+        multiple=True,
+        metavar="NAME=VALUE",
+        help="Change one joint parameter (SI units), e.g. --set beta=0.03. Repeatable.",
+    )(f)
+    f = click.option(
+        "--params",
+        "params_file",
+        type=click.Path(dir_okay=False),
+        default=None,
+        help="TOML file of joint parameters (keys as in `pamjoint params --json`).",
+    )(f)
+    return f
+
+
+def _json_option(f):
+    return click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")(f)
+
+
+def _pulse_options(f):
+    f = click.option("--width", type=TIME, required=True, help="Pulse width dt [s], e.g. 0.1.")(f)
+    f = click.option(
+        "--delta-p",
+        type=PRESSURE,
+        required=True,
+        help="Pressure rise dP [Pa], e.g. 0.4e5 or 40kPa.",
+    )(f)
+    f = click.option(
+        "--p-nominal",
+        type=PRESSURE,
+        required=True,
+        help="Nominal pressure P_N [Pa], e.g. 1.5e5 or 1.5bar.",
+    )(f)
+    return f
+
+
+def load_joint(params_file, sets) -> Joint:
+    """The joint from --params and --set (the paper's Table I by default)."""
+    joint = Joint.from_toml(params_file) if params_file else Joint.paper()
+    changes = {}
+    for item in sets:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise ParameterError(f"--set takes NAME=VALUE, got {item!r}")
+        if name not in JOINT_FIELDS:
+            joint.replace(**{name: 0.0})  # raises the unknown-name error with a hint
+        try:
+            changes[name] = float(value)
+        except ValueError:
+            raise ParameterError(
+                f"--set {name} must be a number in {JOINT_UNITS[name]}, got {value!r}"
+            ) from None
+    return joint.replace(**changes) if changes else joint
+
+
+def _echo_json(obj):
+    click.echo(json.dumps(obj, indent=2, allow_nan=True))
+
+
+def _table(rows):
+    """Rows of (label, value, unit) as aligned text."""
+    w = max(len(r[0]) for r in rows)
+    lines = []
+    for label, value, unit in rows:
+        if isinstance(value, float):
+            value = f"{value:.6g}"
+        lines.append(f"  {label:<{w}}  {value} {unit}".rstrip())
+    return "\n".join(lines)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="pamjoint")
+def main():
+    """pamjoint: joints that oscillate by phasic activation of McKibben muscles.
+
+    Pressures are in Pa (or with a unit: 150kPa, 1.5bar), times in s, angles in rad
+    unless the option name says otherwise. Every command takes --params FILE.toml,
+    --set NAME=VALUE and --json.
+    """
+
+
+@main.command()
+@_joint_options
+@click.option(
+    "--p-nominal",
+    type=PRESSURE,
+    default=1.5e5,
+    show_default=True,
+    help="P_N at which to give the natural frequency omega_B.",
+)
+@_json_option
+def params(params_file, sets, p_nominal, as_json):
+    """The joint's parameters (Table I) and the derived values."""
+    joint = load_joint(params_file, sets)
+    derived = joint.derived()
+    derived["natural_frequency"] = joint.natural_frequency(p_nominal)
+    if as_json:
+        _echo_json(
+            {"joint": joint.to_dict(), "derived": derived, "derived_at_p_nominal": p_nominal}
+        )
+        return
+    rows = [
+        (f"{k} ({JOINT_DESCRIPTIONS[k]})", v, JOINT_UNITS[k]) for k, v in joint.to_dict().items()
+    ]
+    click.echo("Joint parameters:")
+    click.echo(_table(rows))
+    units = {
+        "rest_length": "m",
+        "capacitance": "kg/Pa",
+        "time_constant": "s",
+        "force_coefficient": "m^2",
+        "slack_angle": "rad",
+        "natural_frequency": "rad/s",
+    }
+    click.echo(f"Derived (natural_frequency at P_N = {p_nominal:g} Pa):")
+    click.echo(_table([(k, v, units[k]) for k, v in derived.items()]))
+
+
+@main.command()
+@_pulse_options
+@_joint_options
+@click.option(
+    "--guess-deg", type=float, default=None, help="Start of Newton: the peak angle [deg]."
+)
+@_json_option
+def cycle(p_nominal, delta_p, width, params_file, sets, guess_deg, as_json):
+    """The limit cycle at one setting: amplitude, period, multipliers, power."""
+    from .limit_cycle import find_limit_cycle
+
+    joint = load_joint(params_file, sets)
+    pulse = Pulse(p_nominal, delta_p, width)
+    guess = None if guess_deg is None else math.radians(guess_deg)
+    try:
+        cyc = find_limit_cycle(pulse, joint=joint, guess=guess)
+    except (NoLimitCycle, ConvergenceError) as exc:
+        if as_json:
+            _echo_json(
+                {
+                    **pulse.to_dict(),
+                    "status": "no-cycle" if isinstance(exc, NoLimitCycle) else "not-converged",
+                    "reason": str(exc),
+                }
+            )
+            sys.exit(EXIT_NO_CYCLE)
+        raise
+    d = cyc.to_dict()
+    if as_json:
+        _echo_json(d)
+        return
+    mult = ", ".join(
+        f"{m:.6g}" if isinstance(m, float) else f"{m[0]:.6g}{m[1]:+.6g}j" for m in d["multipliers"]
+    )
+    click.echo(f"Limit cycle at P_N = {p_nominal:g} Pa, dP = {delta_p:g} Pa, dt = {width:g} s")
+    click.echo(
+        _table(
+            [
+                ("amplitude Theta_F", d["amplitude_deg"], "deg"),
+                ("period T_F", d["period_s"], "s"),
+                ("multipliers", mult, ""),
+                ("dominant multiplier", d["multiplier"], ""),
+                ("power Q", d["power_mW"], "mW"),
+                ("dTheta_{n+1}/d(dt)", d["dmap_dwidth"], "rad/s"),
+                ("dead-beat gain G", d["deadbeat_gain"], "s/rad"),
+                ("in working area", str(d["in_working_area"]), ""),
+                ("status", d["status"], ""),
+            ]
+        )
+    )
+
+
+@main.command()
+@_pulse_options
+@click.option("--duration", type=TIME, default=10.0, show_default=True, help="Run length [s].")
+@click.option(
+    "--theta0",
+    type=ANGLE,
+    default=0.2,
+    show_default=True,
+    help="Initial angle [rad] (or with a unit: 10deg).",
+)
+@click.option("--omega0", type=float, default=0.0, show_default=True, help="Initial rate [rad/s].")
+@click.option(
+    "--push",
+    "pushes",
+    multiple=True,
+    metavar="TIME:DOMEGA",
+    help="A push: rate change DOMEGA [rad/s] at TIME [s]. Repeatable.",
+)
+@click.option(
+    "--csv",
+    "csv_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the samples to this CSV file.",
+)
+@click.option(
+    "--plot",
+    "plot_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Draw theta, omega and P_AM against time into this image file.",
+)
+@_joint_options
+@_json_option
+def simulate(
+    p_nominal,
+    delta_p,
+    width,
+    duration,
+    theta0,
+    omega0,
+    pushes,
+    csv_path,
+    plot_path,
+    params_file,
+    sets,
+    as_json,
+):
+    """Simulate the joint in time; a pulse starts at every positive peak."""
+    from .simulate import Impulse
+    from .simulate import simulate as run
+
+    joint = load_joint(params_file, sets)
+    pulse = Pulse(p_nominal, delta_p, width)
+    impulses = []
+    for item in pushes:
+        t, sep, dw = item.partition(":")
+        try:
+            impulses.append(Impulse(float(t), float(dw)))
+        except ValueError:
+            raise ParameterError(f"--push takes TIME:DOMEGA (s:rad/s), got {item!r}") from None
+    traj = run(pulse, duration, theta0=theta0, omega0=omega0, joint=joint, disturbances=impulses)
+    if csv_path:
+        traj.to_csv(csv_path)
+    if plot_path:
+        axes = traj.plot()
+        axes[0].figure.savefig(plot_path, dpi=120)
+    if as_json:
+        _echo_json(
+            {
+                **pulse.to_dict(),
+                "duration_s": duration,
+                "samples": int(traj.t.size),
+                "trigger_times_s": traj.trigger_times.tolist(),
+                "peaks_deg": traj.peaks_deg.tolist(),
+                "pulse_widths_s": traj.pulse_widths.tolist(),
+                "final_theta_deg": math.degrees(traj.theta[-1]),
+            }
+        )
+        return
+    click.echo(f"Simulated {duration:g} s: {traj.trigger_times.size} pulses, {traj.t.size} samples")
+    rows = [
+        (f"peak {i}", f"t = {t:8.4f} s", f"theta = {p:8.4f} deg")
+        for i, (t, p) in enumerate(zip(traj.trigger_times, traj.peaks_deg, strict=True))
+    ]
+    if len(rows) > 12:
+        rows = rows[:6] + [("...", "", "")] + rows[-5:]
+    if rows:
+        click.echo(_table(rows))
+    for path, what in ((csv_path, "samples"), (plot_path, "plot")):
+        if path:
+            click.echo(f"wrote {what} to {path}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,40 @@
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import pamjoint as pj  # noqa: E402
+
+# Settings spread over P_N 1-3e5 Pa, dP 0.2-1e5 Pa, dt 0.05-0.2 s, inside the working area
+SPREAD = [
+    (1.0e5, 0.2e5, 0.05),
+    (1.3e5, 0.8e5, 0.07),
+    (1.5e5, 0.4e5, 0.10),
+    (1.7e5, 0.6e5, 0.20),
+    (2.0e5, 0.3e5, 0.08),
+    (2.2e5, 1.0e5, 0.06),
+    (2.5e5, 0.5e5, 0.15),
+    (2.7e5, 0.7e5, 0.18),
+    (3.0e5, 0.25e5, 0.11),
+    (3.0e5, 0.5e5, 0.20),
+    (1.1e5, 0.55e5, 0.16),
+]
+
+PAPER_PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+
+
+@pytest.fixture(scope="session")
+def joint():
+    return pj.Joint.paper()
+
+
+@pytest.fixture(scope="session")
+def paper_cycle(joint):
+    return pj.find_limit_cycle(PAPER_PULSE, joint=joint)
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
