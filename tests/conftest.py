@@ -25,6 +25,22 @@ SPREAD = [
 PAPER_PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 
 
+_REPORT: list[str] = []
+
+
+@pytest.fixture
+def report():
+    """report(line): a line for the 'pamjoint numbers' block printed after the tests."""
+    return _REPORT.append
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _REPORT:
+        terminalreporter.section("pamjoint numbers (computed vs. paper / reference)")
+        for line in _REPORT:
+            terminalreporter.write_line(line)
+
+
 @pytest.fixture(scope="session")
 def joint():
     return pj.Joint.paper()

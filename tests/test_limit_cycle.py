@@ -13,7 +13,7 @@ from .conftest import PAPER_PULSE, SPREAD
 
 
 @pytest.mark.parametrize("setting", SPREAD, ids=lambda s: "PN{:g}_dP{:g}_dt{:g}".format(*s))
-def test_against_scipy_reference(setting, joint):
+def test_against_scipy_reference(setting, joint, report):
     """solve_ivp (DOP853, rtol 1e-12) + fsolve + finite differences vs. the kernels.
 
     Tolerances (issue 2): amplitude 1e-4 deg, period 1e-6 s, multiplier 1e-5, power 0.1 %.
@@ -22,11 +22,12 @@ def test_against_scipy_reference(setting, joint):
     cyc = pj.find_limit_cycle(pulse, joint=joint)
     assert cyc.in_working_area, cyc.to_dict()
     ref = reference_cycle(pulse, joint, guess=cyc.amplitude_rad * 1.05)
-    print(
-        f"\n{setting}: amplitude {cyc.amplitude_deg:.8f} vs {ref['amplitude_deg']:.8f} deg, "
-        f"period {cyc.period:.10f} vs {ref['period']:.10f} s, multiplier "
-        f"{cyc.multiplier:.8f} vs {ref['multiplier']:.8f}, power {cyc.power_mW:.6f} vs "
-        f"{ref['power_mW']:.6f} mW"
+    report(
+        f"vs scipy at {setting}: Theta_F {cyc.amplitude_deg:.6f} deg "
+        f"(dev {abs(cyc.amplitude_deg - ref['amplitude_deg']):.1e}), T_F {cyc.period:.6f} s "
+        f"(dev {abs(cyc.period - ref['period']):.1e}), multiplier {cyc.multiplier:.6f} "
+        f"(dev {abs(cyc.multiplier - ref['multiplier']):.1e}), Q {cyc.power_mW:.4f} mW "
+        f"(rel dev {abs(cyc.power_mW / ref['power_mW'] - 1):.1e})"
     )
     assert abs(cyc.amplitude_deg - ref["amplitude_deg"]) < 1e-4
     assert abs(cyc.period - ref["period"]) < 1e-6
@@ -36,11 +37,11 @@ def test_against_scipy_reference(setting, joint):
     assert abs(cyc.p_activation - ref["p_activation"]) < 1e-3  # Pa
 
 
-def test_paper_numbers(paper_cycle, joint):
+def test_paper_numbers(paper_cycle, joint, report):
     """SPEC section 8 at P_N = 1.5e5 Pa, dP = 0.4e5 Pa, dt = 0.1 s (paper section IV)."""
     c = paper_cycle
-    print(
-        f"\ntau = {joint.time_constant:.5f} s (paper 0.043), multiplier = {c.multiplier:.5f} "
+    report(
+        f"paper point: tau = {joint.time_constant:.5f} s (paper 0.043), multiplier = {c.multiplier:.5f} "
         f"(paper 0.866), dP/d(dt) = {c.dmap_dwidth:.5f} rad/s (paper 0.256), G = "
         f"{c.deadbeat_gain:.4f} s/rad (paper -3.38), Theta_F = {c.amplitude_deg:.4f} deg, "
         f"T_F = {c.period:.5f} s, Q = {c.power_mW:.4f} mW"
@@ -54,7 +55,7 @@ def test_paper_numbers(paper_cycle, joint):
     assert c.stable and c.in_working_area and c.status == "ok"
 
 
-def test_paper_map_domain_multipliers_and_power(joint):
+def test_paper_map_domain_multipliers_and_power(joint, report):
     """Fig. 2(c) and (d): over the paper's map domain all multipliers lie in (0.8, 0.95),
     inside the unit circle; power is 5-50 mW where the amplitude is 8-14 deg."""
     rows = []
@@ -68,8 +69,8 @@ def test_paper_map_domain_multipliers_and_power(joint):
             rows.append((c.amplitude_deg, c.multiplier, np.abs(c.multipliers).max(), c.power_mW))
     a = np.array(rows)
     band = (a[:, 0] >= 8) & (a[:, 0] <= 14)
-    print(
-        f"\n{len(a)} settings: multipliers {a[:, 1].min():.4f} .. {a[:, 1].max():.4f}; power "
+    report(
+        f"paper map domain, dt = 0.1 s, {len(a)} settings: multipliers {a[:, 1].min():.4f} .. {a[:, 1].max():.4f}; power "
         f"{a[:, 3].min():.3f} .. {a[:, 3].max():.3f} mW overall, "
         f"{a[band, 3].min():.3f} .. {a[band, 3].max():.3f} mW for 8-14 deg "
         f"({band.sum()} settings)"

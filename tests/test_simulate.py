@@ -9,7 +9,7 @@ from .conftest import PAPER_PULSE, SPREAD
 
 
 @pytest.mark.parametrize("setting", [SPREAD[0], SPREAD[2], SPREAD[6], SPREAD[9]])
-def test_against_scipy_reference_20_cycles(setting, joint):
+def test_against_scipy_reference_20_cycles(setting, joint, report):
     """Peaks and trigger times over 20 cycles from rest vs. solve_ivp (DOP853, rtol 1e-12).
 
     Tolerances: trigger times 1e-6 s, peaks 1e-4 deg (issue 2)."""
@@ -21,7 +21,9 @@ def test_against_scipy_reference_20_cycles(setting, joint):
     assert traj.trigger_times.size == t_ref.size >= 20
     dt = np.abs(traj.trigger_times - t_ref).max()
     dpeak = np.degrees(np.abs(traj.peaks - peaks_ref)).max()
-    print(f"\n{setting}: {t_ref.size} triggers, worst time {dt:.2e} s, worst peak {dpeak:.2e} deg")
+    report(
+        f"simulate vs scipy at {setting}: {t_ref.size} triggers, worst time {dt:.2e} s, worst peak {dpeak:.2e} deg"
+    )
     assert dt < 1e-6
     assert dpeak < 1e-4
     np.testing.assert_allclose(traj.pulse_widths, pulse.width)
@@ -127,3 +129,23 @@ def test_bad_inputs():
         pj.simulate(PAPER_PULSE, 1.0, disturbances=[3.0])
     with pytest.raises(ParameterError, match="Impulse.time must be >= 0"):
         pj.Impulse(-1.0, 0.1)
+
+
+def test_double_crossing_inside_one_step_is_found():
+    """The event search looks inside a step when omega' changes sign in it: a dip of omega
+    below zero between two positive end values is a trigger (DESIGN section 2.4)."""
+    from pamjoint._kernels import _first_down_crossing, _hermite
+
+    h, w0, w1, d0, d1 = 0.1, 0.01, 0.01, -1.0, 1.0  # dips to about -0.015
+    s = _first_down_crossing(h, w0, w1, d0, d1)
+    assert 0.0 < s < 0.5
+    assert abs(_hermite(s, h, w0, w1, d0, d1)) < 1e-12
+    assert _first_down_crossing(h, w0, w1, -0.1, 0.1) == -1.0  # stays positive: none
+
+
+def test_large_steps_miss_no_trigger(joint):
+    """With a loose tolerance and no step bound the triggers are the same ones."""
+    a = pj.simulate(PAPER_PULSE, 8.0, theta0=0.13)
+    b = pj.simulate(PAPER_PULSE, 8.0, theta0=0.13, rtol=1e-6, max_step=10.0)
+    assert a.trigger_times.size == b.trigger_times.size
+    np.testing.assert_allclose(a.trigger_times, b.trigger_times, atol=1e-4)
