@@ -7,9 +7,10 @@ No Python objects in here: the joint and the pulse arrive as a flat float64 vect
 State vector ``x`` (SI units)::
 
     0 theta, 1 omega, 2 P_AM, 3 int P_AM dV_1 (eq. 10), 4 energy dissipated by damping,
-    5 + 3k .. 7 + 3k: d(theta, omega, P_AM)/d q_k for q = (theta_0, P_0, P_N, dP, dt).
+    5 + 3k .. 7 + 3k: d(theta, omega, P_AM)/d q_k for q = (theta_0, P_0, dt, P_N, dP).
 
-Only the first ``NBASE`` entries are integrated when no sensitivities are wanted.
+The first ``NBASE + 3 nq`` entries are integrated: nq = 0 for a plain run, NQ_MAP = 3 for
+Newton and the dead-beat gain, NQ = 5 with the sensitivities to the pressures too.
 """
 
 import math
@@ -31,12 +32,14 @@ _E5 = np.ascontiguousarray(_dop.E5)
 K_MGL, K_INERTIA, K_RADIUS, K_COEF, K_L0, K_U0, K_B = 0, 1, 2, 3, 4, 5, 6
 K_DAMP, K_DDAMP, K_TAU, K_PN, K_DP, K_WIDTH = 7, 8, 9, 10, 11, 12
 K_HMAX, K_RTOL, K_TMAX, K_PSCALE = 13, 14, 15, 16
-NPAR = 17
+K_INV_TAU, K_INV_INERTIA = 17, 18
+NPAR = 19
 
 # --- layout of the state ----------------------------------------------------------------
 X_THETA, X_OMEGA, X_P, X_WORK, X_DISS = 0, 1, 2, 3, 4
 NBASE = 5
-Q_THETA0, Q_P0, Q_PN, Q_DP, Q_WIDTH = 0, 1, 2, 3, 4
+Q_THETA0, Q_P0, Q_WIDTH, Q_PN, Q_DP = 0, 1, 2, 3, 4
+NQ_MAP = 3
 NQ = 5
 NFULL = NBASE + 3 * NQ
 _NWS = _NS + 4  # workspace rows: 13 stage derivatives, x_new, x_tmp, spare
@@ -55,13 +58,22 @@ ERR_NOT_CONVERGED = -7  # Newton did not converge
 ERR_BAD_FIXED_POINT = -8  # Newton left the domain (theta <= 0)
 ERR_SINGULAR = -9  # the Newton matrix is singular
 
+# --- layout of a summarized limit cycle (see `summarize`) ---------------------------------
+R_STATUS, R_ITER, R_THETA, R_P, R_PERIOD = 0, 1, 2, 3, 4
+R_M1RE, R_M1IM, R_M2RE, R_M2IM = 5, 6, 7, 8  # multipliers, largest modulus first
+R_POWER, R_DISS, R_DWIDTH, R_DPN, R_DDP, R_GAIN, R_THMIN, R_THMAX = 9, 10, 11, 12, 13, 14, 15, 16
+R_JAC = 17  # 2 x 2 Jacobian of the return map, row major
+R_SENS_THETA = 21  # dTheta_F/d(dt, P_N, dP) at the fixed point
+R_SENS_PERIOD = 24  # dT_F/d(dt, P_N, dP)
+NRES = 27
+
 # --- layout of the return-map output ----------------------------------------------------
 O_THETA, O_P, O_PERIOD, O_WORK, O_DISS, O_THMIN, O_THMAX, O_STEPS = 0, 1, 2, 3, 4, 5, 6, 7
 O_JAC = 8  # 3 x NQ matrix d(theta_1, P_1, T)/d(theta_0, P_0, P_N, dP, dt), row major
 NOUT = O_JAC + 3 * NQ
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rhs(x, par, on, torque, n, dx):
     """dx/dt: pressure lag (1), pendulum (7) with damping (8), power (10) and sensitivities."""
     theta = x[X_THETA]
@@ -70,8 +82,8 @@ def rhs(x, par, on, torque, n, dx):
     r = par[K_RADIUS]
     coef = par[K_COEF]
     l0 = par[K_L0]
-    inertia = par[K_INERTIA]
-    tau = par[K_TAU]
+    inv_i = par[K_INV_INERTIA]
+    inv_tau = par[K_INV_TAU]
     pn = par[K_PN]
     damp = par[K_DAMP]
     e1, e2 = strains(theta, par[K_U0], r, l0)  # eq. (6)
@@ -79,32 +91,31 @@ def rhs(x, par, on, torque, n, dx):
     dx[X_THETA] = omega
     dx[X_OMEGA] = (  # eq. (7)
         -par[K_MGL] * math.sin(theta) - r * force(e1, p, coef) + r * force(e2, pn, coef) + torque
-    ) / inertia - damp * omega
-    dx[X_P] = (supply - p) / tau  # eq. (1)
+    ) * inv_i - damp * omega
+    dx[X_P] = (supply - p) * inv_tau  # eq. (1)
     length1 = l0 + par[K_U0] + r * theta
     dx[X_WORK] = p * volume_dlength(length1, par[K_B], coef) * r * omega  # eq. (10)
-    dx[X_DISS] = inertia * damp * omega * omega
+    dx[X_DISS] = par[K_INERTIA] * damp * omega * omega
     if n > NBASE:
         # Jacobian of (theta, omega, P) rows; theta row is (0, 1, 0), P row (0, 0, -1/tau)
         a = (
             -par[K_MGL] * math.cos(theta)
             - r * r / l0 * (force_dstrain(e1, p, coef) + force_dstrain(e2, pn, coef))
-        ) / inertia
-        c = -r * force_dpressure(e1, coef) / inertia
-        for k in range(NQ):
-            j = NBASE + 3 * k
+        ) * inv_i
+        c = -r * force_dpressure(e1, coef) * inv_i
+        for j in range(NBASE, n, 3):
             dx[j] = x[j + 1]
             dx[j + 1] = a * x[j] - damp * x[j + 1] + c * x[j + 2]
-            dx[j + 2] = -x[j + 2] / tau
-        # forcing of the parameter columns by d f / d q
-        j = NBASE + 3 * Q_PN
-        dx[j + 1] += r * force_dpressure(e2, coef) / inertia - par[K_DDAMP] * omega
-        dx[j + 2] += 1.0 / tau
-        if on:
-            dx[NBASE + 3 * Q_DP + 2] += 1.0 / tau
+            dx[j + 2] = -x[j + 2] * inv_tau
+        if n > NBASE + 3 * Q_PN:  # forcing of the pressure columns by d f / d q
+            j = NBASE + 3 * Q_PN
+            dx[j + 1] += r * force_dpressure(e2, coef) * inv_i - par[K_DDAMP] * omega
+            dx[j + 2] += inv_tau
+            if on:
+                dx[NBASE + 3 * Q_DP + 2] += inv_tau
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _error_scale(x, i, par):
     """Per-component error scale of the step control (absolute part by typical size)."""
     rtol = par[K_RTOL]
@@ -113,7 +124,7 @@ def _error_scale(x, i, par):
     return rtol * (1.0 + abs(x[i]))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def step(x, h, par, on, torque, n, ws):
     """One DOP853 step of size h from x; ws[0] must hold f(x).
 
@@ -151,7 +162,7 @@ def step(x, h, par, on, torque, n, ws):
     return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * NBASE)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _hermite(s, h, y0, y1, d0, d1):
     """Cubic Hermite interpolant on a step of size h at fraction s (values y, slopes d)."""
     s2 = s * s
@@ -164,7 +175,7 @@ def _hermite(s, h, y0, y1, d0, d1):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_down_crossing(h, w0, w1, d0, d1):
     """Fraction s in (0, 1] where the cubic of omega first falls through zero, or -1."""
     m = 16
@@ -188,7 +199,7 @@ def _first_down_crossing(h, w0, w1, d0, d1):
     return -1.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _locate_trigger(x, h_guess, h_max, par, on, torque, n, ws):
     """Newton on the step size: the exact step from x that ends with omega = 0.
 
@@ -212,7 +223,7 @@ def _locate_trigger(x, h_guess, h_max, par, on, torque, n, ws):
     return h
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment(x, t, t_end, h, par, on, torque, n, detect, guard, ws, rec, nrec, ext):
     """Integrate x from t to t_end with the supply on/off and a constant external torque.
 
@@ -300,7 +311,7 @@ def segment(x, t, t_end, h, par, on, torque, n, detect, guard, ws, rec, nrec, ex
     return SEG_END, t, h, nrec, steps
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def return_map(theta0, p0, par, n, ws, out):
     """One cycle from a trigger (theta0, omega = 0, P_AM = p0) to the next (eq. 9).
 
@@ -351,7 +362,7 @@ def return_map(theta0, p0, par, n, ws, out):
         rhs(x, par, False, 0.0, n, ws[0])
         wdot = ws[0, X_OMEGA]
         pdot = ws[0, X_P]
-        for k in range(NQ):
+        for k in range((n - NBASE) // 3):
             j = NBASE + 3 * k
             dt = -x[j + 1] / wdot  # dT/dq from omega(T) = 0
             out[O_JAC + k] = x[j] + x[X_OMEGA] * dt
@@ -360,8 +371,8 @@ def return_map(theta0, p0, par, n, ws, out):
     return 0
 
 
-@njit(cache=True)
-def fixed_point(theta_guess, p_guess, par, xtol, maxit, ws, out, y):
+@njit(cache=True, nogil=True)
+def fixed_point(theta_guess, p_guess, par, n, xtol, maxit, ws, out, y):
     """Newton-Raphson on P(y) - y = 0 (eq. 9) with y = (theta, P_AM) on the section.
 
     On success y holds the fixed point and ``out`` the return map evaluated within xtol
@@ -371,7 +382,7 @@ def fixed_point(theta_guess, p_guess, par, xtol, maxit, ws, out, y):
     y[1] = p_guess
     pscale = par[K_PSCALE]
     for it in range(1, maxit + 1):
-        st = return_map(y[0], y[1], par, NFULL, ws, out)
+        st = return_map(y[0], y[1], par, n, ws, out)
         if st < 0:
             return st, it
         f0 = out[O_THETA] - y[0]
@@ -400,6 +411,111 @@ def fixed_point(theta_guess, p_guess, par, xtol, maxit, ws, out, y):
     return ERR_NOT_CONVERGED, maxit
 
 
+@njit(cache=True, nogil=True)
+def summarize(status, iterations, y, out, n, res):
+    """Fill ``res`` (layout R_*) from a Newton result: multipliers (eigenvalues of the 2 x 2
+    Jacobian), power (10), dead-beat gain (16) and the fixed-point sensitivities."""
+    for i in range(NRES):
+        res[i] = np.nan
+    res[R_STATUS] = status
+    res[R_ITER] = iterations
+    if status < 0:
+        return
+    nq = (n - NBASE) // 3
+    period = out[O_PERIOD]
+    res[R_THETA] = y[0]
+    res[R_P] = y[1]
+    res[R_PERIOD] = period
+    res[R_POWER] = out[O_WORK] / period
+    res[R_DISS] = out[O_DISS] / period
+    res[R_THMIN] = out[O_THMIN]
+    res[R_THMAX] = out[O_THMAX]
+    m00 = out[O_JAC + Q_THETA0]
+    m01 = out[O_JAC + Q_P0]
+    m10 = out[O_JAC + NQ + Q_THETA0]
+    m11 = out[O_JAC + NQ + Q_P0]
+    res[R_JAC], res[R_JAC + 1], res[R_JAC + 2], res[R_JAC + 3] = m00, m01, m10, m11
+    tr = m00 + m11
+    disc = (m00 - m11) ** 2 + 4.0 * m01 * m10
+    if disc >= 0.0:
+        sq = math.sqrt(disc)
+        l1 = 0.5 * (tr + sq)
+        l2 = 0.5 * (tr - sq)
+        if abs(l2) > abs(l1):
+            l1, l2 = l2, l1
+        res[R_M1RE], res[R_M1IM], res[R_M2RE], res[R_M2IM] = l1, 0.0, l2, 0.0
+    else:
+        sq = math.sqrt(-disc)
+        res[R_M1RE], res[R_M1IM], res[R_M2RE], res[R_M2IM] = 0.5 * tr, 0.5 * sq, 0.5 * tr, -0.5 * sq
+    # fixed-point sensitivities: dy_F/dq = (I - M)^-1 dP/dq, dT_F/dq = dT/dy dy_F/dq + dT/dq
+    a00 = 1.0 - m00
+    a01 = -m01
+    a10 = -m10
+    a11 = 1.0 - m11
+    det = a00 * a11 - a01 * a10
+    for k in range(Q_WIDTH, nq):
+        b0 = out[O_JAC + k]
+        b1 = out[O_JAC + NQ + k]
+        dth = (a11 * b0 - a01 * b1) / det
+        dp = (-a10 * b0 + a00 * b1) / det
+        res[R_SENS_THETA + k - Q_WIDTH] = dth
+        res[R_SENS_PERIOD + k - Q_WIDTH] = (
+            out[O_JAC + 2 * NQ + Q_THETA0] * dth
+            + out[O_JAC + 2 * NQ + Q_P0] * dp
+            + out[O_JAC + 2 * NQ + k]
+        )
+        if k == Q_WIDTH:
+            res[R_DWIDTH] = b0
+        elif k == Q_PN:
+            res[R_DPN] = b0
+        else:
+            res[R_DDP] = b0
+    res[R_GAIN] = -res[R_M1RE] / res[R_DWIDTH]  # eq. (16)
+
+
+# starting peak angles [rad] tried in turn when there is no neighbour to start from
+COLD_GUESSES = np.array([0.175, 0.06, 0.35, 0.02, 0.5])
+
+
+@njit(cache=True, nogil=True)
+def solve_point(par, theta_guess, p_guess, n, xtol, maxit, ws, out, y, res):
+    """Newton from (theta_guess, p_guess) if theta_guess > 0, then from the cold guesses
+    until one converges. Fills res (layout R_*); a failure keeps the first status."""
+    first = 0
+    it = 0
+    if theta_guess > 0.0:
+        first, it = fixed_point(theta_guess, p_guess, par, n, xtol, maxit, ws, out, y)
+    st = first
+    if theta_guess <= 0.0 or st < 0:
+        for g in COLD_GUESSES:
+            st, it2 = fixed_point(g, par[K_PN], par, n, xtol, maxit, ws, out, y)
+            it += it2
+            if first == 0:
+                first = st
+            if st == 0:
+                break
+    summarize(st if st == 0 else first, it, y, out, n, res)
+
+
+@njit(cache=True, nogil=True)
+def solve_path(pars, predict, n, xtol, maxit, results):
+    """Limit cycles along a path of settings (rows of ``pars``), each Newton warm-started
+    from its computed neighbours: predict[i] = 0 cold start, 1 from the previous point,
+    2 by linear extrapolation of the two previous ones. Fills results[i] (layout R_*)."""
+    ws = np.zeros((_NWS, NFULL))
+    out = np.zeros(NOUT)
+    y = np.zeros(2)
+    for i in range(pars.shape[0]):
+        th = -1.0
+        pg = pars[i, K_PN]
+        if predict[i] >= 1 and results[i - 1, R_STATUS] == 0:
+            th = results[i - 1, R_THETA]
+            if predict[i] == 2 and results[i - 2, R_STATUS] == 0:
+                th = 2.0 * th - results[i - 2, R_THETA]
+            pg += results[i - 1, R_P] - pars[i - 1, K_PN]
+        solve_point(pars[i], th, pg, n, xtol, maxit, ws, out, y, results[i])
+
+
 def new_workspace():
     """Workspace for the kernels: stage derivatives, x_new, x_tmp and x."""
     return np.zeros((_NWS, NFULL))
@@ -423,9 +539,12 @@ def pack(joint, pulse, *, rtol=1e-11, max_step=None, t_max=None):
     par[K_PN] = pulse.p_nominal
     par[K_DP] = pulse.delta_p
     par[K_WIDTH] = pulse.width
-    # a step below period/16 cannot hold two crossings of omega of a normal swing
-    par[K_HMAX] = period_b / 16.0 if max_step is None else max_step
+    # a step of period/10 holds at most one crossing of omega in a normal swing; the
+    # in-step check of omega' in `segment` catches the others
+    par[K_HMAX] = period_b / 10.0 if max_step is None else max_step
     par[K_RTOL] = rtol
     par[K_TMAX] = 6.0 * period_b if t_max is None else t_max
     par[K_PSCALE] = joint.p_max
+    par[K_INV_TAU] = 1.0 / par[K_TAU]
+    par[K_INV_INERTIA] = 1.0 / par[K_INERTIA]
     return par

@@ -48,18 +48,6 @@ def raise_for_status(code: int, pulse: Pulse) -> None:
     raise IntegrationError(msg)
 
 
-def eigenvalues_2x2(a, b, c, d):
-    """Eigenvalues of [[a, b], [c, d]], largest modulus first (complex if a pair)."""
-    tr = a + d
-    disc = (a - d) ** 2 + 4.0 * b * c
-    if disc >= 0.0:
-        s = math.sqrt(disc)
-        l1, l2 = 0.5 * (tr + s), 0.5 * (tr - s)
-        return (l1, l2) if abs(l1) >= abs(l2) else (l2, l1)
-    s = math.sqrt(-disc)
-    return complex(0.5 * tr, 0.5 * s), complex(0.5 * tr, -0.5 * s)
-
-
 @dataclass(frozen=True)
 class LimitCycle:
     """A limit cycle of the pulsed joint: the fixed point of the return map and its
@@ -77,11 +65,43 @@ class LimitCycle:
     dmap_dwidth: float
     dmap_dp_nominal: float
     dmap_delta_p: float
+    deadbeat_gain: float  # G = -grad P^F / (dP/d dt) [s/rad], eq. (16)
     theta_min: float
     theta_max: float
     iterations: int
     converged: bool = True
     fixed_point_sensitivity: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def from_result(cls, pulse: Pulse, joint: Joint, res: np.ndarray) -> LimitCycle:
+        """Build from a kernel result vector (layout ``_kernels.R_*``)."""
+        m1 = complex(res[K.R_M1RE], res[K.R_M1IM])
+        m2 = complex(res[K.R_M2RE], res[K.R_M2IM])
+        mult = np.array([m1, m2]) if m1.imag != 0.0 else np.array([m1.real, m2.real])
+        names = ("width", "p_nominal", "delta_p")
+        sens = {
+            "amplitude_rad": dict(zip(names, map(float, res[K.R_SENS_THETA :][:3]), strict=True)),
+            "period": dict(zip(names, map(float, res[K.R_SENS_PERIOD :][:3]), strict=True)),
+        }
+        return cls(
+            pulse=pulse,
+            joint=joint,
+            amplitude_rad=float(res[K.R_THETA]),
+            p_activation=float(res[K.R_P]),
+            period=float(res[K.R_PERIOD]),
+            jacobian=res[K.R_JAC : K.R_JAC + 4].reshape(2, 2).copy(),
+            multipliers=mult,
+            power_mW=1e3 * float(res[K.R_POWER]),
+            dissipation_mW=1e3 * float(res[K.R_DISS]),
+            dmap_dwidth=float(res[K.R_DWIDTH]),
+            dmap_dp_nominal=float(res[K.R_DPN]),
+            dmap_delta_p=float(res[K.R_DDP]),
+            deadbeat_gain=float(res[K.R_GAIN]),
+            theta_min=float(res[K.R_THMIN]),
+            theta_max=float(res[K.R_THMAX]),
+            iterations=int(res[K.R_ITER]),
+            fixed_point_sensitivity=sens,
+        )
 
     @property
     def amplitude_deg(self) -> float:
@@ -98,11 +118,6 @@ class LimitCycle:
     def stable(self) -> bool:
         """True when every multiplier lies inside the unit circle."""
         return bool(np.all(np.abs(self.multipliers) < 1.0))
-
-    @property
-    def deadbeat_gain(self) -> float:
-        """Dead-beat gain G = -grad P^F / (dP/d dt) [s/rad], eq. (16)."""
-        return -self.multiplier / self.dmap_dwidth
 
     @property
     def slack(self) -> bool:
@@ -152,11 +167,6 @@ class LimitCycle:
         }
 
 
-def _cold_guess(joint: Joint, pulse: Pulse) -> tuple[float, float]:
-    """A start for Newton: the paper's region has peaks of 5-15 deg."""
-    return math.radians(10.0), pulse.p_nominal
-
-
 def find_limit_cycle(
     pulse: Pulse,
     joint: Joint | None = None,
@@ -200,50 +210,26 @@ def find_limit_cycle(
         raise ParameterError(f"pulse must be a pamjoint.Pulse, got {type(pulse).__name__}")
     pulse.check_for(joint)
     if guess is None:
-        theta_g, p_g = _cold_guess(joint, pulse)
+        theta_g, p_g = -1.0, pulse.p_nominal
     elif np.ndim(guess) == 0:
         theta_g, p_g = float(guess), pulse.p_nominal
     else:
         theta_g, p_g = (float(v) for v in guess)
-    if not (math.isfinite(theta_g) and 0.0 < theta_g < math.pi):
+    if guess is not None and not (math.isfinite(theta_g) and 0.0 < theta_g < math.pi):
         raise ParameterError(f"guess (peak angle) must be > 0 and < pi rad, got {theta_g!r}")
     par = K.pack(joint, pulse, rtol=rtol)
-    ws = K.new_workspace()
-    out = np.zeros(K.NOUT)
-    y = np.zeros(2)
-    code, iterations = K.fixed_point(theta_g, p_g, par, xtol, max_iter, ws, out, y)
-    raise_for_status(code, pulse)
-    return _from_kernel(pulse, joint, y, out, iterations)
-
-
-def _from_kernel(pulse, joint, y, out, iterations) -> LimitCycle:
-    jac = out[K.O_JAC :].reshape(3, K.NQ)
-    m = jac[:2, :2]
-    multipliers = np.array(eigenvalues_2x2(m[0, 0], m[0, 1], m[1, 0], m[1, 1]))
-    period = float(out[K.O_PERIOD])
-    # fixed-point sensitivities: dy_F/dq = (I - M)^-1 dP/dq, dT_F/dq = dT/dy dy_F/dq + dT/dq
-    dy = np.linalg.solve(np.eye(2) - m, jac[:2, 2:])
-    dT = jac[2, :2] @ dy + jac[2, 2:]
-    names = ("p_nominal", "delta_p", "width")
-    sens = {
-        "amplitude_rad": dict(zip(names, map(float, dy[0]), strict=True)),
-        "period": dict(zip(names, map(float, dT), strict=True)),
-    }
-    return LimitCycle(
-        pulse=pulse,
-        joint=joint,
-        amplitude_rad=float(y[0]),
-        p_activation=float(y[1]),
-        period=period,
-        jacobian=m.copy(),
-        multipliers=multipliers,
-        power_mW=1e3 * float(out[K.O_WORK]) / period,
-        dissipation_mW=1e3 * float(out[K.O_DISS]) / period,
-        dmap_dwidth=float(jac[0, K.Q_WIDTH]),
-        dmap_dp_nominal=float(jac[0, K.Q_PN]),
-        dmap_delta_p=float(jac[0, K.Q_DP]),
-        theta_min=float(out[K.O_THMIN]),
-        theta_max=float(out[K.O_THMAX]),
-        iterations=int(iterations),
-        fixed_point_sensitivity=sens,
+    res = np.empty(K.NRES)
+    K.solve_point(
+        par,
+        theta_g,
+        p_g,
+        K.NFULL,
+        xtol,
+        max_iter,
+        K.new_workspace(),
+        np.zeros(K.NOUT),
+        np.zeros(2),
+        res,
     )
+    raise_for_status(int(res[K.R_STATUS]), pulse)
+    return LimitCycle.from_result(pulse, joint, res)

@@ -131,7 +131,12 @@ def reference_cycle(pulse, joint, guess=0.13, fd_step=1e-6):
         r = m.one_cycle(th, p)
         return [r[0] - th, (r[1] - p) / pscale]
 
-    z = fsolve(residual, [guess, pulse.p_nominal / pscale], xtol=1e-13)
+    z, info, ier, msg = fsolve(
+        residual, [guess, pulse.p_nominal / pscale], xtol=1e-12, full_output=True
+    )
+    # fsolve may stop at the integrator's noise floor with a warning: judge the residual
+    if np.max(np.abs(info["fvec"])) > 1e-11:
+        raise RuntimeError(f"reference fixed point not found: {msg}")
     th, p = z[0], z[1] * pscale
     th1, p1, T, work, diss = m.one_cycle(th, p)
     # Jacobian of the return map by central differences (theta in rad, P in Pa)
