@@ -41,7 +41,8 @@ def test_paper_numbers(paper_cycle, joint, report):
     """SPEC section 8 at P_N = 1.5e5 Pa, dP = 0.4e5 Pa, dt = 0.1 s (paper section IV)."""
     c = paper_cycle
     report(
-        f"paper point: tau = {joint.time_constant:.5f} s (paper 0.043), multiplier = {c.multiplier:.5f} "
+        f"paper point: tau = {joint.time_constant:.5f} s (paper 0.043), "
+        f"multiplier = {c.multiplier:.5f} "
         f"(paper 0.866), dP/d(dt) = {c.dmap_dwidth:.5f} rad/s (paper 0.256), G = "
         f"{c.deadbeat_gain:.4f} s/rad (paper -3.38), Theta_F = {c.amplitude_deg:.4f} deg, "
         f"T_F = {c.period:.5f} s, Q = {c.power_mW:.4f} mW"
@@ -70,7 +71,8 @@ def test_paper_map_domain_multipliers_and_power(joint, report):
     a = np.array(rows)
     band = (a[:, 0] >= 8) & (a[:, 0] <= 14)
     report(
-        f"paper map domain, dt = 0.1 s, {len(a)} settings: multipliers {a[:, 1].min():.4f} .. {a[:, 1].max():.4f}; power "
+        f"paper map domain, dt = 0.1 s, {len(a)} settings: "
+        f"multipliers {a[:, 1].min():.4f} .. {a[:, 1].max():.4f}; power "
         f"{a[:, 3].min():.3f} .. {a[:, 3].max():.3f} mW overall, "
         f"{a[band, 3].min():.3f} .. {a[band, 3].max():.3f} mW for 8-14 deg "
         f"({band.sum()} settings)"

@@ -22,7 +22,8 @@ def test_against_scipy_reference_20_cycles(setting, joint, report):
     dt = np.abs(traj.trigger_times - t_ref).max()
     dpeak = np.degrees(np.abs(traj.peaks - peaks_ref)).max()
     report(
-        f"simulate vs scipy at {setting}: {t_ref.size} triggers, worst time {dt:.2e} s, worst peak {dpeak:.2e} deg"
+        f"simulate vs scipy at {setting}: {t_ref.size} triggers, worst time {dt:.2e} s, "
+        f"worst peak {dpeak:.2e} deg"
     )
     assert dt < 1e-6
     assert dpeak < 1e-4
