@@ -6,6 +6,7 @@ each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 
 from . import errors
 from .joint import Joint, Pulse
+from .sweep import atlas
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .simulate import Impulse, TorquePulse, Trajectory, simulate
 
@@ -17,6 +18,7 @@ __all__ = [
     "LimitCycle",
     "Pulse",
     "TorquePulse",
+    "atlas",
     "Trajectory",
     "__version__",
     "errors",

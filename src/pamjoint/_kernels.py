@@ -57,6 +57,7 @@ ERR_NO_RETURN = -6  # no next peak within t_max: the swing died out
 ERR_NOT_CONVERGED = -7  # Newton did not converge
 ERR_BAD_FIXED_POINT = -8  # Newton left the domain (theta <= 0)
 ERR_SINGULAR = -9  # the Newton matrix is singular
+ERR_INVALID_SETTING = -10  # a sweep point outside the allowed settings (not computed)
 
 # --- layout of a summarized limit cycle (see `summarize`) ---------------------------------
 R_STATUS, R_ITER, R_THETA, R_P, R_PERIOD = 0, 1, 2, 3, 4
@@ -501,11 +502,15 @@ def solve_point(par, theta_guess, p_guess, n, xtol, maxit, ws, out, y, res):
 def solve_path(pars, predict, n, xtol, maxit, results):
     """Limit cycles along a path of settings (rows of ``pars``), each Newton warm-started
     from its computed neighbours: predict[i] = 0 cold start, 1 from the previous point,
-    2 by linear extrapolation of the two previous ones. Fills results[i] (layout R_*)."""
+    2 by linear extrapolation of the two previous ones, -1 an invalid setting to skip.
+    Fills results[i] (layout R_*)."""
     ws = np.zeros((_NWS, NFULL))
     out = np.zeros(NOUT)
     y = np.zeros(2)
     for i in range(pars.shape[0]):
+        if predict[i] < 0:
+            summarize(ERR_INVALID_SETTING, 0, y, out, n, results[i])
+            continue
         th = -1.0
         pg = pars[i, K_PN]
         if predict[i] >= 1 and results[i - 1, R_STATUS] == 0:
@@ -523,28 +528,44 @@ def new_workspace():
 
 def pack(joint, pulse, *, rtol=1e-11, max_step=None, t_max=None):
     """The flat parameter vector of the kernels for a joint and a pulse."""
-    omega_b = joint.natural_frequency(pulse.p_nominal)
+    return pack_many(
+        joint,
+        pulse.p_nominal,
+        pulse.delta_p,
+        pulse.width,
+        rtol=rtol,
+        max_step=max_step,
+        t_max=t_max,
+    )[0]
+
+
+def pack_many(joint, p_nominal, delta_p, width, *, rtol=1e-11, max_step=None, t_max=None):
+    """Parameter vectors, one row per setting, for arrays of (P_N, dP, dt) (broadcast)."""
+    pn, dp, w = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(v, float)) for v in (p_nominal, delta_p, width))
+    )
+    omega_b = joint.natural_frequencies(pn)
     period_b = 2.0 * math.pi / omega_b
-    par = np.empty(NPAR)
-    par[K_MGL] = joint.mass * joint.gravity * joint.com_distance
-    par[K_INERTIA] = joint.inertia
-    par[K_RADIUS] = joint.radius
-    par[K_COEF] = joint.force_coefficient
-    par[K_L0] = joint.rest_length
-    par[K_U0] = joint.pre_elongation
-    par[K_B] = joint.thread_length
-    par[K_DAMP] = 2.0 * joint.beta * omega_b  # eq. (8): 2 k r^2 / I_P
-    par[K_DDAMP] = 2.0 * joint.beta * joint.natural_frequency_slope(pulse.p_nominal)
-    par[K_TAU] = joint.time_constant
-    par[K_PN] = pulse.p_nominal
-    par[K_DP] = pulse.delta_p
-    par[K_WIDTH] = pulse.width
+    par = np.empty((pn.size, NPAR))
+    par[:, K_MGL] = joint.mass * joint.gravity * joint.com_distance
+    par[:, K_INERTIA] = joint.inertia
+    par[:, K_RADIUS] = joint.radius
+    par[:, K_COEF] = joint.force_coefficient
+    par[:, K_L0] = joint.rest_length
+    par[:, K_U0] = joint.pre_elongation
+    par[:, K_B] = joint.thread_length
+    par[:, K_DAMP] = 2.0 * joint.beta * omega_b  # eq. (8): 2 k r^2 / I_P
+    par[:, K_DDAMP] = joint.beta * joint._stiffness_slope() / omega_b  # 2 beta d omega_B/dP_N
+    par[:, K_TAU] = joint.time_constant
+    par[:, K_PN] = pn.ravel()
+    par[:, K_DP] = dp.ravel()
+    par[:, K_WIDTH] = w.ravel()
     # a step of period/10 holds at most one crossing of omega in a normal swing; the
     # in-step check of omega' in `segment` catches the others
-    par[K_HMAX] = period_b / 10.0 if max_step is None else max_step
-    par[K_RTOL] = rtol
-    par[K_TMAX] = 6.0 * period_b if t_max is None else t_max
-    par[K_PSCALE] = joint.p_max
-    par[K_INV_TAU] = 1.0 / par[K_TAU]
-    par[K_INV_INERTIA] = 1.0 / par[K_INERTIA]
+    par[:, K_HMAX] = (period_b / 10.0).ravel() if max_step is None else max_step
+    par[:, K_RTOL] = rtol
+    par[:, K_TMAX] = (6.0 * period_b).ravel() if t_max is None else t_max
+    par[:, K_PSCALE] = joint.p_max
+    par[:, K_INV_TAU] = 1.0 / joint.time_constant
+    par[:, K_INV_INERTIA] = 1.0 / joint.inertia
     return par

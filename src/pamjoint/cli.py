@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 
 import click
@@ -14,6 +15,7 @@ from .units import parse_quantity
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_CYCLE = 1
+EXIT_INTERNAL = 3
 
 
 class _Quantity(click.ParamType):
@@ -64,9 +66,23 @@ class _Group(click.Group):
         except PamjointError as exc:
             click.echo(f"pamjoint: error: {exc}", err=True)
             ctx.exit(EXIT_BAD_INPUT)
+        except OSError as exc:  # a file that cannot be read or written
+            click.echo(f"pamjoint: error: {exc.strerror or exc}: {exc.filename or ''}", err=True)
+            ctx.exit(EXIT_BAD_INPUT)
         except KeyboardInterrupt:
-            click.echo("pamjoint: interrupted", err=True)
+            click.echo("pamjoint: interrupted (finished chunks are kept)", err=True)
             ctx.exit(130)
+        except (click.ClickException, click.exceptions.Exit, click.Abort):
+            raise
+        except Exception as exc:
+            if os.environ.get("PAMJOINT_DEBUG"):
+                raise
+            click.echo(
+                f"pamjoint: internal error: {type(exc).__name__}: {exc} "
+                "(set PAMJOINT_DEBUG=1 for the traceback)",
+                err=True,
+            )
+            ctx.exit(EXIT_INTERNAL)
 
 
 def _joint_options(f):
@@ -333,6 +349,174 @@ def simulate(
     if rows:
         click.echo(_table(rows))
     for path, what in ((csv_path, "samples"), (plot_path, "plot")):
+        if path:
+            click.echo(f"wrote {what} to {path}")
+
+
+def _connect(scheduler):
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout="5s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ParameterError(
+            f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {exc}"
+        ) from None
+
+
+@main.command()
+@click.option(
+    "--p-nominal",
+    required=True,
+    metavar="P|START:STOP:COUNT",
+    help="Nominal pressure P_N [Pa]: a value or a range, e.g. 1e5:3e5:41.",
+)
+@click.option(
+    "--delta-p",
+    required=True,
+    metavar="P|START:STOP:COUNT",
+    help="Pressure rise dP [Pa]: a value or a range, e.g. 2e4:1e5:41.",
+)
+@click.option(
+    "--width",
+    required=True,
+    metavar="T|START:STOP:COUNT",
+    help="Pulse width dt [s]: a value or a range.",
+)
+@click.option(
+    "--axis",
+    "axis_items",
+    multiple=True,
+    metavar="NAME=START:STOP:COUNT",
+    help="A further dimension over a Joint field, e.g. beta=0.02:0.04:5.",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=True),
+    default=None,
+    help="Write the atlas to F.nc (or F.zarr); a rerun resumes an interrupted one.",
+)
+@click.option(
+    "--plot",
+    "plot_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Draw the four panels of Fig. 2 into this image file.",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Local threads [default: all cores].",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run on this Dask scheduler (e.g. tcp://10.0.0.5:8786).",
+)
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+@_joint_options
+@_json_option
+def atlas(
+    p_nominal,
+    delta_p,
+    width,
+    axis_items,
+    output,
+    plot_path,
+    workers,
+    scheduler,
+    quiet,
+    params_file,
+    sets,
+    as_json,
+):
+    """Limit cycles over a grid of settings (the paper's Fig. 2)."""
+    import time
+
+    from .sweep import STATUS_NAMES
+    from .sweep import atlas as run
+    from .units import parse_range
+
+    joint = load_joint(params_file, sets)
+    pn = parse_range(p_nominal, "pressure", "p_nominal")
+    dp = parse_range(delta_p, "pressure", "delta_p")
+    w = parse_range(width, "time", "width")
+    axes = {}
+    for item in axis_items:
+        name, sep, rng = item.partition("=")
+        if not sep:
+            raise ParameterError(f"--axis takes NAME=START:STOP:COUNT, got {item!r}")
+        axes[name.strip()] = parse_range(rng, "number", name.strip())
+    client = _connect(scheduler) if scheduler else None
+    show = not quiet and not as_json and sys.stderr.isatty()
+    t0 = time.perf_counter()
+    try:
+        ds = run(
+            pn,
+            dp,
+            w,
+            joint=joint,
+            axes=axes,
+            client=client,
+            progress=show,
+            store=output,
+            workers=workers,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    wall = time.perf_counter() - t0
+    if plot_path:
+        from .plotting import plot_atlas
+
+        axs = plot_atlas(ds)
+        axs.ravel()[0].figure.savefig(plot_path, dpi=120)
+    status = ds["status"].values
+    counts = {n: int((status == i).sum()) for i, n in enumerate(STATUS_NAMES)}
+    ok = status == 0
+    ranges = {}
+    for name in ("amplitude_deg", "period", "multiplier", "power_mW", "deadbeat_gain"):
+        v = ds[name].values[ok]
+        ranges[name] = [float(v.min()), float(v.max())] if v.size else [None, None]
+    summary = {
+        "dims": {d: int(n) for d, n in ds.sizes.items()},
+        "fixed": {k: float(ds[k]) for k in ds.coords if ds[k].ndim == 0},
+        "points": int(status.size),
+        "wall_time_s": wall,
+        "status_counts": counts,
+        "ranges_in_working_area": ranges,
+        "output": output,
+        "plot": plot_path,
+    }
+    if as_json:
+        _echo_json(summary)
+        return
+    shape = " x ".join(f"{d} ({n})" for d, n in ds.sizes.items()) or "one point"
+    fixed = ", ".join(f"{k} = {v:g}" for k, v in summary["fixed"].items())
+    click.echo(
+        f"Atlas over {shape}{', ' + fixed if fixed else ''}: {status.size} points in {wall:.2f} s"
+    )
+    click.echo("  " + ", ".join(f"{n}: {c}" for n, c in counts.items() if c))
+    units = {
+        "amplitude_deg": "deg",
+        "period": "s",
+        "multiplier": "",
+        "power_mW": "mW",
+        "deadbeat_gain": "s/rad",
+    }
+    click.echo("In the working area:")
+    click.echo(
+        _table(
+            [
+                (k, "n/a" if lo is None else f"{lo:.4g} .. {hi:.4g}", units[k])
+                for k, (lo, hi) in ranges.items()
+            ]
+        )
+    )
+    for path, what in ((output, "atlas"), (plot_path, "plot")):
         if path:
             click.echo(f"wrote {what} to {path}")
 

@@ -11,6 +11,8 @@ import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+import numpy as np
+
 from .errors import ParameterError
 
 
@@ -182,8 +184,19 @@ class Joint:
         omega_B^2 = (M g l + 2 r^2 dF/deps(eps_0, P_N)/L_0)/I_P  [rad/s].
         """
         p = check_number("p_nominal", p_nominal, "Pa", low=0.0, low_open=False)
+        return float(self.natural_frequencies(p))
+
+    def natural_frequencies(self, p_nominal):
+        """omega_B for an array of P_N (unchecked; see :meth:`natural_frequency`)."""
         gravity_term = self.mass * self.gravity * self.com_distance / self.inertia
-        return math.sqrt(gravity_term + self._stiffness_slope() * p)
+        return np.sqrt(gravity_term + self._stiffness_slope() * np.asarray(p_nominal, float))
+
+    def settings_allowed(self, p_nominal, delta_p, width):
+        """True where P_N + dP <= p_max and dt <= pi/omega_B (half the natural period)."""
+        pn = np.asarray(p_nominal, float)
+        return (pn + np.asarray(delta_p, float) <= self.p_max) & (
+            np.asarray(width, float) <= np.pi / self.natural_frequencies(pn)
+        )
 
     def natural_frequency_slope(self, p_nominal: float) -> float:
         """d omega_B / d P_N [rad/(s Pa)]."""
@@ -273,6 +286,8 @@ class Pulse:
 
     def check_for(self, joint: Joint) -> None:
         """Check the limits that need the joint: P_N + dP <= p_max, width <= T_B/2."""
+        if joint.settings_allowed(self.p_nominal, self.delta_p, self.width):
+            return
         total = self.p_nominal + self.delta_p
         if total > joint.p_max:
             raise ParameterError(

@@ -21,6 +21,7 @@ _REASONS = {
     K.ERR_NOT_CONVERGED: "Newton did not converge",
     K.ERR_BAD_FIXED_POINT: "Newton was driven to a non-positive peak angle",
     K.ERR_SINGULAR: "the Newton matrix is singular (a multiplier at 1)",
+    K.ERR_INVALID_SETTING: "the setting is outside the allowed range",
 }
 
 _NO_CYCLE = {K.ERR_OVER_TOP, K.ERR_NOT_PEAK, K.ERR_PULSE_TOO_LONG, K.ERR_NO_RETURN}
@@ -46,6 +47,16 @@ def raise_for_status(code: int, pulse: Pulse) -> None:
     if code in _NOT_CONVERGED:
         raise ConvergenceError(msg)
     raise IntegrationError(msg)
+
+
+def slack_muscle(theta_min, theta_max, slack_angle):
+    """True where a muscle goes slack during the cycle: |theta| reaches U_0/r (SPEC 9)."""
+    return (np.asarray(theta_max) >= slack_angle) | (np.asarray(theta_min) <= -slack_angle)
+
+
+def pulse_in_limits(width, period):
+    """True where 0 < dt <= T_F/2 (SPEC section 9, eq. 14's limit)."""
+    return (np.asarray(width) > 0.0) & (np.asarray(width) <= 0.5 * np.asarray(period))
 
 
 @dataclass(frozen=True)
@@ -122,13 +133,12 @@ class LimitCycle:
     @property
     def slack(self) -> bool:
         """True when a muscle goes slack during the cycle (|theta| >= U_0/r)."""
-        lim = self.joint.slack_angle
-        return self.theta_max >= lim or self.theta_min <= -lim
+        return bool(slack_muscle(self.theta_min, self.theta_max, self.joint.slack_angle))
 
     @property
     def in_working_area(self) -> bool:
         """SPEC section 9: 0 < dt <= T_F/2 and no slack muscle (pressures checked on input)."""
-        return (0.0 < self.pulse.width <= 0.5 * self.period) and not self.slack
+        return bool(pulse_in_limits(self.pulse.width, self.period)) and not self.slack
 
     @property
     def status(self) -> str:

@@ -69,3 +69,63 @@ def plot_trajectory(traj, ax=None):
         f"P_N = {p.p_nominal / 1e3:g} kPa, dP = {p.delta_p / 1e3:g} kPa, dt = {p.width:g} s"
     )
     return axes
+
+
+_PANELS = (
+    ("amplitude_deg", "(a) amplitude $\\Theta_F$ [deg]"),
+    ("period", "(b) period $T_F$ [s]"),
+    ("multiplier", "(c) multiplier (eigenvalue of $\\nabla P^F$)"),
+    ("power_mW", "(d) power $Q$ [mW]"),
+)
+
+
+def plot_atlas(ds, axes=None, levels=10):
+    """The four panels of the paper's Fig. 2 from an atlas: contour maps over dP
+    (horizontal) and P_N (vertical), invalid points masked, working-area boundary drawn.
+
+    Extra dimensions are reduced to their first value (select with ``ds.sel`` first to
+    choose another). Returns the 2 x 2 array of axes.
+    """
+    from .sweep import OK
+    from .errors import ParameterError
+
+    if "p_nominal" not in ds.dims or "delta_p" not in ds.dims:
+        raise ParameterError("plot_atlas needs p_nominal and delta_p as dimensions of the atlas")
+    extra = {d: 0 for d in ds.dims if d not in ("p_nominal", "delta_p")}
+    sub = ds.isel(extra).transpose("p_nominal", "delta_p")
+    plt = _pyplot()
+    if axes is None:
+        fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), constrained_layout=True)
+    x = sub["delta_p"].values / 1e3
+    y = sub["p_nominal"].values / 1e3
+    ok = sub["status"].values == OK
+    p_max = float(ds.attrs.get("joint_p_max", np.nan))
+    for ax, (name, title) in zip(np.ravel(axes), _PANELS, strict=True):
+        z = np.ma.masked_where(~ok | ~np.isfinite(sub[name].values), sub[name].values)
+        ax.set_facecolor("0.93")
+        if z.count() >= 4 and z.min() < z.max():
+            ax.contourf(x, y, z, levels=levels, cmap="viridis", alpha=0.35)
+            cs = ax.contour(x, y, z, levels=levels, colors="k", linewidths=0.8)
+            ax.clabel(cs, fontsize=7, fmt="%.3g")
+        if ok.any() and not ok.all():
+            ax.contour(x, y, ok.astype(float), levels=[0.5], colors="tab:red", linewidths=1.6)
+        if np.isfinite(p_max):
+            xx = np.linspace(x.min(), x.max(), 50)
+            ax.plot(
+                xx,
+                p_max / 1e3 - xx,
+                "--",
+                color="tab:red",
+                lw=1,
+                label="$P_N + \\Delta P = P_{max}$",
+            )
+            ax.set_ylim(y.min(), y.max())
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("$\\Delta P$ [kPa]")
+        ax.set_ylabel("$P_N$ [kPa]")
+    fixed = [f"{k} = {sub[k].item():g}" for k in sub.coords if sub[k].ndim == 0]
+    np.ravel(axes)[0].figure.suptitle(
+        "Limit cycles of the phasic joint; red: working-area boundary"
+        + (f" ({', '.join(fixed)})" if fixed else "")
+    )
+    return axes

@@ -10,7 +10,12 @@ from .errors import ParameterError
 _PRESSURE = {"": 1.0, "pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5, "mbar": 1e2}
 _TIME = {"": 1.0, "s": 1.0, "ms": 1e-3}
 _ANGLE = {"": 1.0, "rad": 1.0, "deg": math.pi / 180.0}
-KINDS = {"pressure": (_PRESSURE, "Pa"), "time": (_TIME, "s"), "angle": (_ANGLE, "rad")}
+KINDS = {
+    "pressure": (_PRESSURE, "Pa"),
+    "time": (_TIME, "s"),
+    "angle": (_ANGLE, "rad"),
+    "number": ({"": 1.0}, "SI units"),
+}
 
 _NUMBER = re.compile(
     r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf|nan)\s*([a-zA-Z]*)\s*$"
