@@ -1,7 +1,6 @@
 """The atlas: equal to find_limit_cycle and the scipy reference, statuses, Dask, resume."""
 
 import json
-import os
 import signal
 import subprocess
 import sys

@@ -6,9 +6,9 @@ each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 
 from . import errors
 from .joint import Joint, Pulse
-from .sweep import atlas
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .simulate import Impulse, TorquePulse, Trajectory, simulate
+from .sweep import atlas
 
 __version__ = "0.1.0"
 

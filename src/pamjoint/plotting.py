@@ -86,8 +86,8 @@ def plot_atlas(ds, axes=None, levels=10):
     Extra dimensions are reduced to their first value (select with ``ds.sel`` first to
     choose another). Returns the 2 x 2 array of axes.
     """
-    from .sweep import OK
     from .errors import ParameterError
+    from .sweep import OK
 
     if "p_nominal" not in ds.dims or "delta_p" not in ds.dims:
         raise ParameterError("plot_atlas needs p_nominal and delta_p as dimensions of the atlas")
