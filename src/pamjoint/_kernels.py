@@ -134,17 +134,25 @@ def step(x, h, par, on, torque, n, ws):
     tmp = ws[14]
     for s in range(1, _NS):
         for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += _A[s, j] * ws[j, i]
-            tmp[i] = x[i] + h * acc
+            tmp[i] = 0.0
+        for j in range(s):  # the tableau is sparse: skip its zeros, sum contiguously
+            a = _A[s, j]
+            if a != 0.0:
+                for i in range(n):
+                    tmp[i] += a * ws[j, i]
+        for i in range(n):
+            tmp[i] = x[i] + h * tmp[i]
         rhs(tmp, par, on, torque, n, ws[s])
     xnew = ws[13]
     for i in range(n):
-        acc = 0.0
-        for j in range(_NS):
-            acc += _B[j] * ws[j, i]
-        xnew[i] = x[i] + h * acc
+        xnew[i] = 0.0
+    for j in range(_NS):
+        b = _B[j]
+        if b != 0.0:
+            for i in range(n):
+                xnew[i] += b * ws[j, i]
+    for i in range(n):
+        xnew[i] = x[i] + h * xnew[i]
     rhs(xnew, par, on, torque, n, ws[12])
     # error of the state proper (theta, omega, P, work, dissipation)
     e5 = 0.0
@@ -205,6 +213,8 @@ def _locate_trigger(x, h_guess, h_max, par, on, torque, n, ws):
     """Newton on the step size: the exact step from x that ends with omega = 0.
 
     Leaves that step's end state in ws[13] (and its derivative in ws[12]); returns it.
+    A last correction below 1e-12 s is not stepped again: it moves theta by omega * dh,
+    which is zero to the same order at the peak.
     """
     h = h_guess
     for _ in range(12):
@@ -214,13 +224,9 @@ def _locate_trigger(x, h_guess, h_max, par, on, torque, n, ws):
         if dw == 0.0:
             break
         dh = -w / dw
-        hn = min(max(h + dh, 0.0), h_max)
-        if abs(hn - h) <= 1e-15 * (1.0 + h):
-            if hn != h:
-                h = hn
-                step(x, h, par, on, torque, n, ws)
+        if abs(dh) <= 1e-12 * (1.0 + h):
             break
-        h = hn
+        h = min(max(h + dh, 0.0), h_max)
     return h
 
 
@@ -526,7 +532,7 @@ def new_workspace():
     return np.zeros((_NWS, NFULL))
 
 
-def pack(joint, pulse, *, rtol=1e-11, max_step=None, t_max=None):
+def pack(joint, pulse, *, rtol=1e-10, max_step=None, t_max=None):
     """The flat parameter vector of the kernels for a joint and a pulse."""
     return pack_many(
         joint,
@@ -539,7 +545,7 @@ def pack(joint, pulse, *, rtol=1e-11, max_step=None, t_max=None):
     )[0]
 
 
-def pack_many(joint, p_nominal, delta_p, width, *, rtol=1e-11, max_step=None, t_max=None):
+def pack_many(joint, p_nominal, delta_p, width, *, rtol=1e-10, max_step=None, t_max=None):
     """Parameter vectors, one row per setting, for arrays of (P_N, dP, dt) (broadcast)."""
     pn, dp, w = np.broadcast_arrays(
         *(np.atleast_1d(np.asarray(v, float)) for v in (p_nominal, delta_p, width))

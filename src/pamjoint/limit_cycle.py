@@ -182,7 +182,7 @@ def find_limit_cycle(
     joint: Joint | None = None,
     guess: tuple[float, float] | float | None = None,
     *,
-    rtol: float = 1e-11,
+    rtol: float = 1e-10,
     xtol: float = 1e-10,
     max_iter: int = 40,
 ) -> LimitCycle:

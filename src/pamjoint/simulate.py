@@ -107,7 +107,7 @@ def simulate(
     controller=None,
     *,
     max_step: float | None = None,
-    rtol: float = 1e-11,
+    rtol: float = 1e-10,
 ) -> Trajectory:
     """Simulate the joint in time.
 

@@ -319,7 +319,7 @@ def atlas(
     store=None,
     *,
     workers: int | None = None,
-    rtol: float = 1e-11,
+    rtol: float = 1e-10,
 ):
     """Limit-cycle properties over a grid of settings, as an ``xarray.Dataset``.
 
