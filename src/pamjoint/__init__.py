@@ -4,7 +4,7 @@ A pendulum driven by two antagonistic pneumatic muscles; a pressure pulse trigge
 each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 """
 
-from . import errors
+from . import errors, plotting
 from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .simulate import Impulse, TorquePulse, Trajectory, simulate
@@ -22,6 +22,7 @@ __all__ = [
     "Trajectory",
     "__version__",
     "errors",
+    "plotting",
     "find_limit_cycle",
     "simulate",
 ]
