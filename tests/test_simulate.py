@@ -126,7 +126,9 @@ def test_bad_inputs():
         pj.simulate(PAPER_PULSE, -1.0)
     with pytest.raises(ParameterError, match="theta0 must be finite"):
         pj.simulate(PAPER_PULSE, 1.0, theta0=float("nan"))
-    with pytest.raises(ParameterError, match="disturbances must be Impulse or TorquePulse"):
+    with pytest.raises(
+        ParameterError, match="disturbances must be Impulse, TorquePulse or PeakNoise"
+    ):
         pj.simulate(PAPER_PULSE, 1.0, disturbances=[3.0])
     with pytest.raises(ParameterError, match="Impulse.time must be >= 0"):
         pj.Impulse(-1.0, 0.1)

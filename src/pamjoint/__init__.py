@@ -5,15 +5,28 @@ each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 """
 
 from . import errors, plotting
+from .control import (
+    ExactPulseWidthController,
+    LoopStabilityWarning,
+    PulseWidthController,
+    ScheduledPulseWidthController,
+)
+from .design import LinearMap, linearize, settings_for
 from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
-from .simulate import Impulse, TorquePulse, Trajectory, simulate
+from .simulate import Impulse, PeakNoise, TorquePulse, Trajectory, simulate
 from .sweep import atlas
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "ExactPulseWidthController",
     "Impulse",
+    "LinearMap",
+    "LoopStabilityWarning",
+    "PeakNoise",
+    "PulseWidthController",
+    "ScheduledPulseWidthController",
     "Joint",
     "LimitCycle",
     "Pulse",
@@ -24,5 +37,7 @@ __all__ = [
     "errors",
     "plotting",
     "find_limit_cycle",
+    "linearize",
+    "settings_for",
     "simulate",
 ]

@@ -8,6 +8,7 @@ import os
 import sys
 
 import click
+import numpy as np
 
 from .errors import ConvergenceError, NoLimitCycle, PamjointError, ParameterError
 from .joint import JOINT_DESCRIPTIONS, JOINT_FIELDS, JOINT_UNITS, Joint, Pulse
@@ -351,6 +352,240 @@ def simulate(
     for path, what in ((csv_path, "samples"), (plot_path, "plot")):
         if path:
             click.echo(f"wrote {what} to {path}")
+
+
+@main.command()
+@click.option("--amplitude-deg", type=float, required=True, help="Wanted peak angle [deg].")
+@click.option("--period", type=TIME, required=True, help="Wanted period [s].")
+@click.option("--width", type=TIME, required=True, help="Pulse width dt [s].")
+@click.option(
+    "--method",
+    type=click.Choice(["linear", "exact"]),
+    default="exact",
+    show_default=True,
+    help="Eq. (12) on the plane, or Newton on the true model.",
+)
+@click.option(
+    "--around",
+    default="1.5e5,0.4e5",
+    show_default=True,
+    metavar="P_N,DP",
+    help="Operating point of the linear map (and start of Newton) [Pa].",
+)
+@_joint_options
+@_json_option
+def inverse(amplitude_deg, period, width, method, around, params_file, sets, as_json):
+    """Settings (P_N, dP) for a wanted amplitude and period (eqs. 11-12)."""
+    from .design import linearize, settings_for
+    from .errors import Unreachable
+    from .limit_cycle import find_limit_cycle
+
+    joint = load_joint(params_file, sets)
+    parts = around.split(",")
+    if len(parts) != 2:
+        raise ParameterError(f"--around takes P_N,DP (two pressures), got {around!r}")
+    op = tuple(parse_quantity(v, "pressure", "--around") for v in parts)
+    if method == "linear":
+        lin = linearize(Pulse(op[0], op[1], width), joint)
+        pn, dp = lin.settings_for(amplitude_deg, period)
+        if not (pn > 0 and dp > 0 and joint.settings_allowed(pn, dp, width)):
+            raise Unreachable(
+                f"the linear map puts amplitude {amplitude_deg:g} deg, period {period:g} s "
+                f"at p_nominal={pn:.4g} Pa, delta_p={dp:.4g} Pa: outside the allowed "
+                f"settings; try --method exact"
+            )
+        predicted = lin.predict(pn, dp)
+        cyc = find_limit_cycle(Pulse(pn, dp, width), joint=joint)
+    else:
+        cyc = settings_for(amplitude_deg, period, width, joint=joint, guess=op)
+        pn, dp = cyc.pulse.p_nominal, cyc.pulse.delta_p
+        predicted = (cyc.amplitude_deg, cyc.period)
+    d = {
+        "method": method,
+        "p_nominal": pn,
+        "delta_p": dp,
+        "width": width,
+        "requested_amplitude_deg": amplitude_deg,
+        "requested_period_s": period,
+        "predicted_amplitude_deg": float(predicted[0]),
+        "predicted_period_s": float(predicted[1]),
+        "achieved_amplitude_deg": cyc.amplitude_deg,
+        "achieved_period_s": cyc.period,
+        "in_working_area": cyc.in_working_area,
+    }
+    if as_json:
+        _echo_json(d)
+        return
+    click.echo(
+        f"Settings for {amplitude_deg:g} deg and {period:g} s at dt = {width:g} s ({method}):"
+    )
+    click.echo(
+        _table(
+            [
+                ("p_nominal", pn, "Pa"),
+                ("delta_p", dp, "Pa"),
+                ("predicted amplitude", d["predicted_amplitude_deg"], "deg"),
+                ("predicted period", d["predicted_period_s"], "s"),
+                ("achieved amplitude", d["achieved_amplitude_deg"], "deg"),
+                ("achieved period", d["achieved_period_s"], "s"),
+            ]
+        )
+    )
+
+
+@main.command()
+@_pulse_options
+@click.option("--push", type=float, required=True, help="Push: change of omega [rad/s].")
+@click.option("--push-time", type=TIME, default=2.0, show_default=True, help="When [s].")
+@click.option(
+    "--controller",
+    type=click.Choice(["none", "deadbeat", "scheduled", "exact"]),
+    default="deadbeat",
+    show_default=True,
+    help="Feedback on the pulse width: none, eq. (16), gain-scheduled from an "
+    "atlas, or the exact one-step solve.",
+)
+@click.option(
+    "--gain",
+    type=float,
+    default=None,
+    help="Use this gain G [s/rad] instead of the dead-beat one (deadbeat only).",
+)
+@click.option(
+    "--noise-deg",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="Standard deviation of noise on the measured peak [deg].",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the noise.")
+@click.option(
+    "--cycles",
+    type=click.IntRange(min=2),
+    default=12,
+    show_default=True,
+    help="Cycles to follow after the push.",
+)
+@click.option(
+    "--plot",
+    "plot_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Draw the response without and with feedback (Fig. 4) into this file.",
+)
+@_joint_options
+@_json_option
+def control(
+    p_nominal,
+    delta_p,
+    width,
+    push,
+    push_time,
+    controller,
+    gain,
+    noise_deg,
+    seed,
+    cycles,
+    plot_path,
+    params_file,
+    sets,
+    as_json,
+):
+    """A push on the limit cycle, rejected with or without feedback (Fig. 4)."""
+    import warnings
+
+    from .control import (
+        ExactPulseWidthController,
+        LoopStabilityWarning,
+        PulseWidthController,
+        ScheduledPulseWidthController,
+        closed_loop_multiplier,
+        push_response,
+    )
+    from .limit_cycle import find_limit_cycle
+    from .simulate import PeakNoise
+
+    joint = load_joint(params_file, sets)
+    pulse = Pulse(p_nominal, delta_p, width)
+    if gain is not None and controller != "deadbeat":
+        raise ParameterError("--gain goes with --controller deadbeat")
+    cyc = find_limit_cycle(pulse, joint=joint)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LoopStabilityWarning)
+        ctl = None
+        if controller == "deadbeat":
+            ctl = PulseWidthController.for_cycle(cyc, gain=gain)
+        elif controller == "exact":
+            ctl = ExactPulseWidthController(cyc)
+        elif controller == "scheduled":
+            from .sweep import atlas as run_atlas
+
+            pns = [p_nominal * f for f in (0.9, 0.95, 1.0, 1.05, 1.1)]
+            dps = [delta_p * f for f in (0.8, 0.9, 1.0, 1.1, 1.2)]
+            table = run_atlas(pns, dps, width, joint=joint, workers=1)
+            ctl = ScheduledPulseWidthController(table, p_nominal, delta_p)
+    for w in caught:
+        click.echo(f"pamjoint: warning: {w.message}", err=True)
+    noise = PeakNoise(np.radians(noise_deg), seed) if noise_deg > 0 else None
+    duration = push_time + cycles * cyc.period
+    resp = push_response(pulse, push, push_time, ctl, joint, duration, noise=noise)
+    g = getattr(ctl, "gain", 0.0) if ctl is not None else 0.0
+    d = {
+        **pulse.to_dict(),
+        "controller": controller,
+        "gain": g,
+        "deadbeat_gain": cyc.deadbeat_gain,
+        "open_loop_multiplier": cyc.multiplier,
+        "closed_loop_multiplier": closed_loop_multiplier(cyc, g),
+        **resp.to_dict(),
+    }
+    if ctl is not None:
+        _, widths, sat = ctl.history.as_arrays()
+        after = resp.trajectory.trigger_times > push_time
+        d["widths_s"] = widths[after].tolist()
+        d["saturated"] = sat[after].tolist()
+    if plot_path:
+        from .plotting import plot_response
+
+        base = resp if ctl is None else push_response(pulse, push, push_time, None, joint, duration)
+        axs = plot_response(
+            base.trajectory,
+            resp.trajectory,
+            cyc.amplitude_rad,
+            push_time,
+            labels=("(a) without feedback", f"(b) controller: {controller}"),
+        )
+        axs[0].figure.savefig(plot_path, dpi=120)
+    if as_json:
+        _echo_json(d)
+        return
+    click.echo(
+        f"Push of {push:g} rad/s at t = {push_time:g} s on the cycle of "
+        f"{cyc.amplitude_deg:.4f} deg, {cyc.period:.4f} s; controller: {controller}"
+    )
+    click.echo(
+        _table(
+            [
+                ("gain G", g, "s/rad"),
+                ("dead-beat gain", cyc.deadbeat_gain, "s/rad"),
+                ("multiplier without feedback", cyc.multiplier, ""),
+                ("multiplier with this gain", d["closed_loop_multiplier"], ""),
+            ]
+        )
+    )
+    rows = [
+        (f"peak {k + 1} after the push", f"{v:+.6f}", "deg")
+        for k, v in enumerate(resp.deviations_deg)
+    ]
+    click.echo("Deviation of each peak from Theta_F:")
+    click.echo(_table(rows))
+    rec = resp.cycles_to_recover
+    click.echo(
+        f"Cycles to get back within 1 % of the amplitude: "
+        f"{rec if rec is not None else 'not within the run'}"
+    )
+    if plot_path:
+        click.echo(f"wrote plot to {plot_path}")
 
 
 def _connect(scheduler):

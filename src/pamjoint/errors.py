@@ -26,3 +26,16 @@ class ConvergenceError(PamjointError):
 
 class IntegrationError(PamjointError):
     """The ODE integrator failed (step size underflow or a non-finite state)."""
+
+
+class Unreachable(ParameterError):
+    """A wanted amplitude and period lie outside the working area.
+
+    ``nearest`` holds the closest reachable (amplitude_deg, period) found and
+    ``settings`` the (p_nominal, delta_p) that reach it.
+    """
+
+    def __init__(self, message, nearest=None, settings=None):
+        super().__init__(message)
+        self.nearest = nearest
+        self.settings = settings

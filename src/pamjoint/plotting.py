@@ -129,3 +129,88 @@ def plot_atlas(ds, axes=None, levels=10):
         + (f" ({', '.join(fixed)})" if fixed else "")
     )
     return axes
+
+
+def plot_response(
+    open_loop,
+    closed_loop,
+    target_peak=None,
+    push_time=None,
+    axes=None,
+    labels=("(a) without feedback", "(b) with dead-beat feedback on dt"),
+):
+    """The paper's Fig. 4: theta against time without (a) and with (b) feedback, peaks
+    marked, pulses shaded, the push as a vertical line; (c) each peak's deviation from
+    Theta_F for both runs. Returns the three axes."""
+    plt = _pyplot()
+    if axes is None:
+        fig, axes = plt.subplots(
+            3,
+            1,
+            sharex=True,
+            figsize=(9, 8),
+            constrained_layout=True,
+            gridspec_kw={"height_ratios": [1, 1, 0.8]},
+        )
+    for ax, traj, label in zip(axes[:2], (open_loop, closed_loop), labels, strict=True):
+        plot_trajectory(traj, ax=ax)
+        if target_peak is not None:
+            ax.axhline(np.degrees(target_peak), ls="--", color="0.4", lw=0.8, label="$\\Theta_F$")
+        ax.set_title(label, fontsize=10, loc="left")
+        ax.set_xlabel("")
+    if target_peak is not None:
+        for traj, label, m in zip((open_loop, closed_loop), labels, ("o", "s"), strict=True):
+            axes[2].plot(
+                traj.trigger_times,
+                np.degrees(traj.peaks - target_peak),
+                m + "-",
+                ms=4,
+                lw=0.8,
+                label=label,
+            )
+        axes[2].axhline(0.0, color="0.4", lw=0.8)
+        axes[2].set_ylabel("peak $-\\ \\Theta_F$ [deg]")
+        axes[2].set_title(
+            "(c) deviation of each peak from the fixed point", fontsize=10, loc="left"
+        )
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        if push_time is not None:
+            ax.axvline(push_time, color="tab:red", lw=1.2, label="push")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+    return axes
+
+
+def plot_amplitude_vs_width(ds, ax=None):
+    """The paper's Fig. 5: Theta_F against dt, one line per P_N, from an atlas over
+    ``width`` and ``p_nominal`` (at one dP). Invalid points are left out."""
+    from .errors import ParameterError
+    from .sweep import OK
+
+    if "width" not in ds.dims or "p_nominal" not in ds.dims:
+        raise ParameterError("plot_amplitude_vs_width needs width and p_nominal as dimensions")
+    extra = {d: 0 for d in ds.dims if d not in ("width", "p_nominal")}
+    sub = ds.isel(extra)
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 5), constrained_layout=True)
+    for pn in sub["p_nominal"].values:
+        line = sub.sel(p_nominal=pn)
+        ok = line["status"].values == OK
+        ax.plot(
+            line["width"].values[ok],
+            line["amplitude_deg"].values[ok],
+            "-o",
+            ms=3,
+            label=f"$P_N$ = {pn / 1e3:g} kPa",
+        )
+    dp = [f"{k} = {sub[k].item():g}" for k in sub.coords if sub[k].ndim == 0]
+    ax.set_xlabel("pulse width $\\Delta t$ [s]")
+    ax.set_ylabel("$\\Theta_F$ [deg]")
+    ax.set_title(
+        "Peak angle against pulse width" + (f" ({', '.join(dp)})" if dp else ""), fontsize=10
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax

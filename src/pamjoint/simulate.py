@@ -41,6 +41,18 @@ class TorquePulse:
 
 
 @dataclass(frozen=True)
+class PeakNoise:
+    """Gaussian noise of standard deviation ``std`` [rad] on the peak angle the controller
+    measures (the motion itself is not disturbed); seeded for repeatable runs."""
+
+    std: float
+    seed: int = 0
+
+    def __post_init__(self):
+        check_number("PeakNoise.std", self.std, "rad", low=0.0, low_open=False)
+
+
+@dataclass(frozen=True)
 class Trajectory:
     """A simulated run. Arrays are sampled at the integrator's steps (and at every event).
 
@@ -127,8 +139,8 @@ def simulate(
         Initial activation pressure [Pa]; P_N when omitted.
     joint : Joint, optional
         The paper's Table I when omitted.
-    disturbances : sequence of Impulse or TorquePulse
-        Pushes and torque pulses.
+    disturbances : sequence of Impulse, TorquePulse or PeakNoise
+        Pushes, torque pulses, and noise on the peak the controller measures.
     controller : object with ``on_peak(theta_peak) -> width``, optional
         Called at every trigger with the peak angle [rad]; returns that pulse's width [s].
     max_step : float, optional
@@ -154,10 +166,12 @@ def simulate(
 
     impulses = sorted((d for d in disturbances if isinstance(d, Impulse)), key=lambda d: d.time)
     torques = [d for d in disturbances if isinstance(d, TorquePulse)]
+    noises = [np.random.default_rng(d.seed) for d in disturbances if isinstance(d, PeakNoise)]
+    stds = [d.std for d in disturbances if isinstance(d, PeakNoise)]
     for d in disturbances:
-        if not isinstance(d, Impulse | TorquePulse):
+        if not isinstance(d, Impulse | TorquePulse | PeakNoise):
             raise ParameterError(
-                f"disturbances must be Impulse or TorquePulse, got {type(d).__name__}"
+                f"disturbances must be Impulse, TorquePulse or PeakNoise, got {type(d).__name__}"
             )
     # every time where the right-hand side changes or the state jumps
     breaks = {d.time for d in impulses} | {d.time for d in torques}
@@ -180,7 +194,8 @@ def simulate(
         return sum(d.torque for d in torques if d.time <= tt < d.time + d.duration)
 
     def trigger(tt):
-        w = _width_from(controller, x[K.X_THETA], pulse.width)
+        measured = x[K.X_THETA] + sum(r.normal(0.0, sd) for r, sd in zip(noises, stds, strict=True))
+        w = _width_from(controller, measured, pulse.width)
         triggers.append(tt)
         peaks.append(x[K.X_THETA])
         widths.append(w)

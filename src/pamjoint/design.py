@@ -1,0 +1,232 @@
+"""Adjustability: settings for a wanted swing (SPEC section 5, eqs. 11-12).
+
+``linearize`` gives the paper's plane through an operating point; ``settings_for`` solves
+the true model for (P_N, dP) by Newton on the fixed point's sensitivities.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ConvergenceError, NoLimitCycle, ParameterError, Unreachable
+from .joint import Joint, Pulse, check_number
+from .limit_cycle import LimitCycle, find_limit_cycle
+
+
+def _gradient(cycle: LimitCycle) -> np.ndarray:
+    """d(Theta_F [rad], T_F [s]) / d(P_N, dP) [1/Pa] at a fixed point."""
+    s = cycle.fixed_point_sensitivity
+    return np.array(
+        [
+            [s["amplitude_rad"]["p_nominal"], s["amplitude_rad"]["delta_p"]],
+            [s["period"]["p_nominal"], s["period"]["delta_p"]],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class LinearMap:
+    """The plane of eq. (11): [Theta_F, T_F] = gradient . [P_N, dP] + offset.
+
+    Attributes
+    ----------
+    gradient : ndarray (2, 2)
+        nabla L: rows (Theta_F [rad], T_F [s]), columns (P_N, dP) [per Pa].
+    offset : ndarray (2,)
+        K [rad, s], chosen so that the plane passes through the operating point.
+    cycle : LimitCycle
+        The operating point.
+    """
+
+    gradient: np.ndarray
+    offset: np.ndarray
+    cycle: LimitCycle
+
+    @property
+    def operating_point(self) -> Pulse:
+        return self.cycle.pulse
+
+    def predict(self, p_nominal, delta_p):
+        """Eq. (11): the (amplitude [deg], period [s]) the plane gives at the settings."""
+        pn, dp = np.asarray(p_nominal, float), np.asarray(delta_p, float)
+        theta = self.gradient[0, 0] * pn + self.gradient[0, 1] * dp + self.offset[0]
+        period = self.gradient[1, 0] * pn + self.gradient[1, 1] * dp + self.offset[1]
+        return np.degrees(theta), period
+
+    def settings_for(self, amplitude_deg: float, period: float) -> tuple[float, float]:
+        """Eq. (12): the (P_N, dP) [Pa] at which the plane has the wanted swing."""
+        target = np.array([math.radians(amplitude_deg), period])
+        pn, dp = np.linalg.solve(self.gradient, target - self.offset)
+        return float(pn), float(dp)
+
+    def error(self, ds):
+        """The plane's error over an atlas: predicted minus computed, where the atlas is ok.
+
+        Returns an ``xarray.Dataset`` with ``amplitude_error_deg`` and ``period_error``.
+        """
+        import xarray as xr
+
+        from .sweep import OK
+
+        ok = ds["status"] == OK
+        g, k = self.gradient, self.offset
+        pn, dp = ds["p_nominal"], ds["delta_p"]  # broadcast by xarray over the grid
+        amp = np.degrees(g[0, 0] * pn + g[0, 1] * dp + k[0])  # eq. (11), like predict()
+        per = g[1, 0] * pn + g[1, 1] * dp + k[1]
+        out = xr.Dataset(
+            {
+                "amplitude_error_deg": (amp - ds["amplitude_deg"]).where(ok),
+                "period_error": (per - ds["period"]).where(ok),
+            }
+        )
+        out["amplitude_error_deg"].attrs["units"] = "deg"
+        out["period_error"].attrs["units"] = "s"
+        return out
+
+
+def linearize(pulse: Pulse, joint: Joint | None = None) -> LinearMap:
+    """The linear feedforward map (eq. 11) at an operating point, from the fixed point's
+    exact sensitivities to P_N and dP (variational equations, not finite differences)."""
+    cycle = find_limit_cycle(pulse, joint=joint)
+    grad = _gradient(cycle)
+    point = np.array([pulse.p_nominal, pulse.delta_p])
+    offset = np.array([cycle.amplitude_rad, cycle.period]) - grad @ point
+    return LinearMap(gradient=grad, offset=offset, cycle=cycle)
+
+
+_AMP_SCALE = math.radians(1.0)  # residual scales of the inverse: 1 deg and 10 ms
+_PER_SCALE = 0.01
+
+
+def settings_for(
+    amplitude_deg: float,
+    period: float,
+    width: float,
+    joint: Joint | None = None,
+    guess: tuple[float, float] | None = None,
+    *,
+    amplitude_tol: float = 1e-7,
+    period_tol: float = 1e-9,
+) -> LimitCycle:
+    """The settings (P_N, dP) whose limit cycle has the wanted amplitude and period.
+
+    Newton on the true model with the Jacobian from the fixed point's sensitivities,
+    started from the linear map (eq. 12) at ``guess`` (default: the paper's point).
+    Steps are kept inside P_N + dP <= p_max.
+
+    Returns
+    -------
+    LimitCycle
+        The cycle at the settings found (``.pulse`` holds them).
+
+    Raises
+    ------
+    Unreachable
+        When the target lies outside the working area; the message names the nearest
+        reachable amplitude and period.
+    """
+    joint = Joint.paper() if joint is None else joint
+    amplitude_deg = check_number("amplitude_deg", amplitude_deg, "deg")
+    period = check_number("period", period, "s")
+    width = check_number("width", width, "s")
+    target = np.array([math.radians(amplitude_deg), period])
+    start = Pulse(*(guess if guess is not None else (1.5e5, 0.4e5)), width)
+    lin = linearize(start, joint)
+    pn, dp = lin.settings_for(amplitude_deg, period)
+    best = None  # (scaled residual, cycle) of the closest valid point seen
+    cycle = lin.cycle
+    x = _clip(joint, pn, dp)
+    for _ in range(40):
+        try:
+            cycle = find_limit_cycle(
+                Pulse(x[0], x[1], width),
+                joint=joint,
+                guess=(cycle.amplitude_rad, cycle.p_activation),
+            )
+        except (NoLimitCycle, ConvergenceError, ParameterError):
+            x = 0.5 * (x + np.array([cycle.pulse.p_nominal, cycle.pulse.delta_p]))
+            continue
+        r = np.array([cycle.amplitude_rad, cycle.period]) - target
+        scaled = math.hypot(r[0] / _AMP_SCALE, r[1] / _PER_SCALE)
+        if cycle.in_working_area and (best is None or scaled < best[0]):
+            best = (scaled, cycle)
+        if abs(math.degrees(r[0])) < amplitude_tol and abs(r[1]) < period_tol:
+            if not cycle.in_working_area:
+                break
+            return cycle
+        step = np.linalg.solve(_gradient(cycle), -r)
+        new = _clip(joint, *(x + step))
+        if np.allclose(new, x, rtol=0, atol=1e-6):  # pinned at a bound
+            break
+        x = new
+    nearest = _nearest(joint, width, target, best[1] if best is not None else lin.cycle)
+    raise Unreachable(
+        f"amplitude {amplitude_deg:g} deg with period {period:g} s at width {width:g} s is "
+        f"outside the working area; nearest reachable: {nearest.amplitude_deg:.4g} deg, "
+        f"{nearest.period:.4g} s (p_nominal={nearest.pulse.p_nominal:.4g} Pa, "
+        f"delta_p={nearest.pulse.delta_p:.4g} Pa)",
+        nearest=(nearest.amplitude_deg, nearest.period),
+        settings=(nearest.pulse.p_nominal, nearest.pulse.delta_p),
+    )
+
+
+def _nearest(joint: Joint, width: float, target, start: LimitCycle) -> LimitCycle:
+    """The reachable cycle closest to the target (residuals scaled by 1 deg and 10 ms):
+    bounded least squares over (P_N, dP/(p_max - P_N)), with penalties that keep it in
+    the working area (no slack muscle, dt <= T_F/2)."""
+    from scipy.optimize import least_squares
+
+    pmax = joint.p_max
+    limit = 0.99 * joint.slack_angle  # a margin the stiff penalties below keep
+    cache = {}
+    last = [start]
+
+    def solve(z):
+        key = tuple(z)
+        if key not in cache:
+            pn, frac = z
+            guess = (last[0].amplitude_rad, last[0].p_activation)
+            cache[key] = find_limit_cycle(
+                Pulse(pn, frac * (pmax - pn), width), joint=joint, guess=guess
+            )
+            last[0] = cache[key]
+        return cache[key]
+
+    def fun(z):
+        try:
+            c = solve(z)
+        except (NoLimitCycle, ConvergenceError, ParameterError):
+            return np.full(4, 1e3)
+        swing = max(c.theta_max, -c.theta_min)
+        return np.array(
+            [
+                (c.amplitude_rad - target[0]) / _AMP_SCALE,
+                (c.period - target[1]) / _PER_SCALE,
+                100.0 * max(0.0, swing - limit) / _AMP_SCALE,
+                100.0 * max(0.0, width - 0.499 * c.period) / _PER_SCALE,
+            ]
+        )
+
+    s = start.pulse
+    z0 = np.array([s.p_nominal, s.delta_p / (pmax - s.p_nominal)])
+    lo = np.array([1e-3 * pmax, 1e-3])
+    hi = np.array([0.999 * pmax, 1.0])
+    fit = least_squares(
+        fun, np.clip(z0, lo, hi), bounds=(lo, hi), diff_step=1e-6, x_scale=np.array([1e5, 0.1])
+    )
+    try:
+        c = solve(tuple(fit.x))
+    except (NoLimitCycle, ConvergenceError, ParameterError):
+        return start
+    return c if c.in_working_area else start
+
+
+def _clip(joint: Joint, pn: float, dp: float) -> np.ndarray:
+    """Keep settings allowed: 0 < P_N, 0 < dP, P_N + dP <= p_max (a little inside)."""
+    lo = 1e-3 * joint.p_max
+    pn = min(max(pn, lo), joint.p_max - lo)
+    dp = min(max(dp, lo), joint.p_max - pn)
+    return np.array([pn, dp])

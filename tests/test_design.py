@@ -1,0 +1,161 @@
+"""Feedforward: the linear map of eqs. (11)-(12) and the exact inverse."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import pamjoint as pj
+from pamjoint.cli import main
+from pamjoint.errors import ParameterError, Unreachable
+
+from .conftest import PAPER_PULSE
+
+
+@pytest.fixture(scope="module")
+def linmap():
+    return pj.linearize(PAPER_PULSE)
+
+
+def test_linear_map_passes_through_operating_point(linmap, paper_cycle):
+    amp, per = linmap.predict(1.5e5, 0.4e5)
+    assert amp == pytest.approx(paper_cycle.amplitude_deg, abs=1e-10)
+    assert per == pytest.approx(paper_cycle.period, abs=1e-12)
+    pn, dp = linmap.settings_for(paper_cycle.amplitude_deg, paper_cycle.period)
+    assert pn == pytest.approx(1.5e5, rel=1e-9) and dp == pytest.approx(0.4e5, rel=1e-9)
+
+
+def test_linear_map_gradient_against_finite_differences(linmap):
+    """nabla L of eq. (11) from the variational equations vs. differences of whole solves."""
+    h = 50.0
+    for col, (dpn, ddp) in enumerate(((h, 0.0), (0.0, h))):
+        a = pj.find_limit_cycle(pj.Pulse(1.5e5 + dpn, 0.4e5 + ddp, 0.1))
+        b = pj.find_limit_cycle(pj.Pulse(1.5e5 - dpn, 0.4e5 - ddp, 0.1))
+        fd = [(a.amplitude_rad - b.amplitude_rad) / (2 * h), (a.period - b.period) / (2 * h)]
+        np.testing.assert_allclose(linmap.gradient[:, col], fd, rtol=1e-5)
+
+
+def test_linear_map_error_over_the_atlas(linmap, report):
+    """LinearMap.error is prediction minus the computed cycle wherever the atlas is ok
+    (checked against independent solves); its size over the paper's domain is reported."""
+    ds = pj.atlas(np.linspace(1e5, 3e5, 21), np.linspace(2e4, 1e5, 17), 0.1)
+    err = linmap.error(ds)
+    ok = ds.status == 0
+    assert err.amplitude_error_deg.shape == ds.amplitude_deg.shape
+    assert np.isnan(err.amplitude_error_deg.where(~ok)).all()
+    for pn, dp in ((1e5, 9e4), (2e5, 5e4), (3e5, 2e4), (1.5e5, 4e4)):
+        c = pj.find_limit_cycle(pj.Pulse(pn, dp, 0.1))
+        amp, per = linmap.predict(pn, dp)
+        e = err.sel(p_nominal=pn, delta_p=dp)
+        assert float(e.amplitude_error_deg) == pytest.approx(amp - c.amplitude_deg, abs=1e-7)
+        assert float(e.period_error) == pytest.approx(per - c.period, abs=1e-9)
+    worst_amp = float(np.abs(err.amplitude_error_deg).max())
+    worst_per = float(np.abs(err.period_error).max())
+    good = ((np.abs(err.amplitude_error_deg) < 0.5) & (np.abs(err.period_error) < 5e-3)).sum()
+    report(
+        f"linear map (eq. 11) at the paper's point over the map domain: worst error "
+        f"{worst_amp:.2f} deg, {1e3 * worst_per:.1f} ms; within 0.5 deg and 5 ms on "
+        f"{100 * float(good) / float(ok.sum()):.0f} % of the working area"
+    )
+
+
+def test_linear_map_error_is_second_order(linmap):
+    """A tangent plane: doubling the distance from the operating point about quadruples
+    the error of eq. (11)."""
+    errs = []
+    for f in (0.05, 0.1):
+        pn, dp = 1.5e5 * (1 + f), 0.4e5 * (1 + f)
+        c = pj.find_limit_cycle(pj.Pulse(pn, dp, 0.1))
+        amp, per = linmap.predict(pn, dp)
+        errs.append((amp - c.amplitude_deg, per - c.period))
+    ratio = np.array(errs[1]) / np.array(errs[0])
+    assert np.all((ratio > 3.5) & (ratio < 4.5)), ratio
+
+
+@pytest.mark.parametrize(
+    "target", [(5.0, 0.85), (10.0, 0.75), (15.0, 0.68), (20.0, 0.72), (7.378, 0.797), (12.0, 0.80)]
+)
+def test_exact_inverse(target):
+    """The cycle at the returned settings has the amplitude within 1e-4 deg and the period
+    within 1e-6 s (issue 4), checked by an independent solve."""
+    cyc = pj.settings_for(*target, 0.1)
+    check = pj.find_limit_cycle(cyc.pulse)
+    assert abs(check.amplitude_deg - target[0]) < 1e-4
+    assert abs(check.period - target[1]) < 1e-6
+    assert check.in_working_area
+
+
+@pytest.mark.parametrize("target", [(40.0, 0.75), (10.0, 0.5), (10.0, 1.2)])
+def test_unreachable_names_nearest(target):
+    with pytest.raises(Unreachable, match="outside the working area; nearest reachable") as e:
+        pj.settings_for(*target, 0.1)
+    near = pj.find_limit_cycle(
+        pj.Pulse(*e.value.settings, 0.1), guess=math.radians(e.value.nearest[0])
+    )
+    assert near.in_working_area
+    assert near.amplitude_deg == pytest.approx(e.value.nearest[0], abs=1e-6)
+
+
+def test_inverse_bad_input():
+    with pytest.raises(ParameterError, match="period must be > 0 s, got -0.5"):
+        pj.settings_for(10.0, -0.5, 0.1)
+    with pytest.raises(ParameterError, match="amplitude_deg must be > 0 deg"):
+        pj.settings_for(float("nan"), 0.8, 0.1)
+
+
+def run(*args):
+    res = CliRunner().invoke(main, list(args))
+    return res.exit_code, res.stdout, res.stderr
+
+
+@pytest.mark.parametrize("method", ["exact", "linear"])
+def test_cli_inverse(method):
+    code, out, err = run(
+        "inverse",
+        "--amplitude-deg",
+        "10",
+        "--period",
+        "0.75",
+        "--width",
+        "0.1",
+        "--method",
+        method,
+        "--json",
+    )
+    assert code == 0, err
+    d = json.loads(out)
+    for key in (
+        "p_nominal",
+        "delta_p",
+        "width",
+        "predicted_amplitude_deg",
+        "predicted_period_s",
+        "achieved_amplitude_deg",
+        "achieved_period_s",
+    ):
+        assert key in d
+    check = pj.find_limit_cycle(pj.Pulse(d["p_nominal"], d["delta_p"], 0.1))
+    assert d["achieved_amplitude_deg"] == pytest.approx(check.amplitude_deg, abs=1e-9)
+    if method == "exact":
+        assert abs(d["achieved_amplitude_deg"] - 10.0) < 1e-4
+    else:  # the plane's own prediction is the target; the true cycle is close to it
+        assert d["predicted_amplitude_deg"] == pytest.approx(10.0)
+        assert abs(d["achieved_amplitude_deg"] - 10.0) < 0.2
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--amplitude-deg", "40", "--period", "0.75", "--width", "0.1"], "nearest reachable"),
+        (["--amplitude-deg", "10", "--period", "-1", "--width", "0.1"], "period must be > 0 s"),
+        (
+            ["--amplitude-deg", "10", "--period", "0.7", "--width", "0.1", "--around", "1e5"],
+            "--around takes P_N,DP",
+        ),
+    ],
+)
+def test_cli_inverse_bad_input(args, needle):
+    code, out, err = run("inverse", *args)
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
