@@ -588,6 +588,33 @@ def control(
         click.echo(f"wrote plot to {plot_path}")
 
 
+@main.command()
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(file_okay=False),
+    default="pamjoint-reproduction",
+    show_default=True,
+    help="Folder for the figures, tables and report.",
+)
+@_joint_options
+@_json_option
+def reproduce(output, params_file, sets, as_json):
+    """Every figure and number of the paper, beside the published values (report.html)."""
+    from .report import reproduce as run
+
+    joint = load_joint(params_file, sets)
+    command = "pamjoint reproduce" + (f" -o {output}" if output != "pamjoint-reproduction" else "")
+    rows = run(
+        output,
+        joint=joint,
+        echo=(lambda m: click.echo(m, err=True)) if as_json else click.echo,
+        command=command,
+    )
+    if as_json:
+        _echo_json({"output": output, "comparison": rows})
+
+
 def _connect(scheduler):
     from distributed import Client
 

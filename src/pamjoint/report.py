@@ -1,0 +1,566 @@
+"""``pamjoint reproduce``: the paper's figures and numbers from Table I, side by side with
+the published values, as files and one self-contained HTML page."""
+
+from __future__ import annotations
+
+import base64
+import csv
+import datetime
+import html
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .control import PulseWidthController, push_response
+from .design import linearize
+from .joint import JOINT_DESCRIPTIONS, JOINT_UNITS, Joint, Pulse
+from .muscle import volume
+from .sweep import OK, atlas
+
+PAPER_PULSE = Pulse(1.5e5, 0.4e5, 0.1)
+PUSH = 0.28  # rad/s at t = 2 s: moves the next peak by about 0.5 deg
+PUSH_TIME = 2.0
+FIG5_P_NOMINAL = (1.0e5, 1.5e5, 2.0e5, 2.5e5, 3.0e5)
+_SYMBOLS = {
+    "mass": "M",
+    "gravity": "g",
+    "com_distance": "ℓ",
+    "inertia": "I_P",
+    "radius": "r",
+    "thread_length": "b",
+    "turns": "n",
+    "pre_elongation": "U_0",
+    "beta": "β",
+    "hose_resistance": "R",
+    "gas_constant": "R_gas",
+    "gas_temperature": "T_gas",
+    "muscle_volume": "V_M",
+    "p_max": "P_max",
+}
+
+
+def _row(quantity, paper, computed, unit, source, tolerance, agrees, expected=True, note=""):
+    rel = None
+    if isinstance(paper, int | float) and isinstance(computed, int | float) and paper:
+        rel = (computed - paper) / abs(paper)
+    return {
+        "quantity": quantity,
+        "paper": paper,
+        "computed": computed,
+        "unit": unit,
+        "rel_difference": rel,
+        "agrees": bool(agrees),
+        "tolerance": tolerance,
+        "expected_to_agree": expected,
+        "source": source,
+        "note": note,
+    }
+
+
+def _within(paper, computed, rel):
+    return abs(computed - paper) <= rel * abs(paper)
+
+
+def contour_geometry(ds, name, levels=10):
+    """How straight and how parallel the contour lines of ``ds[name]`` over (dP, P_N) are,
+    in axes scaled to the map ([0, 1] each): the worst distance of a contour from its own
+    best straight line, and the spread of the contours' directions [deg]."""
+    import contourpy
+
+    z = ds[name].where(ds["status"] == OK).transpose("p_nominal", "delta_p").values
+    x = ds["delta_p"].values
+    y = ds["p_nominal"].values
+    gen = contourpy.contour_generator((x - x.min()) / np.ptp(x), (y - y.min()) / np.ptp(y), z)
+    worst, angles = 0.0, []
+    for level in np.linspace(np.nanmin(z), np.nanmax(z), levels + 2)[1:-1]:
+        for seg in gen.lines(level):
+            if len(seg) < 5:
+                continue
+            c = seg - seg.mean(axis=0)
+            _, _, vt = np.linalg.svd(c, full_matrices=False)
+            worst = max(worst, float(np.abs(c @ vt[1]).max()))
+            angles.append(math.degrees(math.atan2(vt[0, 1], vt[0, 0])))
+    rel = (np.array(angles) - angles[0] + 90.0) % 180.0 - 90.0  # directions modulo 180
+    return worst, float(rel.max() - rel.min())
+
+
+def comparison(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5):
+    """One row per published quantitative claim (SPEC section 8 and the paper's text)."""
+    ok = ds["status"] == OK
+    mult = ds["multiplier"].where(ok)
+    amp = ds["amplitude_deg"].where(ok)
+    power = ds["power_mW"].where(ok)
+    band = ok & (ds["amplitude_deg"] >= 8) & (ds["amplitude_deg"] <= 14)
+    pband = ds["power_mW"].where(band)
+    err = lin.error(ds)
+    good = ((np.abs(err.amplitude_error_deg) < 0.5) & (np.abs(err.period_error) < 5e-3)).sum()
+    share = float(good) / float(ok.sum())
+    b, c, L0 = joint.thread_length, joint.force_coefficient, joint.rest_length
+    vol_change = 1.0 - volume(1.18 * L0, b, c) / volume(L0, b, c)
+    d_open, d_closed = fig4_open.deviations_deg, fig4_closed.deviations_deg
+    decay = float(np.mean(d_open[1:6] / d_open[:5]))
+    one_cycle = abs(d_closed[1] / d_closed[0])
+    amp_straight, amp_spread = contour_geometry(ds, "amplitude_deg")
+    per_straight, per_spread = contour_geometry(ds, "period")
+    amp_span = float(amp.max() - amp.min())
+    per_span = float(ds["period"].where(ok).max() - ds["period"].where(ok).min())
+    slope = ds5["dmap_dwidth"].sel(width=PAPER_PULSE.width, method="nearest")
+    rows = [
+        _row(
+            "time constant tau = R C_M",
+            0.043,
+            joint.time_constant,
+            "s",
+            "Sec. III-A",
+            "2 %",
+            _within(0.043, joint.time_constant, 0.02),
+        ),
+        _row(
+            "capacitance C_M, eq. (3)",
+            1.55e-10,
+            joint.capacitance,
+            "kg/Pa",
+            "Table I",
+            "1 %",
+            _within(1.55e-10, joint.capacitance, 0.01),
+        ),
+        _row(
+            "rest length L_0 = b/sqrt(3)",
+            0.065,
+            L0,
+            "m",
+            "Sec. II-B, Table I",
+            "1 %",
+            _within(0.065, L0, 0.01),
+        ),
+        _row(
+            "volume change at 18 % stretch",
+            0.05,
+            float(vol_change),
+            "1",
+            "Sec. II-B",
+            "5 %",
+            _within(0.05, float(vol_change), 0.05),
+            note="the paper gives it as an upper bound ('maximal 5 %')",
+        ),
+        _row(
+            "dominant multiplier grad P^F at the paper's point",
+            0.866,
+            cycle.multiplier,
+            "1",
+            "Sec. IV",
+            "1 %",
+            _within(0.866, cycle.multiplier, 0.01),
+        ),
+        _row(
+            "dP/d(dt) at the paper's point",
+            0.256,
+            cycle.dmap_dwidth,
+            "rad/s",
+            "Sec. IV",
+            "1.5 %",
+            _within(0.256, cycle.dmap_dwidth, 0.015),
+        ),
+        _row(
+            "dead-beat gain G, eq. (16)",
+            -3.38,
+            cycle.deadbeat_gain,
+            "s/rad",
+            "Sec. IV",
+            "1.5 %",
+            _within(-3.38, cycle.deadbeat_gain, 0.015),
+        ),
+        _row(
+            "multipliers over the working area (about 0.9)",
+            [0.8, 1.0],
+            [float(mult.min()), float(mult.max())],
+            "1",
+            "Fig. 2(c), Sec. IV",
+            "all between 0.8 and 1",
+            float(mult.min()) > 0.8 and float(mult.max()) < 1.0,
+        ),
+        _row(
+            "share of working-area settings with all multipliers inside the unit circle",
+            1.0,
+            float((np.abs(mult) < 1).sum() / ok.sum()),
+            "1",
+            "Sec. III-B",
+            "exact",
+            bool((np.abs(mult) < 1).sum() == ok.sum()),
+        ),
+        _row(
+            "power for amplitudes of 8-14 deg",
+            [5.0, 50.0],
+            [float(pband.min()), float(pband.max())],
+            "mW",
+            "Sec. V, Fig. 2(d)",
+            "inside 5-50",
+            float(pband.min()) >= 5 and float(pband.max()) <= 50,
+        ),
+        _row(
+            "power over the whole map domain",
+            [5.0, 50.0],
+            [float(power.min()), float(power.max())],
+            "mW",
+            "Sec. V, Fig. 2(d)",
+            "inside 5-50",
+            float(power.min()) >= 5 and float(power.max()) <= 50,
+            expected=False,
+            note="the 5-50 mW of the paper are for the swings it ran; very small and very "
+            "large swings of the map use less and more",
+        ),
+        _row(
+            "Theta_F contours straight: worst distance from a line, share of the map",
+            0.0,
+            amp_straight,
+            "1",
+            "Sec. III-C, Fig. 2(a)",
+            "below 1 %",
+            amp_straight < 0.01,
+        ),
+        _row(
+            "T_F contours straight: worst distance from a line, share of the map",
+            0.0,
+            per_straight,
+            "1",
+            "Sec. III-C, Fig. 2(b)",
+            "below 1 %",
+            per_straight < 0.01,
+        ),
+        _row(
+            "Theta_F contours parallel: spread of their directions",
+            0.0,
+            amp_spread,
+            "deg",
+            "Sec. III-C, Fig. 2(a)",
+            "below 5 deg",
+            amp_spread < 5.0,
+            expected=False,
+            note="in this model the amplitude contours fan out across the map "
+            "(axes scaled to the map)",
+        ),
+        _row(
+            "T_F contours parallel: spread of their directions",
+            0.0,
+            per_spread,
+            "deg",
+            "Sec. III-C, Fig. 2(b)",
+            "below 5 deg",
+            per_spread < 5.0,
+        ),
+        _row(
+            "linear map (11) at the paper's point: worst amplitude error over the domain",
+            None,
+            float(np.abs(err.amplitude_error_deg).max()),
+            "deg",
+            "Sec. III-C, eq. (11)",
+            "below 5 % of the range",
+            float(np.abs(err.amplitude_error_deg).max()) < 0.05 * amp_span,
+            expected=False,
+            note=f"the amplitude contours fan out and are unevenly spaced, so one tangent "
+            f"plane holds "
+            f"to 0.5 deg and 5 ms on {100 * share:.0f} % of the working area",
+        ),
+        _row(
+            "linear map (11) at the paper's point: worst period error over the domain",
+            None,
+            float(np.abs(err.period_error).max()),
+            "s",
+            "Sec. III-C, eq. (11)",
+            "below 5 % of the range",
+            float(np.abs(err.period_error).max()) < 0.05 * per_span,
+            expected=False,
+        ),
+        _row(
+            "decay of a deviation per cycle without feedback",
+            0.866,
+            decay,
+            "1",
+            "Fig. 4(a), Sec. IV",
+            "1 %",
+            _within(0.866, decay, 0.01),
+            note="ratio of successive peak deviations after the push",
+        ),
+        _row(
+            "Fig. 4(b): deviation one cycle after the push, share of the corrected one",
+            0.0,
+            one_cycle,
+            "1",
+            "Fig. 4(b), Sec. IV",
+            "at most 5 %",
+            one_cycle <= 0.05,
+            note=f"first peak after the push off by {d_closed[0]:.3f} deg; eq. (16) is "
+            f"dead-beat to first order only",
+        ),
+        _row(
+            "dTheta/d(dt) varies with P_N (gain is setting dependent): max/min over P_N",
+            None,
+            float(slope.max() / slope.min()),
+            "1",
+            "Fig. 5, Sec. IV",
+            "clearly above 1 (> 1.2)",
+            float(slope.max() / slope.min()) > 1.2,
+        ),
+    ]
+    return rows
+
+
+def _write_comparison(rows, out: Path):
+    (out / "comparison.json").write_text(json.dumps(rows, indent=2))
+    with open(out / "comparison.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow(
+                {
+                    k: ("–".join(f"{x:.6g}" for x in v) if isinstance(v, list) else v)
+                    for k, v in r.items()
+                }
+            )
+
+
+def _write_table1(joint: Joint, out: Path):
+    with open(out / "table1.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["name", "symbol", "value", "unit", "derived", "description"])
+        for k, v in joint.to_dict().items():
+            w.writerow([k, _SYMBOLS[k], repr(v), JOINT_UNITS[k], False, JOINT_DESCRIPTIONS[k]])
+        derived = [
+            ("rest_length", "L_0", joint.rest_length, "m", "b/sqrt(3)"),
+            ("capacitance", "C_M", joint.capacitance, "kg/Pa", "V_M/(R_gas T_gas), eq. (3)"),
+            ("time_constant", "tau", joint.time_constant, "s", "R C_M, eq. (1)"),
+            (
+                "natural_frequency",
+                "omega_B",
+                joint.natural_frequency(PAPER_PULSE.p_nominal),
+                "rad/s",
+                "at P_N = 1.5e5 Pa",
+            ),
+            ("slack_angle", "U_0/r", joint.slack_angle, "rad", "a muscle is slack beyond"),
+        ]
+        for name, sym, v, unit, desc in derived:
+            w.writerow([name, sym, repr(v), unit, True, desc])
+
+
+def reproduce(
+    out_dir="pamjoint-reproduction",
+    joint: Joint | None = None,
+    echo=print,
+    command="pamjoint reproduce",
+):
+    """Rebuild the paper's results into ``out_dir``; returns the comparison rows."""
+    from . import __version__
+    from .plotting import (
+        _pyplot,
+        plot_amplitude_vs_width,
+        plot_atlas,
+        plot_response,
+    )
+
+    joint = Joint.paper() if joint is None else joint
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    plt = _pyplot()
+
+    def step(k, text):
+        echo(f"[{k}/7] {text} ({time.perf_counter() - t_start:.1f} s)")
+
+    step(1, "Table I -> table1.csv")
+    _write_table1(joint, out)
+    step(2, "limit cycle and linear map at the paper's point")
+    lin = linearize(PAPER_PULSE, joint)
+    cycle = lin.cycle
+    step(3, "atlas over P_N 1-3e5 Pa, dP 0.2-1e5 Pa at dt = 0.1 s -> atlas.nc, fig2.png")
+    ds = atlas(np.linspace(1e5, 3e5, 81), np.linspace(2e4, 1e5, 81), PAPER_PULSE.width, joint=joint)
+    (out / "atlas.nc").unlink(missing_ok=True)
+    ds.to_netcdf(out / "atlas.nc", engine="h5netcdf")
+    axs = plot_atlas(ds)
+    axs.ravel()[0].figure.savefig(out / "fig2.png", dpi=110)
+    plt.close(axs.ravel()[0].figure)
+    step(4, f"push of {PUSH} rad/s at t = {PUSH_TIME} s without and with feedback -> fig4.png")
+    fig4_open = push_response(PAPER_PULSE, PUSH, PUSH_TIME, None, joint)
+    fig4_closed = push_response(
+        PAPER_PULSE, PUSH, PUSH_TIME, PulseWidthController.for_cycle(cycle), joint
+    )
+    axs = plot_response(
+        fig4_open.trajectory, fig4_closed.trajectory, cycle.amplitude_rad, PUSH_TIME
+    )
+    axs[0].figure.savefig(out / "fig4.png", dpi=110)
+    plt.close(axs[0].figure)
+    step(5, "Theta_F against dt for five P_N -> fig5.png")
+    ds5 = atlas(list(FIG5_P_NOMINAL), PAPER_PULSE.delta_p, np.linspace(0.02, 0.3, 29), joint=joint)
+    ax = plot_amplitude_vs_width(ds5)
+    ax.figure.savefig(out / "fig5.png", dpi=110)
+    plt.close(ax.figure)
+    step(6, "comparison with the published values -> comparison.csv, comparison.json")
+    rows = comparison(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5)
+    _write_comparison(rows, out)
+    step(7, "report.html")
+    (out / "report.html").write_text(
+        _html(joint, cycle, rows, out, __version__, command, fig4_closed)
+    )
+    n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
+    n_exp = sum(r["expected_to_agree"] for r in rows)
+    echo(
+        f"done in {time.perf_counter() - t_start:.1f} s: {n_ok} of {n_exp} claims the model "
+        f"should reproduce agree; files in {out}/"
+    )
+    return rows
+
+
+def _fmt(v):
+    if v is None:
+        return "–"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, list):
+        return " – ".join(_fmt(x) for x in v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return html.escape(str(v))
+
+
+def _img(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode()
+    return f'<img src="data:image/png;base64,{data}" alt="{path.stem}">'
+
+
+def _html(joint, cycle, rows, out, version, command, fig4) -> str:
+    t1 = "".join(
+        f"<tr><td>{_SYMBOLS[k]}</td><td>{html.escape(JOINT_DESCRIPTIONS[k])}</td>"
+        f"<td>{v:.6g}</td><td>{JOINT_UNITS[k]}</td></tr>"
+        for k, v in joint.to_dict().items()
+    )
+    t1 += "".join(
+        f"<tr class='derived'><td>{s}</td><td>{d} (derived)</td><td>{v:.6g}</td><td>{u}</td></tr>"
+        for s, d, v, u in (
+            ("L_0", "rest length b/√3", joint.rest_length, "m"),
+            ("C_M", "capacitance V_M/(R_gas T_gas)", joint.capacitance, "kg/Pa"),
+            ("τ", "time constant R C_M", joint.time_constant, "s"),
+            ("ω_B", "natural frequency at P_N = 150 kPa", joint.natural_frequency(1.5e5), "rad/s"),
+        )
+    )
+    comp = ""
+    for r in rows:
+        cls = "agree" if r["agrees"] else ("differ" if r["expected_to_agree"] else "known")
+        rel = "–" if r["rel_difference"] is None else f"{100 * r['rel_difference']:+.2f} %"
+        comp += (
+            f"<tr class='{cls}'><td>{html.escape(r['quantity'])}</td><td>{_fmt(r['paper'])}"
+            f"</td><td>{_fmt(r['computed'])}</td><td>{r['unit']}</td><td>{rel}</td>"
+            f"<td>{_fmt(r['agrees'])} ({html.escape(r['tolerance'])})</td>"
+            f"<td>{html.escape(r['source'])}</td><td>{html.escape(r['note'])}</td></tr>"
+        )
+    n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
+    n_exp = sum(r["expected_to_agree"] for r in rows)
+    when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    dev = fig4.deviations_deg
+    mult_range = next(r["computed"] for r in rows if r["quantity"].startswith("multipliers"))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>pamjoint: reproduction of van der Linde (1999)</title>
+<style>
+body {{ font-family: system-ui, sans-serif; max-width: 70em; margin: 2em auto; padding: 0 1em;
+       line-height: 1.45; color: #222; }}
+h1 {{ font-size: 1.6em; }} h2 {{ margin-top: 2em; border-bottom: 1px solid #ccc; }}
+table {{ border-collapse: collapse; margin: 1em 0; font-size: 0.92em; }}
+td, th {{ border: 1px solid #ccc; padding: 0.25em 0.6em; vertical-align: top; }}
+th {{ background: #f0f0f0; }}
+tr.derived td {{ color: #555; font-style: italic; }}
+tr.agree td {{ background: #e7f6e7; }} tr.differ td {{ background: #fbe3e3; }}
+tr.known td {{ background: #fff6dc; }}
+img {{ max-width: 100%; border: 1px solid #ddd; }}
+code {{ background: #f4f4f4; padding: 0.1em 0.3em; }}
+.summary {{ font-size: 1.1em; background: #f4f8ff; padding: 0.8em; border-radius: 4px; }}
+</style></head>
+<body>
+<h1>Reproduction of “Design, Analysis, and Control of a Low Power Joint for Walking Robots,
+by Phasic Activation of McKibben Muscles” (R. Q. van der Linde, IEEE T-RA, 1999)</h1>
+<p class="summary">Computed by pamjoint {version} from Table I alone.
+Of the {n_exp} published claims the model is expected to reproduce, <b>{n_ok}</b> agree
+within their stated tolerance. At the paper's operating point (P_N = 150 kPa,
+ΔP = 40 kPa, Δt = 0.1 s) the cycle has a peak of {cycle.amplitude_deg:.3f}°, a period of
+{cycle.period:.4f} s, a dominant multiplier of {cycle.multiplier:.4f} and uses
+{cycle.power_mW:.2f} mW.</p>
+
+<h2>The system</h2>
+<p>A pendulum, standing in for a swinging leg, hangs from a joint. Two pneumatic McKibben
+muscles pull on a small cylinder on the joint from opposite sides. One of them is kept at
+a fixed nominal pressure P_N. The other is fed through a hose from a three-way valve: each
+time the pendulum reaches its highest point on one side (the angular rate passes through
+zero going down), the valve raises its supply by ΔP for a time Δt. The pressure in the
+muscle follows the supply with a lag τ set by the hose's resistance and the muscle's
+capacitance. Because this muscle is stiffer while the leg swings back than it was while the
+leg swung out, each pulse feeds a little energy in; damping takes it out again, and the
+two balance on a stable limit cycle. The model couples the Chou–Hannaford muscle force, the
+first-order pressure lag and the pendulum's equation of motion; the cycle is found as the
+fixed point of the map from one peak to the next.</p>
+
+<h2>Table I: parameters</h2>
+<table><tr><th>symbol</th><th>meaning</th><th>value</th><th>unit</th></tr>{t1}</table>
+
+<h2>Fig. 2: the cycle over the pressure settings</h2>
+{_img(out / "fig2.png")}
+<p>The paper maps four properties of the cycle over ΔP (horizontal) and P_N (vertical) at
+Δt = 0.1 s: the peak angle, the period, the stability multiplier and the power. Here each
+of the 81 × 81 settings is solved by Newton's method on the return map. As in the paper,
+the peak angle grows mainly with ΔP and the period falls mainly with P_N, so the two
+families of contour lines cross almost at right angles, and the lines of each family are
+straight. The period contours are also parallel; the amplitude contours fan out somewhat
+towards large ΔP. The multiplier stays between
+{_fmt(mult_range)}: every cycle is stable, but only slightly, so a disturbance
+dies out slowly. Power grows with the swing. Settings above the dashed line would need
+more than P_max in the pulsed muscle and are not computed. One difference from the text
+of the paper: the amplitude contours are straight but neither quite parallel nor evenly
+spaced, so the plane of eq. (11) through one operating point is accurate near it but not
+over the whole map (see the comparison table); <code>pamjoint.settings_for</code> solves the
+true model instead.</p>
+
+<h2>Fig. 4: a push, without and with feedback</h2>
+{_img(out / "fig4.png")}
+<p>The paper's experiment pushes the pendulum during a steady swing. Here the swing starts
+on the limit cycle and the rate is changed by {PUSH} rad/s at t = {PUSH_TIME} s, which
+moves the next peak by {dev[0]:.3f}°. Without feedback (a) the deviation shrinks by the
+multiplier, about 14 % per cycle. With the dead-beat feedback of eq. (16) on the pulse
+width (b), the width of the pulse that starts at the disturbed peak is changed in
+proportion to the measured error, and the next peak is back within {abs(dev[1]):.4f}°
+({100 * abs(dev[1] / dev[0]):.1f} % of the error): back on the orbit after one cycle,
+as in the paper. The rule is exact only to first order, so larger pushes leave a larger
+share; pamjoint's <code>ExactPulseWidthController</code> solves the one-step map for the
+width instead and removes that residue.</p>
+
+<h2>Fig. 5: peak angle against pulse width</h2>
+{_img(out / "fig5.png")}
+<p>The peak angle rises with the pulse width, and the slope of that rise depends on P_N.
+Since the dead-beat gain is the multiplier divided by this slope, the best gain differs
+from one operating point to another; pamjoint's
+<code>ScheduledPulseWidthController</code> looks it up in an atlas when the settings
+change.</p>
+
+<h2>Comparison with the published values</h2>
+<p>Green: agrees within the tolerance. Red: expected to agree but does not. Yellow: a
+statement of the paper this model does not bear out, explained in the note.</p>
+<table><tr><th>quantity</th><th>paper</th><th>computed</th><th>unit</th>
+<th>difference</th><th>agrees (tolerance)</th><th>source</th><th>note</th></tr>{comp}</table>
+<p>The paper's model was fitted to a rig, and its numbers were computed from it; this
+reproduction follows its equations exactly, so differences below about 1 % are expected.
+Every number above is also checked in pamjoint's test suite against an independent scipy
+implementation of the model.</p>
+
+<h2>How this page was made</h2>
+<p><code>{html.escape(command)}</code> with pamjoint {version}, {when}. The same folder
+holds <code>table1.csv</code>, <code>atlas.nc</code>, <code>comparison.csv</code> and
+<code>comparison.json</code>.</p>
+<script>
+window.addEventListener("load", function () {{
+  var imgs = Array.prototype.slice.call(document.images);
+  var ok = imgs.filter(function (i) {{ return i.complete && i.naturalWidth > 0; }});
+  document.body.setAttribute("data-images-total", imgs.length);
+  document.body.setAttribute("data-images-loaded", ok.length);
+}});
+</script>
+</body></html>
+"""
