@@ -4,7 +4,7 @@ A pendulum driven by two antagonistic pneumatic muscles; a pressure pulse trigge
 each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 """
 
-from . import errors, plotting
+from . import errors, plotting, synthetic
 from .control import (
     ExactPulseWidthController,
     LoopStabilityWarning,
@@ -12,6 +12,7 @@ from .control import (
     ScheduledPulseWidthController,
 )
 from .design import LinearMap, linearize, settings_for
+from .identify import Measurement, compare, fit_damping, fit_muscle
 from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .simulate import Impulse, PeakNoise, TorquePulse, Trajectory, simulate
@@ -23,6 +24,7 @@ __all__ = [
     "ExactPulseWidthController",
     "Impulse",
     "LinearMap",
+    "Measurement",
     "LoopStabilityWarning",
     "PeakNoise",
     "PulseWidthController",
@@ -32,6 +34,9 @@ __all__ = [
     "Pulse",
     "TorquePulse",
     "atlas",
+    "compare",
+    "fit_damping",
+    "fit_muscle",
     "Trajectory",
     "__version__",
     "errors",
@@ -40,4 +45,5 @@ __all__ = [
     "linearize",
     "settings_for",
     "simulate",
+    "synthetic",
 ]

@@ -527,6 +527,28 @@ def solve_path(pars, predict, n, xtol, maxit, results):
         solve_point(pars[i], th, pg, n, xtol, maxit, ws, out, y, results[i])
 
 
+@njit(cache=True, nogil=True)
+def sample_run(x, times, par, on, out):
+    """Integrate from times[0] (state x, NBASE entries) through each later time without
+    triggers, landing exactly on each: out[k] = (theta, omega, P_AM) at times[k]."""
+    ws = np.zeros((_NWS, NFULL))
+    rec = np.empty((0, 4))
+    ext = np.zeros(2)
+    t = times[0]
+    h = min(par[K_HMAX], 0.25 * par[K_TAU])
+    for i in range(3):
+        out[0, i] = x[i]
+    for k in range(1, times.shape[0]):
+        st, t, h, _, _ = segment(
+            x, t, times[k], h, par, on, 0.0, NBASE, False, False, ws, rec, 0, ext
+        )
+        if st < 0:
+            return st
+        for i in range(3):
+            out[k, i] = x[i]
+    return 0
+
+
 def new_workspace():
     """Workspace for the kernels: stage derivatives, x_new, x_tmp and x."""
     return np.zeros((_NWS, NFULL))

@@ -615,6 +615,138 @@ def reproduce(output, params_file, sets, as_json):
         _echo_json({"output": output, "comparison": rows})
 
 
+def _write_fitted(joint, output, what):
+    if output:
+        joint.to_toml(output, comment=f"fitted by pamjoint {what}")
+
+
+@main.command("fit-damping")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option(
+    "--p-nominal",
+    type=PRESSURE,
+    required=True,
+    help="Nominal pressure of both muscles during the free swing [Pa].",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the joint with the fitted beta to this TOML file.",
+)
+@_joint_options
+@_json_option
+def fit_damping_cmd(file, p_nominal, output, params_file, sets, as_json):
+    """Fit the damping ratio beta to a free swing (time_s, theta_rad and/or omega_rad_s)."""
+    from .identify import fit_damping
+
+    joint = load_joint(params_file, sets)
+    fit = fit_damping(file, p_nominal, joint=joint)
+    _write_fitted(fit.joint, output, f"fit-damping {file}")
+    if as_json:
+        _echo_json({**fit.to_dict(), "output": output})
+        return
+    click.echo(f"Damping fitted to {file} at P_N = {p_nominal:g} Pa:")
+    click.echo(
+        _table(
+            [
+                ("beta", fit.beta, ""),
+                ("95 % interval", f"{fit.ci95[0]:.5g} .. {fit.ci95[1]:.5g}", ""),
+                ("start (log decrement)", fit.log_decrement_beta, ""),
+                ("omega_B of the model", fit.natural_frequency, "rad/s"),
+                ("damped frequency of the record", fit.measured_frequency, "rad/s"),
+                ("RMS residual", fit.residual_rms, "rad"),
+            ]
+        )
+    )
+    if output:
+        click.echo(f"wrote {output}")
+
+
+@main.command("fit-muscle")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option(
+    "--free",
+    default="thread_length,turns",
+    show_default=True,
+    help="The parameters to fit (comma separated: thread_length, turns).",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the joint with the fitted parameters to this TOML file.",
+)
+@_joint_options
+@_json_option
+def fit_muscle_cmd(file, free, output, params_file, sets, as_json):
+    """Fit the muscle parameters of eq. (5) to a stretch test (length_m, pressure_pa,
+    force_n)."""
+    from .identify import fit_muscle
+
+    joint = load_joint(params_file, sets)
+    fit = fit_muscle(file, joint=joint, free=[f.strip() for f in free.split(",") if f.strip()])
+    _write_fitted(fit.joint, output, f"fit-muscle {file}")
+    if as_json:
+        _echo_json({**fit.to_dict(), "output": output})
+        return
+    click.echo(f"Muscle parameters fitted to {file}:")
+    rows = [(k, v, JOINT_UNITS[k]) for k, v in fit.values.items()]
+    rows += [
+        (f"{k} 95 % interval", f"{lo:.5g} .. {hi:.5g}", JOINT_UNITS[k])
+        for k, (lo, hi) in fit.ci95.items()
+    ]
+    rows.append(("mean relative force error", f"{100 * fit.mean_relative_error:.2f} %", ""))
+    click.echo(_table(rows))
+    if output:
+        click.echo(f"wrote {output}")
+
+
+@main.command("compare")
+@click.argument("file", type=click.Path(dir_okay=False))
+@_pulse_options
+@click.option(
+    "--plot",
+    "plot_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Overlay model and measurement in this image file.",
+)
+@_joint_options
+@_json_option
+def compare_cmd(file, p_nominal, delta_p, width, plot_path, params_file, sets, as_json):
+    """The model beside a measured pulsed run (time_s, theta_rad and/or omega_rad_s)."""
+    from .identify import compare
+
+    joint = load_joint(params_file, sets)
+    cmp = compare(file, Pulse(p_nominal, delta_p, width), joint=joint)
+    if plot_path:
+        ax = cmp.plot()
+        ax.figure.savefig(plot_path, dpi=120)
+    d = cmp.to_dict()
+    if as_json:
+        _echo_json(d)
+        return
+    click.echo(
+        f"Model against {file}: RMS error of theta {d['rms_theta_deg']:.4f} deg, "
+        f"worst peak error {d['worst_peak_error_deg']:.4f} deg"
+    )
+    n = min(len(d["peaks_measured_deg"]), len(d["peaks_model_deg"]))
+    rows = [
+        (
+            f"peak {k + 1}",
+            f"measured {d['peaks_measured_deg'][k]:8.4f}",
+            f"model {d['peaks_model_deg'][k]:8.4f} deg",
+        )
+        for k in range(n)
+    ]
+    click.echo(_table(rows))
+    if plot_path:
+        click.echo(f"wrote plot to {plot_path}")
+
+
 def _connect(scheduler):
     from distributed import Client
 

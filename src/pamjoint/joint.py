@@ -237,12 +237,19 @@ class Joint:
             raise ParameterError(f"{path}: " + _unknown_message("key", unknown[0]))
         return cls(**data)
 
-    def to_toml(self, path) -> None:
-        """Write every field as ``name = value  # unit`` to a TOML file."""
+    def to_toml(self, path, comment: str = "") -> None:
+        """Write every field as ``name = value  # unit`` to a TOML file (atomically: a
+        failed write leaves no half-written file)."""
+        import os
+
         lines = ["# pamjoint joint parameters, SI units"]
+        lines += [f"# {c}" for c in comment.splitlines()]
         for name, (unit, desc, _, _) in _JOINT_FIELDS.items():
             lines.append(f"{name} = {getattr(self, name)!r}  # [{unit}] {desc}")
-        Path(path).write_text("\n".join(lines) + "\n")
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text("\n".join(lines) + "\n")
+        os.replace(tmp, path)
 
 
 def _unknown_message(what: str, name: str) -> str:

@@ -1,0 +1,529 @@
+"""Identify a real rig: measurement files, the fits of the damping ratio and of the muscle
+parameters, and model-against-measurement comparison of a pulsed run.
+
+Measurement files are CSV with a header; the unit is part of each column's name:
+
+- free swing (unactuated, both muscles at P_N): ``time_s`` and ``theta_rad`` and/or
+  ``omega_rad_s``;
+- stretch test (quasi-static): ``length_m`` (the muscle's absolute length),
+  ``pressure_pa``, ``force_n``;
+- pulsed run: ``time_s``, ``theta_rad`` and/or ``omega_rad_s``, optionally
+  ``p_activation_pa``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import _kernels as K
+from .errors import ParameterError
+from .joint import Joint, Pulse, check_number
+
+KINDS = {
+    "free_swing": {
+        "required": ("time_s",),
+        "one_of": ("theta_rad", "omega_rad_s"),
+        "optional": (),
+        "min_rows": 20,
+    },
+    "stretch_test": {
+        "required": ("length_m", "pressure_pa", "force_n"),
+        "one_of": (),
+        "optional": (),
+        "min_rows": 5,
+    },
+    "pulsed_run": {
+        "required": ("time_s",),
+        "one_of": ("theta_rad", "omega_rad_s"),
+        "optional": ("p_activation_pa",),
+        "min_rows": 20,
+    },
+}
+
+
+class MeasurementError(ParameterError):
+    """A measurement file that cannot be used; the message names file, column and line."""
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """Columns of a measurement by name (SI units, as in the file's header)."""
+
+    kind: str
+    columns: dict
+    source: str = "<memory>"
+
+    def __getitem__(self, name):
+        return self.columns[name]
+
+    def __contains__(self, name):
+        return name in self.columns
+
+    def __len__(self):
+        return len(next(iter(self.columns.values())))
+
+    def to_csv(self, path) -> None:
+        """Write in the file format :func:`load` reads."""
+        names = list(self.columns)
+        data = np.column_stack([self.columns[n] for n in names])
+        np.savetxt(
+            Path(path), data, delimiter=",", header=",".join(names), comments="", fmt="%.12g"
+        )
+
+
+def load(path, kind: str) -> Measurement:
+    """Read and check a measurement file of the given kind (see the module docstring)."""
+    if kind not in KINDS:
+        raise ParameterError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    spec = KINDS[kind]
+    path = Path(path)
+    name = str(path)
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise MeasurementError(f"{name}: file does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MeasurementError(f"{name}: cannot be read: {exc}") from None
+    if not rows:
+        raise MeasurementError(f"{name}: empty file (expected a header line)")
+    header = [h.strip() for h in rows[0]]
+    known = (*spec["required"], *spec["one_of"], *spec["optional"])
+    for h in header:
+        if h not in known:
+            close = difflib.get_close_matches(h, known, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise MeasurementError(
+                f"{name}, line 1: unknown column {h!r}{hint}; a {kind} file has columns "
+                f"{', '.join(known)}"
+            )
+    for r in spec["required"]:
+        if r not in header:
+            raise MeasurementError(
+                f"{name}, line 1: missing column {r!r} (a {kind} needs "
+                f"{', '.join(spec['required'])})"
+            )
+    if spec["one_of"] and not any(c in header for c in spec["one_of"]):
+        raise MeasurementError(
+            f"{name}, line 1: a {kind} needs a column {' or '.join(spec['one_of'])}"
+        )
+    if len(set(header)) != len(header):
+        raise MeasurementError(f"{name}, line 1: a column name appears twice")
+    data = []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != len(header):
+            raise MeasurementError(
+                f"{name}, line {lineno}: {len(row)} values for {len(header)} columns"
+            )
+        vals = []
+        for col, cell in zip(header, row, strict=True):
+            try:
+                v = float(cell)
+            except ValueError:
+                raise MeasurementError(
+                    f"{name}, line {lineno}, column {col}: not a number: {cell.strip()!r}"
+                ) from None
+            if not math.isfinite(v):
+                raise MeasurementError(
+                    f"{name}, line {lineno}, column {col}: value is "
+                    f"{cell.strip()} (NaN or infinite)"
+                )
+            vals.append(v)
+        data.append((lineno, vals))
+    arr = np.array([v for _, v in data]).reshape(len(data), len(header))
+    cols = {h: arr[:, i].copy() for i, h in enumerate(header)}
+    if "time_s" in cols:
+        bad = np.flatnonzero(np.diff(cols["time_s"]) <= 0)
+        if bad.size:
+            raise MeasurementError(
+                f"{name}, line {data[bad[0] + 1][0]}, column time_s: time "
+                f"does not increase ({cols['time_s'][bad[0] + 1]!r} after "
+                f"{cols['time_s'][bad[0]]!r})"
+            )
+    if len(data) < spec["min_rows"]:
+        raise MeasurementError(
+            f"{name}: {len(data)} samples, a {kind} needs at least {spec['min_rows']}"
+        )
+    if kind == "stretch_test":
+        for col in ("length_m", "pressure_pa"):
+            bad = np.flatnonzero(cols[col] <= 0)
+            if bad.size:
+                raise MeasurementError(
+                    f"{name}, line {data[bad[0]][0]}, column {col}: must "
+                    f"be > 0, got {cols[col][bad[0]]!r}"
+                )
+    return Measurement(kind, cols, name)
+
+
+def _as_measurement(data, kind) -> Measurement:
+    if isinstance(data, Measurement):
+        if data.kind != kind:
+            raise ParameterError(f"expected a {kind} measurement, got a {data.kind}")
+        return data
+    return load(data, kind)
+
+
+# --- the free swing -----------------------------------------------------------------------
+def _angle_from_rate(t, omega):
+    """theta up to the constant that makes its mean zero (a swing about theta = 0)."""
+    theta = np.concatenate([[0.0], np.cumsum(0.5 * (omega[1:] + omega[:-1]) * np.diff(t))])
+    return theta - theta.mean()
+
+
+def initial_state(t, theta, window):
+    """(theta, theta') at t[0] from a least-squares cubic over the first ``window`` seconds
+    (at least 6 samples): robust to noise where a finite difference is not."""
+    n = max(6, int(np.searchsorted(t, t[0] + window)))
+    c = np.polyfit(t[:n] - t[0], theta[:n], 3)
+    return float(c[3]), float(c[2])
+
+
+def free_response(joint: Joint, p_nominal: float, times, theta0: float, omega0: float):
+    """theta and omega of the unactuated joint (both muscles at P_N) at ``times``."""
+    times = np.asarray(times, float)
+    check_number("p_nominal", p_nominal, "Pa", high=joint.p_max)
+    pulse = Pulse(p_nominal, 1.0, 1e-3)  # dP and dt unused: no pulse is ever started
+    par = K.pack(joint, pulse)
+    x = np.zeros(K.NFULL)
+    x[K.X_THETA], x[K.X_OMEGA], x[K.X_P] = theta0, omega0, p_nominal
+    out = np.empty((times.size, 3))
+    st = K.sample_run(x, times, par, False, out)
+    if st < 0:
+        raise ParameterError(f"the free swing could not be integrated (status {st})")
+    return out[:, 0], out[:, 1]
+
+
+def _peaks(t, y, floor=0.2):
+    """Times and values of the positive peaks of noisy samples y(t): one per positive
+    lobe higher than ``floor`` times the largest |y|, located by a least-squares parabola
+    through the lobe's top (samples above 90 % of its maximum)."""
+    pos = np.concatenate([[False], y > 0, [False]])
+    edges = np.flatnonzero(np.diff(pos.astype(int)))
+    starts, stops = edges[::2], edges[1::2]
+    limit = floor * np.max(np.abs(y))
+    tp, yp = [], []
+    for a, b in zip(starts, stops, strict=True):
+        seg = slice(a, b)
+        k = a + int(np.argmax(y[seg]))
+        if y[k] < limit or b - a < 3 or a == 0 or b == y.size:  # a lobe cut by the record
+            continue
+        top = np.flatnonzero(y[seg] >= 0.9 * y[k]) + a
+        if top.size < 3:
+            top = np.arange(max(k - 1, a), min(k + 2, b))
+        tc = t[top] - t[k]
+        c2, c1, c0 = np.polyfit(tc, y[top], 2)
+        if c2 >= 0:
+            tp.append(t[k])
+            yp.append(y[k])
+            continue
+        s = -c1 / (2 * c2)
+        tp.append(t[k] + s)
+        yp.append(c0 - c1 * c1 / (4 * c2))
+    return np.array(tp), np.array(yp)
+
+
+def log_decrement(t, theta):
+    """(zeta, damped frequency [rad/s]) from the decay of successive positive peaks.
+
+    For the linearised joint the damping term 2 beta omega_B theta' makes zeta = beta."""
+    tp, yp = _peaks(t, theta)
+    if tp.size < 2:
+        raise ParameterError(
+            "the free swing has fewer than two peaks: cannot estimate the damping (record longer)"
+        )
+    delta = np.mean(np.log(yp[:-1] / yp[1:]))
+    zeta = delta / math.sqrt(4 * math.pi**2 + delta**2)
+    return zeta, 2 * math.pi / float(np.mean(np.diff(tp)))
+
+
+@dataclass(frozen=True)
+class DampingFit:
+    """The damping ratio fitted to a free swing (eq. 8)."""
+
+    beta: float
+    ci95: tuple
+    residual_rms: float  # of theta [rad] (of omega [rad/s] when only a gyro was recorded)
+    natural_frequency: float  # omega_B of the model at p_nominal [rad/s]
+    measured_frequency: float  # damped frequency of the record [rad/s]
+    log_decrement_beta: float  # the start of the fit
+    theta0: float
+    omega0: float
+    joint: Joint = field(repr=False)
+
+    def to_dict(self) -> dict:
+        return {
+            "beta": self.beta,
+            "beta_ci95": list(self.ci95),
+            "residual_rms": self.residual_rms,
+            "natural_frequency": self.natural_frequency,
+            "measured_frequency": self.measured_frequency,
+            "log_decrement_beta": self.log_decrement_beta,
+            "theta0": self.theta0,
+            "omega0": self.omega0,
+        }
+
+
+def _ci(fit, k, scale=1.0):
+    """95 % half-width of parameter k of a scipy least_squares fit."""
+    J = fit.jac
+    dof = max(1, J.shape[0] - J.shape[1])
+    s2 = 2 * fit.cost / dof
+    cov = np.linalg.pinv(J.T @ J) * s2
+    return 1.96 * math.sqrt(max(cov[k, k], 0.0)) * scale
+
+
+def fit_damping(data, p_nominal: float, joint: Joint | None = None) -> DampingFit:
+    """Fit beta (and the initial state) so that the model's free swing at ``p_nominal``
+    matches the record, by least squares started from the logarithmic decrement.
+
+    Angle and rate residuals are each weighted by their own scatter when both are given.
+    """
+    from scipy.optimize import least_squares
+
+    joint = Joint.paper() if joint is None else joint
+    m = _as_measurement(data, "free_swing")
+    p_nominal = check_number("p_nominal", p_nominal, "Pa")
+    t = m["time_s"] - m["time_s"][0]
+    has_th, has_om = "theta_rad" in m, "omega_rad_s" in m
+    th = m["theta_rad"] if has_th else None
+    om = m["omega_rad_s"] if has_om else None
+    if has_th:
+        beta0, wd = log_decrement(t, th)
+    else:
+        beta0, wd = log_decrement(t, om)
+    beta0 = max(beta0, 1e-4)
+    window = 0.25 * math.pi / joint.natural_frequency(p_nominal)  # an eighth of a period
+    th0 = initial_state(t, th, window)[0] if has_th else float(_angle_from_rate(t, om)[0])
+    om0 = float(om[0]) if has_om else initial_state(t, th, window)[1]
+
+    def unpack(z):
+        return joint.replace(beta=float(z[0])), z[1], z[2]
+
+    def residual(z, wt=1.0, wo=1.0):
+        j, a, b = unpack(z)
+        mt, mo = free_response(j, p_nominal, t, a, b)
+        parts = []
+        if has_th:
+            parts.append((mt - th) / wt)
+        if has_om:
+            parts.append((mo - om) / wo)
+        return np.concatenate(parts)
+
+    z0 = np.array([beta0, th0, om0])
+    lo, hi = [0.0, -np.pi, -np.inf], [5.0, np.pi, np.inf]
+    fit = least_squares(residual, z0, bounds=(lo, hi), x_scale=[0.01, 0.1, 1.0])
+    wt = wo = 1.0
+    if has_th and has_om:  # weight each signal by its own scatter, then refit
+        r = residual(fit.x)
+        wt = float(np.std(r[: t.size])) or 1.0
+        wo = float(np.std(r[t.size :])) or 1.0
+        fit = least_squares(
+            residual, fit.x, bounds=(lo, hi), x_scale=[0.01, 0.1, 1.0], args=(wt, wo)
+        )
+    beta = float(fit.x[0])
+    half = _ci(fit, 0)
+    fitted = joint.replace(beta=beta)
+    mt, mo = free_response(fitted, p_nominal, t, fit.x[1], fit.x[2])
+    rms = float(np.sqrt(np.mean((mt - th) ** 2 if has_th else (mo - om) ** 2)))
+    return DampingFit(
+        beta=beta,
+        ci95=(beta - half, beta + half),
+        residual_rms=rms,
+        natural_frequency=fitted.natural_frequency(p_nominal),
+        measured_frequency=wd,
+        log_decrement_beta=beta0,
+        theta0=float(fit.x[1]),
+        omega0=float(fit.x[2]),
+        joint=fitted,
+    )
+
+
+# --- the stretch test --------------------------------------------------------------------
+@dataclass(frozen=True)
+class MuscleFit:
+    """Chou-Hannaford parameters fitted to a quasi-static stretch test (eq. 5)."""
+
+    values: dict
+    ci95: dict
+    mean_relative_error: float
+    joint: Joint = field(repr=False)
+
+    def to_dict(self) -> dict:
+        return {
+            **self.values,
+            **{f"{k}_ci95": list(v) for k, v in self.ci95.items()},
+            "mean_relative_error": self.mean_relative_error,
+        }
+
+
+def muscle_force_at_length(length, pressure, thread_length, turns):
+    """Eq. (5) at an absolute muscle length L: P (3 L^2 - b^2)/(4 pi n^2), zero if slack."""
+    f = pressure * (3.0 * length**2 - thread_length**2) / (4.0 * math.pi * turns**2)
+    return np.maximum(f, 0.0)
+
+
+_MUSCLE_FREE = ("thread_length", "turns")
+
+
+def fit_muscle(data, joint: Joint | None = None, free=_MUSCLE_FREE) -> MuscleFit:
+    """Fit b and/or n of eq. (5) to a stretch test by least squares on relative force
+    errors, started from the closed-form linear fit of F/P = 3 L^2/(4 pi n^2) - b^2/(4 pi n^2).
+    """
+    from scipy.optimize import least_squares
+
+    joint = Joint.paper() if joint is None else joint
+    m = _as_measurement(data, "stretch_test")
+    free = tuple(free)
+    bad = [f for f in free if f not in _MUSCLE_FREE]
+    if not free or bad:
+        raise ParameterError(f"free must name some of {', '.join(_MUSCLE_FREE)}, got {free!r}")
+    L, P, F = m["length_m"], m["pressure_pa"], m["force_n"]
+    use = F > 0.0  # slack points carry no information on b, n
+    if use.sum() < 3:
+        raise ParameterError(f"{m.source}: fewer than three points with force > 0")
+    L, P, F = L[use], P[use], F[use]
+    A = np.column_stack([L**2, -np.ones_like(L)]) * (P / F)[:, None]
+    (a, c), *_ = np.linalg.lstsq(A, np.ones_like(F), rcond=None)  # relative residuals
+    start = {
+        "turns": math.sqrt(3 / (4 * math.pi * a)) if a > 0 else joint.turns,
+        "thread_length": math.sqrt(3 * c / a) if a > 0 and c > 0 else joint.thread_length,
+    }
+    base = {"thread_length": joint.thread_length, "turns": joint.turns}
+
+    def params(z):
+        p = dict(base)
+        p.update(zip(free, z, strict=True))
+        return p
+
+    def residual(z):
+        p = params(z)
+        return muscle_force_at_length(L, P, p["thread_length"], p["turns"]) / F - 1.0
+
+    z0 = np.array([start[f] for f in free])
+    fit = least_squares(residual, z0, bounds=(np.full(len(free), 1e-6), np.inf), x_scale=z0)
+    values = params(fit.x)
+    ci = {f: (values[f] - _ci(fit, k), values[f] + _ci(fit, k)) for k, f in enumerate(free)}
+    err = float(np.mean(np.abs(residual(fit.x))))
+    fitted = joint.replace(**{f: values[f] for f in free})
+    return MuscleFit(
+        values={f: values[f] for f in free}, ci95=ci, mean_relative_error=err, joint=fitted
+    )
+
+
+# --- model against a pulsed run ------------------------------------------------------------
+@dataclass(frozen=True)
+class Comparison:
+    """The model run from a measurement's initial state beside the measurement."""
+
+    measured_peak_times: np.ndarray
+    measured_peaks: np.ndarray
+    model_peak_times: np.ndarray
+    model_peaks: np.ndarray
+    rms_theta: float
+    trajectory: object = field(repr=False)
+    measurement: Measurement = field(repr=False)
+
+    @property
+    def measured_periods(self):
+        return np.diff(self.measured_peak_times)
+
+    @property
+    def model_periods(self):
+        return np.diff(self.model_peak_times)
+
+    def to_dict(self) -> dict:
+        n = min(self.measured_peaks.size, self.model_peaks.size)
+        return {
+            "rms_theta_deg": math.degrees(self.rms_theta),
+            "peaks_measured_deg": np.degrees(self.measured_peaks).tolist(),
+            "peaks_model_deg": np.degrees(self.model_peaks).tolist(),
+            "periods_measured_s": self.measured_periods.tolist(),
+            "periods_model_s": self.model_periods.tolist(),
+            "worst_peak_error_deg": float(
+                np.degrees(np.abs(self.measured_peaks[:n] - self.model_peaks[:n])).max()
+            )
+            if n
+            else None,
+        }
+
+    def plot(self, ax=None):
+        """theta of model and measurement against time, peaks marked; returns the axes."""
+        from .plotting import _pyplot
+
+        plt = _pyplot()
+        if ax is None:
+            _, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
+        m = self.measurement
+        t0 = m["time_s"][0]
+        if "theta_rad" in m:
+            ax.plot(
+                m["time_s"] - t0,
+                np.degrees(m["theta_rad"]),
+                ".",
+                ms=2,
+                color="0.4",
+                label="measured",
+            )
+        ax.plot(self.trajectory.t, np.degrees(self.trajectory.theta), lw=1.2, label="model")
+        ax.plot(
+            self.measured_peak_times,
+            np.degrees(self.measured_peaks),
+            "v",
+            ms=5,
+            color="0.2",
+            label="measured peaks",
+        )
+        ax.plot(
+            self.model_peak_times,
+            np.degrees(self.model_peaks),
+            "^",
+            ms=5,
+            color="tab:red",
+            label="model peaks",
+        )
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("theta [deg]")
+        ax.set_title(
+            f"model against measurement: RMS {math.degrees(self.rms_theta):.3f} deg", fontsize=10
+        )
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        return ax
+
+
+def compare(measured, pulse: Pulse, joint: Joint | None = None) -> Comparison:
+    """The model beside a pulsed run, both from the record's first peak.
+
+    At a peak the state is known from the record alone (omega = 0, theta the peak, P_AM
+    measured or P_N), and the rig's valve fires there as the model's does; from that peak
+    on, the model runs free for the rest of the record with pulses at its own peaks.
+    """
+    from .simulate import simulate
+
+    joint = Joint.paper() if joint is None else joint
+    m = _as_measurement(measured, "pulsed_run")
+    t = m["time_s"] - m["time_s"][0]
+    th = m["theta_rad"] if "theta_rad" in m else None
+    angle = th if th is not None else _angle_from_rate(t, m["omega_rad_s"])
+    tp, yp = _peaks(t, angle)
+    if tp.size < 2:
+        raise ParameterError(f"{m.source}: fewer than two peaks in the record: cannot compare")
+    t0 = float(tp[0])
+    p0 = float(np.interp(t0, t, m["p_activation_pa"])) if "p_activation_pa" in m else None
+    traj = simulate(pulse, float(t[-1]) - t0, theta0=float(yp[0]), omega0=0.0, p0=p0, joint=joint)
+    traj = dataclasses.replace(traj, t=traj.t + t0, trigger_times=traj.trigger_times + t0)
+    rms = float("nan")
+    if th is not None:
+        after = t >= t0
+        rms = float(np.sqrt(np.mean((np.interp(t[after], traj.t, traj.theta) - th[after]) ** 2)))
+    later = traj.trigger_times > t0  # the shared starting peak is not compared
+    return Comparison(tp[1:], yp[1:], traj.trigger_times[later], traj.peaks[later], rms, traj, m)

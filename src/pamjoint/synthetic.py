@@ -1,0 +1,90 @@
+"""Synthetic measurements with known parameters and seeded noise, in the file format of
+:mod:`pamjoint.identify` (for tests, examples and trying the fits before a rig exists)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .identify import Measurement, free_response, muscle_force_at_length
+from .joint import Joint, Pulse, check_number
+
+
+def _finish(m: Measurement, path):
+    if path is not None:
+        m.to_csv(path)
+    return m
+
+
+def free_swing(
+    joint: Joint | None = None,
+    p_nominal: float = 1.5e5,
+    duration: float = 8.0,
+    theta0: float = 0.2,
+    rate: float = 200.0,
+    noise_theta: float = np.radians(0.2),
+    noise_omega: float | None = None,
+    seed: int = 0,
+    path=None,
+) -> Measurement:
+    """An unactuated swing released at rest from theta0, sampled at ``rate`` Hz, with
+    Gaussian noise on theta [rad] (and on omega [rad/s] if ``noise_omega`` is given, which
+    adds an ``omega_rad_s`` column)."""
+    joint = Joint.paper() if joint is None else joint
+    duration = check_number("duration", duration, "s")
+    rate = check_number("rate", rate, "Hz")
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, duration, 1.0 / rate)
+    th, om = free_response(joint, p_nominal, t, theta0, 0.0)
+    cols = {"time_s": t, "theta_rad": th + rng.normal(0.0, noise_theta, t.size)}
+    if noise_omega is not None:
+        cols["omega_rad_s"] = om + rng.normal(0.0, noise_omega, t.size)
+    return _finish(Measurement("free_swing", cols, "<synthetic>"), path)
+
+
+def stretch_test(
+    joint: Joint | None = None,
+    pressures=(1e5, 1.5e5, 2e5, 2.5e5, 3e5),
+    strains=None,
+    noise_force: float = 0.02,
+    seed: int = 0,
+    path=None,
+) -> Measurement:
+    """Quasi-static stretch tests: the force of eq. (5) at each pressure and absolute
+    length L_0 (1 + strain), with relative Gaussian noise on the force. Strains default
+    to 12 values from 0.02 to 0.25."""
+    joint = Joint.paper() if joint is None else joint
+    strains = np.linspace(0.02, 0.25, 12) if strains is None else strains
+    rng = np.random.default_rng(seed)
+    P, E = np.meshgrid(np.asarray(pressures, float), np.asarray(strains, float))
+    L = joint.rest_length * (1.0 + E.ravel())
+    F = muscle_force_at_length(L, P.ravel(), joint.thread_length, joint.turns)
+    F = F * (1.0 + rng.normal(0.0, noise_force, F.size))
+    cols = {"length_m": L, "pressure_pa": P.ravel(), "force_n": F}
+    return _finish(Measurement("stretch_test", cols, "<synthetic>"), path)
+
+
+def pulsed_run(
+    pulse: Pulse,
+    joint: Joint | None = None,
+    duration: float = 8.0,
+    theta0: float = 0.15,
+    rate: float = 200.0,
+    noise_theta: float = np.radians(0.2),
+    seed: int = 0,
+    path=None,
+) -> Measurement:
+    """A run of the pulsed joint from rest at theta0, sampled at ``rate`` Hz with noise on
+    theta; with the activation pressure (noise free) as ``p_activation_pa``."""
+    from .simulate import simulate
+
+    joint = Joint.paper() if joint is None else joint
+    rng = np.random.default_rng(seed)
+    traj = simulate(pulse, duration, theta0=theta0, joint=joint, max_step=0.5 / rate)
+    t = np.arange(0.0, duration, 1.0 / rate)
+    th = np.interp(t, traj.t, traj.theta) + rng.normal(0.0, noise_theta, t.size)
+    cols = {
+        "time_s": t,
+        "theta_rad": th,
+        "p_activation_pa": np.interp(t, traj.t, traj.p_activation),
+    }
+    return _finish(Measurement("pulsed_run", cols, "<synthetic>"), path)

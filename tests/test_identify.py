@@ -1,0 +1,199 @@
+"""Identifying a rig: measurement files, damping and muscle fits, model vs. measurement."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import pamjoint as pj
+from pamjoint import identify, synthetic
+from pamjoint.cli import main
+from pamjoint.errors import ParameterError
+from pamjoint.identify import MeasurementError
+
+PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+@pytest.mark.parametrize("beta_true", [0.02, 0.035])
+def test_damping_recovered(seed, beta_true, joint, report):
+    """0.2 deg noise on theta: beta within 3 %, and the 95 % interval covers the truth."""
+    true = joint.replace(beta=beta_true)
+    m = synthetic.free_swing(true, p_nominal=1.5e5, noise_theta=np.radians(0.2), seed=seed)
+    fit = pj.fit_damping(m, 1.5e5, joint=joint)  # starts from the paper's beta, not the truth
+    if seed == 0:
+        report(
+            f"fit_damping, beta {beta_true}: {fit.beta:.5f} [{fit.ci95[0]:.5f}, "
+            f"{fit.ci95[1]:.5f}], log-decrement start {fit.log_decrement_beta:.5f}"
+        )
+    assert fit.beta == pytest.approx(beta_true, rel=0.03)
+    assert fit.ci95[0] <= beta_true <= fit.ci95[1]
+    assert fit.joint.beta == fit.beta
+    assert fit.log_decrement_beta == pytest.approx(beta_true, rel=0.2)
+    assert fit.residual_rms == pytest.approx(np.radians(0.2), rel=0.15)  # the noise level
+
+
+def test_damping_from_gyro_only(joint):
+    m = synthetic.free_swing(joint, noise_theta=0.0, noise_omega=0.02, seed=5)
+    gyro = identify.Measurement(
+        "free_swing", {"time_s": m["time_s"], "omega_rad_s": m["omega_rad_s"]}
+    )
+    fit = pj.fit_damping(gyro, 1.5e5)
+    assert fit.beta == pytest.approx(joint.beta, rel=0.03)
+    assert fit.ci95[0] <= joint.beta <= fit.ci95[1]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
+def test_muscle_recovered(seed, joint, report):
+    """2 % noise on force: b and n within 2 %, intervals cover the truth."""
+    true = joint.replace(thread_length=0.118, turns=1.9)
+    m = synthetic.stretch_test(true, noise_force=0.02, seed=seed)
+    fit = pj.fit_muscle(m, joint=joint)
+    if seed == 0:
+        report(
+            f"fit_muscle: b = {fit.values['thread_length']:.5f} m (true 0.118), n = "
+            f"{fit.values['turns']:.4f} (true 1.9), mean force error "
+            f"{100 * fit.mean_relative_error:.2f} %"
+        )
+    for name, v in (("thread_length", 0.118), ("turns", 1.9)):
+        assert fit.values[name] == pytest.approx(v, rel=0.02)
+        lo, hi = fit.ci95[name]
+        assert lo <= v <= hi
+    assert fit.mean_relative_error == pytest.approx(0.016, abs=0.006)  # 2 % Gaussian noise
+    assert fit.joint.thread_length == fit.values["thread_length"]
+
+
+def test_muscle_one_free_parameter(joint):
+    m = synthetic.stretch_test(joint.replace(turns=1.95), noise_force=0.0)
+    fit = pj.fit_muscle(m, joint=joint, free=["turns"])
+    assert set(fit.values) == {"turns"}
+    assert fit.values["turns"] == pytest.approx(1.95, rel=1e-9)
+    with pytest.raises(ParameterError, match="free must name some of"):
+        pj.fit_muscle(m, free=["beta"])
+
+
+def test_compare_pulsed_run(joint, tmp_path):
+    m = synthetic.pulsed_run(PULSE, joint, noise_theta=np.radians(0.2), seed=1)
+    cmp = pj.compare(m, PULSE, joint=joint)
+    d = cmp.to_dict()
+    assert len(d["peaks_measured_deg"]) >= 7
+    assert d["worst_peak_error_deg"] < 0.3  # noise 0.2 deg
+    assert d["rms_theta_deg"] == pytest.approx(0.2, rel=0.3)
+    n = min(cmp.measured_periods.size, cmp.model_periods.size)
+    np.testing.assert_allclose(cmp.measured_periods[:n], cmp.model_periods[:n], atol=0.02)
+    # a wrong model shows: a different beta moves the peaks
+    off = pj.compare(m, PULSE, joint=joint.replace(beta=0.04)).to_dict()
+    assert off["worst_peak_error_deg"] > 3 * d["worst_peak_error_deg"]
+    ax = cmp.plot()
+    ax.figure.savefig(tmp_path / "cmp.png")
+
+
+def test_file_round_trip_and_cli(tmp_path, joint):
+    swing, stretch, run = tmp_path / "swing.csv", tmp_path / "stretch.csv", tmp_path / "run.csv"
+    synthetic.free_swing(joint.replace(beta=0.03), seed=2, path=swing)
+    synthetic.stretch_test(joint, seed=2, path=stretch)
+    synthetic.pulsed_run(PULSE, joint, seed=2, path=run)
+    assert identify.load(swing, "free_swing")["theta_rad"].size == 1600
+    r = CliRunner()
+    out = tmp_path / "fitted.toml"
+    res = r.invoke(
+        main, ["fit-damping", str(swing), "--p-nominal", "1.5e5", "--json", "-o", str(out)]
+    )
+    assert res.exit_code == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["beta"] == pytest.approx(0.03, rel=0.03)
+    assert pj.Joint.from_toml(out).beta == d["beta"]
+    # the fitted file works with --params everywhere
+    res = r.invoke(
+        main,
+        [
+            "cycle",
+            "--params",
+            str(out),
+            "--p-nominal",
+            "1.5e5",
+            "--delta-p",
+            "4e4",
+            "--width",
+            "0.1",
+            "--json",
+        ],
+    )
+    assert res.exit_code == 0
+    direct = pj.find_limit_cycle(PULSE, joint=joint.replace(beta=d["beta"]))
+    assert json.loads(res.stdout)["amplitude_deg"] == pytest.approx(direct.amplitude_deg, abs=1e-9)
+    res = r.invoke(
+        main, ["fit-muscle", str(stretch), "--json", "-o", str(out), "--params", str(out)]
+    )
+    d = json.loads(res.stdout)
+    assert res.exit_code == 0 and {"thread_length", "turns", "mean_relative_error"} <= set(d)
+    fitted = pj.Joint.from_toml(out)
+    assert fitted.turns == d["turns"] and fitted.beta == pytest.approx(0.03, rel=0.03)
+    res = r.invoke(
+        main,
+        [
+            "compare",
+            str(run),
+            "--p-nominal",
+            "1.5e5",
+            "--delta-p",
+            "4e4",
+            "--width",
+            "0.1",
+            "--json",
+            "--plot",
+            str(tmp_path / "c.png"),
+        ],
+    )
+    assert res.exit_code == 0 and json.loads(res.stdout)["worst_peak_error_deg"] < 0.3
+    res = r.invoke(main, ["fit-damping", str(swing), "--p-nominal", "1.5e5"])
+    assert "beta" in res.stdout and "95 % interval" in res.stdout
+
+
+BAD = [
+    ("time_s,thetta_rad\n0,1\n", "line 1: unknown column 'thetta_rad' (did you mean 'theta_rad'?)"),
+    ("theta_rad\n0.1\n", "missing column 'time_s'"),
+    ("time_s\n0\n1\n", "needs a column theta_rad or omega_rad_s"),
+    ("time_s,theta_rad\n0,0.1\n0.1,abc\n", "line 3, column theta_rad: not a number: 'abc'"),
+    ("time_s,theta_rad\n0,0.1\n0.1,nan\n", "line 3, column theta_rad: value is nan"),
+    (
+        "time_s,theta_rad\n0,0.1\n0.2,0.1\n0.1,0.1\n",
+        "line 4, column time_s: time does not increase",
+    ),
+    ("time_s,theta_rad\n0,0.1\n0.1,0.2,3\n", "line 3: 3 values for 2 columns"),
+    (
+        "time_s,theta_rad\n" + "".join(f"{i},0.1\n" for i in range(5)),
+        "5 samples, a free_swing needs at least 20",
+    ),
+    ("", "empty file"),
+]
+
+
+@pytest.mark.parametrize("text, needle", BAD)
+def test_bad_files(tmp_path, text, needle):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(MeasurementError) as e:
+        identify.load(path, "free_swing")
+    assert needle in str(e.value) and str(path) in str(e.value)
+    assert "\n" not in str(e.value)
+    out = tmp_path / "fitted.toml"
+    res = CliRunner().invoke(
+        main, ["fit-damping", str(path), "--p-nominal", "1.5e5", "-o", str(out)]
+    )
+    assert res.exit_code == 2 and needle in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert not out.exists()  # nothing half-written
+
+
+def test_bad_stretch_file(tmp_path):
+    path = tmp_path / "s.csv"
+    path.write_text(
+        "length_m,pressure_pa,force_n\n"
+        + "".join(f"0.07,{p},10\n" for p in (1e5, 2e5, -3e5, 4e5, 5e5))
+    )
+    with pytest.raises(MeasurementError, match="line 4, column pressure_pa: must be > 0"):
+        identify.load(path, "stretch_test")
+    with pytest.raises(MeasurementError, match="does not exist"):
+        identify.load(tmp_path / "missing.csv", "stretch_test")
