@@ -24,6 +24,20 @@ SPREAD = [
 
 PAPER_PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 
+# the public contract of `pamjoint cycle --json` and LimitCycle.to_dict (DESIGN section 3)
+CYCLE_JSON_KEYS = (
+    "amplitude_deg",
+    "amplitude_rad",
+    "period_s",
+    "multipliers",
+    "multiplier",
+    "power_mW",
+    "dmap_dwidth",
+    "deadbeat_gain",
+    "in_working_area",
+    "status",
+)
+
 
 _REPORT: list[str] = []
 

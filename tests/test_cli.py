@@ -7,6 +7,8 @@ from click.testing import CliRunner
 
 from pamjoint.cli import main
 
+from .conftest import CYCLE_JSON_KEYS
+
 PAPER = ["--p-nominal", "1.5e5", "--delta-p", "0.4e5", "--width", "0.1"]
 
 
@@ -19,19 +21,7 @@ def test_cycle_json_keys_and_values(paper_cycle):
     code, out, _ = run("cycle", *PAPER, "--json")
     assert code == 0
     d = json.loads(out)
-    for key in (
-        "amplitude_deg",
-        "amplitude_rad",
-        "period_s",
-        "multipliers",
-        "multiplier",
-        "power_mW",
-        "dmap_dwidth",
-        "deadbeat_gain",
-        "in_working_area",
-        "status",
-    ):
-        assert key in d
+    assert set(CYCLE_JSON_KEYS) <= set(d)
     assert d["amplitude_deg"] == pytest.approx(paper_cycle.amplitude_deg, abs=1e-9)
     assert d["multiplier"] == pytest.approx(paper_cycle.multiplier, abs=1e-9)
     assert d["status"] == "ok" and d["in_working_area"] is True

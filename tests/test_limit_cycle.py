@@ -9,7 +9,7 @@ import pamjoint as pj
 from pamjoint.errors import ConvergenceError, NoLimitCycle, ParameterError
 from pamjoint.reference import reference_cycle
 
-from .conftest import PAPER_PULSE, SPREAD
+from .conftest import CYCLE_JSON_KEYS, PAPER_PULSE, SPREAD
 
 
 @pytest.mark.parametrize("setting", SPREAD, ids=lambda s: "PN{:g}_dP{:g}_dt{:g}".format(*s))
@@ -172,17 +172,5 @@ def test_not_converged_is_an_error():
 
 def test_to_dict_keys(paper_cycle):
     d = paper_cycle.to_dict()
-    for key in (
-        "amplitude_deg",
-        "amplitude_rad",
-        "period_s",
-        "multipliers",
-        "multiplier",
-        "power_mW",
-        "dmap_dwidth",
-        "deadbeat_gain",
-        "in_working_area",
-        "status",
-    ):
-        assert key in d
+    assert set(CYCLE_JSON_KEYS) <= set(d)
     assert d["amplitude_deg"] == pytest.approx(math.degrees(d["amplitude_rad"]))
