@@ -365,6 +365,12 @@ def atlas(
         store = Path(store)
         if store.suffix not in (".nc", ".zarr"):
             raise ParameterError(f"store must end in .nc or .zarr, got {str(store)!r}")
+        if store.suffix == ".zarr":
+            try:
+                import zarr  # noqa: F401
+            except ImportError:
+                raise ParameterError("a .zarr store needs the zarr package (pip install "
+                                     "zarr); or use a .nc store") from None
         done = _open_existing(store, signature)
         if done is not None:
             return done
