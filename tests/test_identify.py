@@ -13,6 +13,7 @@ from pamjoint.errors import ParameterError
 from pamjoint.identify import MeasurementError
 
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+PULSE_ARGS = ["--p-nominal", "1.5e5", "--delta-p", "4e4", "--width", "0.1"]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
@@ -107,18 +108,7 @@ def test_file_round_trip_and_cli(tmp_path, joint):
     # the fitted file works with --params everywhere
     res = r.invoke(
         main,
-        [
-            "cycle",
-            "--params",
-            str(out),
-            "--p-nominal",
-            "1.5e5",
-            "--delta-p",
-            "4e4",
-            "--width",
-            "0.1",
-            "--json",
-        ],
+        ["cycle", "--params", str(out), *PULSE_ARGS, "--json"],
     )
     assert res.exit_code == 0
     direct = pj.find_limit_cycle(PULSE, joint=joint.replace(beta=d["beta"]))
@@ -132,19 +122,7 @@ def test_file_round_trip_and_cli(tmp_path, joint):
     assert fitted.turns == d["turns"] and fitted.beta == pytest.approx(0.03, rel=0.03)
     res = r.invoke(
         main,
-        [
-            "compare",
-            str(run),
-            "--p-nominal",
-            "1.5e5",
-            "--delta-p",
-            "4e4",
-            "--width",
-            "0.1",
-            "--json",
-            "--plot",
-            str(tmp_path / "c.png"),
-        ],
+        ["compare", str(run), *PULSE_ARGS, "--json", "--plot", str(tmp_path / "c.png")],
     )
     assert res.exit_code == 0 and json.loads(res.stdout)["worst_peak_error_deg"] < 0.3
     res = r.invoke(main, ["fit-damping", str(swing), "--p-nominal", "1.5e5"])

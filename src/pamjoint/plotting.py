@@ -26,23 +26,10 @@ def _shade_pulses(ax, traj):
         ax.axvspan(t0, t0 + w, color="tab:orange", alpha=0.18, lw=0)
 
 
-def plot_trajectory(traj, ax=None):
-    """theta [deg], omega [rad/s] and P_AM [kPa] against time, pulses shaded.
-
-    With ``ax`` (one Axes) only theta is drawn there; otherwise a new figure with three
-    stacked panels. Returns the axes (an array for the three-panel figure).
-    """
-    plt = _pyplot()
-    if ax is not None:
-        ax.plot(traj.t, np.degrees(traj.theta), lw=1.2)
-        ax.plot(traj.trigger_times, np.degrees(traj.peaks), "v", ms=4, color="tab:red")
-        _shade_pulses(ax, traj)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("theta [deg]")
-        return ax
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 6.5), constrained_layout=True)
-    axes[0].plot(traj.t, np.degrees(traj.theta), lw=1.2)
-    axes[0].plot(
+def _theta_panel(ax, traj):
+    """theta [deg] against time with the triggers (peaks) marked and the pulses shaded."""
+    ax.plot(traj.t, np.degrees(traj.theta), lw=1.2)
+    ax.plot(
         traj.trigger_times,
         np.degrees(traj.peaks),
         "v",
@@ -50,7 +37,23 @@ def plot_trajectory(traj, ax=None):
         color="tab:red",
         label="trigger (peak)",
     )
-    axes[0].set_ylabel("theta [deg]")
+    _shade_pulses(ax, traj)
+    ax.set_ylabel("theta [deg]")
+
+
+def plot_trajectory(traj, ax=None):
+    """theta [deg], omega [rad/s] and P_AM [kPa] against time, pulses shaded.
+
+    With ``ax`` (one Axes) only theta is drawn there; otherwise a new figure with three
+    stacked panels. Returns the axes (an array for the three-panel figure).
+    """
+    if ax is not None:
+        _theta_panel(ax, traj)
+        ax.set_xlabel("time [s]")
+        return ax
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 6.5), constrained_layout=True)
+    _theta_panel(axes[0], traj)
     axes[0].legend(loc="upper right", fontsize=8)
     axes[1].plot(traj.t, traj.omega, lw=1.2, color="tab:green")
     axes[1].set_ylabel("omega [rad/s]")
@@ -61,8 +64,9 @@ def plot_trajectory(traj, ax=None):
     axes[2].set_ylabel("pressure [kPa]")
     axes[2].set_xlabel("time [s]")
     axes[2].legend(loc="upper right", fontsize=8)
-    for a in axes:
+    for a in axes[1:]:
         _shade_pulses(a, traj)
+    for a in axes:
         a.grid(alpha=0.3)
     p = traj.pulse
     axes[0].set_title(

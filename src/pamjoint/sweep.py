@@ -369,8 +369,9 @@ def atlas(
             try:
                 import zarr  # noqa: F401
             except ImportError:
-                raise ParameterError("a .zarr store needs the zarr package (pip install "
-                                     "zarr); or use a .nc store") from None
+                raise ParameterError(
+                    "a .zarr store needs the zarr package (pip install zarr); or use a .nc store"
+                ) from None
         done = _open_existing(store, signature)
         if done is not None:
             return done
