@@ -18,9 +18,9 @@ import tempfile
 import time
 
 import numpy as np
+from tests.reference.joint_model import reference_cycle
 
 import pamjoint as pj
-from pamjoint.reference import reference_cycle
 
 _FRESH = """
 import json, time

@@ -9,8 +9,9 @@ for the same setting, their ratio, and the largest deviation between the two.
 import argparse
 import time
 
+from tests.reference.joint_model import reference_cycle
+
 import pamjoint as pj
-from pamjoint.reference import reference_cycle
 
 
 def best_of(fn, repeat):

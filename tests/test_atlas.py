@@ -12,10 +12,12 @@ import xarray as xr
 from click.testing import CliRunner
 
 import pamjoint as pj
+from pamjoint import status as S
 from pamjoint import sweep as A
 from pamjoint.cli import main
 from pamjoint.errors import ParameterError
-from pamjoint.reference import reference_cycle
+
+from .reference.joint_model import reference_cycle
 
 PN = np.linspace(1e5, 3e5, 9)
 DP = np.linspace(2e4, 1e5, 7)
@@ -54,10 +56,10 @@ def test_equal_to_find_limit_cycle(small):
         for dp in DP[::2]:
             p = small.sel(p_nominal=pn, delta_p=dp)
             if pn + dp > 3.5e5:
-                assert int(p.status) == A.INVALID and np.isnan(p.amplitude_deg)
+                assert int(p.status) == S.INVALID and np.isnan(p.amplitude_deg)
                 continue
             c = pj.find_limit_cycle(pj.Pulse(pn, dp, 0.1))
-            assert int(p.status) == A.OK and bool(p.in_working_area)
+            assert int(p.status) == S.OK and bool(p.in_working_area)
             assert float(p.amplitude_deg) == pytest.approx(c.amplitude_deg, abs=1e-8)
             assert float(p.period) == pytest.approx(c.period, abs=1e-9)
             assert float(p.multiplier) == pytest.approx(c.multiplier, abs=1e-8)
@@ -83,20 +85,20 @@ def test_statuses_and_nan(joint):
     ds = pj.atlas([1.5e5, 2e5], [0.4e5, 1e5, 1.8e5], 0.15, axes={"beta": [0.026, 2.0]})
     assert ds.sizes == {"beta": 2, "p_nominal": 2, "delta_p": 3}
     over = ds.sel(beta=2.0).drop_sel(p_nominal=2e5)  # overdamped: the swing dies out
-    assert np.all(over.status == A.NO_CYCLE) and np.all(np.isnan(over.amplitude_deg))
-    assert int(ds.status.sel(beta=2.0, p_nominal=2e5, delta_p=1.8e5)) == A.INVALID
+    assert np.all(over.status == S.DIES_OUT) and np.all(np.isnan(over.amplitude_deg))
+    assert int(ds.status.sel(beta=2.0, p_nominal=2e5, delta_p=1.8e5)) == S.INVALID
     slack = ds.sel(beta=0.026, p_nominal=2e5, delta_p=1e5)
-    assert int(slack.status) == A.SLACK and not bool(slack.in_working_area)
+    assert int(slack.status) == S.SLACK and not bool(slack.in_working_area)
     assert float(slack.amplitude_deg) > np.degrees(joint.slack_angle)  # value kept, flagged
-    assert int(ds.status.sel(beta=0.026, p_nominal=2e5, delta_p=1.8e5)) == A.INVALID
-    assert int(ds.status.sel(beta=0.026, p_nominal=1.5e5, delta_p=0.4e5)) == A.OK
+    assert int(ds.status.sel(beta=0.026, p_nominal=2e5, delta_p=1.8e5)) == S.INVALID
+    assert int(ds.status.sel(beta=0.026, p_nominal=1.5e5, delta_p=0.4e5)) == S.OK
 
 
 def test_width_beyond_half_period_is_outside_working_area(joint):
     """A width allowed on input (<= pi/omega_B) but beyond T_F/2 is computed but flagged."""
     w = np.pi / joint.natural_frequency(2e5)
     ds = pj.atlas(2e5, 0.5e5, [0.1, w])
-    assert list(ds.status.values) == [A.OK, A.OUTSIDE]
+    assert list(ds.status.values) == [S.OK, S.OUTSIDE]
     assert float(ds.width[1]) > float(ds.period[1]) / 2 and np.isfinite(ds.period[1])
 
 
@@ -114,7 +116,7 @@ def test_joint_axes_match_replaced_joints(joint):
 def test_all_pulse_settings_as_dimensions():
     ds = pj.atlas([1.5e5, 2e5], [0.3e5, 0.4e5], [0.08, 0.1, 0.12])
     assert ds.sizes == {"width": 3, "p_nominal": 2, "delta_p": 2}
-    assert np.all(ds.status == A.OK)
+    assert np.all(ds.status == S.OK)
 
 
 def test_workers_give_identical_results(small):
@@ -208,17 +210,30 @@ def test_killed_cli_run_resumes(tmp_path):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        (dict(p_nominal=[], delta_p=4e4, width=0.1), "p_nominal must be a number or a non-empty"),
-        (dict(p_nominal=[1e5, np.nan], delta_p=4e4, width=0.1), "p_nominal values must be finite"),
-        (dict(p_nominal=1e5, delta_p=[-1.0], width=0.1), "delta_p values must be finite and > 0"),
-        (dict(p_nominal=1e5, delta_p=4e4, width=np.inf), "width values must be finite"),
+        (dict(p_nominal=[], delta_p=4e4, width=0.1), "p_nominal must be a value or a non-empty"),
+        (
+            dict(p_nominal=[1e5, np.nan], delta_p=4e4, width=0.1),
+            "p_nominal must be > 0 Pa, got nan",
+        ),
+        (dict(p_nominal=1e5, delta_p=[-1.0], width=0.1), "delta_p must be > 0 Pa, got -1.0"),
+        (dict(p_nominal=1e5, delta_p=4e4, width=np.inf), "width must be > 0 s, got inf"),
+        (
+            dict(p_nominal=[2e5, 1e5], delta_p=4e4, width=0.1),
+            "strictly increasing, got 100000.0 after",
+        ),
+        (dict(p_nominal=[1e5, 1e5], delta_p=4e4, width=0.1), "strictly increasing"),
+        (
+            dict(p_nominal=["1e5"], delta_p=4e4, width=0.1),
+            "p_nominal must be a number > 0 Pa, got '1e5'",
+        ),
+        (dict(p_nominal=1e5, delta_p=True, width=0.1), "delta_p must be a number > 0 Pa, got True"),
         (
             dict(p_nominal=1e5, delta_p=4e4, width=0.1, axes={"bta": [0.1]}),
             r"unknown axis 'bta' \(did you mean 'beta'\?\)",
         ),
         (
             dict(p_nominal=1e5, delta_p=4e4, width=0.1, axes={"beta": [-0.1]}),
-            "beta values must be finite and >= 0",
+            "beta must be >= 0, got -0.1",
         ),
         (
             dict(p_nominal=1e5, delta_p=4e4, width=0.1, axes={"width": [0.1]}),

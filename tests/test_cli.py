@@ -87,7 +87,7 @@ def test_params_file_round_trip(tmp_path):
         (["cycle", *PAPER[:4], "--width", "0"], "width must be > 0 s, got 0.0"),
         (["cycle", *PAPER[:4], "--width", "0.5"], "width must be > 0 s and <= half the natural"),
         (["cycle", *PAPER, "--set", "betta=0.1"], "unknown Joint parameter 'betta'"),
-        (["cycle", *PAPER, "--set", "beta=-1"], "beta must be >= 0 -, got -1.0"),
+        (["cycle", *PAPER, "--set", "beta=-1"], "beta must be >= 0, got -1.0"),
         (["cycle", *PAPER, "--set", "beta"], "--set takes NAME=VALUE"),
         (["cycle", *PAPER, "--set", "beta=abc"], "--set beta must be a number"),
         (["cycle", *PAPER, "--params", "/nonexistent.toml"], "does not exist"),

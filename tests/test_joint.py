@@ -55,7 +55,7 @@ def test_joint_rejects_bad_values(joint, name, value):
 
 def test_beta_zero_allowed_negative_not(joint):
     assert joint.replace(beta=0.0).beta == 0.0
-    with pytest.raises(ParameterError, match=r"beta must be >= 0 -, got -0.1"):
+    with pytest.raises(ParameterError, match=r"beta must be >= 0, got -0.1"):
         joint.replace(beta=-0.1)
 
 
@@ -71,7 +71,10 @@ def test_pre_elongation_must_be_below_rest_length(joint):
         (dict(p_nominal=1.5e5, delta_p=0.0, width=0.1), r"delta_p must be > 0 Pa, got 0.0"),
         (dict(p_nominal=1.5e5, delta_p=4e4, width=float("nan")), r"width must be > 0 s, got nan"),
         (dict(p_nominal=float("inf"), delta_p=4e4, width=0.1), r"p_nominal must be > 0 Pa"),
-        (dict(p_nominal="abc", delta_p=4e4, width=0.1), r"p_nominal must be a finite number"),
+        (
+            dict(p_nominal="abc", delta_p=4e4, width=0.1),
+            r"p_nominal must be a number > 0 Pa, got 'abc'",
+        ),
     ],
 )
 def test_pulse_validation(kwargs, match):

@@ -7,9 +7,9 @@ import pytest
 
 import pamjoint as pj
 from pamjoint.errors import ConvergenceError, NoLimitCycle, ParameterError
-from pamjoint.reference import reference_cycle
 
 from .conftest import CYCLE_JSON_KEYS, PAPER_PULSE, SPREAD
+from .reference.joint_model import reference_cycle
 
 
 @pytest.mark.parametrize("setting", SPREAD, ids=lambda s: "PN{:g}_dP{:g}_dt{:g}".format(*s))
@@ -103,15 +103,17 @@ def test_fixed_point_is_a_fixed_point(paper_cycle):
 def test_sensitivities_match_finite_differences(paper_cycle, joint):
     """One-step sensitivities from the variational equations vs. central differences of
     the return map, and fixed-point sensitivities vs. differences of whole solves."""
-    from pamjoint import _kernels as K
+    from pamjoint._numerics import cycles, layout
+    from pamjoint._numerics.pack import pack_one
 
     c = paper_cycle
-    ws, out = K.new_workspace(), np.zeros(K.NOUT)
+    ws, out, y, _, tally, rec0, _ = cycles.new_workspaces()
 
     def theta1(pulse):
-        par = K.pack(joint, pulse)
-        assert K.return_map(c.amplitude_rad, c.p_activation, par, K.NBASE, ws, out) == 0
-        return out[K.O_THETA]
+        par = pack_one(joint, pulse)
+        y[:2] = c.amplitude_rad, c.p_activation
+        assert cycles.return_map(y, par, int(par[layout.P_NBASE]), ws, out, tally, rec0) == 0
+        return out[layout.O_Y]
 
     p = PAPER_PULSE
     for name, h, attr in (
@@ -166,8 +168,9 @@ def test_bad_inputs(joint):
 
 
 def test_not_converged_is_an_error():
-    with pytest.raises(ConvergenceError, match="Newton did not converge"):
-        pj.find_limit_cycle(PAPER_PULSE, guess=0.5, max_iter=1)
+    with pytest.raises(ConvergenceError, match="Newton did not converge") as info:
+        pj.find_limit_cycle(PAPER_PULSE, guess=0.5, max_iter=1, swing_budget=0)
+    assert info.value.status == "not-converged"
 
 
 def test_to_dict_keys(paper_cycle):

@@ -1,23 +1,29 @@
+"""Time simulation against the independent scipy model; pushes, torques, controllers,
+the model's limits, files, and bad input."""
+
+import warnings
+
 import numpy as np
 import pytest
 
 import pamjoint as pj
 from pamjoint.errors import ParameterError
-from pamjoint.reference import reference_simulation
 
 from .conftest import PAPER_PULSE, SPREAD
+from .reference.joint_model import JointModel, reference_simulation
 
 
 @pytest.mark.parametrize("setting", [SPREAD[0], SPREAD[2], SPREAD[6], SPREAD[9]])
 def test_against_scipy_reference_20_cycles(setting, joint, report):
     """Peaks and trigger times over 20 cycles from rest vs. solve_ivp (DOP853, rtol 1e-12).
 
-    Tolerances: trigger times 1e-6 s, peaks 1e-4 deg (issue 2)."""
+    Tolerances: trigger times 1e-6 s, peaks 1e-4 deg."""
     pulse = pj.Pulse(*setting)
     theta0 = 0.15
     duration = 20.5 * 2 * np.pi / joint.natural_frequency(pulse.p_nominal)
     traj = pj.simulate(pulse, duration, theta0=theta0, joint=joint)
-    t_ref, peaks_ref = reference_simulation(pulse, joint, theta0, duration)
+    t_ref, peaks_ref, status = reference_simulation(pulse, joint, theta0, duration)
+    assert status == traj.status == "ok"
     assert traj.trigger_times.size == t_ref.size >= 20
     dt = np.abs(traj.trigger_times - t_ref).max()
     dpeak = np.degrees(np.abs(traj.peaks - peaks_ref)).max()
@@ -28,6 +34,39 @@ def test_against_scipy_reference_20_cycles(setting, joint, report):
     assert dt < 1e-6
     assert dpeak < 1e-4
     np.testing.assert_allclose(traj.pulse_widths, pulse.width)
+
+
+def test_stops_at_the_braid_limit(joint, report):
+    """(1e5, 2.1e5, 0.1): the swing grows until a muscle reaches its thread length; the run
+    stops there with status overstretched and a warning, never integrates past it; the
+    independent model stops at the same trigger."""
+    pulse = pj.Pulse(1e5, 2.1e5, 0.1)
+    with pytest.warns(pj.SimulationStopped, match="overstretched"):
+        traj = pj.simulate(pulse, 60.0, theta0=0.15, joint=joint)
+    assert traj.status == "overstretched"
+    assert traj.t[-1] < 60.0
+    swing = np.abs(traj.theta).max()
+    assert swing == pytest.approx(joint.braid_angle, abs=1e-9)
+    t_ref, peaks_ref, status = reference_simulation(pulse, joint, 0.15, 60.0)
+    assert status == "overstretched"
+    assert traj.trigger_times.size == t_ref.size
+    np.testing.assert_allclose(traj.peaks, peaks_ref, atol=1e-7)
+    report(
+        f"simulate at (1e5, 2.1e5, 0.1): stops at t = {traj.t[-1]:.4f} s, |theta| = "
+        f"{np.degrees(swing):.4f} deg (braid limit {np.degrees(joint.braid_angle):.4f}), "
+        f"{traj.trigger_times.size} triggers as the reference"
+    )
+
+
+def test_over_the_top_stops(joint):
+    """A light pendulum with a big push goes over the top before the braid's limit: the run
+    stops there (status over-top) instead of winding on."""
+    j = joint.replace(thread_length=0.5, pre_elongation=0.0005)  # braid limit beyond pi
+    assert j.braid_angle > np.pi
+    with pytest.warns(pj.SimulationStopped, match="over-top"):
+        traj = pj.simulate(PAPER_PULSE, 5.0, theta0=0.1, omega0=30.0, joint=j)
+    assert traj.status == "over-top"
+    assert np.abs(traj.theta).max() == pytest.approx(np.pi, abs=1e-9)
 
 
 def test_samples_and_supply(joint):
@@ -60,23 +99,22 @@ def test_impulse_changes_the_rate(joint):
 
 
 def test_torque_pulse_matches_reference(joint):
-    """A torque pulse against solve_ivp with the same torque on the same interval."""
-    from scipy.integrate import solve_ivp
-
-    from pamjoint.reference import ReferenceModel
-
+    """A torque pulse against the independent model with the same torque on the interval."""
     d = pj.TorquePulse(0.2, 0.1, 0.05)
     traj = pj.simulate(PAPER_PULSE, 0.35, theta0=0.13, joint=joint, disturbances=[d])
-    m = ReferenceModel(joint, PAPER_PULSE)
-    x = [0.13, 0.0, 1.5e5, 0.0, 0.0]
-    pieces = [
-        (0.0, 0.1, 1.9e5, 0.0),
-        (0.1, 0.2, 1.5e5, 0.0),
-        (0.2, 0.3, 1.5e5, 0.05),
-        (0.3, 0.35, 1.5e5, 0.0),
-    ]
-    for t0, t1, ps, tq in pieces:
-        s = solve_ivp(m.f, (t0, t1), x, method="DOP853", rtol=1e-12, atol=1e-13, args=(ps, tq))
+    m = JointModel(joint, PAPER_PULSE)
+    x = np.array([0.13, 0.0, 1.5e5, 0, 0, 0, 0, 0], float)
+    from scipy.integrate import solve_ivp
+
+    for t0, t1, on, tq in (
+        (0.0, 0.1, True, 0.0),
+        (0.1, 0.2, False, 0.0),
+        (0.2, 0.3, False, 0.05),
+        (0.3, 0.35, False, 0.0),
+    ):
+        s = solve_ivp(
+            m.f, (t0, t1), x, method="DOP853", rtol=1e-12, atol=1e-13, args=(on, True, True, tq)
+        )
         x = s.y[:, -1]
     assert traj.theta[-1] == pytest.approx(x[0], abs=1e-9)
     assert traj.omega[-1] == pytest.approx(x[1], abs=1e-8)
@@ -97,12 +135,15 @@ def test_controller_hook(joint):
     traj = pj.simulate(PAPER_PULSE, 4.0, theta0=0.13, controller=ctl)
     np.testing.assert_allclose(ctl.seen, traj.peaks)
     np.testing.assert_allclose(traj.pulse_widths, 0.12)
-    with pytest.raises(ParameterError, match="controller width"):
-        pj.simulate(PAPER_PULSE, 2.0, theta0=0.13, controller=_Recorder(float("nan")))
+    for bad in (float("nan"), -0.1, "0.1", True):
+        with pytest.raises(ParameterError, match="controller's width must be a finite number"):
+            pj.simulate(PAPER_PULSE, 2.0, theta0=0.13, controller=_Recorder(bad))
 
 
-def test_csv_and_plot(tmp_path):
-    traj = pj.simulate(PAPER_PULSE, 2.0, theta0=0.13)
+def test_csv_round_trip_and_plot(tmp_path):
+    """What to_csv writes, the pulsed-run reader takes: a push's repeated time is written
+    once (the state after it)."""
+    traj = pj.simulate(PAPER_PULSE, 2.0, theta0=0.13, disturbances=[pj.Impulse(1.0, 0.2)])
     path = tmp_path / "run.csv"
     traj.to_csv(path)
     data = np.genfromtxt(path, delimiter=",", names=True)
@@ -113,18 +154,28 @@ def test_csv_and_plot(tmp_path):
         "p_activation_pa",
         "p_supply_pa",
     )
-    np.testing.assert_allclose(data["theta_rad"], traj.theta, rtol=1e-9)
-    axes = traj.plot()
+    assert np.all(np.diff(data["time_s"]) > 0)
+    m = pj.identify.load(path, "pulsed_run")
+    assert len(m) == data.shape[0] == traj.t.size - 1
+    axes = traj.plot(save=tmp_path / "run.png")
     assert len(axes) == 3
-    png = tmp_path / "run.png"
-    axes[0].figure.savefig(png)
-    assert png.stat().st_size > 10_000
+    assert (tmp_path / "run.png").stat().st_size > 10_000
+
+
+def test_sample_budget_thins_evenly():
+    """Past max_samples the record is thinned evenly; triggers stay whole."""
+    full = pj.simulate(PAPER_PULSE, 20.0, theta0=0.13)
+    thin = pj.simulate(PAPER_PULSE, 20.0, theta0=0.13, max_samples=300)
+    assert thin.t.size <= 300 < full.t.size
+    assert thin.decimation > 1
+    np.testing.assert_array_equal(thin.trigger_times, full.trigger_times)
+    assert np.all(np.diff(thin.t) >= 0)
 
 
 def test_bad_inputs():
-    with pytest.raises(ParameterError, match="duration must be > 0 s, got -1.0"):
+    with pytest.raises(ParameterError, match="duration must be > 0 s and <= 1e"):
         pj.simulate(PAPER_PULSE, -1.0)
-    with pytest.raises(ParameterError, match="theta0 must be finite"):
+    with pytest.raises(ParameterError, match="theta0 must be > -3.14159 rad"):
         pj.simulate(PAPER_PULSE, 1.0, theta0=float("nan"))
     with pytest.raises(
         ParameterError, match="disturbances must be Impulse, TorquePulse or PeakNoise"
@@ -132,23 +183,29 @@ def test_bad_inputs():
         pj.simulate(PAPER_PULSE, 1.0, disturbances=[3.0])
     with pytest.raises(ParameterError, match="Impulse.time must be >= 0"):
         pj.Impulse(-1.0, 0.1)
+    with pytest.raises(ParameterError, match="duration / max_step must be <= 1e"):
+        pj.simulate(PAPER_PULSE, 10.0, max_step=1e-9)
+    with pytest.raises(ParameterError, match="PeakNoise.seed must be an integer >= 0"):
+        pj.PeakNoise(0.01, seed=-1)
 
 
 def test_double_crossing_inside_one_step_is_found():
-    """The event search looks inside a step when omega' changes sign in it: a dip of omega
-    below zero between two positive end values is a trigger (DESIGN section 2.4)."""
-    from pamjoint._kernels import _first_down_crossing, _hermite
+    """The event search looks inside a step when the event's slope changes sign in it: a
+    dip below zero between two positive end values is a crossing."""
+    from pamjoint._numerics.integrator import first_down_crossing, hermite
 
     h, w0, w1, d0, d1 = 0.1, 0.01, 0.01, -1.0, 1.0  # dips to about -0.015
-    s = _first_down_crossing(h, w0, w1, d0, d1)
+    s = first_down_crossing(h, w0, w1, d0, d1)
     assert 0.0 < s < 0.5
-    assert abs(_hermite(s, h, w0, w1, d0, d1)) < 1e-12
-    assert _first_down_crossing(h, w0, w1, -0.1, 0.1) == -1.0  # stays positive: none
+    assert abs(hermite(s, h, w0, w1, d0, d1)) < 1e-12
+    assert first_down_crossing(h, w0, w1, -0.1, 0.1) == -1.0  # stays positive: none
 
 
 def test_large_steps_miss_no_trigger(joint):
     """With a loose tolerance and no step bound the triggers are the same ones."""
     a = pj.simulate(PAPER_PULSE, 8.0, theta0=0.13)
-    b = pj.simulate(PAPER_PULSE, 8.0, theta0=0.13, rtol=1e-6, max_step=10.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        b = pj.simulate(PAPER_PULSE, 8.0, theta0=0.13, rtol=1e-6, max_step=10.0)
     assert a.trigger_times.size == b.trigger_times.size
     np.testing.assert_allclose(a.trigger_times, b.trigger_times, atol=1e-4)

@@ -4,7 +4,7 @@ A pendulum driven by two antagonistic pneumatic muscles; a pressure pulse trigge
 each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 """
 
-from . import errors, plotting, synthetic
+from . import errors, identify, plotting, status, synthetic
 from .control import (
     ExactPulseWidthController,
     LoopStabilityWarning,
@@ -15,7 +15,7 @@ from .design import LinearMap, linearize, settings_for
 from .identify import Measurement, compare, fit_damping, fit_muscle
 from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
-from .simulate import Impulse, PeakNoise, TorquePulse, Trajectory, simulate
+from .simulate import Impulse, PeakNoise, SimulationStopped, TorquePulse, Trajectory, simulate
 from .sweep import atlas
 
 __version__ = "0.1.0"
@@ -28,6 +28,7 @@ __all__ = [
     "LoopStabilityWarning",
     "PeakNoise",
     "PulseWidthController",
+    "SimulationStopped",
     "ScheduledPulseWidthController",
     "Joint",
     "LimitCycle",
@@ -40,6 +41,8 @@ __all__ = [
     "Trajectory",
     "__version__",
     "errors",
+    "identify",
+    "status",
     "plotting",
     "find_limit_cycle",
     "linearize",

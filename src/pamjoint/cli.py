@@ -202,6 +202,7 @@ def params(params_file, sets, p_nominal, as_json):
         "time_constant": "s",
         "force_coefficient": "m^2",
         "slack_angle": "rad",
+        "braid_angle": "rad",
         "natural_frequency": "rad/s",
     }
     click.echo(f"Derived (natural_frequency at P_N = {p_nominal:g} Pa):")

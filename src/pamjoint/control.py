@@ -15,7 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _kernels as K
+from ._numerics import cycles as _cycles
+from ._numerics import layout as L
+from ._numerics.pack import pack_one
 from .errors import ParameterError
 from .joint import Joint, Pulse, check_number
 from .limit_cycle import LimitCycle, find_limit_cycle
@@ -178,21 +180,26 @@ class ExactPulseWidthController(PulseWidthController):
         )
         self.cycle = cycle
         self._joint = cycle.joint if joint is None else joint
-        self._ws = K.new_workspace()
-        self._out = np.zeros(K.NOUT)
+        self._ws, self._out, self._y, _, self._tally, self._rec0, _ = _cycles.new_workspaces()
+        self._par = pack_one(self._joint, cycle.pulse)
+        nd, m = int(self._par[L.P_ND]), int(self._par[L.P_NSEC])
+        self._n = int(self._par[L.P_NBASE]) + nd * (m + 1)  # the section and the width
 
     @classmethod
     def at(cls, pulse: Pulse, joint: Joint | None = None):
         return cls(find_limit_cycle(pulse, joint=joint))
 
     def _next_peak(self, theta, width):
-        par = K.pack(self._joint, self.cycle.pulse.replace(width=max(width, 1e-6)))
-        st = K.return_map(
-            theta, self.cycle.p_activation, par, K.NBASE + 3 * K.NQ_MAP, self._ws, self._out
+        """The next peak and its sensitivity to the width, from a peak theta."""
+        self._par[L.P_WIDTH] = max(width, 1e-6)
+        self._y[0] = theta
+        self._y[1] = self.cycle.p_activation
+        st = _cycles.return_map(
+            self._y, self._par, self._n, self._ws, self._out, self._tally, self._rec0
         )
-        if st < 0:
+        if st != 0:
             return math.nan, math.nan
-        return self._out[K.O_THETA], self._out[K.O_JAC + K.Q_WIDTH]
+        return self._out[L.O_Y], self._out[L.O_JAC + L.MMAX]
 
     def _law(self, theta_peak: float) -> float:
         width = super()._law(theta_peak)  # the linear law's answer as a start

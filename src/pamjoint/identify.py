@@ -8,7 +8,7 @@ Measurement files are CSV with a header; the unit is part of each column's name:
 - stretch test (quasi-static): ``length_m`` (the muscle's absolute length),
   ``pressure_pa``, ``force_n``;
 - pulsed run: ``time_s``, ``theta_rad`` and/or ``omega_rad_s``, optionally
-  ``p_activation_pa``.
+  ``p_activation_pa`` and ``p_supply_pa`` (what :meth:`Trajectory.to_csv` writes).
 """
 
 from __future__ import annotations
@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _kernels as K
+from ._numerics import cycles as _cycles
+from ._numerics import integrator as _int
+from ._numerics.pack import pack_one
 from .errors import ParameterError
 from .joint import Joint, Pulse, check_number
 
@@ -42,7 +44,7 @@ KINDS = {
     "pulsed_run": {
         "required": ("time_s",),
         "one_of": ("theta_rad", "omega_rad_s"),
-        "optional": ("p_activation_pa",),
+        "optional": ("p_activation_pa", "p_supply_pa"),
         "min_rows": 20,
     },
 }
@@ -192,13 +194,16 @@ def free_response(joint: Joint, p_nominal: float, times, theta0: float, omega0: 
     times = np.asarray(times, float)
     check_number("p_nominal", p_nominal, "Pa", high=joint.p_max)
     pulse = Pulse(p_nominal, 1.0, 1e-3)  # dP and dt unused: no pulse is ever started
-    par = K.pack(joint, pulse)
-    x = np.zeros(K.NFULL)
-    x[K.X_THETA], x[K.X_OMEGA], x[K.X_P] = theta0, omega0, p_nominal
+    par = pack_one(joint, pulse)
+    ws, _, _, _, tally, rec0, _ = _cycles.new_workspaces()
+    x = np.zeros(ws.shape[1])
+    x[0], x[1], x[2] = theta0, omega0, p_nominal
     out = np.empty((times.size, 3))
-    st = K.sample_run(x, times, par, False, out)
-    if st < 0:
-        raise ParameterError(f"the free swing could not be integrated (status {st})")
+    st = _int.free_run(x, times, par, ws, out, tally, rec0)
+    if st != 0:
+        from .status import by_code
+
+        raise ParameterError(f"the free swing could not be integrated: {by_code(st).sentence}")
     return out[:, 0], out[:, 1]
 
 

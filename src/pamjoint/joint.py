@@ -1,12 +1,17 @@
-"""Parameters of the joint (Table I) and of the pressure course (the pulse).
+"""Parameters of the joint (the paper's Table I and the model choices) and of the pressure
+course (the pulse).
 
-Everything is in SI units; pressures are gauge pressures (relative to ambient).
+Everything is in SI units; pressures are gauge pressures (relative to ambient). Each field
+is described once, in ``FIELDS``: its unit, its meaning and its allowed values. That one
+table validates the constructor, reads and writes TOML, parses ``--set`` on the command
+line and lists the parameters.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -15,117 +20,267 @@ import numpy as np
 
 from .errors import ParameterError
 
+__all__ = [
+    "FIELDS",
+    "Field",
+    "Joint",
+    "Pulse",
+    "check_number",
+    "format_value",
+]
 
-def check_number(name: str, value, unit: str = "", *, low=0.0, low_open=True, high=None):
-    """Return ``value`` as a float if it is finite and inside the range, else raise.
 
-    The error message names the parameter, the allowed range and the value received,
-    e.g. ``"delta_p must be > 0 Pa, got -4000.0"``.
+def format_value(v) -> str:
+    """A number as a user reads it: ``4.05``, ``1.5e+05``, never ``np.float64(4.05)``."""
+    if isinstance(v, bool | np.bool_):
+        return str(bool(v))
+    if isinstance(v, int | np.integer):
+        return str(int(v))
+    if isinstance(v, float | np.floating):
+        return repr(float(v))
+    return repr(v)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
+
+
+def check_number(
+    name: str, value, unit: str = "", *, low=0.0, low_open=True, high=None, high_open=False
+):
+    """Return ``value`` as a float if it is a finite number inside the range, else raise.
+
+    The message names the parameter, the allowed range and the value received, e.g.
+    ``"delta_p must be > 0 Pa, got -4000.0"``. Booleans and strings are not numbers.
     """
     u = f" {unit}" if unit else ""
-    if low is None:
-        rng = f"<= {high}{u}" if high is not None else "finite"
-    else:
-        rng = f"{'>' if low_open else '>='} {low:g}{u}"
-        if high is not None:
-            rng += f" and <= {high:g}{u}"
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a finite number {rng}, got {value!r}") from None
+    parts = []
+    if low is not None:
+        parts.append(f"{'>' if low_open else '>='} {low:g}{u}")
+    if high is not None:
+        parts.append(f"{'<' if high_open else '<='} {high:g}{u}")
+    rng = " and ".join(parts) if parts else "finite"
+    if not _is_number(value) or (isinstance(value, np.ndarray)):
+        raise ParameterError(f"{name} must be a number {rng}, got {format_value(value)}")
+    v = float(value)
     bad = not math.isfinite(v)
     if not bad and low is not None:
         bad = v <= low if low_open else v < low
     if not bad and high is not None:
-        bad = v > high
+        bad = v >= high if high_open else v > high
     if bad:
-        raise ParameterError(f"{name} must be {rng}, got {v!r}")
+        raise ParameterError(f"{name} must be {rng}, got {format_value(v)}")
     return v
 
 
-# name -> (unit, description, lower bound, lower bound open?)
-_JOINT_FIELDS = {
-    "mass": ("kg", "pendulum mass M", 0.0, True),
-    "gravity": ("m/s^2", "gravitational acceleration g", 0.0, False),
-    "com_distance": ("m", "joint to centre of gravity, l", 0.0, True),
-    "inertia": ("kg m^2", "pendulum inertia about the joint, I_P", 0.0, True),
-    "radius": ("m", "radius of the cylinder the muscles act on, r", 0.0, True),
-    "thread_length": ("m", "thread length of one braid fibre, b", 0.0, True),
-    "turns": ("-", "number of turns of one fibre, n", 0.0, True),
-    "pre_elongation": ("m", "pre-elongation of each muscle, U_0", 0.0, False),
-    "beta": ("-", "dimensionless damping ratio (fitted)", 0.0, False),
-    "hose_resistance": ("Pa s/kg", "pneumatic resistance of the hose, R", 0.0, True),
-    "gas_constant": ("J/(kg K)", "specific gas constant of air, R_gas", 0.0, True),
-    "gas_temperature": ("K", "gas temperature, T_gas", 0.0, True),
-    "muscle_volume": ("m^3", "muscle volume for the pressure dynamics, V_M", 0.0, True),
-    "p_max": ("Pa", "highest allowed muscle pressure", 0.0, True),
+@dataclass(frozen=True)
+class Field:
+    """One parameter of the joint: unit, meaning, allowed values.
+
+    Numbers have ``low``/``high`` bounds (``None``: unbounded); choices list ``options``.
+    """
+
+    name: str
+    unit: str
+    description: str
+    symbol: str
+    low: float | None = 0.0
+    low_open: bool = True
+    high: float | None = None
+    high_open: bool = False
+    options: tuple = ()
+
+    @property
+    def is_choice(self) -> bool:
+        return bool(self.options)
+
+    def check(self, value):
+        if self.is_choice:
+            if not isinstance(value, str) or value not in self.options:
+                raise ParameterError(
+                    f"{self.name} must be one of {', '.join(self.options)}, got "
+                    f"{format_value(value)}"
+                )
+            return value
+        return check_number(
+            self.name,
+            value,
+            self.unit,
+            low=self.low,
+            low_open=self.low_open,
+            high=self.high,
+            high_open=self.high_open,
+        )
+
+
+_F = Field
+FIELDS = {
+    f.name: f
+    for f in (
+        _F("mass", "kg", "pendulum mass", "M"),
+        _F("gravity", "m/s^2", "gravitational acceleration", "g", low_open=False),
+        _F("com_distance", "m", "joint to centre of gravity", "ℓ"),
+        _F("inertia", "kg m^2", "pendulum inertia about the joint", "I_P"),
+        _F("radius", "m", "radius of the cylinder the muscles act on", "r"),
+        _F("thread_length", "m", "thread length of one braid fibre", "b"),
+        _F("turns", "", "number of turns of one fibre", "n"),
+        _F("pre_elongation", "m", "pre-elongation of each muscle", "U_0", low_open=False),
+        _F("beta", "", "dimensionless damping ratio (fitted)", "β", low_open=False),
+        _F("hose_resistance", "Pa s/kg", "pneumatic resistance of the hose (rc valve)", "R"),
+        _F("gas_constant", "J/(kg K)", "specific gas constant of air", "R_gas"),
+        _F("gas_temperature", "K", "gas temperature", "T_gas"),
+        _F("muscle_volume", "m^3", "muscle volume (constant volume model)", "V_M"),
+        _F("p_max", "Pa", "highest allowed muscle pressure", "P_max"),
+        _F(
+            "muscle_model",
+            "",
+            "muscle law",
+            "",
+            options=("chou-hannaford", "tondu-lopez"),
+        ),
+        _F(
+            "end_effect",
+            "",
+            "Tondu-Lopez end-effect factor k",
+            "k",
+            low=1.0,
+            low_open=False,
+            high=3.0,
+        ),
+        _F("valve", "", "valve model", "", options=("rc", "iso6358")),
+        _F("sonic_conductance", "m^3/(s Pa)", "ISO 6358 sonic conductance C", "C"),
+        _F(
+            "critical_ratio",
+            "",
+            "ISO 6358 critical pressure ratio",
+            "b_c",
+            high=1.0,
+            high_open=True,
+        ),
+        _F("ambient_pressure", "Pa", "ambient (atmospheric) pressure", "p_atm"),
+        _F(
+            "polytropic_index",
+            "",
+            "polytropic index of the air in the muscle",
+            "κ",
+            low=1.0,
+            low_open=False,
+            high=1.4,
+        ),
+        _F("volume_model", "", "muscle volume model", "", options=("constant", "geometric")),
+        _F(
+            "dead_volume",
+            "m^3",
+            "dead volume added to the geometric volume",
+            "V_dead",
+            low_open=False,
+        ),
+    )
 }
+
+# the paper's Table I; the model choices default to the paper's model
+_PAPER = {
+    "mass": 0.309,
+    "gravity": 9.81,
+    "com_distance": 0.273,
+    "inertia": 0.0317,
+    "radius": 0.018,
+    "thread_length": 0.1126,
+    "turns": 1.83,
+    "pre_elongation": 0.01,
+    "beta": 0.026,
+    "hose_resistance": 2.80e8,
+    "gas_constant": 287.0,
+    "gas_temperature": 293.0,
+    "muscle_volume": 13.1e-6,
+    "p_max": 3.5e5,
+}
+
+TABLE_I = tuple(_PAPER)  # the fields of the paper's Table I
+
+ISO_REFERENCE_DENSITY = 1.185  # kg/m^3, ISO 8778 standard reference atmosphere
+ISO_REFERENCE_TEMPERATURE = 293.15  # K
+ISO_LAMINAR_RATIO = 0.999  # x_lam: above it the flow is linear in the pressure drop
 
 
 @dataclass(frozen=True)
 class Joint:
-    """The pendulum joint with two antagonistic McKibben muscles (SPEC section 2).
+    """The pendulum joint with two antagonistic McKibben muscles.
+
+    The defaults are the paper's Table I and the paper's model (Chou-Hannaford muscles, a
+    linear hose resistance into a constant volume, isothermal air). Every field is
+    listed with its unit and range in :data:`FIELDS`; ``pamjoint params`` prints them.
 
     Parameters
     ----------
-    mass : float
-        Pendulum mass M [kg].
-    gravity : float
-        Gravitational acceleration g [m/s^2].
-    com_distance : float
-        Distance from the joint to the centre of gravity, l [m].
-    inertia : float
-        Pendulum inertia about the joint, I_P [kg m^2].
+    mass, gravity, com_distance, inertia : float
+        Pendulum mass M [kg], g [m/s^2], joint to centre of gravity l [m], inertia about
+        the joint I_P [kg m^2].
     radius : float
-        Radius of the cylinder the muscles act on, r [m].
-    thread_length : float
-        Thread length of one braid fibre, b [m].
-    turns : float
-        Number of turns of one fibre, n [-].
+        Radius r of the cylinder the muscles act on [m].
+    thread_length, turns : float
+        Thread length b of one braid fibre [m] and its number of turns n.
     pre_elongation : float
-        Pre-elongation of each muscle, U_0 [m].
+        Pre-elongation U_0 of each muscle [m].
     beta : float
-        Dimensionless damping ratio beta [-], eq. (8).
+        Damping ratio beta of eq. (8).
     hose_resistance : float
-        Pneumatic resistance of the hose, R [Pa s/kg].
-    gas_constant : float
-        Specific gas constant, R_gas [J/(kg K)].
-    gas_temperature : float
-        Gas temperature, T_gas [K].
+        Hose resistance R [Pa s/kg] (valve ``"rc"``).
+    gas_constant, gas_temperature : float
+        R_gas [J/(kg K)] and T_gas [K].
     muscle_volume : float
-        Muscle volume taken constant for the pressure dynamics, V_M [m^3].
+        V_M [m^3] (volume model ``"constant"``).
     p_max : float
-        Highest allowed muscle (gauge) pressure [Pa].
+        Highest allowed muscle pressure [Pa].
+    muscle_model : str
+        ``"chou-hannaford"`` (eq. 5) or ``"tondu-lopez"`` with ``end_effect`` k >= 1.
+    valve : str
+        ``"rc"`` (eq. 1) or ``"iso6358"`` with ``sonic_conductance`` C [m^3/(s Pa)] and
+        ``critical_ratio`` b_c, on absolute pressures (``ambient_pressure`` [Pa]).
+    polytropic_index : float
+        kappa of the air in the pulsed muscle, 1 (isothermal) to 1.4 (adiabatic).
+    volume_model : str
+        ``"constant"`` (V_M) or ``"geometric"`` (V(L) plus ``dead_volume`` [m^3]).
     """
 
-    mass: float = 0.309
-    gravity: float = 9.81
-    com_distance: float = 0.273
-    inertia: float = 0.0317
-    radius: float = 0.018
-    thread_length: float = 0.1126
-    turns: float = 1.83
-    pre_elongation: float = 0.01
-    beta: float = 0.026
-    hose_resistance: float = 2.80e8
-    gas_constant: float = 287.0
-    gas_temperature: float = 293.0
-    muscle_volume: float = 13.1e-6
-    p_max: float = 3.5e5
+    mass: float = _PAPER["mass"]
+    gravity: float = _PAPER["gravity"]
+    com_distance: float = _PAPER["com_distance"]
+    inertia: float = _PAPER["inertia"]
+    radius: float = _PAPER["radius"]
+    thread_length: float = _PAPER["thread_length"]
+    turns: float = _PAPER["turns"]
+    pre_elongation: float = _PAPER["pre_elongation"]
+    beta: float = _PAPER["beta"]
+    hose_resistance: float = _PAPER["hose_resistance"]
+    gas_constant: float = _PAPER["gas_constant"]
+    gas_temperature: float = _PAPER["gas_temperature"]
+    muscle_volume: float = _PAPER["muscle_volume"]
+    p_max: float = _PAPER["p_max"]
+    muscle_model: str = "chou-hannaford"
+    end_effect: float = 1.0
+    valve: str = "rc"
+    sonic_conductance: float = 1.0e-9
+    critical_ratio: float = 0.3
+    ambient_pressure: float = 101325.0
+    polytropic_index: float = 1.0
+    volume_model: str = "constant"
+    dead_volume: float = 0.0
 
     def __post_init__(self):
-        for name, (unit, _, low, low_open) in _JOINT_FIELDS.items():
-            v = check_number(name, getattr(self, name), unit, low=low, low_open=low_open)
-            object.__setattr__(self, name, v)
+        for name, spec in FIELDS.items():
+            object.__setattr__(self, name, spec.check(getattr(self, name)))
         if self.pre_elongation >= self.rest_length:
             raise ParameterError(
                 f"pre_elongation must be < rest_length = {self.rest_length:.6g} m "
-                f"(thread_length/sqrt(3)), got {self.pre_elongation!r}"
+                f"(thread_length/sqrt(3)), got {format_value(self.pre_elongation)}"
             )
 
     @classmethod
     def paper(cls) -> Joint:
-        """The parameters of Table I of the paper (the dataclass defaults).
+        """The parameters of Table I of the paper and the paper's model (the defaults).
 
         References
         ----------
@@ -135,18 +290,30 @@ class Joint:
         """
         return cls()
 
+    @classmethod
+    def preset(cls, name: str) -> Joint:
+        """A joint built from real parts; ``pamjoint.presets.names()`` lists them."""
+        from .presets import joint_preset
+
+        return joint_preset(name)
+
     def replace(self, **changes) -> Joint:
         """A copy with some fields changed (validated like the constructor)."""
-        unknown = sorted(set(changes) - set(_JOINT_FIELDS))
+        unknown = sorted(set(changes) - set(FIELDS))
         if unknown:
             raise ParameterError(_unknown_message("Joint parameter", unknown[0]))
         return dataclasses.replace(self, **changes)
 
-    # -- derived quantities (SPEC section 2) ---------------------------------
+    # -- derived quantities -------------------------------------------------------------
     @property
     def rest_length(self) -> float:
         """Muscle rest length L_0 = b/sqrt(3) [m] (no stretch without load)."""
         return self.thread_length / math.sqrt(3.0)
+
+    @property
+    def mounted_length(self) -> float:
+        """Length of each muscle at theta = 0, L_0 + U_0 [m]."""
+        return self.rest_length + self.pre_elongation
 
     @property
     def capacitance(self) -> float:
@@ -169,19 +336,59 @@ class Joint:
         return self.pre_elongation / self.rest_length
 
     @property
+    def tondu_lopez_constants(self) -> tuple[float, float, float]:
+        """(pi r_0^2 [m^2], a, c) of the Tondu-Lopez law at l_0 = L_0 + U_0."""
+        from .muscle import tondu_lopez_constants
+
+        return tondu_lopez_constants(self.thread_length, self.turns, self.mounted_length)
+
+    def area_at(self, elongation):
+        """(g, dg/du) of a taut muscle elongated by u beyond L_0: F = P g(u) [m^2, m]."""
+        from . import muscle as m
+
+        u = np.asarray(elongation, float)
+        if self.muscle_model == "chou-hannaford":
+            e = u / self.rest_length
+            c = self.force_coefficient
+            return m.chou_hannaford_area(e, c), m.chou_hannaford_area_dstrain(e, c) / (
+                self.rest_length
+            )
+        area, a, c = self.tondu_lopez_constants
+        lref = self.mounted_length
+        cr = (self.pre_elongation - u) / lref
+        k = self.end_effect
+        g = m.tondu_lopez_area(cr, area, a, c, k)
+        return g, -m.tondu_lopez_area_dcontraction(cr, area, a, k) / lref
+
+    @property
+    def slack_elongation(self) -> float:
+        """Elongation u [m] below which a muscle is slack (g(u) <= 0)."""
+        if self.muscle_model == "chou-hannaford":
+            return 0.0
+        area, a, c = self.tondu_lopez_constants
+        cr = (1.0 - math.sqrt(c / a)) / self.end_effect
+        return self.mounted_length * (1.0 - cr) - self.rest_length
+
+    @property
     def slack_angle(self) -> float:
-        """|theta| beyond which one muscle is slack, U_0/r [rad]."""
-        return self.pre_elongation / self.radius
+        """|theta| beyond which one muscle is slack [rad] (U_0/r for Chou-Hannaford)."""
+        return (self.pre_elongation - self.slack_elongation) / self.radius
+
+    @property
+    def braid_angle(self) -> float:
+        """|theta| at which a muscle reaches its thread length b [rad] (the braid's limit)."""
+        return (self.thread_length - self.mounted_length) / self.radius
 
     def _stiffness_slope(self) -> float:
         """d(omega_B^2)/dP_N [1/(Pa s^2)]: both muscles' stiffness per unit pressure."""
-        dfde_per_pa = self.force_coefficient * (2.0 + 2.0 * self.rest_strain)  # dF/deps / P
-        return 2.0 * self.radius**2 * dfde_per_pa / (self.rest_length * self.inertia)
+        _, dg = self.area_at(self.pre_elongation)
+        return 2.0 * self.radius**2 * float(dg) / self.inertia
 
     def natural_frequency(self, p_nominal: float) -> float:
         """Small-oscillation frequency omega_B about theta = 0 with both muscles at P_N.
 
-        omega_B^2 = (M g l + 2 r^2 dF/deps(eps_0, P_N)/L_0)/I_P  [rad/s].
+        omega_B^2 = (M g l + 2 r^2 dF/dL(L_0 + U_0, P_N))/I_P  [rad/s]; for eq. (5)
+        dF/dL = dF/d(eps)/L_0.
         """
         p = check_number("p_nominal", p_nominal, "Pa", low=0.0, low_open=False)
         return float(self.natural_frequencies(p))
@@ -202,6 +409,22 @@ class Joint:
         """d omega_B / d P_N [rad/(s Pa)]."""
         return self._stiffness_slope() / (2.0 * self.natural_frequency(p_nominal))
 
+    @property
+    def iso_flow_coefficient(self) -> float:
+        """C rho_ref sqrt(T_ref/T) [kg/(s Pa)]: choked mass flow per upstream pressure."""
+        return (
+            self.sonic_conductance
+            * ISO_REFERENCE_DENSITY
+            * math.sqrt(ISO_REFERENCE_TEMPERATURE / self.gas_temperature)
+        )
+
+    @property
+    def is_paper_model(self) -> bool:
+        """True for the paper's pressure model: eq. (1), an RC lag into V_M."""
+        return (
+            self.valve == "rc" and self.volume_model == "constant" and self.polytropic_index == 1.0
+        )
+
     def derived(self) -> dict:
         """The derived quantities, by name, in SI units."""
         return {
@@ -210,12 +433,13 @@ class Joint:
             "time_constant": self.time_constant,
             "force_coefficient": self.force_coefficient,
             "slack_angle": self.slack_angle,
+            "braid_angle": self.braid_angle,
         }
 
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
-    # -- TOML ---------------------------------------------------------------
+    # -- TOML ---------------------------------------------------------------------------
     @classmethod
     def from_toml(cls, path) -> Joint:
         """Read a joint from a TOML file of ``name = value`` lines (SI units).
@@ -225,27 +449,32 @@ class Joint:
         """
         path = Path(path)
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
         except FileNotFoundError:
             raise ParameterError(f"params file {str(path)!r} does not exist") from None
+        except IsADirectoryError:
+            raise ParameterError(f"params file {str(path)!r} is a directory") from None
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ParameterError(f"params file {str(path)!r} is not valid TOML: {exc}") from None
         if isinstance(data.get("joint"), dict) and len(data) == 1:
             data = data["joint"]
-        unknown = sorted(set(data) - set(_JOINT_FIELDS))
+        unknown = sorted(set(data) - set(FIELDS))
         if unknown:
             raise ParameterError(f"{path}: " + _unknown_message("key", unknown[0]))
-        return cls(**data)
+        try:
+            return cls(**data)
+        except ParameterError as exc:
+            raise ParameterError(f"{path}: {exc}") from None
 
     def to_toml(self, path, comment: str = "") -> None:
-        """Write every field as ``name = value  # unit`` to a TOML file (atomically: a
-        failed write leaves no half-written file)."""
-        import os
-
+        """Write every field as ``name = value  # [unit] meaning`` to a TOML file,
+        atomically (a failed write leaves no half-written file)."""
         lines = ["# pamjoint joint parameters, SI units"]
         lines += [f"# {c}" for c in comment.splitlines()]
-        for name, (unit, desc, _, _) in _JOINT_FIELDS.items():
-            lines.append(f"{name} = {getattr(self, name)!r}  # [{unit}] {desc}")
+        for name, spec in FIELDS.items():
+            v = getattr(self, name)
+            text = f'"{v}"' if spec.is_choice else repr(v)
+            lines.append(f"{name} = {text}  # [{spec.unit or '-'}] {spec.description}")
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp")
         tmp.write_text("\n".join(lines) + "\n")
@@ -255,19 +484,26 @@ class Joint:
 def _unknown_message(what: str, name: str) -> str:
     import difflib
 
-    close = difflib.get_close_matches(name, list(_JOINT_FIELDS), n=1)
+    close = difflib.get_close_matches(name, list(FIELDS), n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
-    return f"unknown {what} {name!r}{hint}; expected one of: {', '.join(_JOINT_FIELDS)}"
+    return f"unknown {what} {name!r}{hint}; expected one of: {', '.join(FIELDS)}"
 
 
-JOINT_FIELDS = tuple(_JOINT_FIELDS)
-JOINT_UNITS = {k: v[0] for k, v in _JOINT_FIELDS.items()}
-JOINT_DESCRIPTIONS = {k: v[1] for k, v in _JOINT_FIELDS.items()}
+JOINT_FIELDS = tuple(FIELDS)
+JOINT_UNITS = {k: v.unit for k, v in FIELDS.items()}
+JOINT_DESCRIPTIONS = {k: v.description for k, v in FIELDS.items()}
+NUMERIC_FIELDS = tuple(k for k, v in FIELDS.items() if not v.is_choice)
+
+PULSE_FIELDS = {
+    "p_nominal": Field("p_nominal", "Pa", "nominal pressure P_N", "P_N"),
+    "delta_p": Field("delta_p", "Pa", "pressure rise dP", "ΔP"),
+    "width": Field("width", "s", "pulse width dt", "Δt"),
+}
 
 
 @dataclass(frozen=True)
 class Pulse:
-    """The pressure course of the activation muscle (SPEC section 1).
+    """The pressure course of the activation muscle.
 
     Parameters
     ----------
@@ -284,11 +520,16 @@ class Pulse:
     width: float
 
     def __post_init__(self):
-        object.__setattr__(self, "p_nominal", check_number("p_nominal", self.p_nominal, "Pa"))
-        object.__setattr__(self, "delta_p", check_number("delta_p", self.delta_p, "Pa"))
-        object.__setattr__(self, "width", check_number("width", self.width, "s"))
+        for name, spec in PULSE_FIELDS.items():
+            object.__setattr__(self, name, spec.check(getattr(self, name)))
 
     def replace(self, **changes) -> Pulse:
+        """A copy with some settings changed (validated like the constructor)."""
+        unknown = sorted(set(changes) - set(PULSE_FIELDS))
+        if unknown:
+            raise ParameterError(
+                f"unknown Pulse setting {unknown[0]!r}; expected one of: {', '.join(PULSE_FIELDS)}"
+            )
         return dataclasses.replace(self, **changes)
 
     def check_for(self, joint: Joint) -> None:
@@ -305,7 +546,7 @@ class Pulse:
         if self.width > half_period:
             raise ParameterError(
                 f"width must be > 0 s and <= half the natural period pi/omega_B = "
-                f"{half_period:.4g} s, got {self.width!r}"
+                f"{half_period:.4g} s, got {format_value(self.width)}"
             )
 
     def to_dict(self) -> dict:

@@ -1,4 +1,10 @@
-"""Limit cycles by return-map analysis (SPEC section 4, eq. 9)."""
+"""Limit cycles by return-map analysis (the paper's Sec. III, eq. 9).
+
+The Poincare section is the positive peak (omega = 0 going down), where each pulse starts;
+the return map takes (theta, P_AM) there to the next peak. Its fixed point is found by
+Newton-Raphson with the Jacobian from the variational equations integrated along the orbit,
+with the physical swing (iterating the map) as the fallback; see ``docs/model.md``.
+"""
 
 from __future__ import annotations
 
@@ -7,62 +13,85 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _kernels as K
-from .errors import ConvergenceError, IntegrationError, NoLimitCycle, ParameterError
-from .joint import Joint, Pulse
+from . import status as S
+from ._numerics import cycles as _cycles
+from ._numerics import layout as L
+from ._numerics.pack import pack_one
+from .errors import ParameterError, error_for_status
+from .joint import ISO_REFERENCE_DENSITY, Joint, Pulse, check_number, format_value
 
-_REASONS = {
-    K.ERR_STEP: "the integrator's step size underflowed",
-    K.ERR_NONFINITE: "the state became non-finite",
-    K.ERR_OVER_TOP: "the pendulum goes over the top (|theta| > 180 deg)",
-    K.ERR_NOT_PEAK: "the iteration left the section's domain (no positive peak)",
-    K.ERR_PULSE_TOO_LONG: "the next peak comes before the pulse ends",
-    K.ERR_NO_RETURN: "the swing dies out (no next peak within six natural periods)",
-    K.ERR_NOT_CONVERGED: "Newton did not converge",
-    K.ERR_BAD_FIXED_POINT: "Newton was driven to a non-positive peak angle",
-    K.ERR_SINGULAR: "the Newton matrix is singular (a multiplier at 1)",
-    K.ERR_INVALID_SETTING: "the setting is outside the allowed range",
-}
-
-_NO_CYCLE = {K.ERR_OVER_TOP, K.ERR_NOT_PEAK, K.ERR_PULSE_TOO_LONG, K.ERR_NO_RETURN}
-_NOT_CONVERGED = {K.ERR_NOT_CONVERGED, K.ERR_BAD_FIXED_POINT, K.ERR_SINGULAR}
+__all__ = ["LimitCycle", "find_limit_cycle", "air_figures", "where"]
 
 
-def status_reason(code: int) -> str:
-    """A sentence for a kernel status code."""
-    return _REASONS.get(int(code), f"status {int(code)}")
-
-
-def raise_for_status(code: int, pulse: Pulse) -> None:
-    """Raise the exception that matches a negative kernel status."""
-    if code >= 0:
-        return
-    where = (
+def where(pulse: Pulse) -> str:
+    """``"at p_nominal=150000 Pa, delta_p=40000 Pa, width=0.1 s"`` for messages."""
+    return (
         f"at p_nominal={pulse.p_nominal:g} Pa, delta_p={pulse.delta_p:g} Pa, "
         f"width={pulse.width:g} s"
     )
-    msg = f"no limit cycle {where}: {status_reason(code)}"
-    if code in _NO_CYCLE:
-        raise NoLimitCycle(msg)
-    if code in _NOT_CONVERGED:
-        raise ConvergenceError(msg)
-    raise IntegrationError(msg)
 
 
-def slack_muscle(theta_min, theta_max, slack_angle):
-    """True where a muscle goes slack during the cycle: |theta| reaches U_0/r (SPEC 9)."""
-    return (np.asarray(theta_max) >= slack_angle) | (np.asarray(theta_min) <= -slack_angle)
+def air_figures(
+    p_nominal,
+    delta_p,
+    mass_high,
+    period,
+    power_w,
+    *,
+    gas_constant,
+    gas_temperature,
+    ambient_pressure,
+):
+    """Air consumption and pneumatic power of cycles (numbers or arrays).
 
-
-def pulse_in_limits(width, period):
-    """True where 0 < dt <= T_F/2 (SPEC section 9, eq. 14's limit)."""
-    return (np.asarray(width) > 0.0) & (np.asarray(width) <= 0.5 * np.asarray(period))
+    Returns a dict: ``air_mg_per_cycle`` (the mass taken from the high line),
+    ``free_air_nl_min`` (normal litres per minute at the ISO 8778 reference density),
+    ``pneumatic_power_mW`` (the isothermal exergy of moving that air from the high line
+    to the low one, m/T_F R_gas T ln(p_high/p_low) on absolute pressures) and
+    ``efficiency`` (the mechanical power Q over the pneumatic power).
+    """
+    mass_high = np.asarray(mass_high, float)
+    period = np.asarray(period, float)
+    pn = np.asarray(p_nominal, float)
+    ratio = (pn + np.asarray(delta_p, float) + ambient_pressure) / (pn + ambient_pressure)
+    rate = mass_high / period
+    pneumatic = rate * np.asarray(gas_constant) * np.asarray(gas_temperature) * np.log(ratio)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eff = np.asarray(power_w, float) / pneumatic
+    return {
+        "air_mg_per_cycle": 1e6 * mass_high,
+        "free_air_nl_min": rate / ISO_REFERENCE_DENSITY * 1e3 * 60.0,
+        "pneumatic_power_mW": 1e3 * pneumatic,
+        "efficiency": eff,
+    }
 
 
 @dataclass(frozen=True)
 class LimitCycle:
     """A limit cycle of the pulsed joint: the fixed point of the return map and its
-    properties (SPEC section 4). Build it with :func:`find_limit_cycle`."""
+    properties. Build it with :func:`find_limit_cycle`.
+
+    Attributes
+    ----------
+    amplitude_rad, amplitude_deg : float
+        The peak angle Theta_F.
+    p_activation : float
+        P_AM at the peak [Pa].
+    period : float
+        T_F [s].
+    multipliers : ndarray
+        Eigenvalues of the return map's Jacobian, largest modulus first (complex if any is).
+    power_mW, dissipation_mW : float
+        Q of eq. (10) and the power damping takes out; equal for taut muscles.
+    dmap_dwidth, dmap_dp_nominal, dmap_delta_p : float
+        One-step sensitivity of the next peak to dt [rad/s], P_N and dP [rad/Pa].
+    deadbeat_gain : float
+        G = -grad P^F / (dP/d dt) [s/rad], eq. (16).
+    theta_min : float
+        The angle at the negative peak [rad].
+    status : str
+        ``ok``, ``outside-working-area``, ``slack-muscle`` or ``unstable``.
+    """
 
     pulse: Pulse
     joint: Joint = field(repr=False)
@@ -76,41 +105,51 @@ class LimitCycle:
     dmap_dwidth: float
     dmap_dp_nominal: float
     dmap_delta_p: float
-    deadbeat_gain: float  # G = -grad P^F / (dP/d dt) [s/rad], eq. (16)
+    deadbeat_gain: float
     theta_min: float
-    theta_max: float
-    iterations: int
-    converged: bool = True
+    iterations: int = field(repr=False)
+    evaluations: int = field(repr=False)
+    status_code: int = field(repr=False)
+    slack: bool = field(repr=False)
+    air_mass_high: float = field(repr=False)  # kg per cycle from the high line
+    air_mass_in: float = field(repr=False)  # kg per cycle into the pulsed muscle
+    air_mass_out: float = field(repr=False)  # kg per cycle out of it
     fixed_point_sensitivity: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_result(cls, pulse: Pulse, joint: Joint, res: np.ndarray) -> LimitCycle:
-        """Build from a kernel result vector (layout ``_kernels.R_*``)."""
-        m1 = complex(res[K.R_M1RE], res[K.R_M1IM])
-        m2 = complex(res[K.R_M2RE], res[K.R_M2IM])
-        mult = np.array([m1, m2]) if m1.imag != 0.0 else np.array([m1.real, m2.real])
+        """Build from a kernel result vector (layout ``R_*`` of the kernels)."""
+        m = [complex(res[L.R_MRE + k], res[L.R_MIM + k]) for k in range(2)]
+        mult = np.array(m) if any(c.imag != 0.0 for c in m) else np.array([c.real for c in m])
         names = ("width", "p_nominal", "delta_p")
         sens = {
-            "amplitude_rad": dict(zip(names, map(float, res[K.R_SENS_THETA :][:3]), strict=True)),
-            "period": dict(zip(names, map(float, res[K.R_SENS_PERIOD :][:3]), strict=True)),
+            "amplitude_rad": dict(zip(names, map(float, res[L.R_SENS_Y :][:3]), strict=True)),
+            "period": dict(zip(names, map(float, res[L.R_SENS_T :][:3]), strict=True)),
         }
+        jac = np.array([[res[L.R_JAC + i * L.MMAX + j] for j in range(2)] for i in range(2)])
+        period = float(res[L.R_PERIOD])
         return cls(
             pulse=pulse,
             joint=joint,
-            amplitude_rad=float(res[K.R_THETA]),
-            p_activation=float(res[K.R_P]),
-            period=float(res[K.R_PERIOD]),
-            jacobian=res[K.R_JAC : K.R_JAC + 4].reshape(2, 2).copy(),
+            amplitude_rad=float(res[L.R_Y]),
+            p_activation=float(res[L.R_Y + 1]),
+            period=period,
+            jacobian=jac,
             multipliers=mult,
-            power_mW=1e3 * float(res[K.R_POWER]),
-            dissipation_mW=1e3 * float(res[K.R_DISS]),
-            dmap_dwidth=float(res[K.R_DWIDTH]),
-            dmap_dp_nominal=float(res[K.R_DPN]),
-            dmap_delta_p=float(res[K.R_DDP]),
-            deadbeat_gain=float(res[K.R_GAIN]),
-            theta_min=float(res[K.R_THMIN]),
-            theta_max=float(res[K.R_THMAX]),
-            iterations=int(res[K.R_ITER]),
+            power_mW=1e3 * float(res[L.R_QUAD + L.Q_WORK]) / period,
+            dissipation_mW=1e3 * float(res[L.R_QUAD + L.Q_DISS]) / period,
+            dmap_dwidth=float(res[L.R_DMAP]),
+            dmap_dp_nominal=float(res[L.R_DMAP + 1]),
+            dmap_delta_p=float(res[L.R_DMAP + 2]),
+            deadbeat_gain=float(res[L.R_GAIN]),
+            theta_min=float(res[L.R_VALLEY]),
+            iterations=int(res[L.R_ITER]),
+            evaluations=int(res[L.R_EVALS]),
+            status_code=int(res[L.R_STATUS]),
+            slack=bool(res[L.R_SLACK] > 0.0),
+            air_mass_high=float(res[L.R_QUAD + L.Q_MHIGH]),
+            air_mass_in=float(res[L.R_QUAD + L.Q_MIN]),
+            air_mass_out=float(res[L.R_QUAD + L.Q_MOUT]),
             fixed_point_sensitivity=sens,
         )
 
@@ -120,10 +159,14 @@ class LimitCycle:
         return math.degrees(self.amplitude_rad)
 
     @property
+    def theta_max(self) -> float:
+        """The largest angle of the cycle: the peak [rad]."""
+        return self.amplitude_rad
+
+    @property
     def multiplier(self) -> float:
-        """The dominant multiplier (the paper's grad P^F); real for this system."""
-        m = self.multipliers[0]
-        return float(m.real) if np.iscomplexobj(self.multipliers) else float(m)
+        """The dominant multiplier (the paper's grad P^F): its real part."""
+        return float(np.real(self.multipliers[0]))
 
     @property
     def stable(self) -> bool:
@@ -131,28 +174,37 @@ class LimitCycle:
         return bool(np.all(np.abs(self.multipliers) < 1.0))
 
     @property
-    def slack(self) -> bool:
-        """True when a muscle goes slack during the cycle (|theta| >= U_0/r)."""
-        return bool(slack_muscle(self.theta_min, self.theta_max, self.joint.slack_angle))
-
-    @property
     def in_working_area(self) -> bool:
-        """SPEC section 9: 0 < dt <= T_F/2 and no slack muscle (pressures checked on input)."""
-        return bool(pulse_in_limits(self.pulse.width, self.period)) and not self.slack
+        """A stable cycle with 0 < dt <= T_F/2 and no slack muscle (pressures are checked
+        on input)."""
+        return self.status_code == S.OK
 
     @property
     def status(self) -> str:
-        if self.slack:
-            return "slack-muscle"
-        return "ok" if self.in_working_area else "outside-working-area"
+        return S.by_code(self.status_code).name
+
+    @property
+    def air(self) -> dict:
+        """Air consumption and pneumatic power (see :func:`air_figures`)."""
+        j = self.joint
+        figs = air_figures(
+            self.pulse.p_nominal,
+            self.pulse.delta_p,
+            self.air_mass_high,
+            self.period,
+            1e-3 * self.power_mW,
+            gas_constant=j.gas_constant,
+            gas_temperature=j.gas_temperature,
+            ambient_pressure=j.ambient_pressure,
+        )
+        return {k: float(v) for k, v in figs.items()}
 
     def to_dict(self) -> dict:
         """The properties as plain Python types (the keys of ``pamjoint cycle --json``)."""
         mult = [
-            (complex(m) if np.iscomplexobj(self.multipliers) else float(m))
+            [float(m.real), float(m.imag)] if np.iscomplexobj(self.multipliers) else float(m)
             for m in self.multipliers
         ]
-        mult = [m if isinstance(m, float) else [m.real, m.imag] for m in mult]
         return {
             "p_nominal": self.pulse.p_nominal,
             "delta_p": self.pulse.delta_p,
@@ -163,30 +215,85 @@ class LimitCycle:
             "multipliers": mult,
             "multiplier": self.multiplier,
             "power_mW": self.power_mW,
+            "dissipation_mW": self.dissipation_mW,
             "dmap_dwidth": self.dmap_dwidth,
             "dmap_dp_nominal": self.dmap_dp_nominal,
             "dmap_delta_p": self.dmap_delta_p,
             "deadbeat_gain": self.deadbeat_gain,
             "p_activation": self.p_activation,
             "theta_min_deg": math.degrees(self.theta_min),
+            **self.air,
             "in_working_area": self.in_working_area,
             "stable": self.stable,
-            "converged": self.converged,
             "iterations": self.iterations,
+            "evaluations": self.evaluations,
             "status": self.status,
         }
+
+    def __repr__(self) -> str:
+        p = self.pulse
+        return (
+            f"LimitCycle(P_N={p.p_nominal:g} Pa, dP={p.delta_p:g} Pa, dt={p.width:g} s: "
+            f"Theta_F={self.amplitude_deg:.6g} deg, T_F={self.period:.6g} s, "
+            f"multiplier={self.multiplier:.6g}, Q={self.power_mW:.4g} mW, status={self.status})"
+        )
+
+    def _repr_html_(self) -> str:
+        rows = [
+            ("Θ_F", f"{self.amplitude_deg:.6g}", "deg"),
+            ("T_F", f"{self.period:.6g}", "s"),
+            ("multipliers", ", ".join(f"{m:.4g}" for m in self.multipliers), ""),
+            ("Q", f"{self.power_mW:.4g}", "mW"),
+            ("∂P/∂Δt", f"{self.dmap_dwidth:.4g}", "rad/s"),
+            ("dead-beat gain G", f"{self.deadbeat_gain:.4g}", "s/rad"),
+            ("status", self.status, ""),
+        ]
+        body = "".join(f"<tr><td>{a}</td><td>{b}</td><td>{c}</td></tr>" for a, b, c in rows)
+        p = self.pulse
+        return (
+            f"<b>LimitCycle</b> at P_N = {p.p_nominal:g} Pa, ΔP = {p.delta_p:g} Pa, "
+            f"Δt = {p.width:g} s<table>{body}</table>"
+        )
+
+
+def _guess_vector(guess, pulse):
+    g = np.zeros(L.MMAX)
+    if guess is None:
+        g[0] = -1.0
+        return g
+    if np.ndim(guess) == 0:
+        theta, p = guess, pulse.p_nominal
+    else:
+        if len(guess) != 2:
+            raise ParameterError(
+                f"guess must be a peak angle [rad] or (peak angle [rad], P_AM [Pa]), got {guess!r}"
+            )
+        theta, p = guess
+    g[0] = check_number("guess (peak angle)", theta, "rad", high=math.pi, high_open=True)
+    g[1] = check_number("guess (P_AM)", p, "Pa", low=None)
+    return g
+
+
+def solve(par, guess, *, xtol=1e-10, max_iter=40, swing_budget=200):
+    """Run the compiled solver at one setting; returns the result vector (layout R_*)."""
+    return _cycles.solve_one(par, guess, 3, xtol, max_iter, swing_budget)
 
 
 def find_limit_cycle(
     pulse: Pulse,
+    *,
     joint: Joint | None = None,
     guess: tuple[float, float] | float | None = None,
-    *,
     rtol: float = 1e-10,
     xtol: float = 1e-10,
     max_iter: int = 40,
+    swing_budget: int = 200,
 ) -> LimitCycle:
-    """Find the limit cycle of the pulsed joint by Newton-Raphson on the return map.
+    """Find the limit cycle of the pulsed joint.
+
+    Newton-Raphson on the return map from the guess; where that fails or finds an unstable
+    cycle, the physical swing (the map iterated, as the pendulum would swing) until it
+    settles on a cycle, which Newton then polishes, or until its fate is clear.
 
     Parameters
     ----------
@@ -195,51 +302,63 @@ def find_limit_cycle(
     joint : Joint, optional
         The joint; the paper's Table I when omitted.
     guess : float or (float, float), optional
-        Start of Newton: the peak angle [rad], optionally with P_AM at the peak [Pa].
+        Start: the peak angle [rad], optionally with P_AM at the peak [Pa].
     rtol : float
-        Relative tolerance of the integrator's step control.
+        Relative tolerance of the integrator's step control (1e-14 .. 1e-3).
     xtol : float
-        Newton stops when the step is below xtol (rad; for P_AM relative to p_max).
+        Newton stops when its step is below xtol (rad; for P_AM relative to p_max), or when
+        the residual is as small as the map's own accuracy.
     max_iter : int
-        Most Newton iterations.
+        Most Newton iterations of the first attempt.
+    swing_budget : int
+        Most periods of the physical swing.
 
     Returns
     -------
     LimitCycle
+        Status ``ok``, ``outside-working-area``, ``slack-muscle``, or ``unstable`` (an
+        unstable cycle is returned only when the swing settles on nothing else).
 
     Raises
     ------
     NoLimitCycle
-        When the swing dies out, goes over the top, or the next peak comes before the
-        pulse ends.
-    ConvergenceError
-        When Newton does not converge.
+        The setting has no cycle: ``exc.status`` is ``dies-out``, ``over-top``,
+        ``overstretched`` or ``pulse-too-long``.
+    ConvergenceError, IntegrationError
+        Newton did not converge and the swing did not settle; the integrator failed.
     """
-    joint = Joint.paper() if joint is None else joint
+    joint = _check_joint(joint)
     if not isinstance(pulse, Pulse):
         raise ParameterError(f"pulse must be a pamjoint.Pulse, got {type(pulse).__name__}")
     pulse.check_for(joint)
-    if guess is None:
-        theta_g, p_g = -1.0, pulse.p_nominal
-    elif np.ndim(guess) == 0:
-        theta_g, p_g = float(guess), pulse.p_nominal
-    else:
-        theta_g, p_g = (float(v) for v in guess)
-    if guess is not None and not (math.isfinite(theta_g) and 0.0 < theta_g < math.pi):
-        raise ParameterError(f"guess (peak angle) must be > 0 and < pi rad, got {theta_g!r}")
-    par = K.pack(joint, pulse, rtol=rtol)
-    res = np.empty(K.NRES)
-    K.solve_point(
-        par,
-        theta_g,
-        p_g,
-        K.NFULL,
-        xtol,
-        max_iter,
-        K.new_workspace(),
-        np.zeros(K.NOUT),
-        np.zeros(2),
-        res,
-    )
-    raise_for_status(int(res[K.R_STATUS]), pulse)
+    rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
+    xtol = check_number("xtol", xtol, "", low=0.0, high=1e-2)
+    max_iter = _check_count("max_iter", max_iter, 1, 1000)
+    swing_budget = _check_count("swing_budget", swing_budget, 0, 100000)
+    g = _guess_vector(guess, pulse)
+    par = pack_one(joint, pulse, rtol=rtol)
+    res = solve(par, g, xtol=xtol, max_iter=max_iter, swing_budget=swing_budget)
+    code = int(res[L.R_STATUS])
+    if S.by_code(code).kind != "cycle":
+        raise error_for_status(code, where(pulse))
     return LimitCycle.from_result(pulse, joint, res)
+
+
+def _check_joint(joint):
+    if joint is None:
+        return Joint.paper()
+    if not isinstance(joint, Joint):
+        raise ParameterError(f"joint must be a pamjoint.Joint, got {type(joint).__name__}")
+    return joint
+
+
+def _check_count(name, value, low, high):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer)
+        or not (low <= value <= high)
+    ):
+        raise ParameterError(
+            f"{name} must be an integer from {low} to {high}, got {format_value(value)}"
+        )
+    return int(value)

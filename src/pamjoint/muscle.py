@@ -1,49 +1,119 @@
-"""The McKibben muscle: Chou-Hannaford force (eq. 5), strains (eq. 6) and volume.
+"""McKibben muscle laws and the muscle's volume.
 
-Each function is compiled with numba and works on scalars (inside the kernels) and on
-numpy arrays (from Python). ``coefficient`` is ``Joint.force_coefficient`` = b^2/(4 pi n^2).
+Both laws are linear in the pressure: the force is ``F = P g(L)`` with ``g`` an area that
+depends on the muscle's length. The laws here are written once, as plain arithmetic, so
+that the same functions serve numpy arrays from Python and scalars inside the compiled
+kernels (which compile them with numba). A muscle cannot push: where ``g <= 0`` it is
+slack and pulls nothing (:func:`force` applies that; the kernels do it with a mode bit
+and located switching events instead, so that their right-hand side stays smooth).
+
+Laws
+----
+Chou-Hannaford (the paper's eq. 5), with strain ``eps = L/L_0 - 1`` and ``L_0 = b/sqrt(3)``:
+``g = b^2/(4 pi n^2) (3 L_0^2 (1+eps)^2/b^2 - 1) = b^2/(4 pi n^2) (2 eps + eps^2)``.
+
+Tondu-Lopez (Tondu & Lopez, IEEE Control Systems 20(2), 2000), with contraction ratio
+``c_r = 1 - L/l_0`` from the reference length ``l_0``, ``cos alpha_0 = l_0/b``,
+``r_0 = b sin alpha_0/(2 pi n)`` and end-effect factor ``k >= 1``:
+``g = pi r_0^2 (a (1 - k c_r)^2 - c)``, ``a = 3/tan^2 alpha_0``, ``c = 1/sin^2 alpha_0``.
+With ``k = 1`` it is the same function of ``L`` as Chou-Hannaford.
+
+Volume (Chou-Hannaford geometry): ``V(L) = L (b^2 - L^2)/(4 pi n^2)``; for the
+Chou-Hannaford law ``F = -P dV/dL``.
 """
 
+from __future__ import annotations
+
+import math
+
 import numpy as np
-from numba import njit
+
+__all__ = [
+    "chou_hannaford_area",
+    "chou_hannaford_area_dstrain",
+    "tondu_lopez_area",
+    "tondu_lopez_area_dcontraction",
+    "tondu_lopez_constants",
+    "force",
+    "force_dstrain",
+    "force_dpressure",
+    "strains",
+    "volume",
+    "volume_dlength",
+    "volume_dlength2",
+]
 
 
-@njit(cache=True)
-def force(strain, pressure, coefficient):
-    """Muscle force F(eps, P) [N], eq. (5) with L_0 = b/sqrt(3); zero when slack (eps <= 0)."""
-    s = np.maximum(strain, 0.0)
-    return coefficient * pressure * (2.0 * s + s * s)
+def chou_hannaford_area(strain, coefficient):
+    """g(eps) = b^2/(4 pi n^2) (2 eps + eps^2) [m^2], eq. (5); ``coefficient`` = b^2/(4 pi n^2).
+
+    Taut-side formula (no slack cut-off): negative for eps < 0."""
+    return coefficient * (2.0 * strain + strain * strain)
 
 
-@njit(cache=True)
-def force_dstrain(strain, pressure, coefficient):
-    """dF/d(eps) [N]."""
-    s = np.maximum(strain, 0.0)
-    return coefficient * pressure * (2.0 + 2.0 * s) * (strain > 0.0)
+def chou_hannaford_area_dstrain(strain, coefficient):
+    """dg/d(eps) [m^2]."""
+    return coefficient * (2.0 + 2.0 * strain)
 
 
-@njit(cache=True)
-def force_dpressure(strain, coefficient):
-    """dF/dP [m^2]."""
-    s = np.maximum(strain, 0.0)
-    return coefficient * (2.0 * s + s * s)
+def tondu_lopez_area(contraction, area, a, c, k):
+    """g(c_r) = pi r_0^2 (a (1 - k c_r)^2 - c) [m^2] (taut-side formula)."""
+    w = 1.0 - k * contraction
+    return area * (a * w * w - c)
 
 
-@njit(cache=True)
-def strains(theta, pre_elongation, radius, rest_length):
-    """Strains of muscle 1 and muscle 2 at joint angle theta, eq. (6)."""
-    e1 = (pre_elongation + radius * theta) / rest_length
-    e2 = (pre_elongation - radius * theta) / rest_length
-    return e1, e2
+def tondu_lopez_area_dcontraction(contraction, area, a, k):
+    """dg/d(c_r) [m^2]."""
+    return -2.0 * area * a * k * (1.0 - k * contraction)
 
 
-@njit(cache=True)
+def tondu_lopez_constants(thread_length, turns, reference_length):
+    """(pi r_0^2, a, c) of the Tondu-Lopez law for a braid of thread length b and n turns at
+    the reference length l_0 (cos alpha_0 = l_0/b)."""
+    cos_a = reference_length / thread_length
+    sin2 = 1.0 - cos_a * cos_a
+    r0 = thread_length * math.sqrt(sin2) / (2.0 * math.pi * turns)
+    return math.pi * r0 * r0, 3.0 * cos_a * cos_a / sin2, 1.0 / sin2
+
+
 def volume(length, thread_length, coefficient):
-    """Muscle volume V(L) = L (b^2 - L^2)/(4 pi n^2) [m^3] (Chou-Hannaford geometry)."""
+    """V(L) = L (b^2 - L^2)/(4 pi n^2) [m^3]; ``coefficient`` = b^2/(4 pi n^2)."""
     return coefficient * length * (thread_length**2 - length**2) / thread_length**2
 
 
-@njit(cache=True)
 def volume_dlength(length, thread_length, coefficient):
-    """dV/dL [m^2]; note F = -P dV/dL for a stretched muscle."""
+    """dV/dL [m^2]; F = -P dV/dL for a stretched Chou-Hannaford muscle."""
     return coefficient * (thread_length**2 - 3.0 * length**2) / thread_length**2
+
+
+def volume_dlength2(length, thread_length, coefficient):
+    """d^2V/dL^2 [m]."""
+    return -6.0 * coefficient * length / thread_length**2
+
+
+# --- numpy conveniences (slack applied) --------------------------------------------------
+def force(strain, pressure, coefficient):
+    """Chou-Hannaford force F(eps, P) [N], eq. (5); zero where the muscle is slack (eps <= 0)."""
+    s = np.maximum(strain, 0.0)
+    return pressure * chou_hannaford_area(s, coefficient)
+
+
+def force_dstrain(strain, pressure, coefficient):
+    """dF/d(eps) [N] (zero where slack)."""
+    return (
+        pressure
+        * chou_hannaford_area_dstrain(np.maximum(strain, 0.0), coefficient)
+        * (np.asarray(strain) > 0.0)
+    )
+
+
+def force_dpressure(strain, coefficient):
+    """dF/dP [m^2] (zero where slack)."""
+    return chou_hannaford_area(np.maximum(strain, 0.0), coefficient)
+
+
+def strains(theta, pre_elongation, radius, rest_length):
+    """Strains of muscle 1 and muscle 2 at the joint angle theta, eq. (6)."""
+    e1 = (pre_elongation + radius * theta) / rest_length
+    e2 = (pre_elongation - radius * theta) / rest_length
+    return e1, e2

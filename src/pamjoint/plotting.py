@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 
@@ -13,6 +15,40 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+_IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "ps", "tif", "tiff", "webp")
+
+
+def check_figure_path(path) -> Path:
+    """The path of an image file to write, checked before any work is done: a known image
+    format, a folder that exists."""
+    from .errors import ParameterError
+
+    path = Path(path)
+    ext = path.suffix.lower().lstrip(".")
+    if ext not in _IMAGE_FORMATS:
+        raise ParameterError(
+            f"plot file must end in one of {', '.join('.' + e for e in _IMAGE_FORMATS)}, "
+            f"got {str(path)!r}"
+        )
+    if not path.parent.is_dir():
+        raise ParameterError(
+            f"plot file {str(path)!r}: the folder {str(path.parent)!r} does not exist"
+        )
+    if path.is_dir():
+        raise ParameterError(f"plot file {str(path)!r} is a folder")
+    return path
+
+
+def save_figure(axes, path, dpi=120) -> Path:
+    """Save the figure that holds ``axes`` (one Axes or an array of them) to an image file
+    and close it."""
+    path = check_figure_path(path)
+    fig = np.ravel(axes)[0].figure
+    fig.savefig(path, dpi=dpi)
+    _pyplot().close(fig)
+    return path
 
 
 def _has_display() -> bool:

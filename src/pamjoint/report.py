@@ -16,7 +16,7 @@ import numpy as np
 
 from .control import PulseWidthController, push_response
 from .design import linearize
-from .joint import JOINT_DESCRIPTIONS, JOINT_UNITS, Joint, Pulse
+from .joint import FIELDS, TABLE_I, Joint, Pulse
 from .muscle import volume
 from .sweep import OK, atlas
 
@@ -24,22 +24,6 @@ PAPER_PULSE = Pulse(1.5e5, 0.4e5, 0.1)
 PUSH = 0.28  # rad/s at t = 2 s: moves the next peak by about 0.5 deg
 PUSH_TIME = 2.0
 FIG5_P_NOMINAL = (1.0e5, 1.5e5, 2.0e5, 2.5e5, 3.0e5)
-_SYMBOLS = {
-    "mass": "M",
-    "gravity": "g",
-    "com_distance": "ℓ",
-    "inertia": "I_P",
-    "radius": "r",
-    "thread_length": "b",
-    "turns": "n",
-    "pre_elongation": "U_0",
-    "beta": "β",
-    "hose_resistance": "R",
-    "gas_constant": "R_gas",
-    "gas_temperature": "T_gas",
-    "muscle_volume": "V_M",
-    "p_max": "P_max",
-}
 
 
 def _row(quantity, paper, computed, unit, source, tolerance, agrees, expected=True, note=""):
@@ -326,8 +310,9 @@ def _write_table1(joint: Joint, out: Path):
     with open(out / "table1.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["name", "symbol", "value", "unit", "derived", "description"])
-        for k, v in joint.to_dict().items():
-            w.writerow([k, _SYMBOLS[k], repr(v), JOINT_UNITS[k], False, JOINT_DESCRIPTIONS[k]])
+        for k in TABLE_I:
+            f = FIELDS[k]
+            w.writerow([k, f.symbol, repr(getattr(joint, k)), f.unit, False, f.description])
         derived = [
             ("rest_length", "L_0", joint.rest_length, "m", "b/sqrt(3)"),
             ("capacitance", "C_M", joint.capacitance, "kg/Pa", "V_M/(R_gas T_gas), eq. (3)"),
@@ -431,9 +416,9 @@ def _img(path: Path) -> str:
 
 def _html(joint, cycle, rows, out, version, command, fig4) -> str:
     t1 = "".join(
-        f"<tr><td>{_SYMBOLS[k]}</td><td>{html.escape(JOINT_DESCRIPTIONS[k])}</td>"
-        f"<td>{v:.6g}</td><td>{JOINT_UNITS[k]}</td></tr>"
-        for k, v in joint.to_dict().items()
+        f"<tr><td>{FIELDS[k].symbol}</td><td>{html.escape(FIELDS[k].description)}</td>"
+        f"<td>{getattr(joint, k):.6g}</td><td>{FIELDS[k].unit}</td></tr>"
+        for k in TABLE_I
     )
     t1 += "".join(
         f"<tr class='derived'><td>{s}</td><td>{d} (derived)</td><td>{v:.6g}</td><td>{u}</td></tr>"

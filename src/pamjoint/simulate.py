@@ -1,16 +1,43 @@
-"""Time simulation of the pulsed joint: triggers, pulses, disturbances, controllers."""
+"""Time simulation of the pulsed joint: triggers, pulses, disturbances, controllers.
+
+A pulse starts at every positive peak (omega falls through zero); slack switches are
+located on the way; the run stops where the model ends (a muscle at its thread length,
+the pendulum over the top) and says so in ``Trajectory.status``.
+"""
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from . import _kernels as K
+from . import status as S
+from ._numerics import integrator as _int
+from ._numerics import layout as L
+from ._numerics import plants as _plants
+from ._numerics.joint_plant import X_OMEGA, X_P, X_THETA
+from ._numerics.pack import pack_one, pressure_time_constant
 from .errors import IntegrationError, ParameterError
-from .joint import Joint, Pulse, check_number
+from .joint import Joint, Pulse, check_number, format_value
+
+__all__ = [
+    "Impulse",
+    "PeakNoise",
+    "SimulationStopped",
+    "TorquePulse",
+    "Trajectory",
+    "simulate",
+]
+
+MAX_STEPS_PER_RUN = 1e8  # work bound of one simulation (about a minute)
+_CHUNK = 65536  # samples the kernel records between two returns to Python
+
+
+class SimulationStopped(UserWarning):
+    """The simulation stopped before its end: the model's limit was reached."""
 
 
 @dataclass(frozen=True)
@@ -22,7 +49,7 @@ class Impulse:
 
     def __post_init__(self):
         check_number("Impulse.time", self.time, "s", low=0.0, low_open=False)
-        check_number("Impulse.delta_omega", self.delta_omega, "rad/s", low=None)
+        check_number("Impulse.delta_omega", self.delta_omega, "rad/s", low=-1e3, high=1e3)
 
 
 @dataclass(frozen=True)
@@ -37,7 +64,7 @@ class TorquePulse:
     def __post_init__(self):
         check_number("TorquePulse.time", self.time, "s", low=0.0, low_open=False)
         check_number("TorquePulse.duration", self.duration, "s")
-        check_number("TorquePulse.torque", self.torque, "N m", low=None)
+        check_number("TorquePulse.torque", self.torque, "N m", low=-1e6, high=1e6)
 
 
 @dataclass(frozen=True)
@@ -49,12 +76,21 @@ class PeakNoise:
     seed: int = 0
 
     def __post_init__(self):
-        check_number("PeakNoise.std", self.std, "rad", low=0.0, low_open=False)
+        check_number("PeakNoise.std", self.std, "rad", low=0.0, low_open=False, high=1.0)
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int | np.integer)
+            or (self.seed < 0)
+        ):
+            raise ParameterError(
+                f"PeakNoise.seed must be an integer >= 0, got {format_value(self.seed)}"
+            )
 
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A simulated run. Arrays are sampled at the integrator's steps (and at every event).
+    """A simulated run. Arrays are sampled at the integrator's steps and at every event
+    (thinned evenly when the run is longer than its sample budget).
 
     Attributes
     ----------
@@ -63,6 +99,9 @@ class Trajectory:
     trigger_times, peaks, pulse_widths : ndarray
         Time of each trigger [s], the peak angle there [rad] and the width of the pulse it
         started [s].
+    status : str
+        ``"ok"`` when the run reached its end, else the limit that stopped it
+        (``"overstretched"``, ``"over-top"``).
     """
 
     pulse: Pulse
@@ -73,13 +112,17 @@ class Trajectory:
     trigger_times: np.ndarray
     peaks: np.ndarray
     pulse_widths: np.ndarray
+    status: str = "ok"
+    decimation: int = 1
 
     @property
     def p_supply(self) -> np.ndarray:
         """Supply pressure P_S of muscle 1 at each sample [Pa] (P_N + dP inside a pulse)."""
         on = np.zeros(self.t.shape, dtype=bool)
-        for t0, w in zip(self.trigger_times, self.pulse_widths, strict=True):
-            on |= (self.t >= t0) & (self.t < t0 + w)
+        ends = self.trigger_times + self.pulse_widths
+        k = np.searchsorted(self.trigger_times, self.t, side="right") - 1
+        ok = k >= 0
+        on[ok] = self.t[ok] < ends[k[ok]]
         return self.pulse.p_nominal + self.pulse.delta_p * on
 
     @property
@@ -87,25 +130,72 @@ class Trajectory:
         return np.degrees(self.peaks)
 
     def to_csv(self, path) -> None:
-        """Write t, theta, omega, p_activation, p_supply with units in the header."""
+        """Write time_s, theta_rad, omega_rad_s, p_activation_pa, p_supply_pa (the pulsed-run
+        format :func:`pamjoint.compare` reads). At a push, the state after it is written."""
+        keep = np.ones(self.t.size, dtype=bool)
+        keep[:-1] = np.diff(self.t) > 0.0  # a push repeats a time: keep the later state
         data = np.column_stack([self.t, self.theta, self.omega, self.p_activation, self.p_supply])
         header = "time_s,theta_rad,omega_rad_s,p_activation_pa,p_supply_pa"
-        np.savetxt(Path(path), data, delimiter=",", header=header, comments="", fmt="%.10g")
+        np.savetxt(Path(path), data[keep], delimiter=",", header=header, comments="", fmt="%.12g")
 
-    def plot(self, ax=None):
-        """theta, omega and P_AM against time with the pulses shaded; returns the axes."""
-        from .plotting import plot_trajectory
+    def plot(self, ax=None, save=None):
+        """theta, omega and P_AM against time with the pulses shaded; returns the axes.
+        ``save`` writes the figure to that file (a script shows nothing otherwise)."""
+        from .plotting import plot_trajectory, save_figure
 
-        return plot_trajectory(self, ax=ax)
+        axes = plot_trajectory(self, ax=ax)
+        if save is not None:
+            save_figure(axes, save)
+        return axes
+
+    def __repr__(self) -> str:
+        return (
+            f"Trajectory({self.t[-1] - self.t[0]:.4g} s, {self.t.size} samples, "
+            f"{self.trigger_times.size} pulses, status={self.status})"
+        )
 
 
 def _width_from(controller, theta_peak, nominal):
     if controller is None:
         return nominal
-    w = float(controller.on_peak(float(theta_peak)))
-    if not (math.isfinite(w) and w >= 0.0):
-        raise ParameterError(f"controller width must be a finite number >= 0 s, got {w!r}")
-    return w
+    w = controller.on_peak(float(theta_peak))
+    if not _is_real(w) or not (math.isfinite(w) and w >= 0.0):
+        raise ParameterError(
+            f"the controller's width must be a finite number >= 0 s, got {format_value(w)}"
+        )
+    return float(w)
+
+
+def _is_real(v):
+    return isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool)
+
+
+class _Recorder:
+    """Samples from the kernel's chunks, thinned evenly past ``max_samples``."""
+
+    def __init__(self, max_samples):
+        self.max = max_samples
+        self.stride = 1
+        self.parts = []
+        self.count = 0
+        self.phase = 0  # samples seen since the last kept one
+
+    def add(self, rows):
+        if rows.shape[0] == 0:
+            return
+        start = (-self.phase) % self.stride
+        kept = rows[start :: self.stride].copy()
+        self.phase = (self.phase + rows.shape[0]) % self.stride
+        self.parts.append(kept)
+        self.count += kept.shape[0]
+        if self.count > self.max:
+            allrows = np.concatenate(self.parts)[::2]
+            self.parts = [allrows]
+            self.count = allrows.shape[0]
+            self.stride *= 2
+
+    def array(self):
+        return np.concatenate(self.parts) if self.parts else np.empty((0, L.REC_COLS))
 
 
 def simulate(
@@ -114,18 +204,21 @@ def simulate(
     theta0: float = 0.2,
     omega0: float = 0.0,
     p0: float | None = None,
+    *,
     joint: Joint | None = None,
     disturbances=(),
     controller=None,
-    *,
     max_step: float | None = None,
     rtol: float = 1e-10,
+    max_samples: int = 1_000_000,
 ) -> Trajectory:
     """Simulate the joint in time.
 
     A pulse of width ``pulse.width`` (or the controller's choice) starts at every downward
     zero crossing of omega (a positive peak). When the run starts at rest (omega0 == 0)
-    at a peak, the first pulse starts at t = 0.
+    at a peak, the first pulse starts at t = 0. The run stops early, with a
+    :class:`SimulationStopped` warning and ``Trajectory.status``, where the model ends: a
+    muscle at its thread length (``overstretched``) or the pendulum over the top.
 
     Parameters
     ----------
@@ -147,6 +240,9 @@ def simulate(
         Largest integration step [s] (sets the sampling density); period/100 by default.
     rtol : float
         Relative tolerance of the step control.
+    max_samples : int
+        Most samples kept; a longer run is thinned evenly (``Trajectory.decimation``
+        says by how much). Triggers, peaks and widths are always kept whole.
 
     Returns
     -------
@@ -154,97 +250,154 @@ def simulate(
     """
     joint = Joint.paper() if joint is None else joint
     pulse.check_for(joint)
-    duration = check_number("duration", duration, "s")
-    theta0 = check_number("theta0", theta0, "rad", low=None)
-    omega0 = check_number("omega0", omega0, "rad/s", low=None)
-    p0 = pulse.p_nominal if p0 is None else check_number("p0", p0, "Pa", low=0.0, low_open=False)
+    duration = check_number("duration", duration, "s", high=1e7)
+    theta0 = check_number("theta0", theta0, "rad", low=-math.pi, high=math.pi)
+    omega0 = check_number("omega0", omega0, "rad/s", low=-1e3, high=1e3)
+    if p0 is None:
+        p0 = pulse.p_nominal
+    p0 = check_number("p0", p0, "Pa", low=-joint.ambient_pressure, high=10 * joint.p_max)
     period_b = 2.0 * math.pi / joint.natural_frequency(pulse.p_nominal)
-    if max_step is None:
-        max_step = period_b / 100.0
+    max_step = period_b / 100.0 if max_step is None else max_step
     max_step = check_number("max_step", max_step, "s")
-    par = K.pack(joint, pulse, rtol=rtol, max_step=max_step)
-
-    impulses = sorted((d for d in disturbances if isinstance(d, Impulse)), key=lambda d: d.time)
-    torques = [d for d in disturbances if isinstance(d, TorquePulse)]
-    noises = [np.random.default_rng(d.seed) for d in disturbances if isinstance(d, PeakNoise)]
-    stds = [d.std for d in disturbances if isinstance(d, PeakNoise)]
-    for d in disturbances:
-        if not isinstance(d, Impulse | TorquePulse | PeakNoise):
-            raise ParameterError(
-                f"disturbances must be Impulse, TorquePulse or PeakNoise, got {type(d).__name__}"
-            )
-    # every time where the right-hand side changes or the state jumps
-    breaks = {d.time for d in impulses} | {d.time for d in torques}
-    breaks |= {d.time + d.duration for d in torques}
-    breaks = sorted(b for b in breaks if 0.0 < b < duration)
-
-    ws = K.new_workspace()
-    x = np.zeros(K.NFULL)
-    x[K.X_THETA], x[K.X_OMEGA], x[K.X_P] = theta0, omega0, p0
-    ext = np.zeros(2)
-    cap = int(1.5 * duration / max_step) + 64
-    rec = np.empty((cap, 4))
-    rec[0] = (0.0, theta0, omega0, p0)
-    nrec = 1
-    triggers, peaks, widths = [], [], []
-    t, h = 0.0, min(max_step, 0.25 * joint.time_constant)
-    pulse_end = -1.0
-
-    def torque_at(tt):
-        return sum(d.torque for d in torques if d.time <= tt < d.time + d.duration)
-
-    def trigger(tt):
-        measured = x[K.X_THETA] + sum(r.normal(0.0, sd) for r, sd in zip(noises, stds, strict=True))
-        w = _width_from(controller, measured, pulse.width)
-        triggers.append(tt)
-        peaks.append(x[K.X_THETA])
-        widths.append(w)
-        return tt + w if w > 0.0 else -1.0
-
-    for d in impulses:
-        if d.time == 0.0:
-            x[K.X_OMEGA] += d.delta_omega
-    K.rhs(x, par, False, torque_at(0.0), K.NBASE, ws[0])
-    if omega0 == 0.0 and ws[0, K.X_OMEGA] < 0.0:
-        pulse_end = trigger(0.0)
-    ib = 0
-    while t < duration:
-        on = pulse_end > t
-        stop = duration
-        if on:
-            stop = min(stop, pulse_end)
-        while ib < len(breaks) and breaks[ib] <= t:
-            ib += 1
-        if ib < len(breaks):
-            stop = min(stop, breaks[ib])
-        status, t, h, nrec, _ = K.segment(
-            x, t, stop, h, par, on, torque_at(t), K.NBASE, True, False, ws, rec, nrec, ext
+    if duration / max_step > MAX_STEPS_PER_RUN:
+        raise ParameterError(
+            f"duration / max_step must be <= {MAX_STEPS_PER_RUN:g} steps, got "
+            f"{duration:g} s / {max_step:g} s = {duration / max_step:.3g}: use a larger "
+            f"max_step or a shorter run"
         )
-        if status == K.SEG_FULL:
-            rec = np.concatenate([rec, np.empty((cap, 4))])
-            continue
-        if status < 0:
-            raise IntegrationError(f"simulation failed at t = {t:.6g} s: status {status}")
-        if status == K.SEG_TRIGGER:
-            x[K.X_OMEGA] = 0.0  # on the section exactly
-            pulse_end = trigger(t)
-        elif t == pulse_end:
-            h = min(h, 0.25 * joint.time_constant)
-        for d in impulses:
-            if d.time == t and t > 0.0:
-                x[K.X_OMEGA] += d.delta_omega
-                if nrec == rec.shape[0]:
-                    rec = np.concatenate([rec, np.empty((cap, 4))])
-                rec[nrec] = (t, x[K.X_THETA], x[K.X_OMEGA], x[K.X_P])
-                nrec += 1
-    rec = rec[:nrec]
+    rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
+    if isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 2:
+        raise ParameterError(f"max_samples must be an integer >= 2, got {max_samples!r}")
+    impulses, torques, noises = _split_disturbances(disturbances)
+    par = pack_one(joint, pulse, rtol=rtol, max_step=max_step, t_max=np.inf)
+    run = _Run(par, pulse, controller, noises, max_samples)
+    run.start(theta0, omega0, p0, impulses, torques)
+    run.go(duration, impulses, torques, 0.25 * pressure_time_constant(joint))
+    rec = run.recorder.array()
+    if run.status != "ok":
+        warnings.warn(
+            f"the simulation stopped at t = {run.t:.6g} s: {S.by_name(run.status).sentence} "
+            f"(status {run.status})",
+            SimulationStopped,
+            stacklevel=2,
+        )
     return Trajectory(
         pulse=pulse,
         t=rec[:, 0].copy(),
-        theta=rec[:, 1].copy(),
-        omega=rec[:, 2].copy(),
-        p_activation=rec[:, 3].copy(),
-        trigger_times=np.array(triggers),
-        peaks=np.array(peaks),
-        pulse_widths=np.array(widths),
+        theta=rec[:, 1 + X_THETA].copy(),
+        omega=rec[:, 1 + X_OMEGA].copy(),
+        p_activation=rec[:, 1 + X_P].copy(),
+        trigger_times=np.array(run.triggers),
+        peaks=np.array(run.peaks),
+        pulse_widths=np.array(run.widths),
+        status=run.status,
+        decimation=run.recorder.stride,
     )
+
+
+def _split_disturbances(disturbances):
+    impulses, torques, noises = [], [], []
+    for d in disturbances:
+        if isinstance(d, Impulse):
+            impulses.append(d)
+        elif isinstance(d, TorquePulse):
+            torques.append(d)
+        elif isinstance(d, PeakNoise):
+            noises.append((np.random.default_rng(d.seed), d.std))
+        else:
+            raise ParameterError(
+                f"disturbances must be Impulse, TorquePulse or PeakNoise, got {type(d).__name__}"
+            )
+    return sorted(impulses, key=lambda d: d.time), torques, noises
+
+
+class _Run:
+    """The state of one simulation between kernel calls."""
+
+    def __init__(self, par, pulse, controller, noises, max_samples):
+        self.par = par
+        self.pulse = pulse
+        self.controller = controller
+        self.noises = noises
+        self.ws = np.zeros((L.NWS, L.NFULL))
+        self.x = np.zeros(L.NFULL)
+        self.tally = np.zeros(L.NTALLY)
+        self.rec = np.empty((_CHUNK, L.REC_COLS))
+        self.recorder = _Recorder(max_samples)
+        self.triggers, self.peaks, self.widths = [], [], []
+        self.t = 0.0
+        self.pulse_end = -1.0
+        self.status = "ok"
+        self.nbase = int(par[L.P_NBASE])
+
+    def sample(self):
+        row = np.zeros((1, L.REC_COLS))
+        row[0, 0] = self.t
+        row[0, 1:4] = self.x[:3]
+        self.recorder.add(row)
+
+    def trigger(self):
+        measured = self.x[X_THETA] + sum(r.normal(0.0, sd) for r, sd in self.noises)
+        w = _width_from(self.controller, measured, self.pulse.width)
+        self.triggers.append(self.t)
+        self.peaks.append(self.x[X_THETA])
+        self.widths.append(w)
+        self.pulse_end = self.t + w if w > 0.0 else -1.0
+
+    def start(self, theta0, omega0, p0, impulses, torques):
+        x = self.x
+        x[X_THETA], x[X_OMEGA], x[X_P] = theta0, omega0, p0
+        for d in impulses:
+            if d.time == 0.0:
+                x[X_OMEGA] += d.delta_omega
+        self.par[L.P_TORQUE] = sum(d.torque for d in torques if d.time <= 0.0 < d.time + d.duration)
+        self.mode = int(_plants.initial_mode(x, self.par))
+        self.sample()
+        f = np.zeros(L.NFULL)
+        _plants.rhs(x, self.par, self.mode, self.nbase, f, self.ws[L.WS_JAC])
+        if x[X_OMEGA] == 0.0 and f[X_OMEGA] < 0.0:
+            self.trigger()
+
+    def go(self, duration, impulses, torques, h0):
+        breaks = {d.time for d in impulses} | {d.time for d in torques}
+        breaks |= {d.time + d.duration for d in torques}
+        breaks = sorted(b for b in breaks if 0.0 < b < duration)
+        par, x, ws, tally = self.par, self.x, self.ws, self.tally
+        h = min(par[L.P_HMAX], h0)
+        ib = 0
+        while self.t < duration:
+            on = self.pulse_end > self.t
+            mode = (self.mode | L.MODE_VALVE) if on else (self.mode & ~L.MODE_VALVE)
+            stop = min(duration, self.pulse_end) if on else duration
+            while ib < len(breaks) and breaks[ib] <= self.t:
+                ib += 1
+            if ib < len(breaks):
+                stop = min(stop, breaks[ib])
+            par[L.P_TORQUE] = sum(
+                d.torque for d in torques if d.time <= self.t < d.time + d.duration
+            )
+            tally[L.T_STEPS] = 0.0
+            st, self.t, h, nrec, mode = _int.segment(
+                x, self.t, stop, h, par, mode, self.nbase, ws, self.rec, 0, tally
+            )
+            self.mode = mode & ~L.MODE_VALVE
+            self.recorder.add(self.rec[:nrec])
+            if st in (L.SEG_FULL, S.STEP_BUDGET):
+                continue  # a chunk of the run: go on (Ctrl-C is seen between chunks)
+            if st in (S.OVERSTRETCHED, S.OVER_TOP):
+                self.status = S.by_code(st).name
+                return
+            if st == S.INTEGRATION:
+                raise IntegrationError(
+                    f"the simulation failed at t = {self.t:.6g} s: {S.by_code(st).sentence}",
+                    S.by_code(st).name,
+                )
+            if st == L.SEG_SECTION:
+                x[X_OMEGA] = 0.0  # on the section exactly
+                self.trigger()
+            elif self.t == self.pulse_end:
+                h = min(h, h0)
+            for d in impulses:
+                if d.time == self.t and self.t > 0.0:
+                    x[X_OMEGA] += d.delta_omega
+                    self.sample()

@@ -16,70 +16,84 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _kernels as K
+from . import status as S
+from ._numerics import cycles as _cycles
+from ._numerics import layout as L
+from ._numerics.pack import pack_joint
 from .errors import ParameterError
-from .joint import JOINT_FIELDS, JOINT_UNITS, Joint
-from .limit_cycle import pulse_in_limits, slack_muscle
+from .joint import FIELDS, JOINT_FIELDS, JOINT_UNITS, PULSE_FIELDS, Joint, format_value
+from .limit_cycle import air_figures
 
-# status codes of a grid point; their names are in the dataset's attrs
-STATUS_NAMES = (
-    "ok",
-    "outside-working-area",
-    "slack-muscle",
-    "no-cycle",
-    "not-converged",
-    "invalid-setting",
-    "integration-error",
-)
-OK, OUTSIDE, SLACK, NO_CYCLE, NOT_CONVERGED, INVALID, INTEGRATION = range(len(STATUS_NAMES))
-_FROM_KERNEL = {  # kernel status (negative) -> grid status
-    K.ERR_OVER_TOP: NO_CYCLE,
-    K.ERR_NOT_PEAK: NO_CYCLE,
-    K.ERR_PULSE_TOO_LONG: NO_CYCLE,
-    K.ERR_NO_RETURN: NO_CYCLE,
-    K.ERR_NOT_CONVERGED: NOT_CONVERGED,
-    K.ERR_BAD_FIXED_POINT: NOT_CONVERGED,
-    K.ERR_SINGULAR: NOT_CONVERGED,
-    K.ERR_INVALID_SETTING: INVALID,
-    K.ERR_STEP: INTEGRATION,
-    K.ERR_NONFINITE: INTEGRATION,
-}
+STATUS_NAMES = tuple(st.name for st in S.STATUSES)
+OK, OUTSIDE, SLACK, INVALID = S.OK, S.OUTSIDE, S.SLACK, S.INVALID
 
 PULSE_SETTINGS = ("width", "p_nominal", "delta_p")  # their order as dimensions
-_STATUS_OF = np.full(1 + max(-c for c in _FROM_KERNEL), INTEGRATION, dtype=np.int8)
-for _code, _status in _FROM_KERNEL.items():
-    _STATUS_OF[-_code] = _status
-_STATUS_OF[0] = OK
+_PULSE_UNITS = {k: v.unit for k, v in PULSE_FIELDS.items()}
+_LONG_NAMES = {k: v.description for k, v in PULSE_FIELDS.items()}
 
-_PULSE_UNITS = {"p_nominal": "Pa", "delta_p": "Pa", "width": "s"}
-_LONG_NAMES = {
-    "p_nominal": "nominal pressure P_N",
-    "delta_p": "pressure rise dP",
-    "width": "pulse width dt",
-}
 
-# dataset variables: name -> (unit, long name, function of the kernel results)
+def _cycle_variables(r, s, joint):
+    """Dataset variables from kernel results r (rows, layout R_*) at settings s (which
+    hold the joint fields that are axes; the others come from ``joint``)."""
+    period = r[:, L.R_PERIOD]
+    power = r[:, L.R_QUAD + L.Q_WORK] / period
+    gas = {k: s.get(k, getattr(joint, k)) for k in _AIR_FIELDS}
+    air = air_figures(
+        s["p_nominal"], s["delta_p"], r[:, L.R_QUAD + L.Q_MHIGH], period, power, **gas
+    )
+    return {
+        "amplitude_deg": np.degrees(r[:, L.R_Y]),
+        "period": period,
+        "multiplier": r[:, L.R_MRE],
+        "power_mW": 1e3 * power,
+        "dmap_dwidth": r[:, L.R_DMAP],
+        "deadbeat_gain": r[:, L.R_GAIN],
+        "theta_min_deg": np.degrees(r[:, L.R_VALLEY]),
+        **air,
+        "iterations": r[:, L.R_ITER],
+        "evaluations": r[:, L.R_EVALS],
+    }
+
+
+# dataset variables: name -> (unit, long name)
 _VARIABLES = {
-    "amplitude_deg": ("deg", "peak angle Theta_F", lambda r: np.degrees(r[:, K.R_THETA])),
-    "period": ("s", "period T_F", lambda r: r[:, K.R_PERIOD]),
-    "multiplier": ("1", "dominant multiplier of the return map", lambda r: r[:, K.R_M1RE]),
-    "power_mW": ("mW", "power Q, eq. (10)", lambda r: 1e3 * r[:, K.R_POWER]),
-    "dmap_dwidth": ("rad/s", "dTheta_{n+1}/d(dt)", lambda r: r[:, K.R_DWIDTH]),
-    "deadbeat_gain": ("s/rad", "dead-beat gain G, eq. (16)", lambda r: r[:, K.R_GAIN]),
-    "iterations": ("1", "Newton iterations", lambda r: r[:, K.R_ITER]),
+    "amplitude_deg": ("deg", "peak angle Theta_F"),
+    "period": ("s", "period T_F"),
+    "multiplier": ("1", "dominant multiplier of the return map"),
+    "power_mW": ("mW", "power Q, eq. (10)"),
+    "dmap_dwidth": ("rad/s", "dTheta_{n+1}/d(dt)"),
+    "deadbeat_gain": ("s/rad", "dead-beat gain G, eq. (16)"),
+    "theta_min_deg": ("deg", "angle at the negative peak"),
+    "air_mg_per_cycle": ("mg", "air taken from the high line per cycle"),
+    "free_air_nl_min": ("NL/min", "free air consumption"),
+    "pneumatic_power_mW": ("mW", "pneumatic power (isothermal exergy of the air)"),
+    "efficiency": ("1", "mechanical power Q over pneumatic power"),
+    "iterations": ("1", "Newton iterations"),
+    "evaluations": ("1", "return-map evaluations"),
 }
 _POINTS_PER_CHUNK = 256
+_AIR_FIELDS = ("gas_constant", "gas_temperature", "ambient_pressure")
 
 
-def _as_values(name: str, value, unit: str) -> np.ndarray:
-    """A setting or axis as a 1-D float array, checked: non-empty, finite, > 0."""
-    arr = np.atleast_1d(np.asarray(value, dtype=float)) if value is not None else None
-    if arr is None or arr.ndim != 1 or arr.size == 0:
-        raise ParameterError(f"{name} must be a number or a non-empty 1-D array, got {value!r}")
-    bad = ~np.isfinite(arr) | (arr < 0 if name in ("beta", "pre_elongation") else arr <= 0)
-    if bad.any():
-        low = ">= 0" if name in ("beta", "pre_elongation") else "> 0"
-        raise ParameterError(f"{name} values must be finite and {low} {unit}, got {arr[bad][0]!r}")
+def _as_values(name: str, value) -> np.ndarray:
+    """A setting or axis as a 1-D array, each value checked like the field itself,
+    strictly increasing (numbers) and without repeats."""
+    spec = PULSE_FIELDS.get(name) or FIELDS[name]
+    vals = [value] if np.ndim(value) == 0 else list(np.asarray(value, dtype=object).ravel())
+    if np.ndim(value) > 1 or not vals:
+        raise ParameterError(f"{name} must be a value or a non-empty 1-D sequence, got {value!r}")
+    checked = [spec.check(v.item() if isinstance(v, np.generic) else v) for v in vals]
+    if spec.is_choice:
+        if len(set(checked)) != len(checked):
+            raise ParameterError(f"{name} values must not repeat, got {checked}")
+        return np.array(checked, dtype=object)
+    arr = np.array(checked, dtype=float)
+    if arr.size > 1 and not np.all(np.diff(arr) > 0):
+        k = int(np.flatnonzero(np.diff(arr) <= 0)[0])
+        raise ParameterError(
+            f"{name} values must be strictly increasing, got {format_value(arr[k + 1])} after "
+            f"{format_value(arr[k])}"
+        )
     return arr
 
 
@@ -136,38 +150,46 @@ class _Grid:
         """(pars, predict, flat) of one chunk for the path kernel."""
         flat = self.path(rows)
         s = self.settings(flat)
-        pars = np.empty((flat.size, K.NPAR))
+        pars = np.empty((flat.size, L.NPAR))
         valid = np.ones(flat.size, dtype=bool)
         # one Joint per distinct combination of joint-field values in the chunk
-        jkeys = np.column_stack([s[n] for n in self.joint_dims]) if self.joint_dims else None
-        combos = np.unique(jkeys, axis=0) if jkeys is not None else [None]
-        for combo in combos:
-            if combo is None:
-                sel = np.ones(flat.size, dtype=bool)
-                joint = self.joint
-            else:
-                sel = np.all(jkeys == combo, axis=1)
-                joint = self.joint.replace(
-                    **dict(zip(self.joint_dims, map(float, combo), strict=True))
-                )
+        keys = [tuple(s[n][i] for n in self.joint_dims) for i in range(flat.size)]
+        for combo in dict.fromkeys(keys):
+            sel = np.array([k == combo for k in keys])
+            joint = self.joint.replace(
+                **{
+                    n: (v if isinstance(v, str) else float(v))
+                    for n, v in zip(self.joint_dims, combo, strict=True)
+                }
+            )
             pn, dp, w = s["p_nominal"][sel], s["delta_p"][sel], s["width"][sel]
-            pars[sel] = K.pack_many(joint, pn, dp, w, rtol=rtol)
+            pars[sel] = pack_joint(joint, pn, dp, w, rtol=rtol)
             valid[sel] = joint.settings_allowed(pn, dp, w)
-        predict = np.ones(flat.size, dtype=np.int64)
-        first_of_row = np.zeros(flat.size, dtype=bool)
-        first_of_row[:: self.inner] = True
-        second_of_row = np.roll(first_of_row, 1)
-        predict[first_of_row] = 1
-        predict[~first_of_row & ~second_of_row] = 2
+        # along a row: extrapolate from up to three previous points; a new row starts from
+        # the end of the previous one (the serpentine path)
+        pos = np.arange(flat.size) % self.inner
+        predict = np.minimum(pos, 3).astype(np.int64)
+        predict[pos == 0] = 1
         predict[0] = 0
         predict[~valid] = -1
         return pars, predict, flat
 
+    def joint_at(self, flat_index: int) -> Joint:
+        s = self.settings(np.array([flat_index]))
+        return (
+            self.joint.replace(**{n: s[n][0] for n in self.joint_dims})
+            if (self.joint_dims)
+            else self.joint
+        )
 
-def _solve_chunk(pars, predict, xtol=1e-10, maxit=40):
+
+_NO_GUESS = np.zeros(L.MMAX)
+
+
+def _solve_chunk(pars, predict, xtol=1e-10, maxit=40, swing_budget=60):
     """Run the compiled path solver on one chunk (also the Dask task)."""
-    results = np.empty((pars.shape[0], K.NRES))
-    K.solve_path(pars, predict, K.NBASE + 3 * K.NQ_MAP, xtol, maxit, results)
+    results = np.empty((pars.shape[0], L.NRES))
+    _cycles.solve_path(pars, predict, 1, xtol, maxit, swing_budget, results, _NO_GUESS)
     return results
 
 
@@ -192,13 +214,11 @@ def _build_grid(p_nominal, delta_p, width, joint, axes) -> _Grid:
             )
     coords, fixed, dims, joint_dims = {}, {}, [], []
     for name, value in axes.items():
-        coords[name] = _as_values(name, value, JOINT_UNITS[name])
+        coords[name] = _as_values(name, value)
         dims.append(name)
         joint_dims.append(name)
-        if coords[name].size == 1:
-            joint.replace(**{name: float(coords[name][0])})  # validate early
     for name in PULSE_SETTINGS:
-        arr = _as_values(name, given[name], _PULSE_UNITS[name])
+        arr = _as_values(name, given[name])
         if np.ndim(given[name]) == 0:
             fixed[name] = float(arr[0])
         else:
@@ -206,7 +226,7 @@ def _build_grid(p_nominal, delta_p, width, joint, axes) -> _Grid:
             dims.append(name)
     for name in joint_dims:  # every value must make a valid joint (clear error up front)
         for v in coords[name]:
-            joint.replace(**{name: float(v)})
+            joint.replace(**{name: v})
     return _Grid(dims=dims, coords=coords, fixed=fixed, joint=joint, joint_dims=joint_dims)
 
 
@@ -227,8 +247,10 @@ def _signature(grid: _Grid, rtol: float) -> str:
             sort_keys=True,
         ).encode()
     )
-    for d in grid.dims:
-        h.update(grid.coords[d].tobytes())
+    for d in grid.dims:  # every coordinate with its name, length and type
+        c = grid.coords[d]
+        h.update(f"{d}:{c.size}:{c.dtype}:".encode())
+        h.update(json.dumps(list(c)).encode() if c.dtype == object else c.tobytes())
     return h.hexdigest()[:32]
 
 
@@ -380,20 +402,17 @@ def atlas(
     chunks = grid.chunks()
     out = {name: np.full(grid.size, np.nan) for name in _VARIABLES}
     status = np.full(grid.size, INVALID, dtype=np.int8)
-    theta_lim = np.full((grid.size, 2), np.nan)
 
     def absorb(k: int, results: np.ndarray) -> None:
         flat = grid.path(chunks[k])
-        for name, (_, _, f) in _VARIABLES.items():
-            out[name][flat] = f(results)
-        status[flat] = _STATUS_OF[-results[:, K.R_STATUS].astype(int)]
-        theta_lim[flat, 0] = results[:, K.R_THMIN]
-        theta_lim[flat, 1] = results[:, K.R_THMAX]
+        for name, v in _cycle_variables(results, grid.settings(flat), grid.joint).items():
+            out[name][flat] = v
+        status[flat] = results[:, L.R_STATUS].astype(np.int8)
 
     pending = []
     for k in range(len(chunks)):
         res = cstore.load(k) if cstore else None
-        if res is not None and res.shape == (len(grid.path(chunks[k])), K.NRES):
+        if res is not None and res.shape == (len(grid.path(chunks[k])), L.NRES):
             absorb(k, res)
         else:
             pending.append(k)
@@ -415,7 +434,7 @@ def atlas(
     finally:
         report(None)
 
-    ds = _dataset(grid, out, status, theta_lim, signature, rtol)
+    ds = _dataset(grid, out, status, signature, rtol)
     if store is not None:
         _write(ds, store)
         cstore.remove()
@@ -501,42 +520,36 @@ def _run_dask(client, grid, chunks, pending, rtol, finish):
             seq.add(submit(nxt))
 
 
-def _dataset(grid, out, status, theta_lim, signature, rtol):
+def _dataset(grid, out, status, signature, rtol):
     import xarray as xr
 
     from . import __version__
 
     shape = grid.shape
     dims = grid.dims
-    s = grid.settings(np.arange(grid.size))
-    period = out["period"]
-    ok = status == OK
-    # working area (SPEC 9): pulse within T_F/2 and no slack muscle
-    slack_angle = np.full(grid.size, grid.joint.slack_angle)
-    if "pre_elongation" in s or "radius" in s:
-        slack_angle = s.get("pre_elongation", grid.joint.pre_elongation) / s.get(
-            "radius", grid.joint.radius
-        )
-    slack = ok & slack_muscle(theta_lim[:, 0], theta_lim[:, 1], slack_angle)
-    outside = ok & ~slack & ~pulse_in_limits(s["width"], np.where(ok, period, np.inf))
-    status = status.copy()
-    status[slack] = SLACK
-    status[outside] = OUTSIDE
+    cycle = np.isin(status, S.CYCLE_CODES)
+    for name in out:  # values only where a cycle was found
+        out[name] = np.where(cycle | (name in ("iterations", "evaluations")), out[name], np.nan)
     data = {}
-    for name, (unit, long_name, _) in _VARIABLES.items():
+    for name, (unit, long_name) in _VARIABLES.items():
         data[name] = (dims, out[name].reshape(shape), {"units": unit, "long_name": long_name})
     data["in_working_area"] = (
         dims,
         (status == OK).reshape(shape),
-        {"long_name": "inside the muscles' working area (SPEC 9)"},
+        {"long_name": "a stable cycle inside the muscles' working area"},
+    )
+    data["stable"] = (
+        dims,
+        np.isin(status, (S.OK, S.OUTSIDE, S.SLACK)).reshape(shape),
+        {"long_name": "a stable cycle (every multiplier inside the unit circle)"},
     )
     data["status"] = (
         dims,
         status.reshape(shape),
         {
             "long_name": "status of the grid point",
-            "flag_values": np.arange(len(STATUS_NAMES), dtype=np.int8),
-            "flag_meanings": " ".join(n.replace("-", "_") for n in STATUS_NAMES),
+            "flag_values": np.array([st.code for st in S.STATUSES], dtype=np.int8),
+            "flag_meanings": " ".join(st.name.replace("-", "_") for st in S.STATUSES),
         },
     )
     coords = {}
@@ -550,7 +563,7 @@ def _dataset(grid, out, status, theta_lim, signature, rtol):
         {
             "title": "pamjoint atlas: limit cycles of the phasic McKibben joint",
             "pamjoint_version": __version__,
-            "status_meanings": ", ".join(f"{i}: {n}" for i, n in enumerate(STATUS_NAMES)),
+            "status_meanings": S.meanings(),
             "rtol": rtol,
             "signature": signature,
             "joint_axes": ", ".join(grid.joint_dims),

@@ -1,0 +1,518 @@
+"""The cycle machinery, the same for every plant: one period of the return map with its
+variational equations, Newton on the fixed-point equation (eq. 9) in m dimensions, the
+physical swing as a fallback, and the summary of a cycle (multipliers, sensitivities,
+the dead-beat gain of eq. 16).
+"""
+
+import math
+
+import numpy as np
+
+from ..status import (
+    DIES_OUT,
+    INVALID,
+    NOT_CONVERGED,
+    NOT_ON_SECTION,
+    OK,
+    OUTSIDE,
+    PULSE_TOO_LONG,
+    SINGULAR,
+    SLACK,
+    UNSTABLE,
+)
+from . import kernel
+from .integrator import segment
+from .layout import (
+    MMAX,
+    MODE_VALVE,
+    NFULL,
+    NJCOL,
+    NNW,
+    NOUT,
+    NQUAD,
+    NRES,
+    NTALLY,
+    NW_A,
+    NW_B,
+    NW_D,
+    NW_IM,
+    NW_JAC,
+    NW_RE,
+    NW_YCAND,
+    NW_YPREV,
+    NW_YS,
+    NWS,
+    O_JAC,
+    O_PERIOD,
+    O_QUAD,
+    O_SLACK,
+    O_STEPS,
+    O_SWITCHES,
+    O_TJAC,
+    O_VALLEY,
+    O_Y,
+    P_H0,
+    P_HMAX,
+    P_NBASE,
+    P_ND,
+    P_NSEC,
+    P_PN,
+    P_PROJ,
+    P_RTOL,
+    P_TMAX,
+    P_WIDTH,
+    P_YCOLD,
+    P_YLIMIT,
+    P_YPRES,
+    P_YSCALE,
+    R_DMAP,
+    R_EVALS,
+    R_GAIN,
+    R_ITER,
+    R_JAC,
+    R_JAC_Q,
+    R_MIM,
+    R_MRE,
+    R_PERIOD,
+    R_QUAD,
+    R_SENS_T,
+    R_SENS_Y,
+    R_SLACK,
+    R_STABLE,
+    R_STATUS,
+    R_SWITCHES,
+    R_VALLEY,
+    R_Y,
+    REC_COLS,
+    SEG_END,
+    SEG_SECTION,
+    T_EVALS,
+    T_SLACK,
+    T_STEPS,
+    T_SWITCHES,
+    T_VALLEY,
+    WS_FA,
+    WS_FB,
+    WS_G0,
+    WS_GD0,
+    WS_GRAD,
+    WS_JAC,
+    WS_X,
+)
+from .linalg import eigenvalues, lin_solve
+from .plants import events, initial_mode, is_slack, lift, rhs, section_gradient
+
+_NEWTON_MAX_HALVINGS = 5
+# typed constants: a literal at a call site would compile the callee once more for it
+_I0 = np.int64(0)
+_OK = np.int64(OK)
+_INVALID = np.int64(INVALID)
+_POLISH_ITER = np.int64(12)  # Newton iterations of a polish during the swing
+
+
+@kernel
+def _jcol(c, m):
+    """Column of O_JAC / O_TJAC that holds variational column c."""
+    return c if c < m else MMAX + (c - m)
+
+
+@kernel
+def return_map(y0, par, n, ws, out, tally, rec0):
+    """One period from the section at coordinates y0 to the next crossing (eq. 9).
+
+    With variational columns (n > nbase) also d y_1 / d(y_0, width, P_N, dP) and dT/d(...),
+    corrected for the moving return time. Returns a status (0: returned).
+    """
+    nd = int(par[P_ND])
+    nbase = int(par[P_NBASE])
+    m = int(par[P_NSEC])
+    ncols = (n - nbase) // nd
+    x = ws[WS_X]
+    jw = ws[WS_JAC]
+    for i in range(n):
+        x[i] = 0.0
+    lift(y0, x, par, ncols)
+    mode = initial_mode(x, par)
+    width = par[P_WIDTH]
+    if width > 0.0:
+        mode |= MODE_VALVE
+    rhs(x, par, mode, nbase, ws[0], jw)
+    events(x, ws[0], par, mode, ws[WS_G0], ws[WS_GD0])
+    if not (ws[WS_GD0, 0] < 0.0):  # the flow must leave the section the right way
+        return NOT_ON_SECTION
+    tally[T_STEPS] = 0.0
+    tally[T_VALLEY] = x[0]
+    tally[T_SWITCHES] = 0.0
+    tally[T_SLACK] = 1.0 if is_slack(par, mode) else 0.0
+    h = min(par[P_HMAX], par[P_H0])
+    t = 0.0
+    if width > 0.0:
+        st, t, h, _, mode = segment(x, 0.0, width, h, par, mode, n, ws, rec0, _I0, tally)
+        if st == SEG_SECTION:
+            return PULSE_TOO_LONG
+        if st != SEG_END:
+            return st
+        off = mode & ~MODE_VALVE
+        if ncols > m:  # the pulse's end moves with dt: a jump f_on - f_off in d x/d dt
+            rhs(x, par, mode, nbase, ws[WS_FA], jw)
+            rhs(x, par, off, nbase, ws[WS_FB], jw)
+            c = nbase + m * nd
+            for i in range(nd):
+                x[c + i] += ws[WS_FA, i] - ws[WS_FB, i]
+        mode = off
+        h = min(h, par[P_H0])
+    st, t, h, _, mode = segment(x, t, par[P_TMAX], h, par, mode, n, ws, rec0, _I0, tally)
+    if st == SEG_END:
+        return DIES_OUT
+    if st != SEG_SECTION:
+        return st
+    if ncols > 0:  # dT/dq from g(x(T)) = 0, then d x(T)/dq = S + f dT/dq
+        f = ws[WS_FA]
+        grad = ws[WS_GRAD]
+        rhs(x, par, mode, nbase, f, jw)
+        section_gradient(par, grad)
+        gf = 0.0
+        for i in range(nd):
+            gf += grad[i] * f[i]
+        for c in range(ncols):
+            off = nbase + c * nd
+            gs = 0.0
+            for i in range(nd):
+                gs += grad[i] * x[off + i]
+            dt = -gs / gf
+            for i in range(nd):
+                x[off + i] += f[i] * dt
+            out[O_TJAC + _jcol(c, m)] = dt
+    for i in range(m):
+        idx = int(par[P_PROJ + i])
+        out[O_Y + i] = x[idx]
+        for c in range(ncols):
+            out[O_JAC + i * NJCOL + _jcol(c, m)] = x[nbase + c * nd + idx]
+    out[O_PERIOD] = t
+    for q in range(NQUAD):
+        out[O_QUAD + q] = x[nd + q] if nd + q < nbase else 0.0
+    out[O_VALLEY] = tally[T_VALLEY]
+    out[O_SWITCHES] = tally[T_SWITCHES]
+    out[O_SLACK] = tally[T_SLACK]
+    out[O_STEPS] = tally[T_STEPS]
+    tally[T_EVALS] += 1.0
+    return 0
+
+
+@kernel
+def _noise_floor(par, y, i):
+    """How well one evaluation of the map pins coordinate i (scaled): a residual below this
+    is as small as the map can tell. (Near a fixed point the map is smooth to about 1e-16;
+    a change in the sequence of steps moves it by a small fraction of rtol.)"""
+    return 1e-3 * par[P_RTOL] * (1.0 + abs(y[i]) / par[P_YSCALE + i])
+
+
+@kernel
+def newton(y, par, n, xtol, maxit, ws, out, tally, rec0, nw):
+    """Damped Newton-Raphson on P(y) - y = 0 (eq. 9), y scaled by par[P_YSCALE].
+
+    The step is halved while the map fails or the residual grows; the iteration has
+    converged when the step is below xtol or the residual reaches the map's own accuracy.
+    On success y holds the fixed point and ``out`` the map evaluated within the tolerance
+    of it. Returns (status, iterations).
+    """
+    m = int(par[P_NSEC])
+    a = nw[NW_A : NW_A + MMAX]
+    b = nw[NW_B]
+    d = nw[NW_D]
+    yprev = nw[NW_YPREV]
+    lam = 1.0
+    fprev = math.inf
+    f2 = f3 = math.inf  # the residuals one and two accepted iterations before fprev
+    halvings = 0
+    for it in range(1, maxit + 1):
+        st = return_map(y, par, n, ws, out, tally, rec0)
+        fnorm = 0.0
+        noisy = st == 0
+        if st == 0:
+            for i in range(m):
+                r = abs(out[O_Y + i] - y[i]) / par[P_YSCALE + i]
+                fnorm = max(fnorm, r)
+                if r > _noise_floor(par, y, i):
+                    noisy = False
+        if noisy:  # the residual is as small as the map can tell
+            return OK, it
+        if st != 0 or (fnorm > fprev and halvings < _NEWTON_MAX_HALVINGS):
+            if it == 1 or halvings >= _NEWTON_MAX_HALVINGS:
+                return (st if st != 0 else NOT_CONVERGED), it
+            halvings += 1
+            lam *= 0.5
+            for i in range(m):
+                y[i] = yprev[i] + lam * d[i] * par[P_YSCALE + i]
+            continue
+        halvings = 0
+        if fnorm > 0.5 * f3:  # three iterations without halving the residual: stagnant
+            return NOT_CONVERGED, it
+        for i in range(m):
+            si = par[P_YSCALE + i]
+            b[i] = -(out[O_Y + i] - y[i]) / si
+            for j in range(m):
+                a[i, j] = out[O_JAC + i * NJCOL + j] * par[P_YSCALE + j] / si
+            a[i, i] -= 1.0
+        if not lin_solve(a, b, m, d):
+            return SINGULAR, it
+        step = 0.0
+        for i in range(m):
+            if not math.isfinite(d[i]):
+                return SINGULAR, it
+            step = max(step, abs(d[i]))
+        lam = 1.0
+        d0 = abs(d[0] * par[P_YSCALE])
+        if d0 > 0.5 * abs(y[0]):  # keep coordinate 0 (an amplitude) away from zero
+            lam = 0.5 * abs(y[0]) / d0
+        for i in range(m):
+            yprev[i] = y[i]
+            y[i] += lam * d[i] * par[P_YSCALE + i]
+        if lam == 1.0 and step <= xtol:
+            return OK, it
+        if not (y[0] > 0.0):
+            return NOT_ON_SECTION, it
+        f3 = f2
+        f2 = fprev
+        fprev = fnorm
+    return NOT_CONVERGED, maxit
+
+
+@kernel
+def _jacobian(par, out, jac):
+    """The m x m Jacobian of the map from its evaluation ``out``."""
+    m = int(par[P_NSEC])
+    for i in range(m):
+        for j in range(m):
+            jac[i, j] = out[O_JAC + i * NJCOL + j]
+
+
+@kernel
+def _stable(par, out, nw):
+    """True when every eigenvalue of the map's Jacobian lies inside the unit circle."""
+    m = int(par[P_NSEC])
+    jac = nw[NW_JAC : NW_JAC + MMAX]
+    _jacobian(par, out, jac)
+    re = nw[NW_RE]
+    im = nw[NW_IM]
+    eigenvalues(jac, m, re, im)
+    return math.hypot(re[0], im[0]) < 1.0
+
+
+@kernel
+def summarize(status, iterations, par, y, out, nw, res, nparam):
+    """Fill res (layout R_*) from the map evaluated at a fixed point y: multipliers,
+    stability, the one-step and fixed-point sensitivities, the dead-beat gain (16), and the
+    final status (unstable > slack-muscle > outside-working-area > ok). Only the first
+    ``nparam`` of the sensitivities to (width, P_N, dP) were integrated."""
+    evals = res[R_EVALS]
+    for i in range(NRES):
+        res[i] = np.nan
+    res[R_EVALS] = evals
+    res[R_STATUS] = status
+    res[R_ITER] = iterations
+    if status != OK:
+        return
+    m = int(par[P_NSEC])
+    period = out[O_PERIOD]
+    res[R_PERIOD] = period
+    res[R_VALLEY] = out[O_VALLEY]
+    res[R_SWITCHES] = out[O_SWITCHES]
+    res[R_SLACK] = out[O_SLACK]
+    for q in range(NQUAD):
+        res[R_QUAD + q] = out[O_QUAD + q]
+    jac = nw[NW_JAC : NW_JAC + MMAX]
+    _jacobian(par, out, jac)
+    for i in range(m):
+        res[R_Y + i] = y[i]
+        for j in range(m):
+            res[R_JAC + i * MMAX + j] = jac[i, j]
+        for q in range(nparam):
+            res[R_JAC_Q + i * 3 + q] = out[O_JAC + i * NJCOL + MMAX + q]
+    re = res[R_MRE : R_MRE + MMAX]
+    im = res[R_MIM : R_MIM + MMAX]
+    eigenvalues(jac, m, re, im)
+    stable = math.hypot(re[0], im[0]) < 1.0
+    res[R_STABLE] = 1.0 if stable else 0.0
+    # fixed-point sensitivities: dy_F/dq = (I - J)^-1 dP/dq, dT_F/dq = dT/dy dy_F/dq + dT/dq
+    a = nw[NW_A : NW_A + MMAX]
+    b = nw[NW_B]
+    z = nw[NW_D]
+    for q in range(nparam):
+        res[R_DMAP + q] = out[O_JAC + MMAX + q]
+        for i in range(m):
+            b[i] = out[O_JAC + i * NJCOL + MMAX + q]
+            for j in range(m):
+                a[i, j] = (1.0 if i == j else 0.0) - jac[i, j]
+        if lin_solve(a, b, m, z):
+            res[R_SENS_Y + q] = z[0]
+            s = out[O_TJAC + MMAX + q]
+            for j in range(m):
+                s += out[O_TJAC + j] * z[j]
+            res[R_SENS_T + q] = s
+    res[R_GAIN] = -res[R_MRE] / res[R_DMAP]  # eq. (16)
+    if not stable:
+        res[R_STATUS] = UNSTABLE
+    elif out[O_SLACK] > 0.0:
+        res[R_STATUS] = SLACK
+    elif par[P_WIDTH] > 0.5 * period:
+        res[R_STATUS] = OUTSIDE
+
+
+@kernel(inline="always")
+def solve_point(par, guess, nparam, xtol, maxit, swing_budget, ws, out, y, res, tally, rec0, nw):
+    """The limit cycle at one setting, from a guess of its section coordinates
+    (guess[0] <= 0: none).
+
+    1. Newton from the guess (else from the cold start of par[P_YCOLD]).
+    2. If that fails or finds an unstable cycle, the physical swing: iterate the map (from
+       just inside the unstable cycle, or from the start) and polish with Newton whenever
+       the iterates contract, until a stable cycle is found or the swing's fate (dies out,
+       runs into a limit of the model) is known, within ``swing_budget`` periods.
+    An unstable cycle is reported (status unstable) only when the swing finds nothing else.
+    """
+    m = int(par[P_NSEC])
+    nd = int(par[P_ND])
+    nbase = int(par[P_NBASE])
+    nfull = nbase + nd * (m + nparam)
+    tally[T_EVALS] = 0.0
+    ycand = nw[NW_YCAND]
+    ys = nw[NW_YS]
+    for i in range(m):
+        y[i] = guess[i] if guess[0] > 0.0 else par[P_YCOLD + i]
+        ys[i] = y[i]
+    st, it = newton(y, par, nfull, xtol, maxit, ws, out, tally, rec0, nw)
+    iters = it
+    have_cand = False
+    if st == OK:
+        if _stable(par, out, nw):
+            res[R_EVALS] = tally[T_EVALS]
+            summarize(_OK, iters, par, y, out, nw, res, nparam)
+            return
+        have_cand = True
+        for i in range(m):
+            ycand[i] = y[i]
+            ys[i] = y[i]
+        ys[0] = 0.9 * y[0]
+    fate = NOT_CONVERGED
+    next_polish = 3
+    grow = 0  # periods in a row whose increment of y[0] did not shrink
+    dprev = 0.0
+    tested = False
+    for k in range(1, swing_budget + 1):
+        st = return_map(ys, par, nbase, ws, out, tally, rec0)
+        if st != OK:
+            fate = st
+            break
+        dy = 0.0
+        inc = out[O_Y] - ys[0]
+        for i in range(m):
+            dy = max(dy, abs(out[O_Y + i] - ys[i]) / par[P_YSCALE + i])
+            ys[i] = out[O_Y + i]
+        grow = grow + 1 if (inc > 0.0 and inc >= 0.98 * dprev) else 0
+        dprev = inc
+        if grow >= 3 and not tested and par[P_YLIMIT] > ys[0]:
+            # the peaks grow ever faster: test the map just below the model's limit
+            tested = True
+            for i in range(m):
+                y[i] = ys[i]
+            y[0] = 0.97 * par[P_YLIMIT]
+            st = return_map(y, par, nbase, ws, out, tally, rec0)
+            if st != OK:
+                fate = st
+                break
+            if out[O_Y] > y[0]:  # it grows there too: jump ahead (it runs into the limit)
+                for i in range(m):
+                    ys[i] = out[O_Y + i]
+                continue
+        if dy == 0.0:
+            next_polish = k
+        if k >= next_polish and grow == 0:  # polish at periods 3, 6, 12, ... while contracting
+            next_polish = 2 * k
+            for i in range(m):
+                y[i] = ys[i]
+            st, it = newton(y, par, nfull, xtol, _POLISH_ITER, ws, out, tally, rec0, nw)
+            iters += it
+            if st == OK and _stable(par, out, nw):
+                res[R_EVALS] = tally[T_EVALS]
+                summarize(_OK, iters, par, y, out, nw, res, nparam)
+                return
+    res[R_EVALS] = tally[T_EVALS]
+    if have_cand:
+        for i in range(m):
+            y[i] = ycand[i]
+        return_map(y, par, nfull, ws, out, tally, rec0)
+        res[R_EVALS] = tally[T_EVALS]
+        summarize(_OK, iters, par, y, out, nw, res, nparam)
+        return
+    summarize(fate, iters, par, y, out, nw, res, nparam)
+
+
+def solve_one(par, guess, nparam, xtol, maxit, swing_budget):
+    """The cycle at one setting (the path solver with one row: one compiled entry point
+    serves both). guess[0] <= 0: start cold."""
+    results = np.zeros((1, NRES))
+    pars = np.ascontiguousarray(par.reshape(1, -1))
+    predict = np.zeros(1, dtype=np.int64)
+    if guess[0] > 0.0:
+        predict[0] = 4  # start from guess
+    solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess)
+    return results[0]
+
+
+def new_workspaces():
+    """(ws, out, y, res, tally, rec0, nw) for the kernels, allocated once per caller."""
+    return (
+        np.zeros((NWS, NFULL)),
+        np.zeros(NOUT),
+        np.zeros(MMAX),
+        np.zeros(NRES),
+        np.zeros(NTALLY),
+        np.empty((0, REC_COLS)),
+        np.zeros((NNW, MMAX)),
+    )
+
+
+@kernel
+def solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess0):
+    """Limit cycles along a path of settings (rows of ``pars``), each warm-started from its
+    computed neighbours: predict[i] = 0 cold start, 1 from the previous point, 2 and 3 by
+    linear and quadratic extrapolation of the previous ones, 4 from ``guess0``, -1 an
+    invalid setting to skip.
+    Fills results[i] (layout R_*)."""
+    ws = np.zeros((NWS, NFULL))
+    out = np.zeros(NOUT)
+    y = np.zeros(MMAX)
+    g = np.zeros(MMAX)
+    tally = np.zeros(NTALLY)
+    rec0 = np.empty((0, REC_COLS))
+    nw = np.zeros((NNW, MMAX))
+    for i in range(pars.shape[0]):
+        par = pars[i]
+        m = int(par[P_NSEC])
+        if predict[i] < 0:
+            results[i, R_EVALS] = 0.0
+            summarize(_INVALID, _I0, par, y, out, nw, results[i], nparam)
+            continue
+        g[0] = -1.0
+        if predict[i] == 4:
+            for k in range(m):
+                g[k] = guess0[k]
+        elif predict[i] >= 1 and results[i - 1, R_STABLE] == 1.0:
+            for k in range(m):
+                g[k] = results[i - 1, R_Y + k]
+            y1 = results[i - 1, R_Y]
+            if predict[i] >= 2 and results[i - 2, R_STABLE] == 1.0:
+                y2 = results[i - 2, R_Y]
+                if predict[i] >= 3 and results[i - 3, R_STABLE] == 1.0:
+                    g[0] = 3.0 * y1 - 3.0 * y2 + results[i - 3, R_Y]  # quadratic
+                else:
+                    g[0] = 2.0 * y1 - y2  # linear
+                if g[0] <= 0.0:
+                    g[0] = y1
+            for k in range(m):  # a pressure coordinate moves with P_N
+                if par[P_YPRES + k] == 1.0:
+                    g[k] += par[P_PN] - pars[i - 1, P_PN]
+        solve_point(
+            par, g, nparam, xtol, maxit, swing_budget, ws, out, y, results[i], tally, rec0, nw
+        )

@@ -1,0 +1,187 @@
+"""The pendulum joint with two antagonistic muscles as a plant of the kernels.
+
+Dynamic state (theta, omega, P_AM); muscle 2 stays at P_N. The mode bits say whether the
+valve connects the high line and whether each muscle is taut: inside a segment the vector
+field is smooth (a taut muscle keeps its formula), and crossing ``g(L) = 0`` is a located
+event that toggles the bit. Both sides agree on the state and the field there, so the
+saltation matrix is the identity.
+
+Events (each fires where its g falls through zero)::
+
+    0 section: omega = 0 going down (a positive peak)     3 muscle 2 taut <-> slack
+    1 valley: omega = 0 going up (theta_min recorded)       4, 5 a muscle at its thread length
+    2 muscle 1 taut <-> slack                               6, 7 |theta| = pi
+"""
+
+import math
+
+from ..status import OVER_TOP, OVERSTRETCHED
+from . import kernel
+from .layout import (
+    ACT_LIMIT,
+    ACT_SECTION,
+    ACT_TOGGLE,
+    ACT_VALLEY,
+    J_B,
+    J_DAMP,
+    J_DDAMP,
+    J_INERTIA,
+    J_INV_INERTIA,
+    J_L0,
+    J_MGL,
+    J_RADIUS,
+    J_TH_BRAID,
+    J_TH_SLACK,
+    J_U0,
+    J_VCOEF,
+    MODE_TAUT1,
+    MODE_TAUT2,
+    MODE_VALVE,
+    NQUAD,
+    P_DP,
+    P_NBASE,
+    P_PN,
+    P_TORQUE,
+    Q_DISS,
+    Q_MHIGH,
+    Q_MIN,
+    Q_MOUT,
+    Q_WORK,
+)
+from .pneumatic import chamber, muscle_area, volume_dlength
+
+ND = 3
+NEV = 8
+X_THETA, X_OMEGA, X_P = 0, 1, 2
+
+
+@kernel(inline="always")
+def rhs(x, par, mode, n, dx, jw):
+    """Eqs. (1), (6)-(8), (10) and the air flows; with n > nbase also the Jacobian (jw)."""
+    theta = x[X_THETA]
+    omega = x[X_OMEGA]
+    p = x[X_P]
+    r = par[J_RADIUS]
+    u0 = par[J_U0]
+    inv_i = par[J_INV_INERTIA]
+    damp = par[J_DAMP]
+    pn = par[P_PN]
+    g1 = dg1 = g2 = dg2 = 0.0
+    if mode & MODE_TAUT1:
+        g1, dg1 = muscle_area(u0 + r * theta, par)  # eq. (6)
+    if mode & MODE_TAUT2:
+        g2, dg2 = muscle_area(u0 - r * theta, par)
+    on = (mode & MODE_VALVE) != 0
+    line = pn + par[P_DP] if on else pn
+    length1 = par[J_L0] + u0 + r * theta
+    pdot, dp_p, dp_len, dp_rate, dp_line, mdot = chamber(line, p, length1, r * omega, par)
+    dx[X_THETA] = omega
+    dx[X_OMEGA] = (  # eq. (7) with the damping of eq. (8)
+        -par[J_MGL] * math.sin(theta) - r * p * g1 + r * pn * g2 + par[P_TORQUE]
+    ) * inv_i - damp * omega
+    dx[X_P] = pdot  # eq. (1)
+    dx[ND + Q_WORK] = p * volume_dlength(length1, par[J_B], par[J_VCOEF]) * r * omega  # (10)
+    dx[ND + Q_DISS] = par[J_INERTIA] * damp * omega * omega
+    dx[ND + Q_MHIGH] = mdot if on else 0.0
+    nbase = int(par[P_NBASE])
+    if nbase == ND + NQUAD:
+        dx[ND + Q_MIN] = max(mdot, 0.0)
+        dx[ND + Q_MOUT] = max(-mdot, 0.0)
+    if n > nbase:  # variational equations: d S/dt = A S (+ d f/d P_N, d f/d dP)
+        a = (-par[J_MGL] * math.cos(theta) - r * r * (p * dg1 + pn * dg2)) * inv_i
+        c = -r * g1 * inv_i
+        p_th = dp_len * r
+        p_om = dp_rate * r
+        m = 2  # section coordinates; then the width, P_N and dP columns
+        for j in range(nbase, n, ND):
+            s0 = x[j]
+            s1 = x[j + 1]
+            s2 = x[j + 2]
+            dx[j] = s1
+            dx[j + 1] = a * s0 - damp * s1 + c * s2
+            dx[j + 2] = p_th * s0 + p_om * s1 + dp_p * s2
+        j = nbase + ND * (m + 1)
+        if n > j:  # forcing of the P_N column
+            dx[j + 1] += r * g2 * inv_i - par[J_DDAMP] * omega
+            dx[j + 2] += dp_line
+        j += ND
+        if n > j and on:  # ... and of the dP column
+            dx[j + 2] += dp_line
+
+
+@kernel(inline="always")
+def events(x, f, par, mode, g, gd):
+    """Values g of the events (oriented to fire going down through zero) and dg/dt."""
+    theta = x[X_THETA]
+    omega = x[X_OMEGA]
+    g[0] = omega
+    gd[0] = f[X_OMEGA]
+    g[1] = -omega
+    gd[1] = -f[X_OMEGA]
+    ts = par[J_TH_SLACK]  # muscle 1 taut above ts, muscle 2 taut below -ts
+    s1 = 1.0 if mode & MODE_TAUT1 else -1.0
+    g[2] = s1 * (theta - ts)
+    gd[2] = s1 * omega
+    s2 = 1.0 if mode & MODE_TAUT2 else -1.0
+    g[3] = s2 * (-ts - theta)
+    gd[3] = -s2 * omega
+    tb = par[J_TH_BRAID]
+    g[4] = tb - theta
+    gd[4] = -omega
+    g[5] = tb + theta
+    gd[5] = omega
+    g[6] = math.pi - theta
+    gd[6] = -omega
+    g[7] = math.pi + theta
+    gd[7] = omega
+
+
+@kernel
+def section_gradient(grad):
+    """d g_0 / d x of the section event (omega)."""
+    for i in range(ND):
+        grad[i] = 0.0
+    grad[X_OMEGA] = 1.0
+
+
+@kernel
+def action(k):
+    """(what event k does, its argument)."""
+    if k == 0:
+        return ACT_SECTION, 0
+    if k == 1:
+        return ACT_VALLEY, 0
+    if k == 2:
+        return ACT_TOGGLE, MODE_TAUT1
+    if k == 3:
+        return ACT_TOGGLE, MODE_TAUT2
+    if k == 4 or k == 5:
+        return ACT_LIMIT, OVERSTRETCHED
+    return ACT_LIMIT, OVER_TOP
+
+
+@kernel
+def initial_mode(x, par):
+    """Which muscles are taut at x (on a switching surface: the side the motion goes to)."""
+    theta = x[X_THETA]
+    omega = x[X_OMEGA]
+    ts = par[J_TH_SLACK]
+    mode = 0
+    if theta > ts or (theta == ts and omega > 0.0):
+        mode |= MODE_TAUT1
+    if theta < -ts or (theta == -ts and omega < 0.0):
+        mode |= MODE_TAUT2
+    return mode
+
+
+@kernel
+def lift(y, x, nbase, ncols):
+    """The state on the section at coordinates y = (theta, P_AM), with d x/d y as the first
+    two variational columns."""
+    x[X_THETA] = y[0]
+    x[X_OMEGA] = 0.0
+    x[X_P] = y[1]
+    if ncols > 0:
+        x[nbase + X_THETA] = 1.0
+    if ncols > 1:
+        x[nbase + ND + X_P] = 1.0

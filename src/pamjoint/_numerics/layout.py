@@ -1,0 +1,196 @@
+"""Layout of the flat arrays the compiled kernels share.
+
+Everything a kernel needs arrives in one float64 parameter vector ``par``: a common
+header (which plant, its dimensions, tolerances, budgets, the pulse settings) followed by
+the plant's own block. The plant is chosen by the integer tag ``par[P_PLANT]``, so every
+kernel has one type signature and stays in numba's cache between processes.
+
+State vector ``x`` of every plant::
+
+    [0, nd)                  the dynamic state (joint: theta, omega, P_AM)
+    [nd, nd + NQUAD)         quadratures along the flow (work, dissipation, air)
+    nbase + c nd + [0, nd)   column c of the variational equations, c = 0 .. ncols - 1:
+                             c < m: d x / d y_c (y: the m coordinates on the section),
+                             then d x / d(width), d x / d(P_N), d x / d(dP).
+"""
+
+# --- plants ----------------------------------------------------------------------------
+PLANT_JOINT = 0
+PLANT_SIMPLEST_WALKER = 1
+PLANT_PNEUMATIC_WALKER = 2
+
+# --- the common header of par ----------------------------------------------------------
+P_PLANT = 0
+P_ND = 1  # dynamic dimension nd
+P_NBASE = 2  # nd + NQUAD
+P_NSEC = 3  # section dimension m
+P_NEV = 4  # number of events of the plant
+P_RTOL = 5
+P_HMAX = 6  # largest step
+P_H0 = 7  # largest first step after a valve switch (resolves the pressure transient)
+P_TMAX = 8  # longest time to the next section crossing before "dies out"
+P_MAXSTEPS = 9  # step budget of one kernel call
+P_WIDTH = 10
+P_PN = 11
+P_DP = 12
+P_TORQUE = 13  # an external torque on the joint [N m] (simulate's TorquePulse)
+P_RESET = 14  # 1: the plant's reset map acts at the section (a walker's heel strike)
+P_YLIMIT = 15  # the largest section coordinate 0 the model allows (0: none)
+P_SCALE = 16  # absolute error scales of the nbase base components
+NBASE_MAX = 12
+P_PROJ = P_SCALE + NBASE_MAX  # state index of each section coordinate
+MMAX = 6
+P_YSCALE = P_PROJ + MMAX  # Newton's scale of each section coordinate
+P_YCOLD = P_YSCALE + MMAX  # where a swing starts when there is no better guess
+P_YPRES = P_YCOLD + MMAX  # 1 for a section coordinate that is a pressure (moves with P_N)
+P_BLOCK = P_YPRES + MMAX  # start of the plant's own block
+NPAR = P_BLOCK + 64
+
+# --- quadratures (offsets from nd) -----------------------------------------------------
+Q_WORK = 0  # eq. (10): integral of P_AM dV_1 (joint); muscle work (walker)
+Q_DISS = 1  # energy dissipated by damping
+Q_MHIGH = 2  # air mass taken from the high line (signed)
+Q_MIN = 3  # air mass that entered the pulsed muscle (integrated on request)
+Q_MOUT = 4  # air mass that left it (on request)
+NQUAD = 5
+NQUAD_LEAN = 3  # without the mass in and out
+
+# --- modes (bits of an int) ------------------------------------------------------------
+MODE_VALVE = 1  # the valve connects the high line (a pulse is on)
+MODE_TAUT1 = 2  # muscle 1 is taut
+MODE_TAUT2 = 4  # muscle 2 is taut
+
+# --- what an event does (event 0 of every plant is its section) ----------------------
+ACT_SECTION = 1  # the Poincare section: ends a return map, starts a pulse in simulate
+ACT_VALLEY = 2  # an extremum on the other side: records the plant's angle there
+ACT_TOGGLE = 3  # a switching surface: toggles a mode bit (saltation matrix = identity)
+ACT_LIMIT = 4  # the model's limit: ends the run with a status
+ACT_IGNORE = 5  # not active in this mode / configuration
+
+NEV_MAX = 12
+
+# --- results of `segment` (above every status code) ------------------------------------
+SEG_END = 100  # reached t_end
+SEG_SECTION = 101  # stopped on the section
+SEG_FULL = 102  # the recording buffer is full: call again to continue
+
+# --- the tally a kernel call keeps (a small float array) -------------------------------
+T_STEPS = 0  # accepted steps so far (the step budget counts these)
+T_VALLEY = 1  # the plant's angle at the last valley (joint: theta_min)
+T_SWITCHES = 2  # mode toggles located
+T_EVENT = 3  # index of the event that ended the segment
+T_EVALS = 4  # map evaluations (cycle machinery)
+T_SLACK = 5  # 1 if a muscle was slack at any time of the run
+NTALLY = 8
+
+# --- workspace rows --------------------------------------------------------------------
+WS_F1 = 12  # f(x_new)
+WS_XNEW = 13
+WS_TMP = 14
+WS_X = 15  # the state a return map integrates
+WS_JAC = 16  # the plant's Jacobian (row major nd x nd) and its forcing (nd x 2)
+WS_G0 = 17  # event values at the current point
+WS_G1 = 18  # ... at the end of the step
+WS_GD0 = 19  # their time derivatives
+WS_GD1 = 20
+WS_FA = 21  # scratch for f with other modes
+WS_FB = 22
+WS_GRAD = 23  # gradient of an event function
+WS_K14 = 24  # the three extra stages of the dense output (rows 24-26)
+WS_DENSE = 27  # the seven coefficient rows of the dense output (rows 27-33)
+WS_XS = 34  # the state interpolated inside a step
+WS_SEV = 35  # where inside the step each event fell (fraction; 2 = not in this step)
+WS_GS = 36  # event values on the dense output
+WS_GDS = 37
+NWS = 38
+NFULL = 64  # longest state: nbase + nd (m + 3) for every plant
+REC_COLS = 7  # a recorded sample: t and up to 6 dynamic components
+
+# --- rows of the small-matrix scratch ``nw`` (NNW x MMAX) -----------------------------
+NW_A = 0  # rows 0 .. MMAX-1: the Newton matrix
+NW_B = MMAX  # right-hand side
+NW_D = MMAX + 1  # solution (the Newton step)
+NW_YPREV = MMAX + 2  # the last iterate
+NW_YCAND = MMAX + 3  # an unstable cycle kept as the candidate
+NW_YS = MMAX + 4  # the physical swing's state
+NW_RE = MMAX + 5  # eigenvalues
+NW_IM = MMAX + 6
+NW_JAC = MMAX + 7  # rows NW_JAC .. NW_JAC + MMAX - 1: a Jacobian
+NNW = NW_JAC + MMAX
+
+# --- output of a return map ------------------------------------------------------------
+O_PERIOD = 0
+O_VALLEY = 1
+O_SWITCHES = 2
+O_SLACK = 3
+O_STEPS = 4
+O_QUAD = 5  # NQUAD quadratures
+O_Y = O_QUAD + NQUAD  # the m section coordinates at the return
+O_JAC = O_Y + MMAX  # d y_1 / d(y_0, width, P_N, dP): MMAX rows of MMAX + 3
+NJCOL = MMAX + 3
+O_TJAC = O_JAC + MMAX * NJCOL  # d T / d(y_0, width, P_N, dP)
+NOUT = O_TJAC + NJCOL
+
+# --- a summarized cycle ----------------------------------------------------------------
+R_STATUS = 0
+R_ITER = 1  # Newton iterations
+R_EVALS = 2  # return-map evaluations in all
+R_PERIOD = 3
+R_STABLE = 4
+R_SWITCHES = 5
+R_VALLEY = 6
+R_SLACK = 7
+R_QUAD = 8  # NQUAD quadratures over one cycle
+R_Y = R_QUAD + NQUAD  # fixed point
+R_MRE = R_Y + MMAX  # multipliers, largest modulus first
+R_MIM = R_MRE + MMAX
+R_DMAP = R_MIM + MMAX  # d y_1[0] / d(width, P_N, dP), one step at the fixed point
+R_SENS_Y = R_DMAP + 3  # d y_F[0] / d(width, P_N, dP)
+R_SENS_T = R_SENS_Y + 3  # d T_F / d(width, P_N, dP)
+R_GAIN = R_SENS_T + 3  # dead-beat gain, eq. (16)
+R_JAC = R_GAIN + 1  # MMAX x MMAX Jacobian of the map
+R_JAC_Q = R_JAC + MMAX * MMAX  # MMAX x 3: d y_1 / d(width, P_N, dP)
+NRES = R_JAC_Q + 3 * MMAX
+
+# --- the joint's block -----------------------------------------------------------------
+_b = P_BLOCK
+J_MGL = _b + 0
+J_INERTIA = _b + 1
+J_INV_INERTIA = _b + 2
+J_RADIUS = _b + 3
+J_U0 = _b + 4  # pre-elongation
+J_L0 = _b + 5  # rest length b/sqrt(3)
+J_B = _b + 6  # thread length
+J_DAMP = _b + 7  # 2 beta omega_B, eq. (8)
+J_DDAMP = _b + 8  # d J_DAMP / d P_N
+J_MUSCLE = _b + 9  # muscle law
+J_M_AREA = _b + 10  # Chou-Hannaford: b^2/(4 pi n^2); Tondu-Lopez: pi r_0^2
+J_TL_A = _b + 11
+J_TL_C = _b + 12
+J_TL_K = _b + 13
+J_TL_L0 = _b + 14  # Tondu-Lopez reference length l_0 (the mounted length)
+J_VCOEF = _b + 15  # b^2/(4 pi n^2) of the volume V(L)
+J_TH_SLACK = _b + 16  # muscle 1 is slack below this angle, muscle 2 above its negative
+J_TH_BRAID = _b + 17  # muscle 1 reaches its thread length at this angle
+J_PAPER = _b + 18  # 1: the paper's pressure lag, eq. (1), exactly
+J_VALVE = _b + 19
+J_TAU = _b + 20
+J_INV_TAU = _b + 21
+J_INV_R = _b + 22  # 1 / hose resistance
+J_CQ = _b + 23  # ISO 6358: C rho_ref sqrt(T_ref/T)
+J_BCRIT = _b + 24
+J_KLAM = _b + 25  # laminar slope near x = 1
+J_PATM = _b + 26
+J_KAPPA = _b + 27
+J_VOLUME = _b + 28  # volume model
+J_VM = _b + 29
+J_VDEAD = _b + 30
+J_RT = _b + 31  # R_gas T_gas
+J_XLAM = _b + 32
+
+MUSCLE_CHOU_HANNAFORD = 0
+MUSCLE_TONDU_LOPEZ = 1
+VALVE_RC = 0
+VALVE_ISO6358 = 1
+VOLUME_CONSTANT = 0
+VOLUME_GEOMETRIC = 1

@@ -1,0 +1,139 @@
+"""Parameter vectors for the kernels, built from the model's objects (the only place that
+knows both the dataclasses and the layout)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..joint import ISO_LAMINAR_RATIO
+from . import joint_plant
+from . import layout as L
+
+# a step of a tenth of the natural period holds at most one crossing of each event in a
+# normal swing; the in-step check of the event's slope catches the others
+_HMAX_PER_PERIOD = 0.1
+_TMAX_PERIODS = 6.0  # no next peak within six natural periods: the swing dies out
+COLD_THETA = 0.175  # rad: where a swing starts when nothing better is known
+MAX_STEPS = 20000  # the step budget of one kernel call (a cycle takes 30-300 steps)
+
+
+def _header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):
+    par[:, L.P_PLANT] = plant
+    par[:, L.P_ND] = nd
+    par[:, L.P_NBASE] = nd + (L.NQUAD if mass_flows else L.NQUAD_LEAN)
+    par[:, L.P_NSEC] = nsec
+    par[:, L.P_NEV] = nev
+    par[:, L.P_RTOL] = rtol
+    par[:, L.P_MAXSTEPS] = max_steps
+
+
+def laminar_slope(joint) -> float:
+    """d mdot / d(pressure drop) [kg/(s Pa)] of an ISO 6358 valve near equal pressures:
+    the linear law that continues the subsonic one below 1 - x_lam."""
+    bc = joint.critical_ratio
+    s = (ISO_LAMINAR_RATIO - bc) / (1.0 - bc)
+    return joint.iso_flow_coefficient * math.sqrt(1.0 - s * s) / (1.0 - ISO_LAMINAR_RATIO)
+
+
+def pressure_time_constant(joint) -> float:
+    """The time constant of the pulsed muscle's pressure for a small step [s]: tau = R C_M
+    for the paper's hose; for an ISO 6358 valve C_M over its laminar slope."""
+    if joint.valve == "rc":
+        return joint.time_constant
+    return joint.capacitance / laminar_slope(joint)
+
+
+def pack_joint(
+    joint,
+    p_nominal,
+    delta_p,
+    width,
+    *,
+    rtol=1e-10,
+    max_step=None,
+    t_max=None,
+    max_steps=MAX_STEPS,
+    mass_flows=False,
+):
+    """Parameter vectors of the joint plant, one row per setting, for arrays of
+    (P_N, dP, dt) (broadcast). ``mass_flows`` also integrates the air that enters and
+    leaves the pulsed muscle (for its mass balance)."""
+    pn, dp, w = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(v, float)) for v in (p_nominal, delta_p, width))
+    )
+    pn, dp, w = pn.ravel(), dp.ravel(), w.ravel()
+    omega_b = joint.natural_frequencies(pn)
+    period_b = 2.0 * math.pi / omega_b
+    par = np.zeros((pn.size, L.NPAR))
+    _header(par, L.PLANT_JOINT, joint_plant.ND, 2, joint_plant.NEV, rtol, max_steps, mass_flows)
+    tau = pressure_time_constant(joint)
+    par[:, L.P_HMAX] = period_b * _HMAX_PER_PERIOD if max_step is None else max_step
+    par[:, L.P_H0] = 0.25 * tau
+    par[:, L.P_TMAX] = _TMAX_PERIODS * period_b if t_max is None else t_max
+    par[:, L.P_YLIMIT] = min(joint.braid_angle, math.pi)
+    par[:, L.P_WIDTH] = w
+    par[:, L.P_PN] = pn
+    par[:, L.P_DP] = dp
+    mass_scale = joint.capacitance * joint.p_max
+    scales = [1.0, 1.0, joint.p_max, 1.0, 1.0, mass_scale, mass_scale, mass_scale]
+    par[:, L.P_SCALE : L.P_SCALE + len(scales)] = scales
+    par[:, L.P_PROJ] = joint_plant.X_THETA
+    par[:, L.P_PROJ + 1] = joint_plant.X_P
+    par[:, L.P_YSCALE] = 1.0
+    par[:, L.P_YSCALE + 1] = joint.p_max
+    par[:, L.P_YCOLD] = COLD_THETA
+    par[:, L.P_YCOLD + 1] = pn
+    par[:, L.P_YPRES + 1] = 1.0
+    _joint_block(par, joint, omega_b)
+    return par
+
+
+def _joint_block(par, joint, omega_b):
+    """The joint's own entries (J_*); omega_b per row."""
+    par[:, L.J_MGL] = joint.mass * joint.gravity * joint.com_distance
+    par[:, L.J_INERTIA] = joint.inertia
+    par[:, L.J_INV_INERTIA] = 1.0 / joint.inertia
+    par[:, L.J_RADIUS] = joint.radius
+    par[:, L.J_U0] = joint.pre_elongation
+    par[:, L.J_L0] = joint.rest_length
+    par[:, L.J_B] = joint.thread_length
+    par[:, L.J_DAMP] = 2.0 * joint.beta * omega_b  # eq. (8): 2 k r^2 / I_P
+    par[:, L.J_DDAMP] = joint.beta * joint._stiffness_slope() / omega_b  # d/dP_N of it
+    if joint.muscle_model == "chou-hannaford":
+        par[:, L.J_MUSCLE] = L.MUSCLE_CHOU_HANNAFORD
+        par[:, L.J_M_AREA] = joint.force_coefficient
+    else:
+        area, a, c = joint.tondu_lopez_constants
+        par[:, L.J_MUSCLE] = L.MUSCLE_TONDU_LOPEZ
+        par[:, L.J_M_AREA] = area
+        par[:, L.J_TL_A] = a
+        par[:, L.J_TL_C] = c
+        par[:, L.J_TL_K] = joint.end_effect
+        par[:, L.J_TL_L0] = joint.mounted_length
+    par[:, L.J_VCOEF] = joint.force_coefficient
+    par[:, L.J_TH_SLACK] = -joint.slack_angle
+    par[:, L.J_TH_BRAID] = joint.braid_angle
+    par[:, L.J_PAPER] = 1.0 if joint.is_paper_model else 0.0
+    par[:, L.J_VALVE] = L.VALVE_RC if joint.valve == "rc" else L.VALVE_ISO6358
+    par[:, L.J_TAU] = joint.time_constant
+    par[:, L.J_INV_TAU] = 1.0 / joint.time_constant
+    par[:, L.J_INV_R] = 1.0 / joint.hose_resistance
+    par[:, L.J_CQ] = joint.iso_flow_coefficient
+    par[:, L.J_BCRIT] = joint.critical_ratio
+    par[:, L.J_XLAM] = ISO_LAMINAR_RATIO
+    par[:, L.J_KLAM] = laminar_slope(joint)  # continuous with the subsonic law at x_lam
+    par[:, L.J_PATM] = joint.ambient_pressure
+    par[:, L.J_KAPPA] = joint.polytropic_index
+    par[:, L.J_VOLUME] = (
+        L.VOLUME_CONSTANT if joint.volume_model == "constant" else (L.VOLUME_GEOMETRIC)
+    )
+    par[:, L.J_VM] = joint.muscle_volume
+    par[:, L.J_VDEAD] = joint.dead_volume
+    par[:, L.J_RT] = joint.gas_constant * joint.gas_temperature
+
+
+def pack_one(joint, pulse, **kw):
+    """The parameter vector of the joint plant for one pulse."""
+    return pack_joint(joint, pulse.p_nominal, pulse.delta_p, pulse.width, **kw)[0]

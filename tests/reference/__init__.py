@@ -1,0 +1,2 @@
+"""Independent scipy implementations of pamjoint's models, for tests and benchmarks only
+(the package never imports them)."""

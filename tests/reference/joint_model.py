@@ -1,0 +1,344 @@
+"""An independent scipy implementation of the pulsed joint, written again from the model's
+equations (docs/model.md) for the tests and benchmarks. It shares nothing with
+``pamjoint._numerics``: only the ``Joint`` and ``Pulse`` parameter objects are read.
+
+``solve_ivp`` (DOP853, rtol 1e-12) integrates piecewise: every slack switch of a muscle
+(its force law crossing zero), the braid's limit (a muscle at its thread length b), the
+pendulum over the top and the section (omega = 0 going down) are terminal events, and a
+muscle's force keeps its taut or slack formula within each piece. The fixed point comes
+from ``scipy.optimize.fsolve``, its Jacobian from central finite differences. Slow on
+purpose: clarity over speed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import fsolve
+
+RTOL = 1e-12
+RHO_REF = 1.185  # kg/m^3, ISO 8778
+T_REF = 293.15  # K
+X_LAM = 0.999
+
+
+class LimitReached(Exception):
+    """The run left the model: ``status`` says how."""
+
+    def __init__(self, status):
+        super().__init__(status)
+        self.status = status
+
+
+class JointModel:
+    """The vector field and the piecewise integration of one joint at one pulse."""
+
+    def __init__(self, joint, pulse):
+        j = self.j = joint
+        self.pulse = pulse
+        b, n = j.thread_length, j.turns
+        self.b = b
+        self.L0 = b / math.sqrt(3.0)
+        self.l_mount = self.L0 + j.pre_elongation
+        self.vol_c = 1.0 / (4.0 * math.pi * n * n)
+        if j.muscle_model == "tondu-lopez":
+            cos_a = self.l_mount / b
+            alpha = math.acos(cos_a)
+            r0 = b * math.sin(alpha) / (2.0 * math.pi * n)
+            self.tl = (math.pi * r0 * r0, 3.0 / math.tan(alpha) ** 2, 1.0 / math.sin(alpha) ** 2)
+        # the length below which a muscle is slack: its force law's zero
+        if j.muscle_model == "chou-hannaford":
+            self.l_slack = self.L0
+        else:
+            area, a, c = self.tl
+            self.l_slack = self.l_mount * (1.0 - (1.0 - math.sqrt(c / a)) / j.end_effect)
+        # omega_B from the stiffness of both muscles at theta = 0 (dF/dL per pascal)
+        if j.muscle_model == "chou-hannaford":
+            dfdl = 6.0 * self.l_mount * self.vol_c
+        else:
+            area, a, c = self.tl
+            dfdl = 2.0 * area * a * j.end_effect / self.l_mount
+        self.omega_b = math.sqrt(
+            (j.mass * j.gravity * j.com_distance + 2.0 * j.radius**2 * pulse.p_nominal * dfdl)
+            / j.inertia
+        )
+        self.damp = 2.0 * j.beta * self.omega_b  # eq. (8)
+        self.rt = j.gas_constant * j.gas_temperature
+        self.cq = j.sonic_conductance * RHO_REF * math.sqrt(T_REF / j.gas_temperature)
+
+    # --- the model's pieces --------------------------------------------------------------
+    def force(self, length, p):
+        """Taut-side force law [N] at absolute length L and gauge pressure p."""
+        if self.j.muscle_model == "chou-hannaford":
+            # eq. (5) in its original form b^2 P/(4 pi n^2) (3 L^2/b^2 - 1)
+            return self.b**2 * p * self.vol_c * (3.0 * length**2 / self.b**2 - 1.0)
+        area, a, c = self.tl
+        eps = 1.0 - length / self.l_mount
+        return area * p * (a * (1.0 - self.j.end_effect * eps) ** 2 - c)
+
+    def volume(self, length):
+        return length * (self.b**2 - length**2) * self.vol_c
+
+    def dvolume(self, length):
+        return (self.b**2 - 3.0 * length**2) * self.vol_c
+
+    def flow(self, p_line, p):
+        """Mass flow into the muscle from a line (gauge pressures)."""
+        j = self.j
+        if j.valve == "rc":
+            return (p_line - p) / j.hose_resistance
+        pu, pd, sign = p_line + j.ambient_pressure, p + j.ambient_pressure, 1.0
+        if pd > pu:
+            pu, pd, sign = pd, pu, -1.0
+        bc = j.critical_ratio
+        x = pd / pu
+        if x <= bc:
+            m = self.cq * pu
+        elif x <= X_LAM:
+            m = self.cq * pu * math.sqrt(1.0 - ((x - bc) / (1.0 - bc)) ** 2)
+        else:  # linear in the pressure drop, continuous at x_lam
+            k = self.cq * math.sqrt(1.0 - ((X_LAM - bc) / (1.0 - bc)) ** 2) / (1.0 - X_LAM)
+            m = k * (pu - pd)
+        return sign * m
+
+    def f(self, t, x, on, taut1, taut2, torque=0.0):
+        j = self.j
+        th, om, p = x[0], x[1], x[2]
+        r = j.radius
+        l1 = self.l_mount + r * th  # eq. (6)
+        l2 = self.l_mount - r * th
+        pn = self.pulse.p_nominal
+        f1 = self.force(l1, p) if taut1 else 0.0
+        f2 = self.force(l2, pn) if taut2 else 0.0
+        acc = (
+            -j.mass * j.gravity * j.com_distance * math.sin(th) - r * f1 + r * f2 + torque
+        ) / j.inertia - self.damp * om  # eqs. (4), (7), (8)
+        line = pn + (self.pulse.delta_p if on else 0.0)
+        mdot = self.flow(line, p)
+        if j.valve == "rc" and j.volume_model == "constant" and j.polytropic_index == 1.0:
+            tau = j.hose_resistance * j.muscle_volume / self.rt  # eqs. (1)-(3)
+            pdot = (line - p) / tau
+        else:
+            kappa = j.polytropic_index
+            if j.volume_model == "constant":
+                v, vdot = j.muscle_volume, 0.0
+            else:
+                v = self.volume(l1) + j.dead_volume
+                vdot = self.dvolume(l1) * r * om
+            pdot = kappa * (self.rt * mdot - (p + j.ambient_pressure) * vdot) / v
+        return [
+            om,
+            acc,
+            pdot,
+            p * self.dvolume(l1) * r * om,  # eq. (10)
+            j.inertia * self.damp * om * om,
+            mdot if on else 0.0,
+            max(mdot, 0.0),
+            max(-mdot, 0.0),
+        ]
+
+    # --- integration in pieces -----------------------------------------------------------
+    def _events(self, taut1, taut2):
+        j = self.j
+        r = j.radius
+
+        # omega - 1e-300: a run that starts on the section (omega = 0 exactly) is on its
+        # far side, so solve_ivp does not stop at the start
+        def section(t, x, *a):
+            return x[1] - 1e-300
+
+        section.terminal, section.direction = True, -1
+
+        def valley(t, x, *a):
+            return x[1] - 1e-300
+
+        valley.terminal, valley.direction = False, 1
+
+        def switch1(t, x, *a):
+            return self.l_mount + r * x[0] - self.l_slack
+
+        switch1.terminal, switch1.direction = True, (-1 if taut1 else 1)
+
+        def switch2(t, x, *a):
+            return self.l_mount - r * x[0] - self.l_slack
+
+        switch2.terminal, switch2.direction = True, (-1 if taut2 else 1)
+
+        def braid1(t, x, *a):
+            return self.b - (self.l_mount + r * x[0])
+
+        def braid2(t, x, *a):
+            return self.b - (self.l_mount - r * x[0])
+
+        def top(t, x, *a):
+            return math.pi - abs(x[0])
+
+        for e in (braid1, braid2, top):
+            e.terminal, e.direction = True, -1
+        return [section, valley, switch1, switch2, braid1, braid2, top]
+
+    def run(self, x, t0, t1, on, section=True, record=None):
+        """Integrate from (t0, x) to t1 with the valve on/off, switching muscles on the way;
+        stops at the section (when ``section``). Returns (t, x, reached_section)."""
+        r = self.j.radius
+        taut1 = self.l_mount + r * x[0] > self.l_slack
+        taut2 = self.l_mount - r * x[0] > self.l_slack
+        t = t0
+        x = np.array(x, float)
+        scale = np.array([1.0, 1.0, self.j.p_max, 1e-3, 1e-3] + [self.j.p_max * 1e-10] * 3)
+        while t < t1:
+            evs = self._events(taut1, taut2)
+            if not section:
+                evs[0].terminal = False
+            sol = solve_ivp(
+                self.f,
+                (t, t1),
+                x,
+                method="DOP853",
+                rtol=RTOL,
+                atol=RTOL * scale,
+                args=(on, taut1, taut2),
+                events=evs,
+            )
+            if record is not None:
+                for y in sol.y_events[1]:
+                    record.append(y[0])
+            # the earliest terminal event ends the piece
+            best = None
+            for k, e in enumerate(evs):
+                if e.terminal and len(sol.t_events[k]):
+                    tk = sol.t_events[k][0]
+                    if tk > t and (best is None or tk < best[0]):
+                        best = (tk, k, sol.y_events[k][0])
+            if best is None:
+                return sol.t[-1], sol.y[:, -1], False
+            t, k, x = best[0], best[1], np.array(best[2])
+            if k == 0:
+                return t, x, True
+            if k == 2:
+                taut1 = not taut1
+            elif k == 3:
+                taut2 = not taut2
+            else:
+                raise LimitReached("over-top" if k == 6 else "overstretched")
+        return t, x, False
+
+    def one_cycle(self, theta0, p0, width=None):
+        """From a peak (theta0, omega = 0, p0) to the next one; a dict of the return, its
+        period and the integrals, or LimitReached."""
+        width = self.pulse.width if width is None else width
+        x = [theta0, 0.0, p0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        valleys = []
+        t, x, hit = self.run(x, 0.0, width, True, record=valleys)
+        if hit:
+            raise LimitReached("pulse-too-long")
+        t_max = width + 6.0 * 2.0 * math.pi / self.omega_b
+        t, x, hit = self.run(x, width, t_max, False, record=valleys)
+        if not hit:
+            raise LimitReached("dies-out")
+        keys = ("theta", "omega", "p", "work", "diss", "m_high", "m_in", "m_out")
+        out = dict(zip(keys, x, strict=True))
+        out["period"] = t
+        out["theta_min"] = min(valleys) if valleys else math.nan
+        return out
+
+
+def reference_cycle(pulse, joint, guess=0.13, fd_step=1e-6, p_guess=None):
+    """The limit cycle by fsolve on the return map and finite-difference derivatives.
+
+    Returns a dict with amplitude_rad, amplitude_deg, p_activation, period, multipliers,
+    multiplier, power_mW, dissipation_mW, dmap_dwidth, theta_min, air_mass_high,
+    air_mass_in, air_mass_out; or raises LimitReached.
+    """
+    m = JointModel(joint, pulse)
+    pscale = joint.p_max
+
+    def residual(z):
+        th, p = z[0], z[1] * pscale
+        try:
+            r = m.one_cycle(th, p)
+        except LimitReached:
+            return [1.0, 1.0]
+        return [r["theta"] - th, (r["p"] - p) / pscale]
+
+    p0 = pulse.p_nominal if p_guess is None else p_guess
+    z, info, ier, msg = fsolve(residual, [guess, p0 / pscale], xtol=1e-13, full_output=True)
+    if np.max(np.abs(info["fvec"])) > 1e-11:  # judge the residual, not fsolve's flag
+        raise RuntimeError(f"reference fixed point not found: {msg} ({info['fvec']})")
+    th, p = z[0], z[1] * pscale
+    r = m.one_cycle(th, p)
+    jac = np.empty((2, 2))
+    for col, (dth, dp) in enumerate(((fd_step, 0.0), (0.0, fd_step * pscale))):
+        a = m.one_cycle(th + dth, p + dp)
+        b = m.one_cycle(th - dth, p - dp)
+        h = 2.0 * (dth + dp)
+        jac[0, col] = (a["theta"] - b["theta"]) / h
+        jac[1, col] = (a["p"] - b["p"]) / h
+    eig = np.linalg.eigvals(jac)
+    eig = eig[np.argsort(-np.abs(eig))]
+    hw = 1e-6
+    dwidth = (
+        m.one_cycle(th, p, pulse.width + hw)["theta"]
+        - m.one_cycle(th, p, pulse.width - hw)["theta"]
+    ) / (2 * hw)
+    period = r["period"]
+    return {
+        "amplitude_rad": th,
+        "amplitude_deg": math.degrees(th),
+        "p_activation": p,
+        "period": period,
+        "multipliers": eig,
+        "multiplier": float(np.real(eig[0])),
+        "power_mW": 1e3 * r["work"] / period,
+        "dissipation_mW": 1e3 * r["diss"] / period,
+        "dmap_dwidth": dwidth,
+        "theta_min": r["theta_min"],
+        "air_mass_high": r["m_high"],
+        "air_mass_in": r["m_in"],
+        "air_mass_out": r["m_out"],
+    }
+
+
+def reference_fate(pulse, joint, theta0=0.175, cycles=200):
+    """Iterate the map (the physical swing) from a peak theta0 at P_N: ``("cycle", peak)``
+    when the peaks settle, else ``(status, last peak)``."""
+    m = JointModel(joint, pulse)
+    th, p = theta0, pulse.p_nominal
+    prev = None
+    for _ in range(cycles):
+        try:
+            r = m.one_cycle(th, p)
+        except LimitReached as exc:
+            return exc.status, th
+        step = r["theta"] - th
+        th, p = r["theta"], r["p"]
+        if prev is not None and abs(step) < 1e-9:
+            return "cycle", th
+        prev = step
+    return "not-settled", th
+
+
+def reference_simulation(pulse, joint, theta0, duration, p0=None):
+    """Trigger times and peak angles of a run from rest at theta0 (a peak at t = 0), and
+    the status that ended it (``"ok"`` at the end of the run)."""
+    m = JointModel(joint, pulse)
+    x = np.array([theta0, 0.0, pulse.p_nominal if p0 is None else p0, 0, 0, 0, 0, 0], float)
+    t = 0.0
+    triggers, peaks = [0.0], [theta0]
+    try:
+        while True:
+            end = min(t + pulse.width, duration)
+            t, x, _ = m.run(x, t, end, True, section=False)
+            if t >= duration:
+                break
+            t, x, hit = m.run(x, t, duration, False)
+            if not hit:
+                break
+            x[1] = 0.0
+            triggers.append(t)
+            peaks.append(x[0])
+    except LimitReached as exc:
+        return np.array(triggers), np.array(peaks), exc.status
+    return np.array(triggers), np.array(peaks), "ok"
