@@ -274,7 +274,8 @@ def _guess_vector(guess, pulse):
     return g
 
 
-def solve(par, guess, *, xtol=1e-10, max_iter=40, swing_budget=200):
+def solve(par, guess, *, xtol=1e-10, max_iter=_cycles.NEWTON_ITER,
+          swing_budget=_cycles.SWING_BUDGET):
     """Run the compiled solver at one setting; returns the result vector (layout R_*)."""
     return _cycles.solve_one(par, guess, 3, xtol, max_iter, swing_budget)
 
@@ -286,8 +287,8 @@ def find_limit_cycle(
     guess: tuple[float, float] | float | None = None,
     rtol: float = 1e-10,
     xtol: float = 1e-10,
-    max_iter: int = 40,
-    swing_budget: int = 200,
+    max_iter: int = _cycles.NEWTON_ITER,
+    swing_budget: int = _cycles.SWING_BUDGET,
 ) -> LimitCycle:
     """Find the limit cycle of the pulsed joint.
 

@@ -186,7 +186,9 @@ class _Grid:
 _NO_GUESS = np.zeros(L.MMAX)
 
 
-def _solve_chunk(pars, predict, xtol=1e-10, maxit=40, swing_budget=60):
+def _solve_chunk(
+    pars, predict, xtol=1e-10, maxit=_cycles.NEWTON_ITER, swing_budget=_cycles.SWING_BUDGET
+):
     """Run the compiled path solver on one chunk (also the Dask task)."""
     results = np.empty((pars.shape[0], L.NRES))
     _cycles.solve_path(pars, predict, 1, xtol, maxit, swing_budget, results, _NO_GUESS)

@@ -156,13 +156,19 @@ class JointModel:
 
         valley.terminal, valley.direction = False, 1
 
+        # a switch surface moved by 1e-12 b towards the muscle's current side: a piece
+        # that starts on the surface (right after a switch) starts strictly on the far
+        # side, so a quick return through it inside solve_ivp's first step is seen
+        off1 = 1e-12 * self.b * (1.0 if taut1 else -1.0)
+        off2 = 1e-12 * self.b * (1.0 if taut2 else -1.0)
+
         def switch1(t, x, *a):
-            return self.l_mount + r * x[0] - self.l_slack
+            return self.l_mount + r * x[0] - self.l_slack + off1
 
         switch1.terminal, switch1.direction = True, (-1 if taut1 else 1)
 
         def switch2(t, x, *a):
-            return self.l_mount - r * x[0] - self.l_slack
+            return self.l_mount - r * x[0] - self.l_slack + off2
 
         switch2.terminal, switch2.direction = True, (-1 if taut2 else 1)
 

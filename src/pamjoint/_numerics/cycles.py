@@ -15,6 +15,8 @@ from ..status import (
     NOT_ON_SECTION,
     OK,
     OUTSIDE,
+    OVER_TOP,
+    OVERSTRETCHED,
     PULSE_TOO_LONG,
     SINGULAR,
     SLACK,
@@ -103,11 +105,14 @@ from .linalg import eigenvalues, lin_solve
 from .plants import events, initial_mode, is_slack, lift, rhs, section_gradient
 
 _NEWTON_MAX_HALVINGS = 5
+SWING_BUDGET = 200  # periods of the physical swing before a setting is not-converged
+NEWTON_ITER = 40  # Newton iterations of the first attempt
 # typed constants: a literal at a call site would compile the callee once more for it
 _I0 = np.int64(0)
 _OK = np.int64(OK)
 _INVALID = np.int64(INVALID)
 _POLISH_ITER = np.int64(12)  # Newton iterations of a polish during the swing
+_SWING_FIRST = -2.0  # guess[0]: no Newton first (a neighbour's swing ran into a limit)
 
 
 @kernel
@@ -362,7 +367,7 @@ def summarize(status, iterations, par, y, out, nw, res, nparam):
 @kernel(inline="always")
 def solve_point(par, guess, nparam, xtol, maxit, swing_budget, ws, out, y, res, tally, rec0, nw):
     """The limit cycle at one setting, from a guess of its section coordinates
-    (guess[0] <= 0: none).
+    (guess[0] <= 0: none; -2: start with the swing).
 
     1. Newton from the guess (else from the cold start of par[P_YCOLD]).
     2. If that fails or finds an unstable cycle, the physical swing: iterate the map (from
@@ -381,23 +386,26 @@ def solve_point(par, guess, nparam, xtol, maxit, swing_budget, ws, out, y, res, 
     for i in range(m):
         y[i] = guess[i] if guess[0] > 0.0 else par[P_YCOLD + i]
         ys[i] = y[i]
-    st, it = newton(y, par, nfull, xtol, maxit, ws, out, tally, rec0, nw)
-    iters = it
+    iters = 0
     have_cand = False
-    if st == OK:
-        if _stable(par, out, nw):
-            res[R_EVALS] = tally[T_EVALS]
-            summarize(_OK, iters, par, y, out, nw, res, nparam)
-            return
-        have_cand = True
-        for i in range(m):
-            ycand[i] = y[i]
-            ys[i] = y[i]
-        ys[0] = 0.9 * y[0]
+    if guess[0] != _SWING_FIRST:
+        st, iters = newton(y, par, nfull, xtol, maxit, ws, out, tally, rec0, nw)
+        if st == OK:
+            if _stable(par, out, nw):
+                res[R_EVALS] = tally[T_EVALS]
+                summarize(_OK, iters, par, y, out, nw, res, nparam)
+                return
+            have_cand = True
+            for i in range(m):
+                ycand[i] = y[i]
+                ys[i] = y[i]
+            ys[0] = 0.9 * y[0]
     fate = NOT_CONVERGED
     next_polish = 3
-    grow = 0  # periods in a row whose increment of y[0] did not shrink
-    dprev = 0.0
+    dprev = 0.0  # the last increment of the peak y[0]
+    eprev = -1.0  # the swing's extent max(y[0], -valley) one period ago
+    einc = 0.0
+    ratio_prev = 2.0
     tested = False
     for k in range(1, swing_budget + 1):
         st = return_map(ys, par, nbase, ws, out, tally, rec0)
@@ -409,28 +417,45 @@ def solve_point(par, guess, nparam, xtol, maxit, swing_budget, ws, out, y, res, 
         for i in range(m):
             dy = max(dy, abs(out[O_Y + i] - ys[i]) / par[P_YSCALE + i])
             ys[i] = out[O_Y + i]
-        grow = grow + 1 if (inc > 0.0 and inc >= 0.98 * dprev) else 0
+        extent = max(ys[0], -out[O_VALLEY])
+        beyond = False  # the swing is projected to pass the model's limit
+        if eprev >= 0.0 and par[P_YLIMIT] > 0.0:
+            e_inc = extent - eprev
+            if e_inc > 0.0 and einc > 0.0:
+                ratio = e_inc / einc
+                ahead = math.inf if ratio >= 1.0 else extent + e_inc * ratio / (1.0 - ratio)
+                beyond = ahead > par[P_YLIMIT]
+                if beyond and not tested and (ratio >= 1.0 or abs(ratio - ratio_prev) < 0.05):
+                    # test the map just below the limit (steady ratios only)
+                    tested = True
+                    for i in range(m):
+                        y[i] = ys[i]
+                    y[0] = 0.97 * par[P_YLIMIT]
+                    st = return_map(y, par, nbase, ws, out, tally, rec0)
+                    if st != OK:
+                        fate = st
+                        break
+                    if out[O_Y] > y[0]:  # it grows there too: go on from there
+                        for i in range(m):
+                            ys[i] = out[O_Y + i]
+                        dprev = 0.0
+                        eprev = -1.0
+                        continue
+                ratio_prev = ratio
+            einc = e_inc
+        eprev = extent
+        ratio = inc / dprev if dprev != 0.0 else 2.0
         dprev = inc
-        if grow >= 3 and not tested and par[P_YLIMIT] > ys[0]:
-            # the peaks grow ever faster: test the map just below the model's limit
-            tested = True
-            for i in range(m):
-                y[i] = ys[i]
-            y[0] = 0.97 * par[P_YLIMIT]
-            st = return_map(y, par, nbase, ws, out, tally, rec0)
-            if st != OK:
-                fate = st
-                break
-            if out[O_Y] > y[0]:  # it grows there too: jump ahead (it runs into the limit)
-                for i in range(m):
-                    ys[i] = out[O_Y + i]
-                continue
         if dy == 0.0:
             next_polish = k
-        if k >= next_polish and grow == 0:  # polish at periods 3, 6, 12, ... while contracting
+        if k >= next_polish and abs(ratio) < 0.98 and not beyond:
+            # the peaks contract: polish with Newton from their Aitken extrapolation
             next_polish = 2 * k
             for i in range(m):
                 y[i] = ys[i]
+            y[0] += inc * ratio / (1.0 - ratio)
+            if not (y[0] > 0.0):
+                y[0] = ys[0]
             st, it = newton(y, par, nfull, xtol, _POLISH_ITER, ws, out, tally, rec0, nw)
             iters += it
             if st == OK and _stable(par, out, nw):
@@ -446,6 +471,11 @@ def solve_point(par, guess, nparam, xtol, maxit, swing_budget, ws, out, y, res, 
         summarize(_OK, iters, par, y, out, nw, res, nparam)
         return
     summarize(fate, iters, par, y, out, nw, res, nparam)
+
+
+@kernel
+def _ran_away(code):
+    return code == OVERSTRETCHED or code == OVER_TOP
 
 
 def solve_one(par, guess, nparam, xtol, maxit, swing_budget):
@@ -495,7 +525,9 @@ def solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess0
             summarize(_INVALID, _I0, par, y, out, nw, results[i], nparam)
             continue
         g[0] = -1.0
-        if predict[i] == 4:
+        if predict[i] >= 1 and _ran_away(results[i - 1, R_STATUS]):
+            g[0] = _SWING_FIRST  # the neighbour's swing ran into a limit: Newton is futile
+        elif predict[i] == 4:
             for k in range(m):
                 g[k] = guess0[k]
         elif predict[i] >= 1 and results[i - 1, R_STABLE] == 1.0:

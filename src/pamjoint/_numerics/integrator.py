@@ -226,7 +226,7 @@ def dense_root(k, x, par, mode, nd, ws, g0):
     """Fraction s in (0, 1] where event k's value on the dense output first falls through
     zero (located to machine precision), or 2.0 when it does not."""
     lo = 0.0
-    glo = g0
+    glo = g0  # > 0, or 0 on a surface the state leaves
     hi = -1.0
     ghi = 0.0
     for j in range(1, 17):  # the first sign change on a grid of sixteen
@@ -268,26 +268,32 @@ def locate(x, h_guess, h_max, k, par, mode, n, ws):
     """Newton on the step size: the step from x that ends on event k's surface, from a
     guess (the dense output's root). Leaves that end state in ws[WS_XNEW]; returns the
     step. Once the correction dh is below 1e-7 of the step, the state is moved along f by
-    dh instead of stepping again (its error, f' dh^2/2, is far below the step's own)."""
+    dh instead of stepping again (its error, f' dh^2/2, is far below the step's own).
+
+    Newton must land on the same root as the guess, crossing the way the event fires: two
+    roots a hair apart (a shallow excursion through a surface and back inside one step)
+    would otherwise swap the order of the switches. If it does not, the step ends at the
+    guess itself. Returns -1.0 when it could not land at all."""
     h = h_guess
     g1 = ws[WS_G1]
     gd1 = ws[WS_GD1]
     xnew = ws[WS_XNEW]
     f1 = ws[WS_F1]
+    tol = 1e-7 * h_max
     for _ in range(8):
         step(x, h, par, mode, n, ws)
         events(xnew, f1, par, mode, g1, gd1)
         dw = gd1[k]
-        if dw == 0.0:
-            break
+        if dw >= 0.0 or abs(h - h_guess) > 1e3 * tol:
+            break  # wrong way, or another root: keep the guess
         dh = -g1[k] / dw
-        if abs(dh) <= 1e-7 * h_max:
-            dh = min(max(dh, -h), h_max - h)
+        if abs(dh) <= tol:
             for i in range(n):
                 xnew[i] += f1[i] * dh
             return h + dh
         h = min(max(h + dh, 0.0), h_max)
-    return h
+    step(x, h_guess, par, mode, n, ws)
+    return h_guess
 
 
 @kernel
@@ -363,7 +369,9 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
         candidates = False
         for k in range(nev):
             sev[k] = 2.0
-            if g0[k] > 0.0 and (g1[k] <= 0.0 or gd0[k] * gd1[k] < 0.0):
+            # above the surface: g > 0, or on it and leaving it (right after a switch)
+            above = g0[k] > 0.0 or (g0[k] == 0.0 and gd0[k] > 0.0)
+            if above and (g1[k] <= 0.0 or gd0[k] * gd1[k] < 0.0):
                 if g1[k] <= 0.0 or first_down_crossing(h, g0[k], g1[k], gd0[k], gd1[k]) > 0.0:
                     candidates = True
                     sev[k] = -1.0
@@ -411,6 +419,7 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
                 continue
             act, arg = action(par, k)
             if act == ACT_TOGGLE:
+                sev[k] = -3.0  # marks it: on its surface after the restart
                 mode ^= arg
                 tally[T_SWITCHES] += 1
                 if is_slack(par, mode):
@@ -427,6 +436,9 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
         rhs(x, par, mode, n, ws[0], ws[WS_JAC])
         events(x, ws[0], par, mode, g0, gd0)
         _on_surfaces(g0, gd0, nev, tiny)
+        for k in range(nev):
+            if sev[k] == -3.0:
+                g0[k] = 0.0  # exactly on the surface it just switched at
     return SEG_END, t, h, nrec, mode
 
 
