@@ -9,18 +9,10 @@ for the same setting, their ratio, and the largest deviation between the two.
 import argparse
 import time
 
-from tests.reference.joint_model import reference_cycle
+from _common import best_of
 
 import pamjoint as pj
-
-
-def best_of(fn, repeat):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+from tests.reference.joint_model import reference_cycle
 
 
 def main():

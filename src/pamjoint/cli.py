@@ -230,7 +230,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess_deg, as_json):
             _echo_json(
                 {
                     **pulse.to_dict(),
-                    "status": "no-cycle" if isinstance(exc, NoLimitCycle) else "not-converged",
+                    "status": exc.status,
                     "reason": str(exc),
                 }
             )
@@ -322,12 +322,27 @@ def simulate(
             impulses.append(Impulse(float(t), float(dw)))
         except ValueError:
             raise ParameterError(f"--push takes TIME:DOMEGA (s:rad/s), got {item!r}") from None
-    traj = run(pulse, duration, theta0=theta0, omega0=omega0, joint=joint, disturbances=impulses)
+    import warnings
+
+    from .simulate import SimulationStopped
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SimulationStopped)  # said below, in one line
+        traj = run(
+            pulse, duration, theta0=theta0, omega0=omega0, joint=joint, disturbances=impulses
+        )
     if csv_path:
         traj.to_csv(csv_path)
     if plot_path:
-        axes = traj.plot()
-        axes[0].figure.savefig(plot_path, dpi=120)
+        traj.plot(save=plot_path)
+    stopped = None
+    if traj.status != "ok":
+        from .status import by_name
+
+        stopped = (
+            f"pamjoint: the simulation stopped at t = {traj.t[-1]:.6g} s: "
+            f"{by_name(traj.status).sentence} (status {traj.status})"
+        )
     if as_json:
         _echo_json(
             {
@@ -338,8 +353,12 @@ def simulate(
                 "peaks_deg": traj.peaks_deg.tolist(),
                 "pulse_widths_s": traj.pulse_widths.tolist(),
                 "final_theta_deg": math.degrees(traj.theta[-1]),
+                "status": traj.status,
             }
         )
+        if stopped:
+            click.echo(stopped, err=True)
+            sys.exit(EXIT_NO_CYCLE)
         return
     click.echo(f"Simulated {duration:g} s: {traj.trigger_times.size} pulses, {traj.t.size} samples")
     rows = [
@@ -353,6 +372,9 @@ def simulate(
     for path, what in ((csv_path, "samples"), (plot_path, "plot")):
         if path:
             click.echo(f"wrote {what} to {path}")
+    if stopped:
+        click.echo(stopped, err=True)
+        sys.exit(EXIT_NO_CYCLE)
 
 
 @main.command()

@@ -10,6 +10,7 @@ line and lists the parameters.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import tomllib
@@ -288,7 +289,7 @@ class Joint:
         Walking Robots, by Phasic Activation of McKibben Muscles", IEEE Trans. Robotics
         and Automation 15(4), 1999, Table I.
         """
-        return cls()
+        return _paper_joint() if cls is Joint else cls()
 
     @classmethod
     def preset(cls, name: str) -> Joint:
@@ -479,6 +480,11 @@ class Joint:
         tmp = path.with_name(path.name + ".tmp")
         tmp.write_text("\n".join(lines) + "\n")
         os.replace(tmp, path)
+
+
+@functools.lru_cache(maxsize=1)
+def _paper_joint() -> Joint:
+    return Joint()  # frozen: one instance serves every caller
 
 
 def _unknown_message(what: str, name: str) -> str:

@@ -16,6 +16,7 @@ import numpy as np
 from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import layout as L
+from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one
 from .errors import ParameterError, error_for_status
 from .joint import ISO_REFERENCE_DENSITY, Joint, Pulse, check_number, format_value
@@ -274,9 +275,11 @@ def _guess_vector(guess, pulse):
     return g
 
 
-def solve(par, guess, *, xtol=1e-10, max_iter=_cycles.NEWTON_ITER,
-          swing_budget=_cycles.SWING_BUDGET):
+def solve(
+    par, guess, *, xtol=1e-10, max_iter=_cycles.NEWTON_ITER, swing_budget=_cycles.SWING_BUDGET
+):
     """Run the compiled solver at one setting; returns the result vector (layout R_*)."""
+    notice_first_compile()
     return _cycles.solve_one(par, guess, 3, xtol, max_iter, swing_budget)
 
 

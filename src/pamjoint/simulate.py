@@ -17,6 +17,7 @@ import numpy as np
 from . import status as S
 from ._numerics import integrator as _int
 from ._numerics import layout as L
+from ._numerics import notice_first_compile
 from ._numerics import plants as _plants
 from ._numerics.joint_plant import X_OMEGA, X_P, X_THETA
 from ._numerics.pack import pack_one, pressure_time_constant
@@ -269,6 +270,7 @@ def simulate(
     if isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 2:
         raise ParameterError(f"max_samples must be an integer >= 2, got {max_samples!r}")
     impulses, torques, noises = _split_disturbances(disturbances)
+    notice_first_compile()
     par = pack_one(joint, pulse, rtol=rtol, max_step=max_step, t_max=np.inf)
     run = _Run(par, pulse, controller, noises, max_samples)
     run.start(theta0, omega0, p0, impulses, torques)

@@ -14,6 +14,7 @@ from numba.core import caching as _caching
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 _KERNEL_SOURCES = ("_numerics/*.py", "muscle.py", "status.py")
+_NOT_COMPILED = ("pack.py",)  # Python only: an edit there needs no recompilation
 
 
 @functools.lru_cache(maxsize=1)
@@ -22,6 +23,8 @@ def kernel_stamp() -> str:
     h = hashlib.sha256()
     for pattern in _KERNEL_SOURCES:
         for path in sorted(_PACKAGE.glob(pattern)):
+            if path.name in _NOT_COMPILED:
+                continue
             h.update(path.name.encode())
             h.update(path.read_bytes())
     return h.hexdigest()
@@ -59,6 +62,37 @@ class _UserWideLocator(_caching.UserWideCacheLocator):
     @classmethod
     def from_function(cls, py_func, py_file):
         return super().from_function(py_func, py_file) if _ours(py_file) else None
+
+
+_noticed = False
+
+
+def kernels_cached() -> bool:
+    """True when the main kernel is in numba's cache for the current sources (unknown
+    counts as cached: then nothing is said)."""
+    try:
+        from . import cycles
+
+        return bool(cycles.solve_path._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba's internals moved: stay quiet
+        return True
+
+
+def notice_first_compile() -> None:
+    """Say on stderr, once, that the first use compiles the kernels (a pause of 15-20 s)."""
+    global _noticed
+    if _noticed:
+        return
+    _noticed = True
+    if not kernels_cached():
+        import sys
+
+        print(
+            "pamjoint: compiling the numerical kernels (once: they are cached for later "
+            "runs); this takes 15-20 s",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def kernel(fn=None, **extra):

@@ -3,6 +3,7 @@ knows both the dataclasses and the layout)."""
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -66,16 +67,27 @@ def pack_joint(
     pn, dp, w = pn.ravel(), dp.ravel(), w.ravel()
     omega_b = joint.natural_frequencies(pn)
     period_b = 2.0 * math.pi / omega_b
-    par = np.zeros((pn.size, L.NPAR))
-    _header(par, L.PLANT_JOINT, joint_plant.ND, 2, joint_plant.NEV, rtol, max_steps, mass_flows)
-    tau = pressure_time_constant(joint)
+    par = np.tile(
+        _joint_template(joint, float(rtol), int(max_steps), bool(mass_flows)), (pn.size, 1)
+    )
     par[:, L.P_HMAX] = period_b * _HMAX_PER_PERIOD if max_step is None else max_step
-    par[:, L.P_H0] = 0.25 * tau
     par[:, L.P_TMAX] = _TMAX_PERIODS * period_b if t_max is None else t_max
-    par[:, L.P_YLIMIT] = min(joint.braid_angle, math.pi)
     par[:, L.P_WIDTH] = w
     par[:, L.P_PN] = pn
     par[:, L.P_DP] = dp
+    par[:, L.P_YCOLD + 1] = pn
+    par[:, L.J_DAMP] = 2.0 * joint.beta * omega_b  # eq. (8): 2 k r^2 / I_P
+    par[:, L.J_DDAMP] = joint.beta * joint._stiffness_slope() / omega_b  # d/dP_N of it
+    return par
+
+
+@functools.lru_cache(maxsize=64)
+def _joint_template(joint, rtol, max_steps, mass_flows):
+    """The entries of a joint's parameter vector that do not depend on the setting."""
+    par = np.zeros((1, L.NPAR))
+    _header(par, L.PLANT_JOINT, joint_plant.ND, 2, joint_plant.NEV, rtol, max_steps, mass_flows)
+    par[:, L.P_H0] = 0.25 * pressure_time_constant(joint)
+    par[:, L.P_YLIMIT] = min(joint.braid_angle, math.pi)
     mass_scale = joint.capacitance * joint.p_max
     scales = [1.0, 1.0, joint.p_max, 1.0, 1.0, mass_scale, mass_scale, mass_scale]
     par[:, L.P_SCALE : L.P_SCALE + len(scales)] = scales
@@ -84,14 +96,14 @@ def pack_joint(
     par[:, L.P_YSCALE] = 1.0
     par[:, L.P_YSCALE + 1] = joint.p_max
     par[:, L.P_YCOLD] = COLD_THETA
-    par[:, L.P_YCOLD + 1] = pn
     par[:, L.P_YPRES + 1] = 1.0
-    _joint_block(par, joint, omega_b)
-    return par
+    _joint_block(par, joint)
+    par.setflags(write=False)
+    return par[0]
 
 
-def _joint_block(par, joint, omega_b):
-    """The joint's own entries (J_*); omega_b per row."""
+def _joint_block(par, joint):
+    """The joint's own entries (J_*) but the damping, which depends on P_N."""
     par[:, L.J_MGL] = joint.mass * joint.gravity * joint.com_distance
     par[:, L.J_INERTIA] = joint.inertia
     par[:, L.J_INV_INERTIA] = 1.0 / joint.inertia
@@ -99,8 +111,6 @@ def _joint_block(par, joint, omega_b):
     par[:, L.J_U0] = joint.pre_elongation
     par[:, L.J_L0] = joint.rest_length
     par[:, L.J_B] = joint.thread_length
-    par[:, L.J_DAMP] = 2.0 * joint.beta * omega_b  # eq. (8): 2 k r^2 / I_P
-    par[:, L.J_DDAMP] = joint.beta * joint._stiffness_slope() / omega_b  # d/dP_N of it
     if joint.muscle_model == "chou-hannaford":
         par[:, L.J_MUSCLE] = L.MUSCLE_CHOU_HANNAFORD
         par[:, L.J_M_AREA] = joint.force_coefficient

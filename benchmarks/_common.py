@@ -1,0 +1,33 @@
+"""Shared helpers of the benchmarks (run them from anywhere: the repository's root is put on
+sys.path for the independent reference models in tests/reference)."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def best_of(fn, repeat):
+    """The shortest wall time of ``repeat`` calls of fn [s]."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def fresh_process(code: str, cache_dir: str) -> dict:
+    """Run ``code`` in a new Python process with numba's cache in ``cache_dir``; the code
+    prints one JSON object on its last line, which is returned."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True
+    ).stdout
+    return json.loads(out.strip().splitlines()[-1])
