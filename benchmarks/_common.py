@@ -12,6 +12,10 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from tests.reference.joint_model import reference_cycle  # noqa: E402
+
+__all__ = ["ROOT", "best_of", "fresh_process", "reference_cycle"]
+
 
 def best_of(fn, repeat):
     """The shortest wall time of ``repeat`` calls of fn [s]."""

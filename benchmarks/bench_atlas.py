@@ -16,11 +16,10 @@ import os
 import time
 
 import numpy as np
-from _common import best_of
+from _common import best_of, reference_cycle
 
 import pamjoint as pj
 from pamjoint import status as S
-from tests.reference.joint_model import reference_cycle
 
 
 def per_valid_point(ds, wall):
@@ -81,9 +80,8 @@ def main():
     wide_pp = per_valid_point(wide, wide_wall)
     st = wide["status"].values
     counts = {S.by_code(c).name: int((st == c).sum()) for c in np.unique(st)}
-    print(
-        f"wide domain: {len(widths)} x {n} x {n}: {wide_wall:.2f} s, {1e6 * wide_pp:.1f} us per point"
-    )
+    size = f"{len(widths)} x {n} x {n}"
+    print(f"wide domain: {size}: {wide_wall:.2f} s, {1e6 * wide_pp:.1f} us per point")
     print(f"  per-point cost against the paper window: {wide_pp / paper_pp:.2f}x")
     print(f"  statuses: {counts}")
     print(

@@ -9,10 +9,9 @@ for the same setting, their ratio, and the largest deviation between the two.
 import argparse
 import time
 
-from _common import best_of
+from _common import best_of, reference_cycle
 
 import pamjoint as pj
-from tests.reference.joint_model import reference_cycle
 
 
 def main():

@@ -123,7 +123,7 @@ def test_no_limit_cycle_is_reported():
     assert code == 1
     assert "no limit cycle" in err and "swing dies out" in err
     code, out, err = run("cycle", *PAPER, "--set", "beta=2", "--json")
-    assert code == 1 and json.loads(out)["status"] == "no-cycle"
+    assert code == 1 and json.loads(out)["status"] == "dies-out"
 
 
 def test_simulate_outputs(tmp_path):
