@@ -86,10 +86,10 @@ def test_paper_map_domain_multipliers_and_power(joint, report):
 def test_energy_balance(paper_cycle):
     """Over one cycle at the fixed point the work of eq. (10) equals the damping loss."""
     c = paper_cycle
-    assert c.power_mW == pytest.approx(c.dissipation_mW, rel=1e-6)
-    for setting in SPREAD[:4]:
+    assert c.power_mW == pytest.approx(c.dissipation_mW, rel=1e-8)
+    for setting in SPREAD:
         d = pj.find_limit_cycle(pj.Pulse(*setting))
-        assert d.power_mW == pytest.approx(d.dissipation_mW, rel=1e-6)
+        assert d.power_mW == pytest.approx(d.dissipation_mW, rel=1e-8)
 
 
 def test_fixed_point_is_a_fixed_point(paper_cycle):
