@@ -166,7 +166,7 @@ def test_store_of_another_atlas_is_refused(tmp_path):
     store = tmp_path / "a.nc"
     (tmp_path / "a.nc.partial").mkdir()
     (tmp_path / "a.nc.partial" / "manifest.json").write_text(json.dumps({"signature": "x"}))
-    with pytest.raises(ParameterError, match="holds chunks of a different atlas"):
+    with pytest.raises(ParameterError, match="holds the chunks of another atlas"):
         pj.atlas(PN, DP, 0.1, store=store)
 
 
@@ -213,10 +213,10 @@ def test_killed_cli_run_resumes(tmp_path):
         (dict(p_nominal=[], delta_p=4e4, width=0.1), "p_nominal must be a value or a non-empty"),
         (
             dict(p_nominal=[1e5, np.nan], delta_p=4e4, width=0.1),
-            "p_nominal must be > 0 Pa, got nan",
+            "p_nominal must be > 0 Pa.*, got nan",
         ),
-        (dict(p_nominal=1e5, delta_p=[-1.0], width=0.1), "delta_p must be > 0 Pa, got -1.0"),
-        (dict(p_nominal=1e5, delta_p=4e4, width=np.inf), "width must be > 0 s, got inf"),
+        (dict(p_nominal=1e5, delta_p=[-1.0], width=0.1), "delta_p must be > 0 Pa.*, got -1.0"),
+        (dict(p_nominal=1e5, delta_p=4e4, width=np.inf), "width must be > 0 s.*, got inf"),
         (
             dict(p_nominal=[2e5, 1e5], delta_p=4e4, width=0.1),
             "strictly increasing, got 100000.0 after",
@@ -224,16 +224,19 @@ def test_killed_cli_run_resumes(tmp_path):
         (dict(p_nominal=[1e5, 1e5], delta_p=4e4, width=0.1), "strictly increasing"),
         (
             dict(p_nominal=["1e5"], delta_p=4e4, width=0.1),
-            "p_nominal must be a number > 0 Pa, got '1e5'",
+            "p_nominal must be a number > 0 Pa.*, got '1e5'",
         ),
-        (dict(p_nominal=1e5, delta_p=True, width=0.1), "delta_p must be a number > 0 Pa, got True"),
+        (
+            dict(p_nominal=1e5, delta_p=True, width=0.1),
+            "delta_p must be a number > 0 Pa.*, got True",
+        ),
         (
             dict(p_nominal=1e5, delta_p=4e4, width=0.1, axes={"bta": [0.1]}),
             r"unknown axis 'bta' \(did you mean 'beta'\?\)",
         ),
         (
             dict(p_nominal=1e5, delta_p=4e4, width=0.1, axes={"beta": [-0.1]}),
-            "beta must be >= 0, got -0.1",
+            "beta must be >= 0.*, got -0.1",
         ),
         (
             dict(p_nominal=1e5, delta_p=4e4, width=0.1, axes={"width": [0.1]}),
@@ -289,7 +292,7 @@ def test_cli_atlas_json_and_plot(tmp_path):
         "--axis",
         "beta=0.02:0.03:3",
     )
-    assert code == 0 and "beta (3) x p_nominal (5)" in out
+    assert code == 0 and "beta (3) x p_nominal (5)" in out, _
 
 
 @pytest.mark.parametrize(
@@ -297,7 +300,7 @@ def test_cli_atlas_json_and_plot(tmp_path):
     [
         (
             ["--p-nominal", "1e5:3e5:0", "--delta-p", "4e4", "--width", "0.1"],
-            "COUNT must be an integer >= 1",
+            "COUNT must be an integer from 1 to 100000",
         ),
         (["--p-nominal", "1e5:3e5", "--delta-p", "4e4", "--width", "0.1"], "START:STOP:COUNT"),
         (

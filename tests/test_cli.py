@@ -1,10 +1,17 @@
+"""The command line: its outputs, units for every quantity, and one error contract (exit 2
+and one line for bad input, exit 1 and one line for no answer, never a traceback)."""
+
 import json
+import math
 import subprocess
 import sys
 
 import pytest
 from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
+import pamjoint as pj
 from pamjoint.cli import main
 
 from .conftest import CYCLE_JSON_KEYS
@@ -27,12 +34,51 @@ def test_cycle_json_keys_and_values(paper_cycle):
     assert d["status"] == "ok" and d["in_working_area"] is True
 
 
-def test_units_are_accepted(paper_cycle):
-    code, out, _ = run(
-        "cycle", "--p-nominal", "1.5bar", "--delta-p", "40kPa", "--width", "100ms", "--json"
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--p-nominal", "1.5bar", "--delta-p", "40kPa", "--width", "100ms"],
+        ["--p-nominal", "150 kPa", "--delta-p", "0.04 MPa", "--width", "0.1 s"],
+        [*PAPER, "--set", "radius=18mm"],
+        [*PAPER, "--set", "com_distance=27.3cm", "--set", "mass=309g"],
+        [*PAPER, "--set", "gas_temperature=19.85degC"],
+    ],
+)
+def test_units_are_accepted_everywhere(args, paper_cycle):
+    code, out, err = run("cycle", *args, "--json")
+    assert code == 0, err
+    assert json.loads(out)["amplitude_deg"] == pytest.approx(paper_cycle.amplitude_deg, abs=1e-6)
+
+
+def test_units_for_angles_rates_and_times(tmp_path):
+    code, out, err = run(
+        "simulate",
+        *PAPER,
+        "--duration",
+        "3000ms",
+        "--theta0",
+        "8deg",
+        "--omega0",
+        "0deg/s",
+        "--push",
+        "1.5s:0.2rad/s",
+        "--json",
     )
-    assert code == 0
-    assert json.loads(out)["amplitude_deg"] == pytest.approx(paper_cycle.amplitude_deg, abs=1e-9)
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["peaks_deg"][0] == pytest.approx(8.0) and d["duration_s"] == 3.0
+    same = run(
+        "simulate",
+        *PAPER,
+        "--duration",
+        "3",
+        "--theta0",
+        str(math.radians(8)),
+        "--push",
+        "1.5:0.2",
+        "--json",
+    )[1]
+    assert json.loads(same)["peaks_deg"] == pytest.approx(d["peaks_deg"], abs=1e-9)
 
 
 def test_cycle_human_table():
@@ -51,71 +97,12 @@ def test_params(tmp_path):
 
 
 def test_params_file_round_trip(tmp_path):
-    import pamjoint as pj
-
     path = tmp_path / "rig.toml"
     pj.Joint.paper().replace(beta=0.02).to_toml(path)
     code, out, _ = run("cycle", *PAPER, "--params", str(path), "--json")
     assert code == 0
     direct = pj.find_limit_cycle(pj.Pulse(1.5e5, 4e4, 0.1), joint=pj.Joint(beta=0.02))
     assert json.loads(out)["amplitude_deg"] == pytest.approx(direct.amplitude_deg, abs=1e-9)
-
-
-@pytest.mark.parametrize(
-    "args, needle",
-    [
-        (
-            ["cycle", "--p-nominal", "-1e5", "--delta-p", "4e4", "--width", "0.1"],
-            "p_nominal must be > 0 Pa, got -100000.0",
-        ),
-        (
-            ["cycle", "--p-nominal", "1.5e5", "--delta-p", "0", "--width", "0.1"],
-            "delta_p must be > 0 Pa, got 0.0",
-        ),
-        (
-            ["cycle", "--p-nominal", "nan", "--delta-p", "4e4", "--width", "0.1"],
-            "p_nominal must be > 0 Pa, got nan",
-        ),
-        (
-            ["cycle", "--p-nominal", "inf", "--delta-p", "4e4", "--width", "0.1"],
-            "p_nominal must be > 0 Pa, got inf",
-        ),
-        (
-            ["cycle", "--p-nominal", "3e5", "--delta-p", "1e5", "--width", "0.1"],
-            "p_nominal + delta_p must be <= p_max = 350000 Pa, got 400000 Pa",
-        ),
-        (["cycle", *PAPER[:4], "--width", "0"], "width must be > 0 s, got 0.0"),
-        (["cycle", *PAPER[:4], "--width", "0.5"], "width must be > 0 s and <= half the natural"),
-        (["cycle", *PAPER, "--set", "betta=0.1"], "unknown Joint parameter 'betta'"),
-        (["cycle", *PAPER, "--set", "beta=-1"], "beta must be >= 0, got -1.0"),
-        (["cycle", *PAPER, "--set", "beta"], "--set takes NAME=VALUE"),
-        (["cycle", *PAPER, "--set", "beta=abc"], "--set beta must be a number"),
-        (["cycle", *PAPER, "--params", "/nonexistent.toml"], "does not exist"),
-        (
-            ["cycle", "--p-nominal", "1.5x", "--delta-p", "4e4", "--width", "0.1"],
-            "p_nominal must be a number in Pa or with a unit",
-        ),
-        (["cycle", "--p-nominal", "1.5e5"], "Missing option '--delta-p'"),
-        (["simulate", *PAPER, "--duration", "-2"], "duration must be > 0 s"),
-        (["simulate", *PAPER, "--push", "x"], "--push takes TIME:DOMEGA"),
-        (["nonsense"], "No such command"),
-    ],
-)
-def test_bad_input_one_line_exit_2(args, needle):
-    code, out, err = run(*args)
-    assert code == 2, (out, err)
-    assert needle in err
-    assert len(err.strip().splitlines()) == 1
-    assert "Traceback" not in err + out
-
-
-def test_misspelled_toml_key(tmp_path):
-    path = tmp_path / "rig.toml"
-    path.write_text("mass = 0.3\nintertia = 0.03\n")
-    code, _, err = run("cycle", *PAPER, "--params", str(path))
-    assert code == 2
-    assert "unknown key 'intertia' (did you mean 'inertia'?)" in err
-    assert len(err.strip().splitlines()) == 1
 
 
 def test_no_limit_cycle_is_reported():
@@ -149,13 +136,228 @@ def test_simulate_outputs(tmp_path):
     assert len(d["trigger_times_s"]) == 4
     assert csv.read_text().startswith("time_s,theta_rad")
     assert png.stat().st_size > 10_000
+    # written by pamjoint: a rerun may replace both
+    assert run("simulate", *PAPER, "--duration", "1", "--csv", str(csv), "--plot", str(png))[0] == 0
 
 
-def test_python_dash_m_and_entry_point():
+def test_outputs_pamjoint_did_not_write_are_kept(tmp_path):
+    mine = tmp_path / "notes.csv"
+    mine.write_text("my data\n")
+    code, _, err = run("simulate", *PAPER, "--duration", "1", "--csv", str(mine))
+    assert code == 2 and "was not written by pamjoint" in err and mine.read_text() == "my data\n"
+    assert run("simulate", *PAPER, "--duration", "1", "--csv", str(mine), "--overwrite")[0] == 0
+    img = tmp_path / "photo.png"
+    img.write_bytes(b"\x89PNG not ours")
+    code, _, err = run("simulate", *PAPER, "--duration", "1", "--plot", str(img))
+    assert code == 2 and img.read_bytes() == b"\x89PNG not ours"
+
+
+def test_python_dash_m_and_broken_pipe():
     res = subprocess.run(
-        [sys.executable, "-m", "pamjoint", "cycle", *PAPER, "--width", "x"],
+        [sys.executable, "-m", "pamjoint", "cycle", *PAPER[:4], "--width", "x"],
         capture_output=True,
         text=True,
     )
     assert res.returncode == 2
     assert res.stderr.count("\n") == 1 and "Traceback" not in res.stderr
+    res = subprocess.run(
+        f"{sys.executable} -m pamjoint simulate {' '.join(PAPER)} --duration 60 | head -n 2",
+        shell=True,
+        capture_output=True,
+        text=True,
+    )
+    assert res.stderr == "" and res.stdout.count("\n") == 2
+
+
+def test_help_summaries_are_whole():
+    code, out, _ = run("--help")
+    assert code == 0
+    for line in out.splitlines():
+        if line.startswith("  ") and not line.startswith("   "):
+            assert not line.rstrip().endswith("..."), line
+
+
+# --- the error contract ---------------------------------------------------------------------
+BAD = [
+    (
+        ["cycle", "--p-nominal", "-1e5", "--delta-p", "4e4", "--width", "0.1"],
+        "p_nominal must be > 0 Pa and <= 1e+08 Pa, got -100000.0",
+    ),
+    (["cycle", "--p-nominal", "nan", "--delta-p", "4e4", "--width", "0.1"], "got nan"),
+    (
+        ["cycle", "--p-nominal", "1_0", "--delta-p", "4e4", "--width", "0.1"],
+        "p_nominal must be a number in Pa or with a unit",
+    ),
+    (["cycle", "--p-nominal", "1.5x", "--delta-p", "4e4", "--width", "0.1"], "unknown unit 'x'"),
+    (
+        ["cycle", "--p-nominal", "3s", "--delta-p", "4e4", "--width", "0.1"],
+        "p_nominal must be in Pa or a unit of the same kind",
+    ),
+    (
+        ["cycle", "--p-nominal", "3e5", "--delta-p", "1e5", "--width", "0.1"],
+        "p_nominal + delta_p must be <= p_max = 350000 Pa, got 400000 Pa",
+    ),
+    (["cycle", *PAPER[:4], "--width", "0.5"], "width must be > 0 s and <= half the natural"),
+    (["cycle", *PAPER, "--set", "betta=0.1"], "unknown Joint parameter 'betta'"),
+    (["cycle", *PAPER, "--set", "beta=-1"], "beta must be >= 0 and <= 100, got -1.0"),
+    (["cycle", *PAPER, "--set", "beta"], "--set takes NAME=VALUE"),
+    (["cycle", *PAPER, "--set", "beta=abc"], "--set beta must be a number"),
+    (["cycle", *PAPER, "--set", "beta=0.1", "--set", "beta=0.2"], "--set beta is given twice"),
+    (["cycle", *PAPER, "--set", "turns=1e-300"], "turns must be > 0.01 and <= 1000"),
+    (["cycle", *PAPER, "--set", "inertia=1e300"], "inertia must be > 1e-08 kg m^2"),
+    (["cycle", *PAPER, "--set", "hose_resistance=1e-300"], "hose_resistance must be > 1000"),
+    (["cycle", *PAPER, "--set", "radius=2"], "radius must be > 0.0001 m and <= 1 m, got 2.0"),
+    (["cycle", *PAPER, "--set", "valve=magic"], "valve must be one of rc, iso6358"),
+    (["cycle", *PAPER, "--params", "/nonexistent.toml"], "does not exist"),
+    (["cycle", "--p-nominal", "1.5e5"], "Missing option '--delta-p'"),
+    (["simulate", *PAPER, "--duration", "-2"], "duration must be > 0 s"),
+    (["simulate", *PAPER, "--duration", "1e300"], "duration must be > 0 s and <= 1e+07 s"),
+    (["simulate", *PAPER, "--push", "x"], "--push takes TIME:DOMEGA"),
+    (["simulate", *PAPER, "--push", "1:1e10"], "Impulse.delta_omega must be"),
+    (["simulate", *PAPER, "--omega0", "1e10"], "omega0 must be"),
+    (["simulate", *PAPER, "--plot", "x.xyz"], "--plot must end in one of .png"),
+    (["control", *PAPER, "--push", "0.1", "--push-time", "1e300"], "push_time must be"),
+    (["control", *PAPER, "--push", "0.1", "--seed", "-1"], "Invalid value for '--seed'"),
+    (["control", *PAPER, "--push", "0.1", "--noise", "-1"], "noise must be >= 0 rad"),
+    (["control", *PAPER, "--push", "0.1", "--noise", "nan"], "noise must be >= 0 rad"),
+    (
+        ["atlas", "--p-nominal", "1e5:3e5:100000", "--delta-p", "2e4:1e5:100000", "--width", "0.1"],
+        "the atlas must have at most",
+    ),
+    (
+        [
+            "atlas",
+            "--p-nominal",
+            "1e5:3e5:5",
+            "--delta-p",
+            "4e4",
+            "--width",
+            "0.1",
+            "--axis",
+            "beta=0.02:0.03:2",
+            "--axis",
+            "beta=0.04:0.05:2",
+        ],
+        "--axis beta is given twice",
+    ),
+    (
+        ["atlas", "--p-nominal", "3e5:1e5:5", "--delta-p", "4e4", "--width", "0.1"],
+        "strictly increasing",
+    ),
+    (["nonsense"], "No such command"),
+]
+
+
+@pytest.mark.parametrize(
+    "args, needle", BAD, ids=lambda a: " ".join(a) if isinstance(a, list) else ""
+)
+def test_bad_input_is_one_line_exit_2(args, needle):
+    code, out, err = run(*args)
+    assert code == 2, (out, err)
+    assert needle in err, err
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err + out
+
+
+def test_bad_measurement_files_are_one_line(tmp_path):
+    f = tmp_path / "run.csv"
+    f.write_text(
+        "time_s,theta_rad\n" + "".join(f"{0.01 * k},{0.1}\n" for k in range(30)) + "0.5,4.0\n"
+    )
+    code, _, err = run("compare", str(f), *PAPER)
+    assert (
+        code == 2
+        and "line 32, column theta_rad: must be >= -3.14159 and <= 3.14159, got 4.0" in err
+    )
+    f.write_text("time_s,theta_rad\n" + "".join(f"{0.01 * k},1e300\n" for k in range(30)))
+    code, _, err = run("compare", str(f), *PAPER)
+    assert code == 2 and "line 2, column theta_rad" in err and len(err.splitlines()) == 1
+
+
+# the fuzz test: any option values, never a traceback, at most one line on stderr for bad input
+_VALUE = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.integers(-(10**12), 10**12).map(str),
+    st.sampled_from(
+        [
+            "",
+            "x",
+            "1_0",
+            "0x10",
+            "1e5Pa",
+            "3 bar",
+            "10deg",
+            "-0",
+            "1e-320",
+            "True",
+            "1:2",
+            "1:2:0",
+            "a,b",
+            "=",
+            "150kPa",
+            "0.1s",
+            "nan deg",
+        ]
+    ),
+)
+_COMMANDS = {
+    "cycle": ["--p-nominal", "--delta-p", "--width", "--guess"],
+    "simulate": [
+        "--p-nominal",
+        "--delta-p",
+        "--width",
+        "--duration",
+        "--theta0",
+        "--omega0",
+        "--push",
+        "--max-samples",
+    ],
+    "control": [
+        "--p-nominal",
+        "--delta-p",
+        "--width",
+        "--push",
+        "--push-time",
+        "--noise",
+        "--seed",
+        "--cycles",
+        "--gain",
+    ],
+    "inverse": ["--amplitude", "--period", "--width", "--around"],
+    "params": ["--p-nominal"],
+}
+
+
+@st.composite
+def _invocation(draw):
+    cmd = draw(st.sampled_from(sorted(_COMMANDS)))
+    base = {
+        "--p-nominal": "1.5e5",
+        "--delta-p": "4e4",
+        "--width": "0.1",
+        "--push": "0.1",
+        "--amplitude": "10deg",
+        "--period": "0.75",
+        "--duration": "1",
+        "--cycles": "2",
+    }
+    args = dict((k, v) for k, v in base.items() if k in _COMMANDS[cmd])
+    for opt in draw(st.lists(st.sampled_from(_COMMANDS[cmd]), max_size=2, unique=True)):
+        args[opt] = draw(_VALUE)
+    if draw(st.booleans()):
+        name = draw(st.sampled_from(["beta", "radius", "turns", "valve", "inertia", "bogus"]))
+        args["--set"] = f"{name}={draw(_VALUE)}"
+    out = [cmd]
+    for k, v in args.items():
+        out += [k, v]
+    return out
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_invocation())
+def test_fuzz_the_command_line(args):
+    code, out, err = run(*args)
+    assert code in (0, 1, 2), (args, code, err)
+    assert "Traceback" not in out + err and "internal error" not in err, (args, err)
+    if code != 0:
+        assert len(err.strip().splitlines()) <= 1, (args, err)

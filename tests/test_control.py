@@ -104,7 +104,7 @@ def test_width_always_within_limits(theta, gain, target, nominal):
 def test_controller_validation():
     with pytest.raises(ParameterError, match="nominal_width must be >= 0 s and <= 0.4 s"):
         pj.PulseWidthController(0.5, -3.0, 0.1, 0.4)
-    with pytest.raises(ParameterError, match="gain must be finite"):
+    with pytest.raises(ParameterError, match=r"gain must be >= -1e\+06 s/rad .*, got nan"):
         pj.PulseWidthController(0.1, float("nan"), 0.1, 0.4)
 
 
@@ -168,7 +168,7 @@ def test_cli_control_human_and_warning():
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["--push", "x"], "Invalid value for '--push'"),
+        (["--push", "x"], "push must be a number in rad/s or with a unit"),
         (["--push", "0.1", "--controller", "none", "--gain", "-3"], "--gain goes with"),
         (["--push", "0.1", "--push-time", "-1"], "push_time must be > 0 s"),
     ],

@@ -114,8 +114,8 @@ def run(*args):
 def test_cli_inverse(method):
     code, out, err = run(
         "inverse",
-        "--amplitude-deg",
-        "10",
+        "--amplitude",
+        "10deg",
         "--period",
         "0.75",
         "--width",
@@ -148,10 +148,9 @@ def test_cli_inverse(method):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["--amplitude-deg", "40", "--period", "0.75", "--width", "0.1"], "nearest reachable"),
-        (["--amplitude-deg", "10", "--period", "-1", "--width", "0.1"], "period must be > 0 s"),
+        (["--amplitude", "10deg", "--period", "-1", "--width", "0.1"], "period must be > 0 s"),
         (
-            ["--amplitude-deg", "10", "--period", "0.7", "--width", "0.1", "--around", "1e5"],
+            ["--amplitude", "10deg", "--period", "0.7", "--width", "0.1", "--around", "1e5"],
             "--around takes P_N,DP",
         ),
     ],
@@ -159,3 +158,9 @@ def test_cli_inverse(method):
 def test_cli_inverse_bad_input(args, needle):
     code, out, err = run("inverse", *args)
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_unreachable_target_exits_1():
+    """A target out of reach is no answer (exit 1), not bad input, and names the nearest."""
+    code, out, err = run("inverse", "--amplitude", "40deg", "--period", "0.75", "--width", "0.1")
+    assert code == 1 and "nearest reachable" in err and len(err.strip().splitlines()) == 1

@@ -134,7 +134,11 @@ BAD = [
     ("theta_rad\n0.1\n", "missing column 'time_s'"),
     ("time_s\n0\n1\n", "needs a column theta_rad or omega_rad_s"),
     ("time_s,theta_rad\n0,0.1\n0.1,abc\n", "line 3, column theta_rad: not a number: 'abc'"),
-    ("time_s,theta_rad\n0,0.1\n0.1,nan\n", "line 3, column theta_rad: value is nan"),
+    (
+        "time_s,theta_rad\n0,0.1\n0.1,nan\n",
+        "line 3, column theta_rad: must be >= -3.14159 and <= 3.14159, got nan",
+    ),
+    ("\ufefftime_s,theta_rad\n0,0.1\n0.1,x\n", "line 3, column theta_rad: not a number: 'x'"),
     (
         "time_s,theta_rad\n0,0.1\n0.2,0.1\n0.1,0.1\n",
         "line 4, column time_s: time does not increase",

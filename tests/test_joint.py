@@ -55,7 +55,7 @@ def test_joint_rejects_bad_values(joint, name, value):
 
 def test_beta_zero_allowed_negative_not(joint):
     assert joint.replace(beta=0.0).beta == 0.0
-    with pytest.raises(ParameterError, match=r"beta must be >= 0, got -0.1"):
+    with pytest.raises(ParameterError, match=r"beta must be >= 0.*, got -0.1"):
         joint.replace(beta=-0.1)
 
 
@@ -67,13 +67,16 @@ def test_pre_elongation_must_be_below_rest_length(joint):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        (dict(p_nominal=-1e5, delta_p=4e4, width=0.1), r"p_nominal must be > 0 Pa, got -100000.0"),
-        (dict(p_nominal=1.5e5, delta_p=0.0, width=0.1), r"delta_p must be > 0 Pa, got 0.0"),
-        (dict(p_nominal=1.5e5, delta_p=4e4, width=float("nan")), r"width must be > 0 s, got nan"),
+        (
+            dict(p_nominal=-1e5, delta_p=4e4, width=0.1),
+            r"p_nominal must be > 0 Pa.*, got -100000.0",
+        ),
+        (dict(p_nominal=1.5e5, delta_p=0.0, width=0.1), r"delta_p must be > 0 Pa.*, got 0.0"),
+        (dict(p_nominal=1.5e5, delta_p=4e4, width=float("nan")), r"width must be > 0 s.*, got nan"),
         (dict(p_nominal=float("inf"), delta_p=4e4, width=0.1), r"p_nominal must be > 0 Pa"),
         (
             dict(p_nominal="abc", delta_p=4e4, width=0.1),
-            r"p_nominal must be a number > 0 Pa, got 'abc'",
+            r"p_nominal must be a number > 0 Pa.*, got 'abc'",
         ),
     ],
 )

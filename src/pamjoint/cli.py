@@ -1,4 +1,10 @@
-"""The ``pamjoint`` command line (DESIGN.md section 3)."""
+"""The ``pamjoint`` command line: thin commands over the library.
+
+Every quantity takes a unit (``150kPa``, ``100ms``, ``10deg``, ``20mm``, ``30deg/s``); a plain
+number is in the SI unit its ``--help`` names. Bad input ends with one line on stderr and
+exit code 2; a setting the model has no answer for (no cycle, no convergence, an
+unreachable target, a run stopped at the model's limit) with one line and exit code 1.
+"""
 
 from __future__ import annotations
 
@@ -6,93 +12,112 @@ import json
 import math
 import os
 import sys
+import warnings
 
 import click
 import numpy as np
 
-from .errors import ConvergenceError, NoLimitCycle, PamjointError, ParameterError
-from .joint import JOINT_DESCRIPTIONS, JOINT_FIELDS, JOINT_UNITS, Joint, Pulse
-from .units import parse_quantity
+from .errors import OutcomeError, PamjointError, ParameterError
+from .joint import FIELDS, Joint, Pulse, format_value
+from .units import parse_choices, parse_quantity, parse_range
+
+__all__ = ["main"]
 
 EXIT_BAD_INPUT = 2
-EXIT_NO_CYCLE = 1
+EXIT_NO_ANSWER = 1
 EXIT_INTERNAL = 3
 
 
 class _Quantity(click.ParamType):
-    """A number in SI units or with a unit suffix (``150kPa``, ``1.5bar``, ``100ms``)."""
+    """A number in ``unit`` or a quantity with a unit."""
 
-    def __init__(self, kind):
-        self.kind = kind
-        self.name = kind
+    def __init__(self, unit: str, name: str):
+        self.unit = unit
+        self.name = name
 
     def convert(self, value, param, ctx):
         if isinstance(value, float):
             return value
-        try:
-            return parse_quantity(value, self.kind, param.name if param else "value")
-        except ParameterError as exc:
-            self.fail(str(exc), param, ctx)
+        return parse_quantity(value, self.unit, param.name if param else "value")
 
 
-PRESSURE = _Quantity("pressure")
-TIME = _Quantity("time")
-ANGLE = _Quantity("angle")
+PRESSURE = _Quantity("Pa", "pressure")
+TIME = _Quantity("s", "time")
+ANGLE = _Quantity("rad", "angle")
+RATE = _Quantity("rad/s", "rate")
+
+
+def _one_line(message: str) -> str:
+    return " ".join(str(message).split())
 
 
 class _Group(click.Group):
-    """Turns usage errors and pamjoint's own errors into one line on stderr, exit code 2."""
+    """Every failure as one line on stderr: exit 2 for bad input, 1 for no answer."""
 
     def main(self, args=None, prog_name=None, **kwargs):
-        try:
-            rv = super().main(args=args, prog_name=prog_name, standalone_mode=False, **kwargs)
-        except click.UsageError as exc:
-            hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx else ""
-            click.echo(f"pamjoint: error: {exc.format_message()}{hint}", err=True)
-            sys.exit(EXIT_BAD_INPUT)
-        except click.ClickException as exc:
-            click.echo(f"pamjoint: error: {exc.format_message()}", err=True)
-            sys.exit(exc.exit_code)
-        except click.Abort:
-            click.echo("pamjoint: interrupted", err=True)
-            sys.exit(130)
-        sys.exit(rv if isinstance(rv, int) else 0)
+        def show(message, category, filename, lineno, file=None, line=None):
+            click.echo(f"pamjoint: warning: {_one_line(message)}", err=True)
 
-    def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except (NoLimitCycle, ConvergenceError) as exc:
-            click.echo(f"pamjoint: {exc}", err=True)
-            ctx.exit(EXIT_NO_CYCLE)
-        except PamjointError as exc:
-            click.echo(f"pamjoint: error: {exc}", err=True)
-            ctx.exit(EXIT_BAD_INPUT)
-        except OSError as exc:  # a file that cannot be read or written
-            click.echo(f"pamjoint: error: {exc.strerror or exc}: {exc.filename or ''}", err=True)
-            ctx.exit(EXIT_BAD_INPUT)
-        except KeyboardInterrupt:
-            click.echo("pamjoint: interrupted (finished chunks are kept)", err=True)
-            ctx.exit(130)
-        except (click.ClickException, click.exceptions.Exit, click.Abort):
-            raise
-        except Exception as exc:
-            if os.environ.get("PAMJOINT_DEBUG"):
-                raise
-            click.echo(
-                f"pamjoint: internal error: {type(exc).__name__}: {exc} "
-                "(set PAMJOINT_DEBUG=1 for the traceback)",
-                err=True,
-            )
-            ctx.exit(EXIT_INTERNAL)
+        code = 0
+        with warnings.catch_warnings():
+            warnings.showwarning = show
+            try:
+                rv = super().main(args=args, prog_name=prog_name, standalone_mode=False, **kwargs)
+                code = rv if isinstance(rv, int) else 0
+            except click.exceptions.Exit as exc:
+                code = exc.exit_code
+            except click.UsageError as exc:
+                hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx else ""
+                click.echo(f"pamjoint: error: {_one_line(exc.format_message())}{hint}", err=True)
+                code = EXIT_BAD_INPUT
+            except click.ClickException as exc:
+                click.echo(f"pamjoint: error: {_one_line(exc.format_message())}", err=True)
+                code = exc.exit_code
+            except OutcomeError as exc:
+                click.echo(f"pamjoint: {_one_line(exc)}", err=True)
+                code = EXIT_NO_ANSWER
+            except PamjointError as exc:
+                click.echo(f"pamjoint: error: {_one_line(exc)}", err=True)
+                code = EXIT_BAD_INPUT
+            except (click.Abort, KeyboardInterrupt):
+                click.echo("pamjoint: interrupted (finished work is kept)", err=True)
+                code = 130
+            except BrokenPipeError:  # the reader went away (| head): stop quietly
+                _silence_stdout()
+                code = 0
+            except OSError as exc:
+                where = f": {exc.filename}" if exc.filename else ""
+                click.echo(f"pamjoint: error: {exc.strerror or exc}{where}", err=True)
+                code = EXIT_BAD_INPUT
+            except Exception as exc:
+                if os.environ.get("PAMJOINT_DEBUG"):
+                    raise
+                click.echo(
+                    f"pamjoint: internal error: {type(exc).__name__}: {_one_line(exc)} "
+                    "(please report it; PAMJOINT_DEBUG=1 shows the traceback)",
+                    err=True,
+                )
+                code = EXIT_INTERNAL
+        sys.exit(code)
 
 
-def _joint_options(f):
+def _silence_stdout():
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+# --- shared options -----------------------------------------------------------------------
+def joint_options(f):
     f = click.option(
         "--set",
         "sets",
         multiple=True,
         metavar="NAME=VALUE",
-        help="Change one joint parameter (SI units), e.g. --set beta=0.03. Repeatable.",
+        help="Change one joint parameter, e.g. --set beta=0.03 or --set radius=20mm (SI "
+        "units unless given; `pamjoint params` lists them). Repeatable.",
     )(f)
     f = click.option(
         "--params",
@@ -104,17 +129,16 @@ def _joint_options(f):
     return f
 
 
-def _json_option(f):
+def json_option(f):
     return click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")(f)
 
 
-def _pulse_options(f):
-    f = click.option("--width", type=TIME, required=True, help="Pulse width dt [s], e.g. 0.1.")(f)
+def pulse_options(f):
     f = click.option(
-        "--delta-p",
-        type=PRESSURE,
-        required=True,
-        help="Pressure rise dP [Pa], e.g. 0.4e5 or 40kPa.",
+        "--width", type=TIME, required=True, help="Pulse width dt [s], e.g. 0.1 or 100ms."
+    )(f)
+    f = click.option(
+        "--delta-p", type=PRESSURE, required=True, help="Pressure rise dP [Pa], e.g. 4e4 or 40kPa."
     )(f)
     f = click.option(
         "--p-nominal",
@@ -123,6 +147,22 @@ def _pulse_options(f):
         help="Nominal pressure P_N [Pa], e.g. 1.5e5 or 1.5bar.",
     )(f)
     return f
+
+
+def plot_option(what):
+    return click.option(
+        "--plot",
+        "plot_path",
+        type=click.Path(dir_okay=False),
+        default=None,
+        help=f"Draw {what} into this image file (.png, .pdf, .svg, ...).",
+    )
+
+
+def overwrite_option(f):
+    return click.option(
+        "--overwrite", is_flag=True, help="Replace output files pamjoint did not write."
+    )(f)
 
 
 def load_joint(params_file, sets) -> Joint:
@@ -134,19 +174,47 @@ def load_joint(params_file, sets) -> Joint:
         name = name.strip()
         if not sep:
             raise ParameterError(f"--set takes NAME=VALUE, got {item!r}")
-        if name not in JOINT_FIELDS:
+        if name not in FIELDS:
             joint.replace(**{name: 0.0})  # raises the unknown-name error with a hint
-        try:
-            changes[name] = float(value)
-        except ValueError:
-            raise ParameterError(
-                f"--set {name} must be a number in {JOINT_UNITS[name]}, got {value!r}"
-            ) from None
+        if name in changes:
+            raise ParameterError(f"--set {name} is given twice; give each parameter once")
+        spec = FIELDS[name]
+        if spec.is_choice:
+            changes[name] = value.strip()
+        else:
+            changes[name] = parse_quantity(value, spec.unit, f"--set {name}")
     return joint.replace(**changes) if changes else joint
 
 
+class _Encoder(json.JSONEncoder):
+    """numpy arrays and scalars as JSON, one at a time (a long run's arrays are never all
+    lists at once); NaN as null."""
+
+    def default(self, o):
+        if isinstance(o, np.ndarray):
+            if o.dtype.kind == "f":
+                return _no_nan(o.tolist())
+            return o.tolist()
+        if isinstance(o, np.generic):
+            return _no_nan(o.item())
+        return super().default(o)
+
+
 def _echo_json(obj):
-    click.echo(json.dumps(obj, indent=2, allow_nan=True))
+    """Write JSON to stdout as it is encoded."""
+    json.dump(_no_nan(obj), sys.stdout, indent=2, allow_nan=False, cls=_Encoder)
+    sys.stdout.write("\n")
+
+
+def _no_nan(obj):
+    """JSON has no NaN: null instead (and plain Python numbers)."""
+    if isinstance(obj, dict):
+        return {k: _no_nan(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_no_nan(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 def _table(rows):
@@ -160,29 +228,38 @@ def _table(rows):
     return "\n".join(lines)
 
 
+def _check_plot(plot_path, overwrite=False):
+    if plot_path:
+        from .plotting import check_figure_path
+
+        check_figure_path(plot_path, overwrite=overwrite, option="--plot")
+
+
+# --- commands -----------------------------------------------------------------------------
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="pamjoint")
 def main():
     """pamjoint: joints that oscillate by phasic activation of McKibben muscles.
 
-    Pressures are in Pa (or with a unit: 150kPa, 1.5bar), times in s, angles in rad
-    unless the option name says otherwise. Every command takes --params FILE.toml,
-    --set NAME=VALUE and --json.
+    Quantities take units (150kPa, 1.5bar, 100ms, 10deg, 20mm, 30deg/s); plain numbers are
+    in SI units (Pa, s, rad, m, rad/s). Every command takes --params FILE.toml,
+    --set NAME=VALUE and --json. Exit codes: 0 done, 1 no answer (no limit cycle, no
+    convergence, a target out of reach, a run stopped at the model's limit), 2 bad input.
     """
 
 
-@main.command()
-@_joint_options
+@main.command(short_help="The joint's parameters and the derived values.")
+@joint_options
 @click.option(
     "--p-nominal",
     type=PRESSURE,
     default=1.5e5,
     show_default=True,
-    help="P_N at which to give the natural frequency omega_B.",
+    help="P_N [Pa] at which to give the natural frequency omega_B.",
 )
-@_json_option
+@json_option
 def params(params_file, sets, p_nominal, as_json):
-    """The joint's parameters (Table I) and the derived values."""
+    """The joint's parameters (the paper's Table I unless changed) and the derived values."""
     joint = load_joint(params_file, sets)
     derived = joint.derived()
     derived["natural_frequency"] = joint.natural_frequency(p_nominal)
@@ -192,7 +269,7 @@ def params(params_file, sets, p_nominal, as_json):
         )
         return
     rows = [
-        (f"{k} ({JOINT_DESCRIPTIONS[k]})", v, JOINT_UNITS[k]) for k, v in joint.to_dict().items()
+        (f"{k} ({FIELDS[k].description})", v, FIELDS[k].unit) for k, v in joint.to_dict().items()
     ]
     click.echo("Joint parameters:")
     click.echo(_table(rows))
@@ -209,32 +286,24 @@ def params(params_file, sets, p_nominal, as_json):
     click.echo(_table([(k, v, units[k]) for k, v in derived.items()]))
 
 
-@main.command()
-@_pulse_options
-@_joint_options
+@main.command(short_help="The limit cycle at one setting.")
+@pulse_options
+@joint_options
 @click.option(
-    "--guess-deg", type=float, default=None, help="Start of Newton: the peak angle [deg]."
+    "--guess", type=ANGLE, default=None, help="Start of Newton: a peak angle [rad], e.g. 10deg."
 )
-@_json_option
-def cycle(p_nominal, delta_p, width, params_file, sets, guess_deg, as_json):
+@json_option
+def cycle(p_nominal, delta_p, width, params_file, sets, guess, as_json):
     """The limit cycle at one setting: amplitude, period, multipliers, power."""
     from .limit_cycle import find_limit_cycle
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
-    guess = None if guess_deg is None else math.radians(guess_deg)
     try:
         cyc = find_limit_cycle(pulse, joint=joint, guess=guess)
-    except (NoLimitCycle, ConvergenceError) as exc:
+    except OutcomeError as exc:
         if as_json:
-            _echo_json(
-                {
-                    **pulse.to_dict(),
-                    "status": exc.status,
-                    "reason": str(exc),
-                }
-            )
-            sys.exit(EXIT_NO_CYCLE)
+            _echo_json({**pulse.to_dict(), "status": exc.status, "reason": str(exc)})
         raise
     d = cyc.to_dict()
     if as_json:
@@ -254,6 +323,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess_deg, as_json):
                 ("power Q", d["power_mW"], "mW"),
                 ("dTheta_{n+1}/d(dt)", d["dmap_dwidth"], "rad/s"),
                 ("dead-beat gain G", d["deadbeat_gain"], "s/rad"),
+                ("air per cycle", d["air_mg_per_cycle"], "mg"),
                 ("in working area", str(d["in_working_area"]), ""),
                 ("status", d["status"], ""),
             ]
@@ -261,23 +331,36 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess_deg, as_json):
     )
 
 
-@main.command()
-@_pulse_options
+def _pushes(items):
+    from .simulate import Impulse
+
+    out = []
+    for item in items:
+        t, sep, dw = item.partition(":")
+        if not sep:
+            raise ParameterError(f"--push takes TIME:DOMEGA (s:rad/s), got {item!r}")
+        out.append(
+            Impulse(
+                parse_quantity(t, "s", "--push time"), parse_quantity(dw, "rad/s", "--push rate")
+            )
+        )
+    return out
+
+
+@main.command(short_help="Simulate the joint in time.")
+@pulse_options
 @click.option("--duration", type=TIME, default=10.0, show_default=True, help="Run length [s].")
 @click.option(
-    "--theta0",
-    type=ANGLE,
-    default=0.2,
-    show_default=True,
-    help="Initial angle [rad] (or with a unit: 10deg).",
+    "--theta0", type=ANGLE, default=0.2, show_default=True, help="Initial angle [rad], e.g. 10deg."
 )
-@click.option("--omega0", type=float, default=0.0, show_default=True, help="Initial rate [rad/s].")
+@click.option("--omega0", type=RATE, default=0.0, show_default=True, help="Initial rate [rad/s].")
 @click.option(
     "--push",
     "pushes",
     multiple=True,
     metavar="TIME:DOMEGA",
-    help="A push: rate change DOMEGA [rad/s] at TIME [s]. Repeatable.",
+    help="A push: the rate changes by DOMEGA [rad/s] at TIME [s], e.g. 5:0.3 or 5s:20deg/s. "
+    "Repeatable.",
 )
 @click.option(
     "--csv",
@@ -286,15 +369,18 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess_deg, as_json):
     default=None,
     help="Write the samples to this CSV file.",
 )
+@plot_option("theta, omega and P_AM against time")
 @click.option(
-    "--plot",
-    "plot_path",
-    type=click.Path(dir_okay=False),
-    default=None,
-    help="Draw theta, omega and P_AM against time into this image file.",
+    "--max-samples",
+    type=click.IntRange(2, 10_000_000),
+    default=1_000_000,
+    show_default=True,
+    help="Keep at most this many samples: a longer run is thinned evenly (every 2nd, "
+    "4th, ... step); the peaks and pulses are always kept whole.",
 )
-@_joint_options
-@_json_option
+@overwrite_option
+@joint_options
+@json_option
 def simulate(
     p_nominal,
     delta_p,
@@ -305,50 +391,46 @@ def simulate(
     pushes,
     csv_path,
     plot_path,
+    max_samples,
+    overwrite,
     params_file,
     sets,
     as_json,
 ):
-    """Simulate the joint in time; a pulse starts at every positive peak."""
-    from .simulate import Impulse
+    """Simulate the joint in time; a pulse starts at every positive peak. The run stops
+    early (exit 1) where the model ends: a muscle at its thread length, over the top."""
+    from .outputs import check_output
+    from .simulate import SimulationStopped
     from .simulate import simulate as run
+    from .status import by_name
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
-    impulses = []
-    for item in pushes:
-        t, sep, dw = item.partition(":")
-        try:
-            impulses.append(Impulse(float(t), float(dw)))
-        except ValueError:
-            raise ParameterError(f"--push takes TIME:DOMEGA (s:rad/s), got {item!r}") from None
-    import warnings
-
-    from .simulate import SimulationStopped
-
+    if csv_path:
+        check_output(csv_path, "csv", overwrite=overwrite, option="--csv")
+    _check_plot(plot_path, overwrite)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SimulationStopped)  # said below, in one line
         traj = run(
-            pulse, duration, theta0=theta0, omega0=omega0, joint=joint, disturbances=impulses
+            pulse,
+            duration,
+            theta0=theta0,
+            omega0=omega0,
+            joint=joint,
+            disturbances=_pushes(pushes),
+            max_samples=max_samples,
         )
     if csv_path:
         traj.to_csv(csv_path)
     if plot_path:
-        traj.plot(save=plot_path)
-    stopped = None
-    if traj.status != "ok":
-        from .status import by_name
-
-        stopped = (
-            f"pamjoint: the simulation stopped at t = {traj.t[-1]:.6g} s: "
-            f"{by_name(traj.status).sentence} (status {traj.status})"
-        )
+        traj.plot(save=plot_path, overwrite=overwrite)
     if as_json:
         _echo_json(
             {
                 **pulse.to_dict(),
                 "duration_s": duration,
                 "samples": int(traj.t.size),
+                "decimation": traj.decimation,
                 "trigger_times_s": traj.trigger_times.tolist(),
                 "peaks_deg": traj.peaks_deg.tolist(),
                 "pulse_widths_s": traj.pulse_widths.tolist(),
@@ -356,29 +438,31 @@ def simulate(
                 "status": traj.status,
             }
         )
-        if stopped:
-            click.echo(stopped, err=True)
-            sys.exit(EXIT_NO_CYCLE)
-        return
-    click.echo(f"Simulated {duration:g} s: {traj.trigger_times.size} pulses, {traj.t.size} samples")
-    rows = [
-        (f"peak {i}", f"t = {t:8.4f} s", f"theta = {p:8.4f} deg")
-        for i, (t, p) in enumerate(zip(traj.trigger_times, traj.peaks_deg, strict=True))
-    ]
-    if len(rows) > 12:
-        rows = rows[:6] + [("...", "", "")] + rows[-5:]
-    if rows:
-        click.echo(_table(rows))
-    for path, what in ((csv_path, "samples"), (plot_path, "plot")):
-        if path:
-            click.echo(f"wrote {what} to {path}")
-    if stopped:
-        click.echo(stopped, err=True)
-        sys.exit(EXIT_NO_CYCLE)
+    else:
+        click.echo(
+            f"Simulated {traj.t[-1]:g} s: {traj.trigger_times.size} pulses, {traj.t.size} samples"
+        )
+        rows = [
+            (f"peak {i}", f"t = {t:8.4f} s", f"theta = {p:8.4f} deg")
+            for i, (t, p) in enumerate(zip(traj.trigger_times, traj.peaks_deg, strict=True))
+        ]
+        if len(rows) > 12:
+            rows = rows[:6] + [("...", "", "")] + rows[-5:]
+        if rows:
+            click.echo(_table(rows))
+        for path, what in ((csv_path, "samples"), (plot_path, "plot")):
+            if path:
+                click.echo(f"wrote {what} to {path}")
+    if traj.status != "ok":
+        raise OutcomeError(
+            f"the simulation stopped at t = {traj.t[-1]:.6g} s: "
+            f"{by_name(traj.status).sentence} (status {traj.status})",
+            traj.status,
+        )
 
 
-@main.command()
-@click.option("--amplitude-deg", type=float, required=True, help="Wanted peak angle [deg].")
+@main.command(short_help="Settings for a wanted amplitude and period.")
+@click.option("--amplitude", type=ANGLE, required=True, help="Wanted peak angle [rad], e.g. 10deg.")
 @click.option("--period", type=TIME, required=True, help="Wanted period [s].")
 @click.option("--width", type=TIME, required=True, help="Pulse width dt [s].")
 @click.option(
@@ -395,58 +479,30 @@ def simulate(
     metavar="P_N,DP",
     help="Operating point of the linear map (and start of Newton) [Pa].",
 )
-@_joint_options
-@_json_option
-def inverse(amplitude_deg, period, width, method, around, params_file, sets, as_json):
+@joint_options
+@json_option
+def inverse(amplitude, period, width, method, around, params_file, sets, as_json):
     """Settings (P_N, dP) for a wanted amplitude and period (eqs. 11-12)."""
-    from .design import linearize, settings_for
-    from .errors import Unreachable
-    from .limit_cycle import find_limit_cycle
+    from .design import inverse as solve_inverse
 
     joint = load_joint(params_file, sets)
     parts = around.split(",")
     if len(parts) != 2:
         raise ParameterError(f"--around takes P_N,DP (two pressures), got {around!r}")
-    op = tuple(parse_quantity(v, "pressure", "--around") for v in parts)
-    if method == "linear":
-        lin = linearize(Pulse(op[0], op[1], width), joint)
-        pn, dp = lin.settings_for(amplitude_deg, period)
-        if not (pn > 0 and dp > 0 and joint.settings_allowed(pn, dp, width)):
-            raise Unreachable(
-                f"the linear map puts amplitude {amplitude_deg:g} deg, period {period:g} s "
-                f"at p_nominal={pn:.4g} Pa, delta_p={dp:.4g} Pa: outside the allowed "
-                f"settings; try --method exact"
-            )
-        predicted = lin.predict(pn, dp)
-        cyc = find_limit_cycle(Pulse(pn, dp, width), joint=joint)
-    else:
-        cyc = settings_for(amplitude_deg, period, width, joint=joint, guess=op)
-        pn, dp = cyc.pulse.p_nominal, cyc.pulse.delta_p
-        predicted = (cyc.amplitude_deg, cyc.period)
-    d = {
-        "method": method,
-        "p_nominal": pn,
-        "delta_p": dp,
-        "width": width,
-        "requested_amplitude_deg": amplitude_deg,
-        "requested_period_s": period,
-        "predicted_amplitude_deg": float(predicted[0]),
-        "predicted_period_s": float(predicted[1]),
-        "achieved_amplitude_deg": cyc.amplitude_deg,
-        "achieved_period_s": cyc.period,
-        "in_working_area": cyc.in_working_area,
-    }
+    op = tuple(parse_quantity(v, "Pa", "--around") for v in parts)
+    d = solve_inverse(math.degrees(amplitude), period, width, joint=joint, around=op, method=method)
     if as_json:
         _echo_json(d)
         return
     click.echo(
-        f"Settings for {amplitude_deg:g} deg and {period:g} s at dt = {width:g} s ({method}):"
+        f"Settings for {d['requested_amplitude_deg']:g} deg and {period:g} s at dt = {width:g} s "
+        f"({method}):"
     )
     click.echo(
         _table(
             [
-                ("p_nominal", pn, "Pa"),
-                ("delta_p", dp, "Pa"),
+                ("p_nominal", d["p_nominal"], "Pa"),
+                ("delta_p", d["delta_p"], "Pa"),
                 ("predicted amplitude", d["predicted_amplitude_deg"], "deg"),
                 ("predicted period", d["predicted_period_s"], "s"),
                 ("achieved amplitude", d["achieved_amplitude_deg"], "deg"),
@@ -456,48 +512,46 @@ def inverse(amplitude_deg, period, width, method, around, params_file, sets, as_
     )
 
 
-@main.command()
-@_pulse_options
-@click.option("--push", type=float, required=True, help="Push: change of omega [rad/s].")
+@main.command(short_help="A push on the limit cycle, with or without feedback.")
+@pulse_options
+@click.option(
+    "--push", type=RATE, required=True, help="Push: change of omega [rad/s], e.g. 0.3 or 20deg/s."
+)
 @click.option("--push-time", type=TIME, default=2.0, show_default=True, help="When [s].")
 @click.option(
     "--controller",
     type=click.Choice(["none", "deadbeat", "scheduled", "exact"]),
     default="deadbeat",
     show_default=True,
-    help="Feedback on the pulse width: none, eq. (16), gain-scheduled from an "
-    "atlas, or the exact one-step solve.",
+    help="Feedback on the pulse width: none, eq. (16), gain-scheduled from an atlas, or the "
+    "exact one-step solve.",
 )
+@click.option("--gain", type=float, default=None, help="Use this gain G [s/rad] (deadbeat only).")
 @click.option(
-    "--gain",
-    type=float,
-    default=None,
-    help="Use this gain G [s/rad] instead of the dead-beat one (deadbeat only).",
-)
-@click.option(
-    "--noise-deg",
-    type=float,
+    "--noise",
+    type=ANGLE,
     default=0.0,
     show_default=True,
-    help="Standard deviation of noise on the measured peak [deg].",
+    help="Standard deviation of noise on the measured peak [rad], e.g. 0.05deg.",
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the noise.")
+@click.option(
+    "--seed",
+    type=click.IntRange(0, 2**63 - 1),
+    default=0,
+    show_default=True,
+    help="Seed of the noise.",
+)
 @click.option(
     "--cycles",
-    type=click.IntRange(min=2),
+    type=click.IntRange(2, 10_000_000),
     default=12,
     show_default=True,
     help="Cycles to follow after the push.",
 )
-@click.option(
-    "--plot",
-    "plot_path",
-    type=click.Path(dir_okay=False),
-    default=None,
-    help="Draw the response without and with feedback (Fig. 4) into this file.",
-)
-@_joint_options
-@_json_option
+@plot_option("the response without and with feedback (Fig. 4)")
+@overwrite_option
+@joint_options
+@json_option
 def control(
     p_nominal,
     delta_p,
@@ -506,112 +560,72 @@ def control(
     push_time,
     controller,
     gain,
-    noise_deg,
+    noise,
     seed,
     cycles,
     plot_path,
+    overwrite,
     params_file,
     sets,
     as_json,
 ):
-    """A push on the limit cycle, rejected with or without feedback (Fig. 4)."""
-    import warnings
-
-    from .control import (
-        ExactPulseWidthController,
-        LoopStabilityWarning,
-        PulseWidthController,
-        ScheduledPulseWidthController,
-        closed_loop_multiplier,
-        push_response,
-    )
-    from .limit_cycle import find_limit_cycle
-    from .simulate import PeakNoise
+    """A push on the limit cycle, rejected with or without feedback (the paper's Fig. 4)."""
+    from .control import push_experiment
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
     if gain is not None and controller != "deadbeat":
         raise ParameterError("--gain goes with --controller deadbeat")
-    cyc = find_limit_cycle(pulse, joint=joint)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", LoopStabilityWarning)
-        ctl = None
-        if controller == "deadbeat":
-            ctl = PulseWidthController.for_cycle(cyc, gain=gain)
-        elif controller == "exact":
-            ctl = ExactPulseWidthController(cyc)
-        elif controller == "scheduled":
-            from .sweep import atlas as run_atlas
-
-            pns = [p_nominal * f for f in (0.9, 0.95, 1.0, 1.05, 1.1)]
-            dps = [delta_p * f for f in (0.8, 0.9, 1.0, 1.1, 1.2)]
-            table = run_atlas(pns, dps, width, joint=joint, workers=1)
-            ctl = ScheduledPulseWidthController(table, p_nominal, delta_p)
-    for w in caught:
-        click.echo(f"pamjoint: warning: {w.message}", err=True)
-    noise = PeakNoise(np.radians(noise_deg), seed) if noise_deg > 0 else None
-    duration = push_time + cycles * cyc.period
-    resp = push_response(pulse, push, push_time, ctl, joint, duration, noise=noise)
-    g = getattr(ctl, "gain", 0.0) if ctl is not None else 0.0
-    d = {
-        **pulse.to_dict(),
-        "controller": controller,
-        "gain": g,
-        "deadbeat_gain": cyc.deadbeat_gain,
-        "open_loop_multiplier": cyc.multiplier,
-        "closed_loop_multiplier": closed_loop_multiplier(cyc, g),
-        **resp.to_dict(),
-    }
-    if ctl is not None:
-        _, widths, sat = ctl.history.as_arrays()
-        after = resp.trajectory.trigger_times > push_time
-        d["widths_s"] = widths[after].tolist()
-        d["saturated"] = sat[after].tolist()
+    _check_plot(plot_path, overwrite)
+    exp = push_experiment(
+        pulse,
+        push,
+        push_time=push_time,
+        controller=controller,
+        gain=gain,
+        noise=noise,
+        seed=seed,
+        cycles=cycles,
+        joint=joint,
+    )
+    for w in exp.stability_warnings:
+        click.echo(f"pamjoint: warning: {_one_line(w)}", err=True)
     if plot_path:
-        from .plotting import plot_response
-
-        base = resp if ctl is None else push_response(pulse, push, push_time, None, joint, duration)
-        axs = plot_response(
-            base.trajectory,
-            resp.trajectory,
-            cyc.amplitude_rad,
-            push_time,
-            labels=("(a) without feedback", f"(b) controller: {controller}"),
-        )
-        axs[0].figure.savefig(plot_path, dpi=120)
+        exp.plot(save=plot_path, overwrite=overwrite)
+    d = exp.to_dict()
     if as_json:
         _echo_json(d)
         return
     click.echo(
         f"Push of {push:g} rad/s at t = {push_time:g} s on the cycle of "
-        f"{cyc.amplitude_deg:.4f} deg, {cyc.period:.4f} s; controller: {controller}"
+        f"{d['amplitude_deg']:.4f} deg, {exp.cycle.period:.4f} s; controller: {controller}"
     )
     click.echo(
         _table(
             [
-                ("gain G", g, "s/rad"),
-                ("dead-beat gain", cyc.deadbeat_gain, "s/rad"),
-                ("multiplier without feedback", cyc.multiplier, ""),
+                ("gain G", d["gain"], "s/rad"),
+                ("dead-beat gain", d["deadbeat_gain"], "s/rad"),
+                ("multiplier without feedback", d["open_loop_multiplier"], ""),
                 ("multiplier with this gain", d["closed_loop_multiplier"], ""),
             ]
         )
     )
-    rows = [
-        (f"peak {k + 1} after the push", f"{v:+.6f}", "deg")
-        for k, v in enumerate(resp.deviations_deg)
-    ]
+    dev = d["deviations_deg"]
+    rows = [(f"peak {k + 1} after the push", f"{v:+.6f}", "deg") for k, v in enumerate(dev[:12])]
+    if len(dev) > 12:
+        rows.append((f"... {len(dev) - 12} more", "", ""))
     click.echo("Deviation of each peak from Theta_F:")
     click.echo(_table(rows))
-    rec = resp.cycles_to_recover
+    rec = d["cycles_to_recover"]
     click.echo(
-        f"Cycles to get back within 1 % of the amplitude: "
+        f"Cycles to get back within {100 * d['recovery_band']:g} % of the amplitude: "
         f"{rec if rec is not None else 'not within the run'}"
     )
     if plot_path:
         click.echo(f"wrote plot to {plot_path}")
 
 
-@main.command()
+@main.command(short_help="Every figure and number of the paper, beside the published values.")
 @click.option(
     "-o",
     "--output",
@@ -620,9 +634,10 @@ def control(
     show_default=True,
     help="Folder for the figures, tables and report.",
 )
-@_joint_options
-@_json_option
-def reproduce(output, params_file, sets, as_json):
+@overwrite_option
+@joint_options
+@json_option
+def reproduce(output, overwrite, params_file, sets, as_json):
     """Every figure and number of the paper, beside the published values (report.html)."""
     from .report import reproduce as run
 
@@ -633,17 +648,23 @@ def reproduce(output, params_file, sets, as_json):
         joint=joint,
         echo=(lambda m: click.echo(m, err=True)) if as_json else click.echo,
         command=command,
+        overwrite=overwrite,
     )
     if as_json:
         _echo_json({"output": output, "comparison": rows})
 
 
-def _write_fitted(joint, output, what):
-    if output:
-        joint.to_toml(output, comment=f"fitted by pamjoint {what}")
+def _toml_output(f):
+    return click.option(
+        "-o",
+        "--output",
+        type=click.Path(dir_okay=False),
+        default=None,
+        help="Write the joint with the fitted values to this TOML file.",
+    )(f)
 
 
-@main.command("fit-damping")
+@main.command("fit-damping", short_help="Fit the damping ratio to a free swing.")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option(
     "--p-nominal",
@@ -651,22 +672,21 @@ def _write_fitted(joint, output, what):
     required=True,
     help="Nominal pressure of both muscles during the free swing [Pa].",
 )
-@click.option(
-    "-o",
-    "--output",
-    type=click.Path(dir_okay=False),
-    default=None,
-    help="Write the joint with the fitted beta to this TOML file.",
-)
-@_joint_options
-@_json_option
-def fit_damping_cmd(file, p_nominal, output, params_file, sets, as_json):
+@_toml_output
+@overwrite_option
+@joint_options
+@json_option
+def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_json):
     """Fit the damping ratio beta to a free swing (time_s, theta_rad and/or omega_rad_s)."""
     from .identify import fit_damping
+    from .outputs import check_output
 
     joint = load_joint(params_file, sets)
+    if output:
+        check_output(output, "toml", overwrite=overwrite, option="-o")
     fit = fit_damping(file, p_nominal, joint=joint)
-    _write_fitted(fit.joint, output, f"fit-damping {file}")
+    if output:
+        fit.joint.to_toml(output, comment=f"fitted by pamjoint fit-damping {file}")
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})
         return
@@ -687,7 +707,7 @@ def fit_damping_cmd(file, p_nominal, output, params_file, sets, as_json):
         click.echo(f"wrote {output}")
 
 
-@main.command("fit-muscle")
+@main.command("fit-muscle", short_help="Fit the muscle law to a stretch test.")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option(
     "--free",
@@ -695,30 +715,29 @@ def fit_damping_cmd(file, p_nominal, output, params_file, sets, as_json):
     show_default=True,
     help="The parameters to fit (comma separated: thread_length, turns).",
 )
-@click.option(
-    "-o",
-    "--output",
-    type=click.Path(dir_okay=False),
-    default=None,
-    help="Write the joint with the fitted parameters to this TOML file.",
-)
-@_joint_options
-@_json_option
-def fit_muscle_cmd(file, free, output, params_file, sets, as_json):
+@_toml_output
+@overwrite_option
+@joint_options
+@json_option
+def fit_muscle_cmd(file, free, output, overwrite, params_file, sets, as_json):
     """Fit the muscle parameters of eq. (5) to a stretch test (length_m, pressure_pa,
     force_n)."""
     from .identify import fit_muscle
+    from .outputs import check_output
 
     joint = load_joint(params_file, sets)
+    if output:
+        check_output(output, "toml", overwrite=overwrite, option="-o")
     fit = fit_muscle(file, joint=joint, free=[f.strip() for f in free.split(",") if f.strip()])
-    _write_fitted(fit.joint, output, f"fit-muscle {file}")
+    if output:
+        fit.joint.to_toml(output, comment=f"fitted by pamjoint fit-muscle {file}")
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})
         return
     click.echo(f"Muscle parameters fitted to {file}:")
-    rows = [(k, v, JOINT_UNITS[k]) for k, v in fit.values.items()]
+    rows = [(k, v, FIELDS[k].unit) for k, v in fit.values.items()]
     rows += [
-        (f"{k} 95 % interval", f"{lo:.5g} .. {hi:.5g}", JOINT_UNITS[k])
+        (f"{k} 95 % interval", f"{lo:.5g} .. {hi:.5g}", FIELDS[k].unit)
         for k, (lo, hi) in fit.ci95.items()
     ]
     rows.append(("mean relative force error", f"{100 * fit.mean_relative_error:.2f} %", ""))
@@ -727,45 +746,39 @@ def fit_muscle_cmd(file, free, output, params_file, sets, as_json):
         click.echo(f"wrote {output}")
 
 
-@main.command("compare")
+@main.command("compare", short_help="The model beside a measured pulsed run.")
 @click.argument("file", type=click.Path(dir_okay=False))
-@_pulse_options
-@click.option(
-    "--plot",
-    "plot_path",
-    type=click.Path(dir_okay=False),
-    default=None,
-    help="Overlay model and measurement in this image file.",
-)
-@_joint_options
-@_json_option
-def compare_cmd(file, p_nominal, delta_p, width, plot_path, params_file, sets, as_json):
+@pulse_options
+@plot_option("model and measurement")
+@overwrite_option
+@joint_options
+@json_option
+def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_file, sets, as_json):
     """The model beside a measured pulsed run (time_s, theta_rad and/or omega_rad_s)."""
     from .identify import compare
 
     joint = load_joint(params_file, sets)
+    _check_plot(plot_path, overwrite)
     cmp = compare(file, Pulse(p_nominal, delta_p, width), joint=joint)
     if plot_path:
-        ax = cmp.plot()
-        ax.figure.savefig(plot_path, dpi=120)
+        cmp.plot(save=plot_path, overwrite=overwrite)
     d = cmp.to_dict()
     if as_json:
         _echo_json(d)
         return
+    worst = d["worst_peak_error_deg"]
     click.echo(
         f"Model against {file}: RMS error of theta {d['rms_theta_deg']:.4f} deg, "
-        f"worst peak error {d['worst_peak_error_deg']:.4f} deg"
+        f"worst peak error {worst:.4f} deg"
+        if worst is not None
+        else f"Model against {file}:"
     )
-    n = min(len(d["peaks_measured_deg"]), len(d["peaks_model_deg"]))
     rows = [
-        (
-            f"peak {k + 1}",
-            f"measured {d['peaks_measured_deg'][k]:8.4f}",
-            f"model {d['peaks_model_deg'][k]:8.4f} deg",
-        )
-        for k in range(n)
+        (f"peak {k + 1}", f"measured {a:8.4f}", f"model {b:8.4f} deg")
+        for k, (a, b) in enumerate(zip(d["peaks_measured_deg"], d["peaks_model_deg"], strict=True))
     ]
-    click.echo(_table(rows))
+    if rows:
+        click.echo(_table(rows))
     if plot_path:
         click.echo(f"wrote plot to {plot_path}")
 
@@ -777,53 +790,92 @@ def _connect(scheduler):
         return Client(scheduler, timeout="5s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise ParameterError(
-            f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {exc}"
+            f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {_one_line(exc)}"
         ) from None
 
 
-@main.command()
+def _axes(items):
+    axes = {}
+    for item in items:
+        name, sep, rng = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise ParameterError(f"--axis takes NAME=START:STOP:COUNT or NAME=V1,V2, got {item!r}")
+        if name in axes:
+            raise ParameterError(f"--axis {name} is given twice; give each axis once")
+        spec = FIELDS.get(name)
+        if spec is not None and spec.is_choice:
+            axes[name] = list(np.atleast_1d(parse_choices(rng, spec.options, name)))
+        else:
+            axes[name] = parse_range(rng, spec.unit if spec else "", name)
+    return axes
+
+
+def _at(items, ds):
+    """--plot-at NAME=VALUE: the slice of a higher-dimensional atlas to draw."""
+    sel = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or name not in ds.dims:
+            raise ParameterError(
+                f"--plot-at takes NAME=VALUE for a dimension of the atlas "
+                f"({', '.join(ds.dims)}), got {item!r}"
+            )
+        spec = FIELDS.get(name)
+        sel[name] = (
+            value
+            if spec is not None and spec.is_choice
+            else parse_quantity(value, spec.unit if spec else "", name)
+        )
+    return sel
+
+
+@main.command(short_help="Limit cycles over a grid of settings (Fig. 2).")
 @click.option(
     "--p-nominal",
     required=True,
     metavar="P|START:STOP:COUNT",
-    help="Nominal pressure P_N [Pa]: a value or a range, e.g. 1e5:3e5:41.",
+    help="Nominal pressure P_N [Pa]: a value, V1,V2,..., or a range, e.g. 1e5:3e5:41.",
 )
 @click.option(
     "--delta-p",
     required=True,
     metavar="P|START:STOP:COUNT",
-    help="Pressure rise dP [Pa]: a value or a range, e.g. 2e4:1e5:41.",
+    help="Pressure rise dP [Pa]: a value, a list or a range, e.g. 20kPa:100kPa:41.",
 )
 @click.option(
     "--width",
     required=True,
     metavar="T|START:STOP:COUNT",
-    help="Pulse width dt [s]: a value or a range.",
+    help="Pulse width dt [s]: a value, a list or a range.",
 )
 @click.option(
     "--axis",
     "axis_items",
     multiple=True,
     metavar="NAME=START:STOP:COUNT",
-    help="A further dimension over a Joint field, e.g. beta=0.02:0.04:5.",
+    help="A further dimension over a Joint field, e.g. beta=0.02:0.04:5 or valve=rc,iso6358.",
 )
 @click.option(
     "-o",
     "--output",
     type=click.Path(dir_okay=True),
     default=None,
-    help="Write the atlas to F.nc (or F.zarr); a rerun resumes an interrupted one.",
+    help="Write the atlas to F.nc (or F.zarr); a rerun resumes an interrupted one, and reads a "
+    "finished one back.",
 )
+@plot_option("the four panels of Fig. 2")
 @click.option(
-    "--plot",
-    "plot_path",
-    type=click.Path(dir_okay=False),
-    default=None,
-    help="Draw the four panels of Fig. 2 into this image file.",
+    "--plot-at",
+    "plot_at",
+    multiple=True,
+    metavar="NAME=VALUE",
+    help="For an atlas with more dimensions: the slice to draw (default: the first value).",
 )
 @click.option(
     "--workers",
-    type=click.IntRange(min=1),
+    type=click.IntRange(1, 1024),
     default=None,
     help="Local threads [default: all cores].",
 )
@@ -833,9 +885,12 @@ def _connect(scheduler):
     metavar="ADDRESS",
     help="Run on this Dask scheduler (e.g. tcp://10.0.0.5:8786).",
 )
-@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
-@_joint_options
-@_json_option
+@click.option("--quiet", "-q", is_flag=True, help="No progress.")
+@click.option(
+    "--overwrite", is_flag=True, help="Replace what -o (or --plot) holds instead of refusing."
+)
+@joint_options
+@json_option
 def atlas(
     p_nominal,
     delta_p,
@@ -843,32 +898,30 @@ def atlas(
     axis_items,
     output,
     plot_path,
+    plot_at,
     workers,
     scheduler,
     quiet,
+    overwrite,
     params_file,
     sets,
     as_json,
 ):
-    """Limit cycles over a grid of settings (the paper's Fig. 2)."""
+    """Limit cycles over a grid of settings (the paper's Fig. 2). Progress goes to stderr
+    (a bar on a terminal, a line per tenth otherwise)."""
     import time
 
-    from .sweep import STATUS_NAMES
     from .sweep import atlas as run
-    from .units import parse_range
+    from .sweep import grid_points, summary
 
     joint = load_joint(params_file, sets)
-    pn = parse_range(p_nominal, "pressure", "p_nominal")
-    dp = parse_range(delta_p, "pressure", "delta_p")
-    w = parse_range(width, "time", "width")
-    axes = {}
-    for item in axis_items:
-        name, sep, rng = item.partition("=")
-        if not sep:
-            raise ParameterError(f"--axis takes NAME=START:STOP:COUNT, got {item!r}")
-        axes[name.strip()] = parse_range(rng, "number", name.strip())
+    pn = parse_range(p_nominal, "Pa", "p_nominal")
+    dp = parse_range(delta_p, "Pa", "delta_p")
+    w = parse_range(width, "s", "width")
+    axes = _axes(axis_items)
+    grid_points(pn, dp, w, axes)  # refuses a grid too big to hold, before any work
+    _check_plot(plot_path, overwrite)
     client = _connect(scheduler) if scheduler else None
-    show = not quiet and not as_json and sys.stderr.isatty()
     t0 = time.perf_counter()
     try:
         ds = run(
@@ -878,64 +931,47 @@ def atlas(
             joint=joint,
             axes=axes,
             client=client,
-            progress=show,
+            progress=not quiet and not as_json,
             store=output,
             workers=workers,
+            overwrite=overwrite,
         )
     finally:
         if client is not None:
             client.close()
     wall = time.perf_counter() - t0
     if plot_path:
-        from .plotting import plot_atlas
+        from .plotting import plot_atlas, save_figure
 
-        axs = plot_atlas(ds)
-        axs.ravel()[0].figure.savefig(plot_path, dpi=120)
-    status = ds["status"].values
-    counts = {n: int((status == i).sum()) for i, n in enumerate(STATUS_NAMES)}
-    ok = status == 0
-    ranges = {}
-    for name in ("amplitude_deg", "period", "multiplier", "power_mW", "deadbeat_gain"):
-        v = ds[name].values[ok]
-        ranges[name] = [float(v.min()), float(v.max())] if v.size else [None, None]
-    summary = {
-        "dims": {d: int(n) for d, n in ds.sizes.items()},
-        "fixed": {k: float(ds[k]) for k in ds.coords if ds[k].ndim == 0},
-        "points": int(status.size),
-        "wall_time_s": wall,
-        "status_counts": counts,
-        "ranges_in_working_area": ranges,
-        "output": output,
-        "plot": plot_path,
-    }
+        sel = _at(plot_at, ds)
+        axs = plot_atlas(ds.sel(sel, method="nearest") if sel else ds)
+        save_figure(axs, plot_path, overwrite=overwrite)
+    s = {**summary(ds), "wall_time_s": wall, "output": output, "plot": plot_path}
     if as_json:
-        _echo_json(summary)
+        _echo_json(s)
         return
-    shape = " x ".join(f"{d} ({n})" for d, n in ds.sizes.items()) or "one point"
-    fixed = ", ".join(f"{k} = {v:g}" for k, v in summary["fixed"].items())
+    shape = " x ".join(f"{d} ({n})" for d, n in s["dims"].items()) or "one point"
+    fixed = ", ".join(f"{k} = {format_value(v)}" for k, v in s["fixed"].items())
     click.echo(
-        f"Atlas over {shape}{', ' + fixed if fixed else ''}: {status.size} points in {wall:.2f} s"
+        f"Atlas over {shape}{', ' + fixed if fixed else ''}: {s['points']} points in {wall:.2f} s"
     )
-    click.echo("  " + ", ".join(f"{n}: {c}" for n, c in counts.items() if c))
-    units = {
-        "amplitude_deg": "deg",
-        "period": "s",
-        "multiplier": "",
-        "power_mW": "mW",
-        "deadbeat_gain": "s/rad",
-    }
+    click.echo("  " + ", ".join(f"{n}: {c}" for n, c in s["status_counts"].items() if c))
     click.echo("In the working area:")
     click.echo(
         _table(
             [
-                (k, "n/a" if lo is None else f"{lo:.4g} .. {hi:.4g}", units[k])
-                for k, (lo, hi) in ranges.items()
+                (k, "n/a" if lo is None else f"{lo:.4g} .. {hi:.4g}", s["units"][k])
+                for k, (lo, hi) in s["ranges_in_working_area"].items()
             ]
         )
     )
-    for path, what in ((output, "atlas"), (plot_path, "plot")):
-        if path:
-            click.echo(f"wrote {what} to {path}")
+    if output:
+        read = ds.encoding.get("pamjoint_store") == "read"
+        click.echo(
+            f"read the finished atlas back from {output}" if read else f"wrote atlas to {output}"
+        )
+    if plot_path:
+        click.echo(f"wrote plot to {plot_path}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from array import array
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,25 +33,29 @@ def closed_loop_multiplier(cycle: LimitCycle, gain: float) -> float:
     return cycle.multiplier + gain * cycle.dmap_dwidth
 
 
-@dataclass
 class ControlHistory:
-    """What a controller saw and did, one entry per peak."""
+    """What a controller saw and did, one entry per peak (compact arrays: a million cycles
+    take 17 MB)."""
 
-    measured: list = field(default_factory=list)
-    widths: list = field(default_factory=list)
-    saturated: list = field(default_factory=list)
+    def __init__(self):
+        self.measured = array("d")
+        self.widths = array("d")
+        self.saturated = array("b")
 
     def record(self, theta, width, saturated):
         self.measured.append(theta)
         self.widths.append(width)
-        self.saturated.append(saturated)
+        self.saturated.append(bool(saturated))
 
     def as_arrays(self):
         return (
-            np.array(self.measured),
-            np.array(self.widths),
-            np.array(self.saturated, dtype=bool),
+            np.frombuffer(self.measured, dtype=float).copy(),
+            np.frombuffer(self.widths, dtype=float).copy(),
+            np.frombuffer(self.saturated, dtype=np.int8).astype(bool),
         )
+
+    def __len__(self):
+        return len(self.widths)
 
 
 class PulseWidthController:
@@ -70,13 +75,24 @@ class PulseWidthController:
     """
 
     def __init__(self, nominal_width, gain, target_peak, max_width):
-        self.max_width = check_number("max_width", max_width, "s")
+        self._configure(nominal_width, gain, target_peak, max_width)
+        self.history = ControlHistory()
+
+    def _configure(self, nominal_width, gain, target_peak, max_width):
+        """Set (and check) the law's constants."""
+        self.max_width = check_number("max_width", max_width, "s", high=1e4)
         self.nominal_width = check_number(
             "nominal_width", nominal_width, "s", low=0.0, low_open=False, high=self.max_width
         )
-        self.gain = check_number("gain", gain, "s/rad", low=None)
-        self.target_peak = check_number("target_peak", target_peak, "rad")
-        self.history = ControlHistory()
+        self.gain = check_number("gain", gain, "s/rad", low=-1e6, low_open=False, high=1e6)
+        self.target_peak = check_number("target_peak", target_peak, "rad", high=math.pi)
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(dt_N={self.nominal_width:.6g} s, G={self.gain:.6g} s/rad, "
+            f"Theta_F={math.degrees(self.target_peak):.6g} deg, "
+            f"limit={self.max_width:.6g} s, {len(self.history)} peaks seen)"
+        )
 
     def _law(self, theta_peak: float) -> float:
         return self.nominal_width + self.gain * (theta_peak - self.target_peak)
@@ -90,9 +106,6 @@ class PulseWidthController:
         width = min(max(raw, 0.0), self.max_width)  # an overflow to +-inf saturates
         self.history.record(theta, width, width != raw)
         return width
-
-    def reset(self):
-        self.history = ControlHistory()
 
     @classmethod
     def deadbeat(cls, pulse: Pulse, joint: Joint | None = None, *, gain=None):
@@ -134,36 +147,63 @@ class ScheduledPulseWidthController(PulseWidthController):
         The operating point to start at [Pa].
     """
 
-    def __init__(self, table, p_nominal, delta_p):
+    def __init__(self, table, p_nominal, delta_p, joint: Joint | None = None):
         from .sweep import OK
 
         if "p_nominal" not in table.dims or "delta_p" not in table.dims:
             raise ParameterError("table must be an atlas over p_nominal and delta_p")
-        if "width" in table.dims:
-            raise ParameterError("table must be an atlas at one width (width not a dimension)")
+        extra = [d for d in table.dims if d not in ("p_nominal", "delta_p")]
+        if extra:
+            raise ParameterError(
+                f"table must be an atlas over p_nominal and delta_p only, got also {extra}"
+            )
         self.table = table.where(table["status"] == OK)
+        self.joint = _joint_of(table) if joint is None else joint
         self.history = ControlHistory()
         self.retarget(p_nominal, delta_p)
 
+    @classmethod
+    def around(cls, pulse: Pulse, joint: Joint | None = None, *, spread: float = 0.2):
+        """The controller on a small atlas around ``pulse`` (P_N within 10 %, dP within
+        20 % of it, 5 x 5 settings), enough to retarget near the operating point."""
+        from .sweep import atlas
+
+        spread = check_number("spread", spread, "", high=0.9)
+        pns = pulse.p_nominal * (1.0 + 0.5 * spread * np.linspace(-1.0, 1.0, 5))
+        dps = pulse.delta_p * (1.0 + spread * np.linspace(-1.0, 1.0, 5))
+        table = atlas(pns, dps, pulse.width, joint=joint, workers=1)
+        return cls(table, pulse.p_nominal, pulse.delta_p, joint=joint)
+
     def retarget(self, p_nominal, delta_p):
-        """Take gain, target peak and width limit from the fixed point at these settings."""
-        for name, v, coord in (
-            ("p_nominal", p_nominal, "p_nominal"),
-            ("delta_p", delta_p, "delta_p"),
-        ):
-            c = self.table[coord].values
+        """Take gain and target peak from the table at these settings, and the width limit
+        from the exact cycle there (so it is never above the true T_F/2); returns the
+        controller."""
+        for name, v in (("p_nominal", p_nominal), ("delta_p", delta_p)):
+            c = self.table[name].values
             check_number(name, v, "Pa", low=float(c.min()), low_open=False, high=float(c.max()))
         local = self.table.interp(p_nominal=p_nominal, delta_p=delta_p)
-        gain, amp, period = (float(local[k]) for k in ("deadbeat_gain", "amplitude_deg", "period"))
-        if not all(map(math.isfinite, (gain, amp, period))):
+        gain, amp = (float(local[k]) for k in ("deadbeat_gain", "amplitude_deg"))
+        if not all(map(math.isfinite, (gain, amp))):
             raise ParameterError(
                 f"no valid fixed point in the table near p_nominal={p_nominal:g} Pa, "
                 f"delta_p={delta_p:g} Pa"
             )
-        self.nominal_width = float(self.table["width"])
-        self.gain = gain
-        self.target_peak = math.radians(amp)
-        self.max_width = 0.5 * period
+        width = float(self.table["width"])
+        cycle = find_limit_cycle(
+            Pulse(float(p_nominal), float(delta_p), width),
+            joint=self.joint,
+            guess=math.radians(amp),
+        )
+        self._configure(width, gain, math.radians(amp), 0.5 * cycle.period)
+        return self
+
+
+def _joint_of(ds) -> Joint:
+    """The joint an atlas was computed for (from its attributes)."""
+    from .joint import FIELDS
+
+    values = {k[6:]: ds.attrs[k] for k in ds.attrs if k.startswith("joint_") and k[6:] in FIELDS}
+    return Joint(**{k: (v if isinstance(v, str) else float(v)) for k, v in values.items()})
 
 
 class ExactPulseWidthController(PulseWidthController):
@@ -227,10 +267,11 @@ class PushResponse:
     band: float
 
     def to_dict(self) -> dict:
+        """The response's numbers; ``deviations_deg`` as an array (a run may be long)."""
         return {
             "push_time_s": self.push_time,
             "amplitude_deg": self.cycle.amplitude_deg,
-            "deviations_deg": self.deviations_deg.tolist(),
+            "deviations_deg": self.deviations_deg,
             "cycles_to_recover": self.cycles_to_recover,
             "recovery_band": self.band,
         }
@@ -241,10 +282,12 @@ def push_response(
     push: float,
     push_time: float = 2.0,
     controller=None,
+    *,
     joint: Joint | None = None,
     duration: float | None = None,
     band: float = 0.01,
     noise=None,
+    max_samples: int = 1_000_000,
 ) -> PushResponse:
     """Start on the limit cycle, push (change omega by ``push`` rad/s at ``push_time``),
     and follow the peaks with or without a controller (the paper's Fig. 4).
@@ -255,8 +298,9 @@ def push_response(
     from .simulate import Impulse, simulate
 
     cycle = find_limit_cycle(pulse, joint=joint)
-    push_time = check_number("push_time", push_time, "s")
-    push = check_number("push", push, "rad/s", low=None)
+    push_time = check_number("push_time", push_time, "s", high=1e6)
+    push = check_number("push", push, "rad/s", low=-1e3, high=1e3)
+    band = check_number("band", band, "", high=1.0)
     duration = push_time + 12.0 * cycle.period if duration is None else duration
     disturbances = [Impulse(push_time, push)] + ([noise] if noise is not None else [])
     traj = simulate(
@@ -267,6 +311,7 @@ def push_response(
         joint=cycle.joint,
         disturbances=disturbances,
         controller=controller,
+        max_samples=max_samples,
     )
     after = traj.trigger_times > push_time
     dev = np.degrees(traj.peaks[after] - cycle.amplitude_rad)
@@ -279,3 +324,122 @@ def push_response(
     else:
         recover = None
     return PushResponse(traj, cycle, push_time, dev, recover, band)
+
+
+CONTROLLERS = ("none", "deadbeat", "scheduled", "exact")
+
+
+class PushExperiment:
+    """A push on the limit cycle with one of the controllers; the same push without
+    feedback (for the paper's Fig. 4) is run when it is asked for."""
+
+    def __init__(self, cycle, controller_name, controller, response, stability_warnings, rerun):
+        self.cycle = cycle
+        self.controller_name = controller_name
+        self.controller = controller
+        self.response = response
+        self.stability_warnings = tuple(stability_warnings)
+        self._rerun = rerun
+        self._open_loop = response if controller is None else None
+
+    @property
+    def open_loop(self) -> PushResponse:
+        """The same push without feedback."""
+        if self._open_loop is None:
+            self._open_loop = self._rerun()
+        return self._open_loop
+
+    def __repr__(self) -> str:
+        r = self.response.cycles_to_recover
+        return (
+            f"PushExperiment(push {self.response.push_time:g} s on {self.cycle!r}, controller "
+            f"{self.controller_name}, cycles to recover {r})"
+        )
+
+    def to_dict(self) -> dict:
+        """The experiment's numbers; the per-peak ones (deviations, widths, saturated) as
+        arrays."""
+        c = self.cycle
+        ctl = self.controller
+        g = getattr(ctl, "gain", 0.0) if ctl is not None else 0.0
+        d = {
+            **c.pulse.to_dict(),
+            "controller": self.controller_name,
+            "gain": g,
+            "deadbeat_gain": c.deadbeat_gain,
+            "open_loop_multiplier": c.multiplier,
+            "closed_loop_multiplier": closed_loop_multiplier(c, g),
+            **self.response.to_dict(),
+            "warnings": list(self.stability_warnings),
+        }
+        if ctl is not None:
+            _, widths, sat = ctl.history.as_arrays()
+            after = self.response.trajectory.trigger_times > self.response.push_time
+            d["widths_s"] = widths[after]
+            d["saturated"] = sat[after]
+        return d
+
+    def plot(self, save=None, overwrite=False):
+        """Fig. 4: both runs and each peak's deviation; returns the axes."""
+        from .plotting import plot_response, save_figure
+
+        axs = plot_response(
+            self.open_loop.trajectory,
+            self.response.trajectory,
+            self.cycle.amplitude_rad,
+            self.response.push_time,
+            labels=("(a) without feedback", f"(b) controller: {self.controller_name}"),
+        )
+        if save is not None:
+            save_figure(axs, save, overwrite=overwrite)
+        return axs
+
+
+def push_experiment(
+    pulse: Pulse,
+    push: float,
+    *,
+    push_time: float = 2.0,
+    controller: str = "deadbeat",
+    gain: float | None = None,
+    noise: float = 0.0,
+    seed: int = 0,
+    cycles: int = 12,
+    joint: Joint | None = None,
+    max_samples: int = 20_000,
+) -> PushExperiment:
+    """Push the limit cycle by ``push`` rad/s at ``push_time`` and follow ``cycles`` cycles
+    with a controller (``"none"``, ``"deadbeat"`` (eq. 16, or ``gain``), ``"scheduled"``
+    (from a small atlas) or ``"exact"``) and without one; ``noise`` [rad] on the measured
+    peaks. Each run keeps at most ``max_samples`` samples of the motion (for a plot); the
+    peaks and pulses are kept whole."""
+    from .simulate import PeakNoise
+
+    if controller not in CONTROLLERS:
+        raise ParameterError(
+            f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}"
+        )
+    cyc = find_limit_cycle(pulse, joint=joint)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LoopStabilityWarning)
+        ctl = None
+        if controller == "deadbeat":
+            ctl = PulseWidthController.for_cycle(cyc, gain=gain)
+        elif controller == "exact":
+            ctl = ExactPulseWidthController(cyc)
+        elif controller == "scheduled":
+            ctl = ScheduledPulseWidthController.around(pulse, joint=joint)
+    noise = check_number("noise", noise, "rad", low=0.0, low_open=False, high=1.0)
+    peak_noise = PeakNoise(noise, seed) if noise > 0 else None
+    duration = push_time + cycles * cyc.period
+    kw = {"joint": joint, "duration": duration, "max_samples": max_samples}
+    resp = push_response(pulse, push, push_time, ctl, noise=peak_noise, **kw)
+    warned = [str(w.message) for w in caught]
+    return PushExperiment(
+        cyc,
+        controller,
+        ctl,
+        resp,
+        warned,
+        lambda: push_response(pulse, push, push_time, None, **kw),
+    )

@@ -87,7 +87,7 @@ class LinearMap:
         return out
 
 
-def linearize(pulse: Pulse, joint: Joint | None = None) -> LinearMap:
+def linearize(pulse: Pulse, *, joint: Joint | None = None) -> LinearMap:
     """The linear feedforward map (eq. 11) at an operating point, from the fixed point's
     exact sensitivities to P_N and dP (variational equations, not finite differences)."""
     cycle = find_limit_cycle(pulse, joint=joint)
@@ -105,9 +105,9 @@ def settings_for(
     amplitude_deg: float,
     period: float,
     width: float,
+    *,
     joint: Joint | None = None,
     guess: tuple[float, float] | None = None,
-    *,
     amplitude_tol: float = 1e-7,
     period_tol: float = 1e-9,
 ) -> LimitCycle:
@@ -134,7 +134,7 @@ def settings_for(
     width = check_number("width", width, "s")
     target = np.array([math.radians(amplitude_deg), period])
     start = Pulse(*(guess if guess is not None else (1.5e5, 0.4e5)), width)
-    lin = linearize(start, joint)
+    lin = linearize(start, joint=joint)
     pn, dp = lin.settings_for(amplitude_deg, period)
     best = None  # (scaled residual, cycle) of the closest valid point seen
     cycle = lin.cycle
@@ -230,3 +230,42 @@ def _clip(joint: Joint, pn: float, dp: float) -> np.ndarray:
     pn = min(max(pn, lo), joint.p_max - lo)
     dp = min(max(dp, lo), joint.p_max - pn)
     return np.array([pn, dp])
+
+
+def inverse(amplitude_deg, period, width, *, joint=None, around=(1.5e5, 0.4e5), method="exact"):
+    """Settings for a wanted swing, by the plane of eq. (12) (``"linear"``) or on the true
+    model (``"exact"``), with the cycle they give; a dict (the keys of
+    ``pamjoint inverse --json``). Raises Unreachable where the settings leave the allowed
+    range (linear) or the working area (exact)."""
+    joint = Joint.paper() if joint is None else joint
+    if method not in ("linear", "exact"):
+        raise ParameterError(f"method must be one of linear, exact, got {method!r}")
+    amplitude_deg = check_number("amplitude_deg", amplitude_deg, "deg", high=180.0)
+    if method == "linear":
+        lin = linearize(Pulse(around[0], around[1], width), joint=joint)
+        pn, dp = lin.settings_for(amplitude_deg, period)
+        if not (pn > 0 and dp > 0 and joint.settings_allowed(pn, dp, width)):
+            raise Unreachable(
+                f"the linear map puts amplitude {amplitude_deg:g} deg, period {period:g} s "
+                f"at p_nominal={pn:.4g} Pa, delta_p={dp:.4g} Pa: outside the allowed "
+                f"settings; try the exact method"
+            )
+        predicted = lin.predict(pn, dp)
+        cyc = find_limit_cycle(Pulse(pn, dp, width), joint=joint)
+    else:
+        cyc = settings_for(amplitude_deg, period, width, joint=joint, guess=tuple(around))
+        pn, dp = cyc.pulse.p_nominal, cyc.pulse.delta_p
+        predicted = (cyc.amplitude_deg, cyc.period)
+    return {
+        "method": method,
+        "p_nominal": float(pn),
+        "delta_p": float(dp),
+        "width": width,
+        "requested_amplitude_deg": amplitude_deg,
+        "requested_period_s": period,
+        "predicted_amplitude_deg": float(predicted[0]),
+        "predicted_period_s": float(predicted[1]),
+        "achieved_amplitude_deg": cyc.amplitude_deg,
+        "achieved_period_s": cyc.period,
+        "in_working_area": cyc.in_working_area,
+    }

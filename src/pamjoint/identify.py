@@ -26,7 +26,7 @@ from ._numerics import cycles as _cycles
 from ._numerics import integrator as _int
 from ._numerics.pack import pack_one
 from .errors import ParameterError
-from .joint import Joint, Pulse, check_number
+from .joint import Joint, Pulse, check_number, check_path, format_value
 
 KINDS = {
     "free_swing": {
@@ -80,23 +80,20 @@ class Measurement:
         )
 
 
-def load(path, kind: str) -> Measurement:
-    """Read and check a measurement file of the given kind (see the module docstring)."""
-    if kind not in KINDS:
-        raise ParameterError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
-    spec = KINDS[kind]
-    path = Path(path)
-    name = str(path)
-    try:
-        with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise MeasurementError(f"{name}: file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MeasurementError(f"{name}: cannot be read: {exc}") from None
-    if not rows:
-        raise MeasurementError(f"{name}: empty file (expected a header line)")
-    header = [h.strip() for h in rows[0]]
+# column -> (lower bound, upper bound, lower bound open?): what a rig can measure
+COLUMNS = {
+    "time_s": (-1e7, 1e7, False),
+    "theta_rad": (-math.pi, math.pi, False),
+    "omega_rad_s": (-1e3, 1e3, False),
+    "p_activation_pa": (-1.2e5, 1e8, False),
+    "p_supply_pa": (-1.2e5, 1e8, False),
+    "length_m": (0.0, 10.0, True),
+    "pressure_pa": (0.0, 1e8, True),
+    "force_n": (-1e6, 1e6, False),
+}
+
+
+def _check_header(name, header, kind, spec):
     known = (*spec["required"], *spec["one_of"], *spec["optional"])
     for h in header:
         if h not in known:
@@ -118,52 +115,79 @@ def load(path, kind: str) -> Measurement:
         )
     if len(set(header)) != len(header):
         raise MeasurementError(f"{name}, line 1: a column name appears twice")
-    data = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(header):
-            raise MeasurementError(
-                f"{name}, line {lineno}: {len(row)} values for {len(header)} columns"
-            )
-        vals = []
-        for col, cell in zip(header, row, strict=True):
-            try:
-                v = float(cell)
-            except ValueError:
-                raise MeasurementError(
-                    f"{name}, line {lineno}, column {col}: not a number: {cell.strip()!r}"
-                ) from None
-            if not math.isfinite(v):
-                raise MeasurementError(
-                    f"{name}, line {lineno}, column {col}: value is "
-                    f"{cell.strip()} (NaN or infinite)"
-                )
-            vals.append(v)
-        data.append((lineno, vals))
-    arr = np.array([v for _, v in data]).reshape(len(data), len(header))
-    cols = {h: arr[:, i].copy() for i, h in enumerate(header)}
-    if "time_s" in cols:
-        bad = np.flatnonzero(np.diff(cols["time_s"]) <= 0)
-        if bad.size:
-            raise MeasurementError(
-                f"{name}, line {data[bad[0] + 1][0]}, column time_s: time "
-                f"does not increase ({cols['time_s'][bad[0] + 1]!r} after "
-                f"{cols['time_s'][bad[0]]!r})"
-            )
-    if len(data) < spec["min_rows"]:
+
+
+def _value(name, lineno, col, cell):
+    text = cell.strip()
+    try:
+        v = float(text)
+    except ValueError:
         raise MeasurementError(
-            f"{name}: {len(data)} samples, a {kind} needs at least {spec['min_rows']}"
-        )
-    if kind == "stretch_test":
-        for col in ("length_m", "pressure_pa"):
-            bad = np.flatnonzero(cols[col] <= 0)
-            if bad.size:
-                raise MeasurementError(
-                    f"{name}, line {data[bad[0]][0]}, column {col}: must "
-                    f"be > 0, got {cols[col][bad[0]]!r}"
-                )
-    return Measurement(kind, cols, name)
+            f"{name}, line {lineno}, column {col}: not a number: {text!r}"
+        ) from None
+    lo, hi, lo_open = COLUMNS[col]
+    if not math.isfinite(v) or v > hi or (v <= lo if lo_open else v < lo):
+        rng = f"{'>' if lo_open else '>='} {lo:g} and <= {hi:g}"
+        raise MeasurementError(f"{name}, line {lineno}, column {col}: must be {rng}, got {text}")
+    return v
+
+
+def load(path, kind: str) -> Measurement:
+    """Read and check a measurement file of the given kind (see the module docstring).
+
+    The file is read line by line into compact columns (a few times the file's size in
+    memory at most); every error names the file, the line and the column."""
+    from array import array
+
+    if kind not in KINDS:
+        raise ParameterError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    spec = KINDS[kind]
+    path = check_path("measurement file", path)
+    name = str(path)
+    try:
+        fh = open(path, newline="", encoding="utf-8-sig")  # a BOM is allowed
+    except FileNotFoundError:
+        raise MeasurementError(f"{name}: file does not exist") from None
+    except IsADirectoryError:
+        raise MeasurementError(f"{name}: is a folder, not a file") from None
+    except OSError as exc:
+        raise MeasurementError(f"{name}: cannot be read: {exc.strerror}") from None
+    with fh:
+        reader = csv.reader(fh)
+        try:
+            header = [h.strip() for h in next(reader, [])]
+            if not header:
+                raise MeasurementError(f"{name}: empty file (expected a header line)")
+            _check_header(name, header, kind, spec)
+            cols = {h: array("d") for h in header}
+            lines = array("q")
+            for row in reader:
+                lineno = reader.line_num
+                if not row or all(not c.strip() for c in row):
+                    continue
+                if len(row) != len(header):
+                    raise MeasurementError(
+                        f"{name}, line {lineno}: {len(row)} values for {len(header)} columns"
+                    )
+                for col, cell in zip(header, row, strict=True):
+                    cols[col].append(_value(name, lineno, col, cell))
+                lines.append(lineno)
+        except (UnicodeDecodeError, csv.Error) as exc:
+            raise MeasurementError(f"{name}: not a CSV text file ({exc})") from None
+    columns = {h: np.frombuffer(v, dtype=float).copy() for h, v in cols.items()}
+    if "time_s" in columns:
+        t = columns["time_s"]
+        bad = np.flatnonzero(np.diff(t) <= 0)
+        if bad.size:
+            k = int(bad[0])
+            raise MeasurementError(
+                f"{name}, line {lines[k + 1]}, column time_s: time does not increase "
+                f"({format_value(t[k + 1])} after {format_value(t[k])})"
+            )
+    n = len(lines)
+    if n < spec["min_rows"]:
+        raise MeasurementError(f"{name}: {n} samples, a {kind} needs at least {spec['min_rows']}")
+    return Measurement(kind, columns, name)
 
 
 def _as_measurement(data, kind) -> Measurement:
@@ -236,14 +260,15 @@ def _peaks(t, y, floor=0.2):
     return np.array(tp), np.array(yp)
 
 
-def log_decrement(t, theta):
+def log_decrement(t, theta, where="the free swing"):
     """(zeta, damped frequency [rad/s]) from the decay of successive positive peaks.
 
     For the linearised joint the damping term 2 beta omega_B theta' makes zeta = beta."""
     tp, yp = _peaks(t, theta)
     if tp.size < 2:
-        raise ParameterError(
-            "the free swing has fewer than two peaks: cannot estimate the damping (record longer)"
+        raise MeasurementError(
+            f"{where}: fewer than two peaks, cannot estimate the damping (a longer record "
+            f"is needed)"
         )
     delta = np.mean(np.log(yp[:-1] / yp[1:]))
     zeta = delta / math.sqrt(4 * math.pi**2 + delta**2)
@@ -302,9 +327,9 @@ def fit_damping(data, p_nominal: float, joint: Joint | None = None) -> DampingFi
     th = m["theta_rad"] if has_th else None
     om = m["omega_rad_s"] if has_om else None
     if has_th:
-        beta0, wd = log_decrement(t, th)
+        beta0, wd = log_decrement(t, th, f"{m.source}, column theta_rad")
     else:
-        beta0, wd = log_decrement(t, om)
+        beta0, wd = log_decrement(t, om, f"{m.source}, column omega_rad_s")
     beta0 = max(beta0, 1e-4)
     window = 0.25 * math.pi / joint.natural_frequency(p_nominal)  # an eighth of a period
     th0 = initial_state(t, th, window)[0] if has_th else float(_angle_from_rate(t, om)[0])
@@ -394,8 +419,13 @@ def fit_muscle(data, joint: Joint | None = None, free=_MUSCLE_FREE) -> MuscleFit
     L, P, F = m["length_m"], m["pressure_pa"], m["force_n"]
     use = F > 0.0  # slack points carry no information on b, n
     if use.sum() < 3:
-        raise ParameterError(f"{m.source}: fewer than three points with force > 0")
+        raise MeasurementError(f"{m.source}, column force_n: fewer than three rows with force > 0")
     L, P, F = L[use], P[use], F[use]
+    if np.unique(L).size < 2:
+        raise MeasurementError(
+            f"{m.source}, column length_m: every row with a force has the same length "
+            f"({format_value(L[0])}): b and n cannot be told apart (stretch to several lengths)"
+        )
     A = np.column_stack([L**2, -np.ones_like(L)]) * (P / F)[:, None]
     (a, c), *_ = np.linalg.lstsq(A, np.ones_like(F), rcond=None)  # relative residuals
     start = {
@@ -446,22 +476,26 @@ class Comparison:
         return np.diff(self.model_peak_times)
 
     def to_dict(self) -> dict:
+        """Peaks paired one to one (the record's and the model's k-th peak after the start),
+        their errors, and the RMS error of theta."""
         n = min(self.measured_peaks.size, self.model_peaks.size)
+        meas, model = self.measured_peaks[:n], self.model_peaks[:n]
         return {
             "rms_theta_deg": math.degrees(self.rms_theta),
-            "peaks_measured_deg": np.degrees(self.measured_peaks).tolist(),
-            "peaks_model_deg": np.degrees(self.model_peaks).tolist(),
-            "periods_measured_s": self.measured_periods.tolist(),
-            "periods_model_s": self.model_periods.tolist(),
-            "worst_peak_error_deg": float(
-                np.degrees(np.abs(self.measured_peaks[:n] - self.model_peaks[:n])).max()
-            )
-            if n
-            else None,
+            "peaks_measured_deg": np.degrees(meas).tolist(),
+            "peaks_model_deg": np.degrees(model).tolist(),
+            "periods_measured_s": np.diff(self.measured_peak_times[:n]).tolist(),
+            "periods_model_s": np.diff(self.model_peak_times[:n]).tolist(),
+            "worst_peak_error_deg": float(np.degrees(np.abs(meas - model)).max()) if n else None,
+            "unpaired_peaks": {
+                "measured": int(self.measured_peaks.size - n),
+                "model": int(self.model_peaks.size - n),
+            },
         }
 
-    def plot(self, ax=None):
-        """theta of model and measurement against time, peaks marked; returns the axes."""
+    def plot(self, ax=None, save=None, overwrite=False):
+        """theta of model and measurement against time, peaks marked; returns the axes
+        (``save``: also write the figure to that image file)."""
         from .plotting import _pyplot
 
         plt = _pyplot()
@@ -502,6 +536,10 @@ class Comparison:
         )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
+        if save is not None:
+            from .plotting import save_figure
+
+            save_figure(ax, save, overwrite=overwrite)
         return ax
 
 
@@ -521,7 +559,10 @@ def compare(measured, pulse: Pulse, joint: Joint | None = None) -> Comparison:
     angle = th if th is not None else _angle_from_rate(t, m["omega_rad_s"])
     tp, yp = _peaks(t, angle)
     if tp.size < 2:
-        raise ParameterError(f"{m.source}: fewer than two peaks in the record: cannot compare")
+        col = "theta_rad" if th is not None else "omega_rad_s"
+        raise MeasurementError(
+            f"{m.source}, column {col}: fewer than two peaks in the record, cannot compare"
+        )
     t0 = float(tp[0])
     p0 = float(np.interp(t0, t, m["p_activation_pa"])) if "p_activation_pa" in m else None
     traj = simulate(pulse, float(t[-1]) - t0, theta0=float(yp[0]), omega0=0.0, p0=p0, joint=joint)

@@ -26,7 +26,9 @@ __all__ = [
     "Field",
     "Joint",
     "Pulse",
+    "check_instance",
     "check_number",
+    "check_path",
     "format_value",
 ]
 
@@ -76,6 +78,22 @@ def check_number(
     return v
 
 
+def check_path(name: str, value) -> Path:
+    """``value`` as a Path (a str or os.PathLike), else a ParameterError naming ``name``."""
+    if isinstance(value, str | os.PathLike) and str(value):
+        return Path(value)
+    raise ParameterError(f"{name} must be a file path, got {format_value(value)}")
+
+
+def check_instance(name: str, value, cls):
+    """``value`` if it is a ``cls``, else a ParameterError naming ``name``."""
+    if not isinstance(value, cls):
+        raise ParameterError(
+            f"{name} must be a pamjoint.{cls.__name__}, got {type(value).__name__}"
+        )
+    return value
+
+
 @dataclass(frozen=True)
 class Field:
     """One parameter of the joint: unit, meaning, allowed values.
@@ -117,23 +135,39 @@ class Field:
 
 
 _F = Field
+# ranges: wide enough for any joint one might build (a finger to a horse's leg), narrow
+# enough that the integrator's scales stay meaningful
 FIELDS = {
     f.name: f
     for f in (
-        _F("mass", "kg", "pendulum mass", "M"),
-        _F("gravity", "m/s^2", "gravitational acceleration", "g", low_open=False),
-        _F("com_distance", "m", "joint to centre of gravity", "ℓ"),
-        _F("inertia", "kg m^2", "pendulum inertia about the joint", "I_P"),
-        _F("radius", "m", "radius of the cylinder the muscles act on", "r"),
-        _F("thread_length", "m", "thread length of one braid fibre", "b"),
-        _F("turns", "", "number of turns of one fibre", "n"),
+        _F("mass", "kg", "pendulum mass", "M", low=1e-4, high=1e3),
+        _F("gravity", "m/s^2", "gravitational acceleration", "g", low_open=False, high=100.0),
+        _F("com_distance", "m", "joint to centre of gravity", "ℓ", low=1e-4, high=10.0),
+        _F("inertia", "kg m^2", "pendulum inertia about the joint", "I_P", low=1e-8, high=1e4),
+        _F("radius", "m", "radius of the cylinder the muscles act on", "r", low=1e-4, high=1.0),
+        _F("thread_length", "m", "thread length of one braid fibre", "b", low=1e-3, high=10.0),
+        _F("turns", "", "number of turns of one fibre", "n", low=0.01, high=1e3),
         _F("pre_elongation", "m", "pre-elongation of each muscle", "U_0", low_open=False),
-        _F("beta", "", "dimensionless damping ratio (fitted)", "β", low_open=False),
-        _F("hose_resistance", "Pa s/kg", "pneumatic resistance of the hose (rc valve)", "R"),
-        _F("gas_constant", "J/(kg K)", "specific gas constant of air", "R_gas"),
-        _F("gas_temperature", "K", "gas temperature", "T_gas"),
-        _F("muscle_volume", "m^3", "muscle volume (constant volume model)", "V_M"),
-        _F("p_max", "Pa", "highest allowed muscle pressure", "P_max"),
+        _F("beta", "", "dimensionless damping ratio (fitted)", "β", low_open=False, high=100.0),
+        _F(
+            "hose_resistance",
+            "Pa s/kg",
+            "pneumatic resistance of the hose (rc valve)",
+            "R",
+            low=1e3,
+            high=1e15,
+        ),
+        _F("gas_constant", "J/(kg K)", "specific gas constant of air", "R_gas", low=1.0, high=1e5),
+        _F("gas_temperature", "K", "gas temperature", "T_gas", low=1.0, high=3000.0),
+        _F(
+            "muscle_volume",
+            "m^3",
+            "muscle volume (constant volume model)",
+            "V_M",
+            low=1e-12,
+            high=10.0,
+        ),
+        _F("p_max", "Pa", "highest allowed muscle pressure", "P_max", low=1.0, high=1e8),
         _F(
             "muscle_model",
             "",
@@ -151,7 +185,14 @@ FIELDS = {
             high=3.0,
         ),
         _F("valve", "", "valve model", "", options=("rc", "iso6358")),
-        _F("sonic_conductance", "m^3/(s Pa)", "ISO 6358 sonic conductance C", "C"),
+        _F(
+            "sonic_conductance",
+            "m^3/(s Pa)",
+            "ISO 6358 sonic conductance C",
+            "C",
+            low=1e-15,
+            high=1e-3,
+        ),
         _F(
             "critical_ratio",
             "",
@@ -160,7 +201,7 @@ FIELDS = {
             high=1.0,
             high_open=True,
         ),
-        _F("ambient_pressure", "Pa", "ambient (atmospheric) pressure", "p_atm"),
+        _F("ambient_pressure", "Pa", "ambient (atmospheric) pressure", "p_atm", low=1.0, high=1e7),
         _F(
             "polytropic_index",
             "",
@@ -177,6 +218,7 @@ FIELDS = {
             "dead volume added to the geometric volume",
             "V_dead",
             low_open=False,
+            high=10.0,
         ),
     )
 }
@@ -448,7 +490,7 @@ class Joint:
         Keys are the field names; missing keys keep the paper's value. A table
         ``[joint]`` is accepted too.
         """
-        path = Path(path)
+        path = check_path("params file", path)
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
         except FileNotFoundError:
@@ -501,9 +543,9 @@ JOINT_DESCRIPTIONS = {k: v.description for k, v in FIELDS.items()}
 NUMERIC_FIELDS = tuple(k for k, v in FIELDS.items() if not v.is_choice)
 
 PULSE_FIELDS = {
-    "p_nominal": Field("p_nominal", "Pa", "nominal pressure P_N", "P_N"),
-    "delta_p": Field("delta_p", "Pa", "pressure rise dP", "ΔP"),
-    "width": Field("width", "s", "pulse width dt", "Δt"),
+    "p_nominal": Field("p_nominal", "Pa", "nominal pressure P_N", "P_N", high=1e8),
+    "delta_p": Field("delta_p", "Pa", "pressure rise dP", "ΔP", high=1e8),
+    "width": Field("width", "s", "pulse width dt", "Δt", high=1e4),
 }
 
 

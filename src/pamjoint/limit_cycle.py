@@ -19,7 +19,14 @@ from ._numerics import layout as L
 from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one
 from .errors import ParameterError, error_for_status
-from .joint import ISO_REFERENCE_DENSITY, Joint, Pulse, check_number, format_value
+from .joint import (
+    ISO_REFERENCE_DENSITY,
+    Joint,
+    Pulse,
+    check_instance,
+    check_number,
+    format_value,
+)
 
 __all__ = ["LimitCycle", "find_limit_cycle", "air_figures", "where"]
 
@@ -332,9 +339,7 @@ def find_limit_cycle(
         Newton did not converge and the swing did not settle; the integrator failed.
     """
     joint = _check_joint(joint)
-    if not isinstance(pulse, Pulse):
-        raise ParameterError(f"pulse must be a pamjoint.Pulse, got {type(pulse).__name__}")
-    pulse.check_for(joint)
+    check_instance("pulse", pulse, Pulse).check_for(joint)
     rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
     xtol = check_number("xtol", xtol, "", low=0.0, high=1e-2)
     max_iter = _check_count("max_iter", max_iter, 1, 1000)
@@ -349,11 +354,7 @@ def find_limit_cycle(
 
 
 def _check_joint(joint):
-    if joint is None:
-        return Joint.paper()
-    if not isinstance(joint, Joint):
-        raise ParameterError(f"joint must be a pamjoint.Joint, got {type(joint).__name__}")
-    return joint
+    return Joint.paper() if joint is None else check_instance("joint", joint, Joint)
 
 
 def _check_count(name, value, low, high):

@@ -20,33 +20,29 @@ def _pyplot():
 _IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "ps", "tif", "tiff", "webp")
 
 
-def check_figure_path(path) -> Path:
+def check_figure_path(path, *, overwrite: bool = False, option: str = "plot file") -> Path:
     """The path of an image file to write, checked before any work is done: a known image
-    format, a folder that exists."""
+    format, a folder that exists, nothing there that pamjoint did not write."""
     from .errors import ParameterError
+    from .outputs import check_output
 
     path = Path(path)
     ext = path.suffix.lower().lstrip(".")
     if ext not in _IMAGE_FORMATS:
         raise ParameterError(
-            f"plot file must end in one of {', '.join('.' + e for e in _IMAGE_FORMATS)}, "
+            f"{option} must end in one of {', '.join('.' + e for e in _IMAGE_FORMATS)}, "
             f"got {str(path)!r}"
         )
-    if not path.parent.is_dir():
-        raise ParameterError(
-            f"plot file {str(path)!r}: the folder {str(path.parent)!r} does not exist"
-        )
-    if path.is_dir():
-        raise ParameterError(f"plot file {str(path)!r} is a folder")
-    return path
+    return check_output(path, "figure", overwrite=overwrite, option=option)
 
 
-def save_figure(axes, path, dpi=120) -> Path:
+def save_figure(axes, path, dpi=120, *, overwrite: bool = False) -> Path:
     """Save the figure that holds ``axes`` (one Axes or an array of them) to an image file
-    and close it."""
-    path = check_figure_path(path)
+    (marked as pamjoint's, so a later run may replace it) and close it."""
+    path = check_figure_path(path, overwrite=overwrite)
     fig = np.ravel(axes)[0].figure
-    fig.savefig(path, dpi=dpi)
+    key = {"png": "Software", "pdf": "Creator", "svg": "Creator"}.get(path.suffix.lower()[1:])
+    fig.savefig(path, dpi=dpi, metadata={key: "pamjoint"} if key else None)
     _pyplot().close(fig)
     return path
 

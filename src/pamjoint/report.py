@@ -18,6 +18,7 @@ from .control import PulseWidthController, push_response
 from .design import linearize
 from .joint import FIELDS, TABLE_I, Joint, Pulse
 from .muscle import volume
+from .outputs import REPORT_MARKER, check_output
 from .sweep import OK, atlas
 
 PAPER_PULSE = Pulse(1.5e5, 0.4e5, 0.1)
@@ -332,11 +333,16 @@ def _write_table1(joint: Joint, out: Path):
 
 def reproduce(
     out_dir="pamjoint-reproduction",
+    *,
     joint: Joint | None = None,
     echo=print,
     command="pamjoint reproduce",
+    overwrite: bool = False,
 ):
-    """Rebuild the paper's results into ``out_dir``; returns the comparison rows."""
+    """Rebuild the paper's results into ``out_dir``; returns the comparison rows.
+
+    The folder is created; an existing folder with files pamjoint did not write is refused
+    unless ``overwrite``."""
     from . import __version__
     from .plotting import (
         _pyplot,
@@ -346,8 +352,9 @@ def reproduce(
     )
 
     joint = Joint.paper() if joint is None else joint
-    out = Path(out_dir)
+    out = check_output(out_dir, "folder", overwrite=overwrite, option="output folder")
     out.mkdir(parents=True, exist_ok=True)
+    (out / REPORT_MARKER).write_text("written by pamjoint reproduce\n")
     t_start = time.perf_counter()
     plt = _pyplot()
 
@@ -357,7 +364,7 @@ def reproduce(
     step(1, "Table I -> table1.csv")
     _write_table1(joint, out)
     step(2, "limit cycle and linear map at the paper's point")
-    lin = linearize(PAPER_PULSE, joint)
+    lin = linearize(PAPER_PULSE, joint=joint)
     cycle = lin.cycle
     step(3, "atlas over P_N 1-3e5 Pa, dP 0.2-1e5 Pa at dt = 0.1 s -> atlas.nc, fig2.png")
     ds = atlas(np.linspace(1e5, 3e5, 81), np.linspace(2e4, 1e5, 81), PAPER_PULSE.width, joint=joint)
@@ -367,9 +374,9 @@ def reproduce(
     axs.ravel()[0].figure.savefig(out / "fig2.png", dpi=110)
     plt.close(axs.ravel()[0].figure)
     step(4, f"push of {PUSH} rad/s at t = {PUSH_TIME} s without and with feedback -> fig4.png")
-    fig4_open = push_response(PAPER_PULSE, PUSH, PUSH_TIME, None, joint)
+    fig4_open = push_response(PAPER_PULSE, PUSH, PUSH_TIME, None, joint=joint)
     fig4_closed = push_response(
-        PAPER_PULSE, PUSH, PUSH_TIME, PulseWidthController.for_cycle(cycle), joint
+        PAPER_PULSE, PUSH, PUSH_TIME, PulseWidthController.for_cycle(cycle), joint=joint
     )
     axs = plot_response(
         fig4_open.trajectory, fig4_closed.trajectory, cycle.amplitude_rad, PUSH_TIME

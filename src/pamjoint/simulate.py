@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from ._numerics import plants as _plants
 from ._numerics.joint_plant import X_OMEGA, X_P, X_THETA
 from ._numerics.pack import pack_one, pressure_time_constant
 from .errors import IntegrationError, ParameterError
-from .joint import Joint, Pulse, check_number, format_value
+from .joint import Joint, Pulse, check_instance, check_number, format_value
 
 __all__ = [
     "Impulse",
@@ -139,14 +140,14 @@ class Trajectory:
         header = "time_s,theta_rad,omega_rad_s,p_activation_pa,p_supply_pa"
         np.savetxt(Path(path), data[keep], delimiter=",", header=header, comments="", fmt="%.12g")
 
-    def plot(self, ax=None, save=None):
+    def plot(self, ax=None, save=None, overwrite=False):
         """theta, omega and P_AM against time with the pulses shaded; returns the axes.
-        ``save`` writes the figure to that file (a script shows nothing otherwise)."""
+        ``save`` writes the figure to that image file (a script shows nothing otherwise)."""
         from .plotting import plot_trajectory, save_figure
 
         axes = plot_trajectory(self, ax=ax)
         if save is not None:
-            save_figure(axes, save)
+            save_figure(axes, save, overwrite=overwrite)
         return axes
 
     def __repr__(self) -> str:
@@ -172,31 +173,41 @@ def _is_real(v):
 
 
 class _Recorder:
-    """Samples from the kernel's chunks, thinned evenly past ``max_samples``."""
+    """Samples from the kernel's chunks in one buffer; past ``max_samples`` every second
+    sample is dropped (and from then on, every second offered one), so that the kept
+    samples stay evenly spread. Memory: at most ``max_samples`` rows."""
 
-    def __init__(self, max_samples):
+    def __init__(self, max_samples, cols=L.REC_COLS):
         self.max = max_samples
+        self.buf = np.empty((min(max_samples, 4096), cols))
+        self.n = 0
+        self.seen = 0  # samples offered so far
         self.stride = 1
-        self.parts = []
-        self.count = 0
-        self.phase = 0  # samples seen since the last kept one
 
     def add(self, rows):
-        if rows.shape[0] == 0:
+        k = rows.shape[0]
+        if k == 0:
             return
-        start = (-self.phase) % self.stride
-        kept = rows[start :: self.stride].copy()
-        self.phase = (self.phase + rows.shape[0]) % self.stride
-        self.parts.append(kept)
-        self.count += kept.shape[0]
-        if self.count > self.max:
-            allrows = np.concatenate(self.parts)[::2]
-            self.parts = [allrows]
-            self.count = allrows.shape[0]
+        start = self.seen  # the buffer holds the samples whose index is a multiple of stride
+        self.seen += k
+        kept = rows[(-start) % self.stride :: self.stride]
+        while self.n + kept.shape[0] > self.max:
+            half = self.buf[: self.n : 2].copy()
+            self.n = half.shape[0]
+            self.buf[: self.n] = half
             self.stride *= 2
+            kept = rows[(-start) % self.stride :: self.stride]
+        m = kept.shape[0]
+        if self.n + m > self.buf.shape[0]:
+            size = min(self.max, max(2 * self.buf.shape[0], self.n + m))
+            grown = np.empty((size, self.buf.shape[1]))
+            grown[: self.n] = self.buf[: self.n]
+            self.buf = grown
+        self.buf[self.n : self.n + m] = kept
+        self.n += m
 
     def array(self):
-        return np.concatenate(self.parts) if self.parts else np.empty((0, L.REC_COLS))
+        return self.buf[: self.n]
 
 
 def simulate(
@@ -249,8 +260,8 @@ def simulate(
     -------
     Trajectory
     """
-    joint = Joint.paper() if joint is None else joint
-    pulse.check_for(joint)
+    joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
+    check_instance("pulse", pulse, Pulse).check_for(joint)
     duration = check_number("duration", duration, "s", high=1e7)
     theta0 = check_number("theta0", theta0, "rad", low=-math.pi, high=math.pi)
     omega0 = check_number("omega0", omega0, "rad/s", low=-1e3, high=1e3)
@@ -289,9 +300,9 @@ def simulate(
         theta=rec[:, 1 + X_THETA].copy(),
         omega=rec[:, 1 + X_OMEGA].copy(),
         p_activation=rec[:, 1 + X_P].copy(),
-        trigger_times=np.array(run.triggers),
-        peaks=np.array(run.peaks),
-        pulse_widths=np.array(run.widths),
+        trigger_times=np.frombuffer(run.triggers, dtype=float),
+        peaks=np.frombuffer(run.peaks, dtype=float),
+        pulse_widths=np.frombuffer(run.widths, dtype=float),
         status=run.status,
         decimation=run.recorder.stride,
     )
@@ -326,7 +337,7 @@ class _Run:
         self.tally = np.zeros(L.NTALLY)
         self.rec = np.empty((_CHUNK, L.REC_COLS))
         self.recorder = _Recorder(max_samples)
-        self.triggers, self.peaks, self.widths = [], [], []
+        self.triggers, self.peaks, self.widths = array("d"), array("d"), array("d")
         self.t = 0.0
         self.pulse_end = -1.0
         self.status = "ok"

@@ -8,11 +8,9 @@ import itertools
 import json
 import math
 import os
-import shutil
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -22,8 +20,19 @@ from ._numerics import layout as L
 from ._numerics import notice_first_compile
 from ._numerics.pack import pack_joint
 from .errors import ParameterError
-from .joint import FIELDS, JOINT_FIELDS, JOINT_UNITS, PULSE_FIELDS, Joint, format_value
+from .joint import (
+    FIELDS,
+    JOINT_FIELDS,
+    JOINT_UNITS,
+    PULSE_FIELDS,
+    Joint,
+    check_instance,
+    check_number,
+    check_path,
+    format_value,
+)
 from .limit_cycle import air_figures
+from .store import AtlasStore
 
 STATUS_NAMES = tuple(st.name for st in S.STATUSES)
 OK, OUTSIDE, SLACK, INVALID = S.OK, S.OUTSIDE, S.SLACK, S.INVALID
@@ -188,16 +197,40 @@ _NO_GUESS = np.zeros(L.MMAX)
 
 
 def _solve_chunk(
-    pars, predict, xtol=1e-10, maxit=_cycles.NEWTON_ITER, swing_budget=_cycles.SWING_BUDGET
+    pars,
+    predict,
+    stop=None,
+    xtol=1e-10,
+    maxit=_cycles.NEWTON_ITER,
+    swing_budget=_cycles.SWING_BUDGET,
 ):
-    """Run the compiled path solver on one chunk (also the Dask task)."""
+    """Run the compiled path solver on one chunk (also the Dask task). ``stop``: a
+    one-element array another thread sets to stop it between two points."""
     results = np.empty((pars.shape[0], L.NRES))
-    _cycles.solve_path(pars, predict, 1, xtol, maxit, swing_budget, results, _NO_GUESS)
+    stop = np.zeros(1) if stop is None else stop
+    _cycles.solve_path(pars, predict, 1, xtol, maxit, swing_budget, results, _NO_GUESS, stop)
     return results
+
+
+MAX_POINTS = 50_000_000  # about 5 GB of results: more is refused before any work
+
+
+def grid_points(p_nominal, delta_p, width, axes=None) -> int:
+    """The number of points of a grid, refused beyond MAX_POINTS."""
+    n = 1
+    for v in (p_nominal, delta_p, width, *(axes or {}).values()):
+        n *= max(1, int(np.size(v)))
+    if n > MAX_POINTS:
+        raise ParameterError(
+            f"the atlas must have at most {MAX_POINTS:g} points, got {n:g}: use coarser "
+            f"ranges, or several atlases"
+        )
+    return n
 
 
 def _build_grid(p_nominal, delta_p, width, joint, axes) -> _Grid:
     axes = dict(axes or {})
+    grid_points(p_nominal, delta_p, width, axes)
     given = {"p_nominal": p_nominal, "delta_p": delta_p, "width": width}
     for name in list(axes):
         if name in PULSE_SETTINGS:
@@ -257,82 +290,6 @@ def _signature(grid: _Grid, rtol: float) -> str:
     return h.hexdigest()[:32]
 
 
-class _ChunkStore:
-    """Finished chunks as ``.npy`` files in ``<store>.partial/`` (written atomically)."""
-
-    def __init__(self, store: Path, signature: str):
-        self.dir = Path(str(store) + ".partial")
-        self.signature = signature
-        manifest = self.dir / "manifest.json"
-        if self.dir.exists():
-            try:
-                old = json.loads(manifest.read_text())["signature"]
-            except (OSError, ValueError, KeyError):
-                old = None
-            if old != signature:
-                raise ParameterError(
-                    f"store {str(store)!r}: {str(self.dir)!r} holds chunks of a different "
-                    f"atlas; remove it or choose another output"
-                )
-        else:
-            self.dir.mkdir(parents=True)
-            tmp = manifest.with_suffix(".tmp")
-            tmp.write_text(json.dumps({"signature": signature}))
-            os.replace(tmp, manifest)
-
-    def path(self, k: int) -> Path:
-        return self.dir / f"chunk_{k:06d}.npy"
-
-    def load(self, k: int):
-        p = self.path(k)
-        if not p.exists():
-            return None
-        try:
-            return np.load(p)
-        except (OSError, ValueError):
-            return None
-
-    def save(self, k: int, results: np.ndarray) -> None:
-        tmp = self.dir / f".chunk_{k:06d}.tmp.npy"
-        np.save(tmp, results)
-        os.replace(tmp, self.path(k))
-
-    def remove(self) -> None:
-        shutil.rmtree(self.dir, ignore_errors=True)
-
-
-def _open_existing(store: Path, signature: str):
-    import xarray as xr
-
-    if not store.exists():
-        return None
-    try:
-        ds = _read(store, xr)
-    except Exception:  # noqa: BLE001 - a broken or foreign file is simply recomputed
-        return None
-    if ds.attrs.get("signature") == signature:
-        return ds
-    ds.close()
-    return None
-
-
-def _read(store: Path, xr):
-    if store.suffix == ".zarr":
-        return xr.open_zarr(store).load()
-    with xr.open_dataset(store, engine="h5netcdf") as ds:
-        return ds.load()
-
-
-def _write(ds, store: Path) -> None:
-    tmp = store.with_name(store.name + ".tmp")
-    if store.suffix == ".zarr":
-        ds.to_zarr(tmp, mode="w")
-        shutil.rmtree(store, ignore_errors=True)
-    else:
-        ds.to_netcdf(tmp, engine="h5netcdf")
-    os.replace(tmp, store)
-
-
 def atlas(
     p_nominal,
     delta_p,
@@ -345,6 +302,7 @@ def atlas(
     *,
     workers: int | None = None,
     rtol: float = 1e-10,
+    overwrite: bool = False,
 ):
     """Limit-cycle properties over a grid of settings, as an ``xarray.Dataset``.
 
@@ -364,11 +322,14 @@ def atlas(
     store : path, optional
         A ``.nc`` (or ``.zarr``) file. Finished chunks are kept next to it as they complete,
         so the same call after an interruption continues where it stopped; the finished
-        dataset is written there.
+        dataset is written there. A finished atlas of the same grid is read back; anything
+        else at that path is refused before any computing unless ``overwrite``.
     workers : int, optional
         Local threads (default: all cores).
     rtol : float
         Relative tolerance of the integrator.
+    overwrite : bool
+        Replace what ``store`` holds (another atlas, another file).
 
     Returns
     -------
@@ -377,30 +338,23 @@ def atlas(
         iterations, in_working_area and status (codes in ``attrs['status_meanings']``).
         Points without a valid cycle are NaN with their status.
     """
-    joint = Joint.paper() if joint is None else joint
-    if not isinstance(joint, Joint):
-        raise ParameterError(f"joint must be a pamjoint.Joint, got {type(joint).__name__}")
+    joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
+    if axes is not None and not isinstance(axes, Mapping):
+        raise ParameterError(f"axes must be a dict of Joint field -> values, got {axes!r}")
     grid = _build_grid(p_nominal, delta_p, width, joint, axes)
-    if workers is not None and (int(workers) != workers or workers < 1):
-        raise ParameterError(f"workers must be an integer >= 1, got {workers!r}")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
+    ):
+        raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
     workers = int(workers or os.cpu_count() or 1)
+    rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
     signature = _signature(grid, rtol)
     cstore = None
     if store is not None:
-        store = Path(store)
-        if store.suffix not in (".nc", ".zarr"):
-            raise ParameterError(f"store must end in .nc or .zarr, got {str(store)!r}")
-        if store.suffix == ".zarr":
-            try:
-                import zarr  # noqa: F401
-            except ImportError:
-                raise ParameterError(
-                    "a .zarr store needs the zarr package (pip install zarr); or use a .nc store"
-                ) from None
-        done = _open_existing(store, signature)
+        cstore = AtlasStore(check_path("store", store), signature, overwrite=overwrite)
+        done = cstore.open()
         if done is not None:
             return done
-        cstore = _ChunkStore(store, signature)
 
     chunks = grid.chunks()
     out = {name: np.full(grid.size, np.nan) for name in _VARIABLES}
@@ -414,8 +368,9 @@ def atlas(
 
     pending = []
     for k in range(len(chunks)):
-        res = cstore.load(k) if cstore else None
-        if res is not None and res.shape == (len(grid.path(chunks[k])), L.NRES):
+        rows = (len(grid.path(chunks[k])), L.NRES)
+        res = cstore.load_chunk(k, rows) if cstore else None
+        if res is not None:
             absorb(k, res)
         else:
             pending.append(k)
@@ -427,7 +382,7 @@ def atlas(
 
     def finish(k, res):
         if cstore:
-            cstore.save(k, res)
+            cstore.save_chunk(k, res)
         absorb(k, res)
         report(1)
 
@@ -440,14 +395,14 @@ def atlas(
         report(None)
 
     ds = _dataset(grid, out, status, signature, rtol)
-    if store is not None:
-        _write(ds, store)
-        cstore.remove()
+    if cstore is not None:
+        cstore.finish(ds)
     return ds
 
 
 def _progress(progress, total):
-    """A function report(n): n more chunks done (None closes the bar)."""
+    """A function report(n): n more chunks done (None closes). ``True``: a bar on a
+    terminal, a line per tenth of the chunks otherwise (both on stderr)."""
     if callable(progress):
         count = [0]
 
@@ -457,10 +412,15 @@ def _progress(progress, total):
                 progress(count[0], total)
 
         return report
-    if progress:
-        import click
+    if not progress:
+        return lambda n: None
+    import sys
 
-        bar = click.progressbar(length=total, label="atlas", file=click.get_text_stream("stderr"))
+    import click
+
+    err = sys.stderr
+    if err.isatty():
+        bar = click.progressbar(length=total, label="atlas", file=err)
         bar.__enter__()
 
         def report(n):
@@ -470,31 +430,46 @@ def _progress(progress, total):
                 bar.update(n)
 
         return report
-    return lambda n: None
+    state = {"done": 0, "shown": -1}
+
+    def report(n):
+        if n:
+            state["done"] += n
+        tenth = (10 * state["done"]) // max(total, 1)
+        if n and tenth > state["shown"]:
+            state["shown"] = tenth
+            click.echo(f"atlas: {state['done']} of {total} chunks done", err=True)
+
+    return report
 
 
 def _run_local(grid, chunks, pending, rtol, workers, finish):
-    """Chunks on local threads (the compiled solver releases the GIL), bounded in flight."""
+    """Chunks on local threads (the compiled solver releases the GIL), a bounded number in
+    flight. On Ctrl-C the running chunks stop at their next point and are discarded."""
     todo = iter(pending)
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        running = {}
+    stop = np.zeros(1)
+    pool = ThreadPoolExecutor(max_workers=workers)
+    running = {}
 
-        def submit():
-            for k in itertools.islice(todo, 2 * workers - len(running)):
-                pars, predict, _ = grid.chunk_inputs(chunks[k], rtol)
-                running[pool.submit(_solve_chunk, pars, predict)] = k
+    def submit():
+        for k in itertools.islice(todo, 2 * workers - len(running)):
+            pars, predict, _ = grid.chunk_inputs(chunks[k], rtol)
+            running[pool.submit(_solve_chunk, pars, predict, stop)] = k
 
+    try:
         submit()
-        try:
-            while running:
-                finished, _ = wait(running, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    finish(running.pop(fut), fut.result())
-                submit()
-        except BaseException:
-            for fut in running:
-                fut.cancel()
-            raise
+        while running:
+            finished, _ = wait(running, timeout=0.2, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                finish(running.pop(fut), fut.result())
+            submit()
+    except BaseException:
+        stop[0] = 1.0
+        for fut in running:
+            fut.cancel()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_dask(client, grid, chunks, pending, rtol, finish):
@@ -575,3 +550,35 @@ def _dataset(grid, out, status, signature, rtol):
         }
     )
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+_SUMMARY_UNITS = {
+    "amplitude_deg": "deg",
+    "period": "s",
+    "multiplier": "",
+    "power_mW": "mW",
+    "deadbeat_gain": "s/rad",
+}
+
+
+def summary(ds) -> dict:
+    """What an atlas holds, for a report: its dimensions, fixed settings, counts of each
+    status, and the range of the main variables over its working area (plain types)."""
+    status = ds["status"].values
+    ok = status == OK
+    ranges = {}
+    for name in _SUMMARY_UNITS:
+        v = ds[name].values[ok]
+        ranges[name] = [float(v.min()), float(v.max())] if v.size else [None, None]
+    return {
+        "dims": {d: int(n) for d, n in ds.sizes.items()},
+        "fixed": {k: _plain(ds[k].item()) for k in ds.coords if ds[k].ndim == 0},
+        "points": int(status.size),
+        "status_counts": {st.name: int((status == st.code).sum()) for st in S.STATUSES},
+        "ranges_in_working_area": ranges,
+        "units": dict(_SUMMARY_UNITS),
+    }
+
+
+def _plain(v):
+    return v if isinstance(v, str) else float(v)

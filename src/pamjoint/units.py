@@ -1,59 +1,113 @@
-"""Parsing of quantities with units at the CLI edge (inside, everything is SI)."""
+"""Quantities with units at the command line's edge (inside, everything is SI).
+
+``"150kPa"``, ``"1.5 bar"``, ``"100ms"``, ``"10deg"``, ``"20mm"``, ``"0.3rad/s"`` are read with
+pint and converted to the SI unit the option or field expects; a plain number is taken in
+that unit. The number itself must be written plainly (no ``1_0``, no ``0x10``).
+"""
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 
 from .errors import ParameterError
 
-_PRESSURE = {"": 1.0, "pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5, "mbar": 1e2}
-_TIME = {"": 1.0, "s": 1.0, "ms": 1e-3}
-_ANGLE = {"": 1.0, "rad": 1.0, "deg": math.pi / 180.0}
-KINDS = {
-    "pressure": (_PRESSURE, "Pa"),
-    "time": (_TIME, "s"),
-    "angle": (_ANGLE, "rad"),
-    "number": ({"": 1.0}, "SI units"),
-}
+__all__ = ["parse_quantity", "parse_range", "parse_choices"]
 
+# a plain number, then (optionally) a unit that starts with a letter, degree, % or micro
 _NUMBER = re.compile(
-    r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf|nan)\s*([a-zA-Z]*)\s*$"
+    r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?inf(?:inity)?|nan)"
+    r"\s*((?:[^\W\d_]|[°%µ]).*?)?\s*",
+    re.IGNORECASE,
 )
 
+_EXAMPLES = {
+    "Pa": "150kPa, 1.5bar",
+    "s": "100ms",
+    "rad": "10deg",
+    "rad/s": "30deg/s",
+    "m": "20mm",
+    "N m": "0.5N*m",
+}
 
-def parse_quantity(text: str, kind: str, name: str = "value") -> float:
-    """``"150kPa"`` -> 150000.0 (kind 'pressure'); a plain number is taken in SI units."""
-    units, si = KINDS[kind]
-    m = _NUMBER.match(str(text))
-    if not m or m.group(2).lower() not in units:
-        allowed = ", ".join(u for u in units if u)
+
+@functools.lru_cache(maxsize=1)
+def _registry():
+    import pint
+
+    return pint.UnitRegistry(cache_folder=":auto:")
+
+
+def _label(unit: str) -> str:
+    return unit if unit else "a plain number"
+
+
+def parse_quantity(text, unit: str, name: str = "value") -> float:
+    """The value of ``text`` in ``unit`` (SI): ``parse_quantity("150kPa", "Pa")`` is
+    150000.0. A plain number is taken in ``unit``; ``unit == ""`` takes plain numbers only."""
+    if isinstance(text, int | float) and not isinstance(text, bool):
+        return float(text)
+    m = _NUMBER.fullmatch(str(text))
+    example = _EXAMPLES.get(unit, "")
+    hint = f" or with a unit (e.g. {example})" if example else (" or with a unit" if unit else "")
+    if not m:
+        raise ParameterError(f"{name} must be a number in {_label(unit)}{hint}, got {str(text)!r}")
+    value, unit_text = float(m.group(1)), m.group(2) or ""
+    if not unit_text:
+        return value
+    if not unit:
+        raise ParameterError(f"{name} is a plain number (no unit), got {str(text)!r}")
+    import pint
+
+    ureg = _registry()
+    try:
+        q = ureg.Quantity(value, unit_text)
+    except (
+        pint.errors.UndefinedUnitError,
+        pint.errors.DefinitionSyntaxError,
+        AttributeError,
+        TypeError,
+        ValueError,
+        AssertionError,
+    ):
         raise ParameterError(
-            f"{name} must be a number in {si} or with a unit ({allowed}), got {text!r}"
-        )
-    return float(m.group(1)) * units[m.group(2).lower()]
+            f"{name}: unknown unit {unit_text!r} in {str(text)!r} (expected {unit}{hint})"
+        ) from None
+    try:
+        return float(q.to(unit).magnitude)
+    except pint.errors.DimensionalityError:
+        raise ParameterError(
+            f"{name} must be in {unit} or a unit of the same kind, got {str(text)!r}"
+        ) from None
 
 
-def parse_range(text: str, kind: str, name: str = "value"):
-    """``"1e5:3e5:41"`` -> 41 values from 1e5 to 3e5; a single value -> that value.
-
-    Returns a float or a list of floats.
-    """
+def parse_range(text, unit: str, name: str = "value"):
+    """``"1e5:3e5:41"`` -> 41 values from 1e5 to 3e5; ``"a,b,c"`` -> those values; a single
+    value -> that value. Returns a float or a list of floats."""
     import numpy as np
 
-    parts = str(text).split(":")
+    s = str(text)
+    if "," in s:
+        return [parse_quantity(p, unit, name) for p in s.split(",")]
+    parts = s.split(":")
     if len(parts) == 1:
-        return parse_quantity(parts[0], kind, name)
+        return parse_quantity(parts[0], unit, name)
     if len(parts) != 3:
-        raise ParameterError(f"{name} must be VALUE or START:STOP:COUNT, got {text!r}")
-    start = parse_quantity(parts[0], kind, name)
-    stop = parse_quantity(parts[1], kind, name)
-    try:
-        count = int(parts[2])
-    except ValueError:
-        count = -1
-    if count < 1:
-        raise ParameterError(f"{name}: COUNT must be an integer >= 1, got {parts[2]!r}")
+        raise ParameterError(f"{name} must be VALUE, V1,V2,... or START:STOP:COUNT, got {s!r}")
+    start = parse_quantity(parts[0], unit, name)
+    stop = parse_quantity(parts[1], unit, name)
+    if not re.fullmatch(r"\s*\d+\s*", parts[2]) or not 1 <= int(parts[2]) <= 100_000:
+        raise ParameterError(f"{name}: COUNT must be an integer from 1 to 100000, got {parts[2]!r}")
     if not (math.isfinite(start) and math.isfinite(stop)):
-        raise ParameterError(f"{name}: START and STOP must be finite, got {text!r}")
-    return [float(v) for v in np.linspace(start, stop, count)]
+        raise ParameterError(f"{name}: START and STOP must be finite, got {s!r}")
+    return [float(v) for v in np.linspace(start, stop, int(parts[2]))]
+
+
+def parse_choices(text, options, name: str = "value"):
+    """``"rc,iso6358"`` -> those options (each one of ``options``)."""
+    values = [v.strip() for v in str(text).split(",")]
+    for v in values:
+        if v not in options:
+            raise ParameterError(f"{name} must be one of {', '.join(options)}, got {v!r}")
+    return values if len(values) > 1 else values[0]

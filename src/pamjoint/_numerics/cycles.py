@@ -20,6 +20,7 @@ from ..status import (
     PULSE_TOO_LONG,
     SINGULAR,
     SLACK,
+    STEP_BUDGET,
     UNSTABLE,
 )
 from . import kernel
@@ -92,6 +93,7 @@ from .layout import (
     T_SLACK,
     T_STEPS,
     T_SWITCHES,
+    T_TOTAL,
     T_VALLEY,
     WS_FA,
     WS_FB,
@@ -106,12 +108,14 @@ from .plants import events, initial_mode, is_slack, lift, rhs, section_gradient
 
 _NEWTON_MAX_HALVINGS = 5
 SWING_BUDGET = 200  # periods of the physical swing before a setting is not-converged
+POINT_MAX_STEPS = 200_000  # steps for one setting in all (about 0.2 s): then step-budget
 NEWTON_ITER = 40  # Newton iterations of the first attempt
 # typed constants: a literal at a call site would compile the callee once more for it
 _I0 = np.int64(0)
 _OK = np.int64(OK)
 _INVALID = np.int64(INVALID)
 _POLISH_ITER = np.int64(12)  # Newton iterations of a polish during the swing
+_NO_STOP = np.zeros(1)
 _SWING_FIRST = -2.0  # guess[0]: no Newton first (a neighbour's swing ran into a limit)
 
 
@@ -119,6 +123,34 @@ _SWING_FIRST = -2.0  # guess[0]: no Newton first (a neighbour's swing ran into a
 def _jcol(c, m):
     """Column of O_JAC / O_TJAC that holds variational column c."""
     return c if c < m else MMAX + (c - m)
+
+
+@kernel
+def _one_period(x, par, mode, n, ws, tally, rec0, width, nbase, nd, m, ncols):
+    """The two segments of a period: the pulse (valve open for ``width``), then on to the
+    section. Returns (SEG_SECTION or the status that ended it, t, mode)."""
+    jw = ws[WS_JAC]
+    h = min(par[P_HMAX], par[P_H0])
+    t = 0.0
+    if width > 0.0:
+        st, t, h, _, mode = segment(x, 0.0, width, h, par, mode, n, ws, rec0, _I0, tally)
+        if st == SEG_SECTION:
+            return PULSE_TOO_LONG, t, mode
+        if st != SEG_END:
+            return st, t, mode
+        off = mode & ~MODE_VALVE
+        if ncols > m:  # the pulse's end moves with dt: a jump f_on - f_off in d x/d dt
+            rhs(x, par, mode, nbase, ws[WS_FA], jw)
+            rhs(x, par, off, nbase, ws[WS_FB], jw)
+            c = nbase + m * nd
+            for i in range(nd):
+                x[c + i] += ws[WS_FA, i] - ws[WS_FB, i]
+        mode = off
+        h = min(h, par[P_H0])
+    st, t, h, _, mode = segment(x, t, par[P_TMAX], h, par, mode, n, ws, rec0, _I0, tally)
+    if st == SEG_END:
+        return DIES_OUT, t, mode
+    return st, t, mode
 
 
 @kernel
@@ -149,26 +181,10 @@ def return_map(y0, par, n, ws, out, tally, rec0):
     tally[T_VALLEY] = x[0]
     tally[T_SWITCHES] = 0.0
     tally[T_SLACK] = 1.0 if is_slack(par, mode) else 0.0
-    h = min(par[P_HMAX], par[P_H0])
-    t = 0.0
-    if width > 0.0:
-        st, t, h, _, mode = segment(x, 0.0, width, h, par, mode, n, ws, rec0, _I0, tally)
-        if st == SEG_SECTION:
-            return PULSE_TOO_LONG
-        if st != SEG_END:
-            return st
-        off = mode & ~MODE_VALVE
-        if ncols > m:  # the pulse's end moves with dt: a jump f_on - f_off in d x/d dt
-            rhs(x, par, mode, nbase, ws[WS_FA], jw)
-            rhs(x, par, off, nbase, ws[WS_FB], jw)
-            c = nbase + m * nd
-            for i in range(nd):
-                x[c + i] += ws[WS_FA, i] - ws[WS_FB, i]
-        mode = off
-        h = min(h, par[P_H0])
-    st, t, h, _, mode = segment(x, t, par[P_TMAX], h, par, mode, n, ws, rec0, _I0, tally)
-    if st == SEG_END:
-        return DIES_OUT
+    if tally[T_TOTAL] >= POINT_MAX_STEPS:
+        return STEP_BUDGET
+    st, t, mode = _one_period(x, par, mode, n, ws, tally, rec0, width, nbase, nd, m, ncols)
+    tally[T_TOTAL] += tally[T_STEPS]
     if st != SEG_SECTION:
         return st
     if ncols > 0:  # dT/dq from g(x(T)) = 0, then d x(T)/dq = S + f dT/dq
@@ -381,6 +397,7 @@ def solve_point(par, guess, nparam, xtol, maxit, swing_budget, ws, out, y, res, 
     nbase = int(par[P_NBASE])
     nfull = nbase + nd * (m + nparam)
     tally[T_EVALS] = 0.0
+    tally[T_TOTAL] = 0.0
     ycand = nw[NW_YCAND]
     ys = nw[NW_YS]
     for i in range(m):
@@ -483,10 +500,13 @@ def solve_one(par, guess, nparam, xtol, maxit, swing_budget):
     serves both). guess[0] <= 0: start cold."""
     results = np.zeros((1, NRES))
     pars = np.ascontiguousarray(par.reshape(1, -1))
+    g = np.zeros(MMAX)
+    g[: len(guess)] = guess
+    guess = g
     predict = np.zeros(1, dtype=np.int64)
     if guess[0] > 0.0:
         predict[0] = 4  # start from guess
-    solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess)
+    solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess, _NO_STOP)
     return results[0]
 
 
@@ -504,12 +524,13 @@ def new_workspaces():
 
 
 @kernel
-def solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess0):
+def solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess0, stop):
     """Limit cycles along a path of settings (rows of ``pars``), each warm-started from its
     computed neighbours: predict[i] = 0 cold start, 1 from the previous point, 2 and 3 by
     linear and quadratic extrapolation of the previous ones, 4 from ``guess0``, -1 an
     invalid setting to skip.
-    Fills results[i] (layout R_*)."""
+    Fills results[i] (layout R_*). Returns early (rows left as they were) once stop[0] is
+    set: another thread asks it to (Ctrl-C)."""
     ws = np.zeros((NWS, NFULL))
     out = np.zeros(NOUT)
     y = np.zeros(MMAX)
@@ -518,6 +539,8 @@ def solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess0
     rec0 = np.empty((0, REC_COLS))
     nw = np.zeros((NNW, MMAX))
     for i in range(pars.shape[0]):
+        if stop[0] != 0.0:
+            return
         par = pars[i]
         m = int(par[P_NSEC])
         if predict[i] < 0:

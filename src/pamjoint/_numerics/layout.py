@@ -81,6 +81,7 @@ T_SWITCHES = 2  # mode toggles located
 T_EVENT = 3  # index of the event that ended the segment
 T_EVALS = 4  # map evaluations (cycle machinery)
 T_SLACK = 5  # 1 if a muscle was slack at any time of the run
+T_TOTAL = 6  # steps of every map evaluated for one setting (the point's step budget)
 NTALLY = 8
 
 # --- workspace rows --------------------------------------------------------------------

@@ -1,0 +1,64 @@
+"""Output files: checked before any work is done, and nothing a user wrote is replaced
+unasked.
+
+A file that pamjoint recognisably wrote (its joint TOML, its CSV formats, its figures, its
+report folder) may be written again; anything else at the path is refused unless
+``overwrite``. Atlas stores have their own, stricter check (:mod:`pamjoint.store`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import ParameterError
+
+__all__ = ["TOML_HEADER", "check_output", "FIGURE_METADATA"]
+
+TOML_HEADER = "# pamjoint joint parameters"
+FIGURE_METADATA = {"Software": "pamjoint"}
+REPORT_MARKER = ".pamjoint-reproduction"
+_CSV_HEADERS = ("time_s,", "length_m,")
+
+
+def _written_by_pamjoint(path: Path, kind: str) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(8192 if kind != "figure" else 20_000_000)
+    except OSError:
+        return False
+    if kind == "toml":
+        return head.startswith(TOML_HEADER.encode())
+    if kind == "csv":
+        return head.startswith(tuple(h.encode() for h in _CSV_HEADERS))
+    if kind == "figure":
+        return b"pamjoint" in head
+    return False
+
+
+def check_output(path, kind: str, *, overwrite: bool = False, option: str = "output") -> Path:
+    """The path of an output of ``kind`` (``"toml"``, ``"csv"``, ``"figure"``,
+    ``"folder"``), after checking that it may be written: its folder exists, and what is
+    there now was written by pamjoint (or ``overwrite``)."""
+    path = Path(path)
+    if kind == "folder":
+        if path.exists() and not path.is_dir():
+            raise ParameterError(f"{option} {str(path)!r} is a file, not a folder")
+        if path.is_dir() and any(path.iterdir()) and not (path / REPORT_MARKER).exists():
+            if not overwrite:
+                raise ParameterError(
+                    f"{option} {str(path)!r} is a folder with files pamjoint did not write; "
+                    f"use --overwrite to write into it, or choose another folder"
+                )
+        return path
+    if not path.parent.is_dir():
+        raise ParameterError(
+            f"{option} {str(path)!r}: the folder {str(path.parent)!r} does not exist"
+        )
+    if path.is_dir():
+        raise ParameterError(f"{option} {str(path)!r} is a folder")
+    if path.exists() and not overwrite and not _written_by_pamjoint(path, kind):
+        raise ParameterError(
+            f"{option} {str(path)!r} exists and was not written by pamjoint; use --overwrite "
+            f"to replace it, or choose another file"
+        )
+    return path

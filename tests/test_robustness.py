@@ -1,0 +1,95 @@
+"""Nothing hangs and nothing lies: Ctrl-C stops within a second, every kernel call is
+bounded, wrong input from Python is a ParameterError naming the argument."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+import pamjoint as pj
+from pamjoint.errors import ParameterError
+
+PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+
+
+def test_ctrl_c_stops_an_atlas_within_a_second(tmp_path):
+    """SIGINT in the middle of a large atlas: exit 130 within a second, the finished chunks
+    kept for the next run."""
+    args = [
+        sys.executable,
+        "-m",
+        "pamjoint",
+        "atlas",
+        "--p-nominal",
+        "1e4:3.4e5:200",
+        "--delta-p",
+        "1e4:3e5:200",
+        "--width",
+        "0.1,0.2,0.3",
+        "-o",
+        str(tmp_path / "big.nc"),
+        "--quiet",
+    ]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    partial = tmp_path / "big.nc.partial"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(partial.glob("chunk_*.npy"))) < 2:
+        time.sleep(0.01)
+    t0 = time.time()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    took = time.time() - t0
+    assert proc.returncode == 130, err
+    assert took < 1.0, took
+    assert "interrupted" in err and "Traceback" not in err
+    assert len(list(partial.glob("chunk_*.npy"))) >= 2
+
+
+def test_a_point_has_a_step_budget():
+    """A setting that would need endless steps ends with a status instead (here: a pulse
+    width of 1 ms with the step limited to 1 us makes one cycle cost 8e5 steps)."""
+    from pamjoint._numerics import cycles
+    from pamjoint._numerics.pack import pack_one
+
+    par = pack_one(pj.Joint(), PULSE, max_step=1e-6)
+    res = cycles.solve_one(par, [-1.0, 0, 0, 0, 0, 0], 1, 1e-10, 40, 200)
+    assert pj.status.by_code(int(res[0])).name == "step-budget"
+    assert res[2] <= 12  # map evaluations before the budget ended the point
+
+
+@pytest.mark.parametrize(
+    "call, needle",
+    [
+        (lambda: pj.find_limit_cycle("pulse"), "pulse must be a pamjoint.Pulse"),
+        (lambda: pj.find_limit_cycle(PULSE, joint="paper"), "joint must be a pamjoint.Joint"),
+        (lambda: pj.find_limit_cycle(PULSE, rtol=0), "rtol must be >= 1e-14"),
+        (lambda: pj.find_limit_cycle(PULSE, rtol=float("nan")), "rtol must be"),
+        (lambda: pj.find_limit_cycle(PULSE, max_iter=2.5), "max_iter must be an integer"),
+        (lambda: pj.simulate("pulse", 1.0), "pulse must be a pamjoint.Pulse"),
+        (lambda: pj.simulate(PULSE, "1.0"), "duration must be a number"),
+        (lambda: pj.simulate(PULSE, True), "duration must be a number"),
+        (lambda: pj.atlas(1e5, 4e4, 0.1, axes=[("beta", 0.1)]), "axes must be a dict"),
+        (lambda: pj.atlas(1e5, 4e4, 0.1, workers="2"), "workers must be an integer >= 1"),
+        (lambda: pj.atlas(1e5, 4e4, 0.1, store=123), "store must be a file path"),
+        (lambda: pj.atlas(1e5, 4e4, 0.1, rtol=float("nan")), "rtol must be"),
+        (lambda: pj.Joint(beta="0.03"), "beta must be a number"),
+        (lambda: pj.Joint(beta=True), "beta must be a number"),
+        (lambda: pj.Joint.from_toml(123), "params file must be a file path"),
+        (lambda: pj.Pulse(1e5, 4e4, 0.1).replace(bogus=1), "unknown Pulse setting 'bogus'"),
+        (lambda: pj.fit_damping(123, p_nominal=1.5e5), "measurement file must be a file path"),
+        (lambda: pj.PulseWidthController("0.1", -3.0, 0.1, 0.4), "nominal_width must be a number"),
+        (lambda: pj.settings_for("10", 0.75, 0.1), "amplitude_deg must be a number"),
+    ],
+)
+def test_wrong_input_from_python_is_a_parameter_error(call, needle):
+    with pytest.raises(ParameterError, match=needle):
+        call()
+
+
+def test_toml_booleans_are_not_numbers(tmp_path):
+    path = tmp_path / "rig.toml"
+    path.write_text("beta = true\n")
+    with pytest.raises(ParameterError, match="beta must be a number .*, got True"):
+        pj.Joint.from_toml(path)

@@ -1,0 +1,142 @@
+"""Stores that know what they hold: nothing is replaced unasked, chunks survive a power cut,
+and a chunk that does not verify is computed again."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+
+import pamjoint as pj
+from pamjoint import sweep as A
+from pamjoint.cli import main
+from pamjoint.errors import ParameterError
+from pamjoint.store import StoreWarning
+
+PN = np.linspace(1e5, 3e5, 6)
+DP = np.linspace(2e4, 1e5, 5)
+
+
+def test_grids_with_the_same_coordinate_bytes_are_different_atlases(tmp_path):
+    """[1e4, 2e4] x [3e4, 4e4, 5e4] and [1e4] x [2e4, 3e4, 4e4, 5e4] concatenate to the same
+    bytes; each coordinate is hashed with its name and length, so the second call does not
+    get the first one's dataset back: it is refused, and computed with overwrite."""
+    store = tmp_path / "s.nc"
+    first = pj.atlas([1e4, 2e4], [3e4, 4e4, 5e4], 0.1, store=store)
+    assert first.sizes == {"p_nominal": 2, "delta_p": 3}
+    with pytest.raises(ParameterError, match="already holds another atlas"):
+        pj.atlas([1e4], [2e4, 3e4, 4e4, 5e4], 0.1, store=store)
+    second = pj.atlas([1e4], [2e4, 3e4, 4e4, 5e4], 0.1, store=store, overwrite=True)
+    assert second.sizes == {"p_nominal": 1, "delta_p": 4}
+    xr.testing.assert_identical(second, pj.atlas([1e4], [2e4, 3e4, 4e4, 5e4], 0.1))
+
+
+@pytest.mark.parametrize("content", [b"my notes\n", bytes(range(256)) * 4])
+def test_a_file_that_is_not_an_atlas_is_refused_before_computing(tmp_path, content):
+    store = tmp_path / "notes.nc"
+    store.write_bytes(content)
+    seen = []
+    with pytest.raises(ParameterError, match="a file that is not a pamjoint atlas"):
+        pj.atlas(PN, DP, 0.1, store=store, progress=lambda d, t: seen.append(d))
+    assert store.read_bytes() == content and not seen
+    assert not (tmp_path / "notes.nc.partial").exists()
+    pj.atlas(PN, DP, 0.1, store=store, overwrite=True)
+    assert store.read_bytes() != content
+
+
+def test_a_folder_or_a_missing_folder_is_refused_at_once(tmp_path):
+    (tmp_path / "d.nc").mkdir()
+    with pytest.raises(ParameterError, match="already holds a folder"):
+        pj.atlas(PN, DP, 0.1, store=tmp_path / "d.nc")
+    with pytest.raises(ParameterError, match="does not exist"):
+        pj.atlas(PN, DP, 0.1, store=tmp_path / "nowhere" / "a.nc")
+    assert not list(tmp_path.glob("*.partial"))
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write in any folder")
+def test_an_unwritable_folder_is_refused_at_once(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        with pytest.raises(ParameterError, match="cannot write"):
+            pj.atlas(PN, DP, 0.1, store=ro / "a.nc")
+    finally:
+        ro.chmod(0o755)
+
+
+def _interrupted(tmp_path, monkeypatch, stop_at=3):
+    monkeypatch.setattr(A, "_POINTS_PER_CHUNK", 5)  # one row per chunk: 6 chunks
+    store = tmp_path / "atlas.nc"
+
+    def stop(done, total):
+        if done == stop_at:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        pj.atlas(PN, DP, 0.1, store=store, progress=stop, workers=1)
+    chunks = sorted((tmp_path / "atlas.nc.partial").glob("chunk_*.npy"))
+    assert len(chunks) >= stop_at
+    return store, chunks
+
+
+@pytest.mark.parametrize("damage", ["empty", "flipped", "zeros"])
+def test_a_damaged_chunk_is_recomputed_with_a_warning(tmp_path, monkeypatch, damage):
+    """A zero-length chunk, flipped bytes, or zeros of the right shape under a valid name:
+    each fails its checksum and is computed again; the result is the uninterrupted one."""
+    store, chunks = _interrupted(tmp_path, monkeypatch)
+    victim = chunks[1]
+    if damage == "empty":
+        victim.write_bytes(b"")
+    elif damage == "flipped":
+        data = bytearray(victim.read_bytes())
+        data[-40] ^= 0xFF
+        victim.write_bytes(bytes(data))
+    else:
+        arr = np.load(victim)
+        np.save(victim, np.zeros_like(arr))
+        victim.rename(victim.with_name(victim.name))  # same name, wrong content
+    with pytest.warns(StoreWarning, match="does not verify"):
+        ds = pj.atlas(PN, DP, 0.1, store=store, workers=1)
+    xr.testing.assert_identical(ds, pj.atlas(PN, DP, 0.1))
+    assert store.exists() and not (tmp_path / "atlas.nc.partial").exists()
+
+
+def test_chunks_are_written_whole(tmp_path, monkeypatch):
+    """No temporary file is left behind; every chunk verifies; the manifest names the atlas."""
+    store, chunks = _interrupted(tmp_path, monkeypatch)
+    partial = tmp_path / "atlas.nc.partial"
+    assert not [p for p in partial.iterdir() if p.name.startswith(".")]
+    manifest = json.loads((partial / "manifest.json").read_text())
+    assert "signature" in manifest
+    import hashlib
+
+    for c in chunks:
+        assert hashlib.sha256(c.read_bytes()).hexdigest()[:16] == c.stem.rsplit("_", 1)[1]
+
+
+def test_cli_refuses_and_overwrites(tmp_path):
+    target = tmp_path / "out.nc"
+    target.write_text("keep me")
+    args = [
+        "atlas",
+        "--p-nominal",
+        "1e5:3e5:4",
+        "--delta-p",
+        "2e4:1e5:3",
+        "--width",
+        "0.1",
+        "-o",
+        str(target),
+        "--quiet",
+    ]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 2
+    assert res.stderr.count("\n") == 1 and "not a pamjoint atlas" in res.stderr
+    assert target.read_text() == "keep me"
+    res = CliRunner().invoke(main, [*args, "--overwrite"])
+    assert res.exit_code == 0 and "wrote atlas" in res.stdout
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0 and "read the finished atlas back" in res.stdout
