@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 import pamjoint as pj
@@ -93,3 +94,50 @@ def test_toml_booleans_are_not_numbers(tmp_path):
     path.write_text("beta = true\n")
     with pytest.raises(ParameterError, match="beta must be a number .*, got True"):
         pj.Joint.from_toml(path)
+
+
+def test_an_underdetermined_muscle_fit_is_an_error(tmp_path):
+    """Every row the same: b and n cannot be told apart (not b = 0.024 m with a zero-width
+    interval)."""
+    f = tmp_path / "stretch.csv"
+    f.write_text("length_m,pressure_pa,force_n\n" + "0.07,2e5,40.0\n" * 8)
+    with pytest.raises(ParameterError, match="column length_m: every row .* same length"):
+        pj.fit_muscle(f)
+
+
+def test_json_has_no_bare_nan(tmp_path):
+    """A gyro-only record has no RMS error of theta: JSON says null, not NaN."""
+    import json
+
+    from click.testing import CliRunner
+
+    from pamjoint.cli import main
+
+    traj = pj.simulate(PULSE, 6.0, theta0=0.15)
+    f = tmp_path / "gyro.csv"
+    t = np.arange(0.0, 6.0, 0.005)
+    omega = np.interp(t, traj.t, traj.omega)
+    f.write_text(
+        "time_s,omega_rad_s\n"
+        + "".join(f"{a:.6f},{b:.9f}\n" for a, b in zip(t, omega, strict=True))
+    )
+    res = CliRunner().invoke(
+        main,
+        ["compare", str(f), "--p-nominal", "1.5e5", "--delta-p", "4e4", "--width", "0.1", "--json"],
+    )
+    assert res.exit_code == 0, res.stderr
+    assert "NaN" not in res.stdout
+    assert json.loads(res.stdout)["rms_theta_deg"] is None
+
+
+def test_scheduled_width_limit_never_exceeds_the_true_half_period():
+    """On a coarse table the interpolated period is off; the limit comes from the exact
+    cycle at each retarget, so the width commanded is never above the true T_F/2."""
+    table = pj.atlas([1e5, 2e5, 3e5], [2e4, 6e4, 1e5], 0.1, workers=1)
+    ctl = pj.ScheduledPulseWidthController(table, 1.5e5, 4e4)
+    for pn, dp in ((1.2e5, 3e4), (1.7e5, 8e4), (2.6e5, 5e4), (2.9e5, 2.5e4)):
+        assert ctl.retarget(pn, dp) is ctl
+        true_half = 0.5 * pj.find_limit_cycle(pj.Pulse(pn, dp, 0.1)).period
+        assert ctl.max_width == pytest.approx(true_half, abs=1e-10)  # Newton's tolerance
+        for theta in (-1.0, 0.0, 0.5, 3.0):
+            assert 0.0 <= ctl.on_peak(theta) <= true_half + 1e-10
