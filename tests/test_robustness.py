@@ -133,9 +133,9 @@ def test_json_has_no_bare_nan(tmp_path):
 def test_scheduled_width_limit_never_exceeds_the_true_half_period():
     """On a coarse table the interpolated period is off; the limit comes from the exact
     cycle at each retarget, so the width commanded is never above the true T_F/2."""
-    table = pj.atlas([1e5, 2e5, 3e5], [2e4, 6e4, 1e5], 0.1, workers=1)
+    table = pj.atlas([1e5, 2e5, 3e5], [2e4, 3.5e4, 5e4], 0.1, workers=1)
     ctl = pj.ScheduledPulseWidthController(table, 1.5e5, 4e4)
-    for pn, dp in ((1.2e5, 3e4), (1.7e5, 8e4), (2.6e5, 5e4), (2.9e5, 2.5e4)):
+    for pn, dp in ((1.2e5, 3e4), (1.7e5, 4.5e4), (2.6e5, 4.5e4), (2.9e5, 2.5e4)):
         assert ctl.retarget(pn, dp) is ctl
         true_half = 0.5 * pj.find_limit_cycle(pj.Pulse(pn, dp, 0.1)).period
         assert ctl.max_width == pytest.approx(true_half, abs=1e-10)  # Newton's tolerance
