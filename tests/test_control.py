@@ -72,9 +72,21 @@ def test_unstable_gain_warns_with_closed_loop_multiplier(paper_cycle):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         pj.PulseWidthController.for_cycle(paper_cycle, gain=-2.0)
-    assert closed_loop_multiplier(paper_cycle, paper_cycle.deadbeat_gain) == pytest.approx(
-        0.0, abs=1e-12
+
+
+def test_closed_loop_multiplier_is_what_the_loop_does(paper_cycle, report):
+    """Eq. (15) with half the dead-beat gain: the deviation after a small push shrinks per
+    cycle by lambda + G dP/d(dt), as a simulation of the loop shows."""
+    gain = 0.5 * paper_cycle.deadbeat_gain
+    predicted = closed_loop_multiplier(paper_cycle, gain)
+    ctl = pj.PulseWidthController.for_cycle(paper_cycle, gain=gain)
+    resp = push_response(PAPER_PULSE, 0.05, 2.0, ctl, duration=2.0 + 8 * paper_cycle.period)
+    dev = resp.deviations_deg
+    measured = float(np.mean(dev[1:5] / dev[:4]))
+    report(
+        f"closed loop with G/2: multiplier {predicted:.4f} by eq. (15), {measured:.4f} simulated"
     )
+    assert measured == pytest.approx(predicted, abs=0.01)
 
 
 @settings(max_examples=300, deadline=None)

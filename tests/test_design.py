@@ -54,6 +54,9 @@ def test_linear_map_error_over_the_atlas(linmap, report):
     worst_amp = float(np.abs(err.amplitude_error_deg).max())
     worst_per = float(np.abs(err.period_error).max())
     good = ((np.abs(err.amplitude_error_deg) < 0.5) & (np.abs(err.period_error) < 5e-3)).sum()
+    at_point = err.sel(p_nominal=1.5e5, delta_p=4e4, method="nearest")
+    assert abs(float(at_point.amplitude_error_deg)) < 0.05  # tangent at (1.5e5, 4e4)
+    assert 1.0 < worst_amp < 20.0 and 0.005 < worst_per < 0.2  # the plane fails far away
     report(
         f"linear map (eq. 11) at the paper's point over the map domain: worst error "
         f"{worst_amp:.2f} deg, {1e3 * worst_per:.1f} ms; within 0.5 deg and 5 ms on "
@@ -79,7 +82,7 @@ def test_linear_map_error_is_second_order(linmap):
 )
 def test_exact_inverse(target):
     """The cycle at the returned settings has the amplitude within 1e-4 deg and the period
-    within 1e-6 s (issue 4), checked by an independent solve."""
+    within 1e-6 s, checked by an independent solve."""
     cyc = pj.settings_for(*target, 0.1)
     check = pj.find_limit_cycle(cyc.pulse)
     assert abs(check.amplitude_deg - target[0]) < 1e-4

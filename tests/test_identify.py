@@ -12,8 +12,48 @@ from pamjoint.cli import main
 from pamjoint.errors import ParameterError
 from pamjoint.identify import MeasurementError
 
+from .reference.joint_model import (
+    reference_free_swing,
+    reference_muscle_force,
+    reference_pulsed_run,
+)
+
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 PULSE_ARGS = ["--p-nominal", "1.5e5", "--delta-p", "4e4", "--width", "0.1"]
+RATE = 200.0  # Hz
+
+
+# measurements made by the independent scipy model (not by the kernels that fit them)
+def _free_swing(joint, noise_theta=0.0, noise_omega=None, seed=0, duration=8.0, theta0=0.2):
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, duration, 1.0 / RATE)
+    th, om = reference_free_swing(joint, 1.5e5, t, theta0)
+    cols = {"time_s": t, "theta_rad": th + rng.normal(0.0, noise_theta, t.size)}
+    if noise_omega is not None:
+        cols["omega_rad_s"] = om + rng.normal(0.0, noise_omega, t.size)
+    return identify.Measurement("free_swing", cols)
+
+
+def _stretch_test(joint, noise_force=0.0, seed=0):
+    rng = np.random.default_rng(seed)
+    P, E = np.meshgrid([1e5, 1.5e5, 2e5, 2.5e5, 3e5], np.linspace(0.02, 0.25, 12))
+    L = joint.rest_length * (1.0 + E.ravel())
+    F = reference_muscle_force(joint, L, P.ravel()) * (1.0 + rng.normal(0.0, noise_force, L.size))
+    return identify.Measurement(
+        "stretch_test", {"length_m": L, "pressure_pa": P.ravel(), "force_n": F}
+    )
+
+
+def _pulsed_run(joint, noise_theta=0.0, seed=0, duration=8.0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, duration, 1.0 / RATE)
+    th, p = reference_pulsed_run(PULSE, joint, t, 0.15)
+    cols = {
+        "time_s": t,
+        "theta_rad": th + rng.normal(0.0, noise_theta, t.size),
+        "p_activation_pa": p,
+    }
+    return identify.Measurement("pulsed_run", cols)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
@@ -21,7 +61,7 @@ PULSE_ARGS = ["--p-nominal", "1.5e5", "--delta-p", "4e4", "--width", "0.1"]
 def test_damping_recovered(seed, beta_true, joint, report):
     """0.2 deg noise on theta: beta within 3 %, and the 95 % interval covers the truth."""
     true = joint.replace(beta=beta_true)
-    m = synthetic.free_swing(true, p_nominal=1.5e5, noise_theta=np.radians(0.2), seed=seed)
+    m = _free_swing(true, noise_theta=np.radians(0.2), seed=seed)
     fit = pj.fit_damping(m, 1.5e5, joint=joint)  # starts from the paper's beta, not the truth
     if seed == 0:
         report(
@@ -36,7 +76,7 @@ def test_damping_recovered(seed, beta_true, joint, report):
 
 
 def test_damping_from_gyro_only(joint):
-    m = synthetic.free_swing(joint, noise_theta=0.0, noise_omega=0.02, seed=5)
+    m = _free_swing(joint, noise_theta=0.0, noise_omega=0.02, seed=5)
     gyro = identify.Measurement(
         "free_swing", {"time_s": m["time_s"], "omega_rad_s": m["omega_rad_s"]}
     )
@@ -49,7 +89,7 @@ def test_damping_from_gyro_only(joint):
 def test_muscle_recovered(seed, joint, report):
     """2 % noise on force: b and n within 2 %, intervals cover the truth."""
     true = joint.replace(thread_length=0.118, turns=1.9)
-    m = synthetic.stretch_test(true, noise_force=0.02, seed=seed)
+    m = _stretch_test(true, noise_force=0.02, seed=seed)
     fit = pj.fit_muscle(m, joint=joint)
     if seed == 0:
         report(
@@ -66,7 +106,7 @@ def test_muscle_recovered(seed, joint, report):
 
 
 def test_muscle_one_free_parameter(joint):
-    m = synthetic.stretch_test(joint.replace(turns=1.95), noise_force=0.0)
+    m = _stretch_test(joint.replace(turns=1.95), noise_force=0.0)
     fit = pj.fit_muscle(m, joint=joint, free=["turns"])
     assert set(fit.values) == {"turns"}
     assert fit.values["turns"] == pytest.approx(1.95, rel=1e-9)
@@ -75,7 +115,7 @@ def test_muscle_one_free_parameter(joint):
 
 
 def test_compare_pulsed_run(joint, tmp_path):
-    m = synthetic.pulsed_run(PULSE, joint, noise_theta=np.radians(0.2), seed=1)
+    m = _pulsed_run(joint, noise_theta=np.radians(0.2), seed=1)
     cmp = pj.compare(m, PULSE, joint=joint)
     d = cmp.to_dict()
     assert len(d["peaks_measured_deg"]) >= 7
@@ -90,11 +130,22 @@ def test_compare_pulsed_run(joint, tmp_path):
     ax.figure.savefig(tmp_path / "cmp.png")
 
 
+def test_synthetic_measurements_are_the_models(joint):
+    """pamjoint.synthetic (for users without a rig yet) makes what the model predicts: its
+    noise-free records equal the independent model's."""
+    sw = synthetic.free_swing(joint=joint, noise_theta=0.0, seed=0)
+    np.testing.assert_allclose(sw["theta_rad"], _free_swing(joint)["theta_rad"], atol=1e-9)
+    st = synthetic.stretch_test(joint=joint, noise_force=0.0)
+    np.testing.assert_allclose(st["force_n"], _stretch_test(joint)["force_n"], rtol=1e-12)
+    run = synthetic.pulsed_run(PULSE, joint=joint, noise_theta=0.0)
+    np.testing.assert_allclose(run["theta_rad"], _pulsed_run(joint)["theta_rad"], atol=1e-6)
+
+
 def test_file_round_trip_and_cli(tmp_path, joint):
     swing, stretch, run = tmp_path / "swing.csv", tmp_path / "stretch.csv", tmp_path / "run.csv"
-    synthetic.free_swing(joint.replace(beta=0.03), seed=2, path=swing)
-    synthetic.stretch_test(joint, seed=2, path=stretch)
-    synthetic.pulsed_run(PULSE, joint, seed=2, path=run)
+    synthetic.free_swing(joint=joint.replace(beta=0.03), seed=2, path=swing)
+    synthetic.stretch_test(joint=joint, seed=2, path=stretch)
+    synthetic.pulsed_run(PULSE, joint=joint, seed=2, path=run)
     assert identify.load(swing, "free_swing")["theta_rad"].size == 1600
     r = CliRunner()
     out = tmp_path / "fitted.toml"

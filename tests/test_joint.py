@@ -7,7 +7,7 @@ from pamjoint.errors import ParameterError
 
 
 def test_paper_preset_and_derived_values(joint):
-    """Table I and SPEC section 2: L_0 = b/sqrt(3), C_M (3), tau = R C_M, omega_B."""
+    """Table I and docs/model.md: L_0 = b/sqrt(3), C_M (3), tau = R C_M, omega_B."""
     assert joint == pj.Joint()
     assert joint.rest_length == pytest.approx(0.06501, abs=1e-5)
     assert joint.rest_length == pytest.approx(0.065, rel=0.01)  # the paper lists 0.065 m

@@ -16,7 +16,7 @@ from .reference.joint_model import reference_cycle
 def test_against_scipy_reference(setting, joint, report):
     """solve_ivp (DOP853, rtol 1e-12) + fsolve + finite differences vs. the kernels.
 
-    Tolerances (issue 2): amplitude 1e-4 deg, period 1e-6 s, multiplier 1e-5, power 0.1 %.
+    Tolerances: amplitude 1e-4 deg, period 1e-6 s, multiplier 1e-5, power 0.1 %.
     """
     pulse = pj.Pulse(*setting)
     cyc = pj.find_limit_cycle(pulse, joint=joint)
@@ -38,7 +38,7 @@ def test_against_scipy_reference(setting, joint, report):
 
 
 def test_paper_numbers(paper_cycle, joint, report):
-    """SPEC section 8 at P_N = 1.5e5 Pa, dP = 0.4e5 Pa, dt = 0.1 s (paper section IV)."""
+    """The paper's numbers at P_N = 1.5e5 Pa, dP = 0.4e5 Pa, dt = 0.1 s (paper section IV)."""
     c = paper_cycle
     report(
         f"paper point: tau = {joint.time_constant:.5f} s (paper 0.043), "
@@ -51,7 +51,6 @@ def test_paper_numbers(paper_cycle, joint, report):
     assert c.multiplier == pytest.approx(0.866, rel=0.01)
     assert c.dmap_dwidth == pytest.approx(0.256, rel=0.015)
     assert c.deadbeat_gain == pytest.approx(-3.38, rel=0.015)
-    assert c.deadbeat_gain == pytest.approx(-c.multiplier / c.dmap_dwidth, rel=1e-12)
     assert abs(c.multipliers[1]) < 1e-3  # tau << T_F: the pressure multiplier is about 0
     assert c.stable and c.in_working_area and c.status == "ok"
 

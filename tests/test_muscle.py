@@ -29,7 +29,7 @@ def test_force_derivatives_match_finite_differences(joint):
 
 
 def test_force_is_minus_pressure_times_dvolume(joint):
-    """F = -P dV/dL (SPEC section 3), checked by a finite difference of the volume."""
+    """F = -P dV/dL (docs/model.md), checked by a finite difference of the volume."""
     b, c, L0 = joint.thread_length, joint.force_coefficient, joint.rest_length
     L, p, h = L0 * 1.15, 2e5, 1e-9
     dv = (muscle.volume(L + h, b, c) - muscle.volume(L - h, b, c)) / (2 * h)

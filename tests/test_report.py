@@ -12,20 +12,8 @@ import pytest
 import xarray as xr
 from click.testing import CliRunner
 
+from pamjoint import claims
 from pamjoint.cli import main
-
-REQUIRED = [
-    "time constant tau",
-    "dominant multiplier grad P^F",
-    "dP/d(dt)",
-    "dead-beat gain G",
-    "multipliers over the working area",
-    "power for amplitudes of 8-14 deg",
-    "Theta_F contours straight",
-    "T_F contours straight",
-    "linear map (11) at the paper's point: worst amplitude error",
-    "Fig. 4(b)",
-]
 
 
 @pytest.fixture(scope="module")
@@ -61,31 +49,35 @@ def test_figures_decode_and_are_not_blank(repro, name):
     assert float(img[..., :3].std()) > 0.05  # more than a flat page
 
 
-def test_comparison_rows(repro):
-    rows = json.loads((repro[0] / "comparison.json").read_text())
-    keys = {
-        "quantity",
-        "paper",
-        "computed",
-        "unit",
-        "rel_difference",
-        "agrees",
-        "tolerance",
-        "source",
-    }
-    for r in rows:
-        assert keys <= set(r)
-    for needle in REQUIRED:
-        assert any(r["quantity"].startswith(needle) for r in rows), needle
-    for r in rows:
-        if r["expected_to_agree"]:
-            assert r["agrees"], r
-    byname = {r["quantity"]: r for r in rows}
-    g = byname["dead-beat gain G, eq. (16)"]
+@pytest.fixture(scope="module")
+def rows(repro):
+    return {r["key"]: r for r in json.loads((repro[0] / "comparison.json").read_text())}
+
+
+@pytest.mark.parametrize("claim", claims.CLAIMS, ids=lambda c: c.quantity)
+def test_each_claim_of_the_paper(claim, rows, report):
+    """Every published claim has a row; the ones this model should reproduce agree within
+    their stated tolerance; the others say why in a note."""
+    r = rows[claim.key]
+    assert r["quantity"] == claim.quantity and r["source"] == claim.source
+    assert r["agrees"] == claims.judge(claim, r["computed"])
+    report(
+        f"claim {claim.quantity}: paper {r['paper']}, computed {r['computed']}, "
+        f"{'agrees' if r['agrees'] else 'differs'}"
+    )
+    if claim.expected:
+        assert r["agrees"], r
+    else:
+        assert claim.note or not r["agrees"]
+
+
+def test_comparison_files(rows, repro):
+    g = rows["gain"]
     assert g["paper"] == -3.38 and g["computed"] == pytest.approx(-3.388, abs=1e-3)
     assert g["rel_difference"] == pytest.approx((g["computed"] + 3.38) / 3.38)
+    assert rows["volume-change"]["agrees"] is False  # 5.15 % is not "at most 5 %"
     csv = (repro[0] / "comparison.csv").read_text().splitlines()
-    assert csv[0].startswith("quantity,paper,computed,unit,rel_difference,agrees")
+    assert csv[0].startswith("key,quantity,paper,computed,unit,rel_difference,agrees")
     assert len(csv) == len(rows) + 1
 
 

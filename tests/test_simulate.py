@@ -209,3 +209,17 @@ def test_large_steps_miss_no_trigger(joint):
         b = pj.simulate(PAPER_PULSE, 8.0, theta0=0.13, rtol=1e-6, max_step=10.0)
     assert a.trigger_times.size == b.trigger_times.size
     np.testing.assert_allclose(a.trigger_times, b.trigger_times, atol=1e-4)
+
+
+def test_fixed_rate_samples_match_the_reference(joint):
+    """sample_rate: the state exactly at multiples of 1/rate, as the independent model gives
+    it there (a data logger's record)."""
+    from .reference.joint_model import reference_pulsed_run
+
+    traj = pj.simulate(PAPER_PULSE, 4.0, theta0=0.15, joint=joint, sample_rate=250.0)
+    t = np.arange(0.0, 4.0 + 1e-9, 1 / 250.0)
+    np.testing.assert_allclose(traj.t, t, atol=1e-12)
+    theta, p = reference_pulsed_run(PAPER_PULSE, joint, t, 0.15)
+    np.testing.assert_allclose(traj.theta, theta, atol=1e-9)
+    np.testing.assert_allclose(traj.p_activation, p, rtol=1e-9)
+    assert traj.trigger_times.size >= 4

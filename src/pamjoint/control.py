@@ -1,4 +1,4 @@
-"""Feedback on the pulse width (SPEC section 6, eqs. 13-16).
+"""Feedback on the pulse width (the paper's Sec. IV, eqs. 13-16).
 
 A controller is any object with ``on_peak(theta_peak) -> width``: :func:`simulate` calls it
 at every trigger, and so can code that drives a real valve from gyro peaks. Each
@@ -22,6 +22,20 @@ from ._numerics.pack import pack_one
 from .errors import ParameterError
 from .joint import Joint, Pulse, check_number
 from .limit_cycle import LimitCycle, find_limit_cycle
+
+__all__ = [
+    "CONTROLLERS",
+    "ControlHistory",
+    "ExactPulseWidthController",
+    "LoopStabilityWarning",
+    "PulseWidthController",
+    "PushExperiment",
+    "PushResponse",
+    "ScheduledPulseWidthController",
+    "closed_loop_multiplier",
+    "push_experiment",
+    "push_response",
+]
 
 
 class LoopStabilityWarning(UserWarning):
@@ -108,7 +122,7 @@ class PulseWidthController:
         return width
 
     @classmethod
-    def deadbeat(cls, pulse: Pulse, joint: Joint | None = None, *, gain=None):
+    def deadbeat(cls, pulse: Pulse, *, joint: Joint | None = None, gain=None):
         """The controller at the fixed point of ``pulse`` with the dead-beat gain of
         eq. (16), G = -grad P^F / (dP/d dt), or a given gain (checked for stability)."""
         cycle = find_limit_cycle(pulse, joint=joint)
@@ -147,7 +161,7 @@ class ScheduledPulseWidthController(PulseWidthController):
         The operating point to start at [Pa].
     """
 
-    def __init__(self, table, p_nominal, delta_p, joint: Joint | None = None):
+    def __init__(self, table, p_nominal, delta_p, *, joint: Joint | None = None):
         from .sweep import OK
 
         if "p_nominal" not in table.dims or "delta_p" not in table.dims:
@@ -163,7 +177,7 @@ class ScheduledPulseWidthController(PulseWidthController):
         self.retarget(p_nominal, delta_p)
 
     @classmethod
-    def around(cls, pulse: Pulse, joint: Joint | None = None, *, spread: float = 0.2):
+    def around(cls, pulse: Pulse, *, joint: Joint | None = None, spread: float = 0.2):
         """The controller on a small atlas around ``pulse`` (P_N within 10 %, dP within
         20 % of it, 5 x 5 settings), enough to retarget near the operating point."""
         from .sweep import atlas
@@ -214,7 +228,7 @@ class ExactPulseWidthController(PulseWidthController):
     The pressure at the peak is taken as the fixed point's (tau << T_F).
     """
 
-    def __init__(self, cycle: LimitCycle, joint: Joint | None = None):
+    def __init__(self, cycle: LimitCycle, *, joint: Joint | None = None):
         super().__init__(
             cycle.pulse.width, cycle.deadbeat_gain, cycle.amplitude_rad, 0.5 * cycle.period
         )
@@ -226,7 +240,7 @@ class ExactPulseWidthController(PulseWidthController):
         self._n = int(self._par[L.P_NBASE]) + nd * (m + 1)  # the section and the width
 
     @classmethod
-    def at(cls, pulse: Pulse, joint: Joint | None = None):
+    def at(cls, pulse: Pulse, *, joint: Joint | None = None):
         return cls(find_limit_cycle(pulse, joint=joint))
 
     def _next_peak(self, theta, width):

@@ -1,4 +1,4 @@
-"""Adjustability: settings for a wanted swing (SPEC section 5, eqs. 11-12).
+"""Adjustability: settings for a wanted swing (the paper's Sec. III-C, eqs. 11-12).
 
 ``linearize`` gives the paper's plane through an operating point; ``settings_for`` solves
 the true model for (P_N, dP) by Newton on the fixed point's sensitivities.
@@ -14,6 +14,13 @@ import numpy as np
 from .errors import ConvergenceError, NoLimitCycle, ParameterError, Unreachable
 from .joint import Joint, Pulse, check_number
 from .limit_cycle import LimitCycle, find_limit_cycle
+
+__all__ = [
+    "LinearMap",
+    "inverse",
+    "linearize",
+    "settings_for",
+]
 
 
 def _gradient(cycle: LimitCycle) -> np.ndarray:
@@ -44,10 +51,6 @@ class LinearMap:
     gradient: np.ndarray
     offset: np.ndarray
     cycle: LimitCycle
-
-    @property
-    def operating_point(self) -> Pulse:
-        return self.cycle.pulse
 
     def predict(self, p_nominal, delta_p):
         """Eq. (11): the (amplitude [deg], period [s]) the plane gives at the settings."""

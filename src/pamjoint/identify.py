@@ -28,6 +28,22 @@ from ._numerics.pack import pack_one
 from .errors import ParameterError
 from .joint import Joint, Pulse, check_number, check_path, format_value
 
+__all__ = [
+    "COLUMNS",
+    "Comparison",
+    "DampingFit",
+    "KINDS",
+    "Measurement",
+    "MeasurementError",
+    "MuscleFit",
+    "compare",
+    "fit_damping",
+    "fit_muscle",
+    "free_response",
+    "load",
+    "log_decrement",
+]
+
 KINDS = {
     "free_swing": {
         "required": ("time_s",),
@@ -213,7 +229,7 @@ def initial_state(t, theta, window):
     return float(c[3]), float(c[2])
 
 
-def free_response(joint: Joint, p_nominal: float, times, theta0: float, omega0: float):
+def free_response(p_nominal: float, times, theta0: float, omega0: float = 0.0, *, joint: Joint):
     """theta and omega of the unactuated joint (both muscles at P_N) at ``times``."""
     times = np.asarray(times, float)
     check_number("p_nominal", p_nominal, "Pa", high=joint.p_max)
@@ -311,7 +327,7 @@ def _ci(fit, k, scale=1.0):
     return 1.96 * math.sqrt(max(cov[k, k], 0.0)) * scale
 
 
-def fit_damping(data, p_nominal: float, joint: Joint | None = None) -> DampingFit:
+def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> DampingFit:
     """Fit beta (and the initial state) so that the model's free swing at ``p_nominal``
     matches the record, by least squares started from the logarithmic decrement.
 
@@ -340,7 +356,7 @@ def fit_damping(data, p_nominal: float, joint: Joint | None = None) -> DampingFi
 
     def residual(z, wt=1.0, wo=1.0):
         j, a, b = unpack(z)
-        mt, mo = free_response(j, p_nominal, t, a, b)
+        mt, mo = free_response(p_nominal, t, a, b, joint=j)
         parts = []
         if has_th:
             parts.append((mt - th) / wt)
@@ -362,7 +378,7 @@ def fit_damping(data, p_nominal: float, joint: Joint | None = None) -> DampingFi
     beta = float(fit.x[0])
     half = _ci(fit, 0)
     fitted = joint.replace(beta=beta)
-    mt, mo = free_response(fitted, p_nominal, t, fit.x[1], fit.x[2])
+    mt, mo = free_response(p_nominal, t, fit.x[1], fit.x[2], joint=fitted)
     rms = float(np.sqrt(np.mean((mt - th) ** 2 if has_th else (mo - om) ** 2)))
     return DampingFit(
         beta=beta,
@@ -404,7 +420,7 @@ def muscle_force_at_length(length, pressure, thread_length, turns):
 _MUSCLE_FREE = ("thread_length", "turns")
 
 
-def fit_muscle(data, joint: Joint | None = None, free=_MUSCLE_FREE) -> MuscleFit:
+def fit_muscle(data, *, joint: Joint | None = None, free=_MUSCLE_FREE) -> MuscleFit:
     """Fit b and/or n of eq. (5) to a stretch test by least squares on relative force
     errors, started from the closed-form linear fit of F/P = 3 L^2/(4 pi n^2) - b^2/(4 pi n^2).
     """
@@ -543,7 +559,7 @@ class Comparison:
         return ax
 
 
-def compare(measured, pulse: Pulse, joint: Joint | None = None) -> Comparison:
+def compare(measured, pulse: Pulse, *, joint: Joint | None = None) -> Comparison:
     """The model beside a pulsed run, both from the record's first peak.
 
     At a peak the state is known from the record alone (omega = 0, theta the peak, P_AM

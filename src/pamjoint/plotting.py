@@ -6,6 +6,15 @@ from pathlib import Path
 
 import numpy as np
 
+__all__ = [
+    "check_figure_path",
+    "plot_amplitude_vs_width",
+    "plot_atlas",
+    "plot_response",
+    "plot_trajectory",
+    "save_figure",
+]
+
 
 def _pyplot():
     import matplotlib
@@ -115,12 +124,24 @@ _PANELS = (
 )
 
 
+def _settings_text(ds) -> str:
+    """The scalar coordinates of a dataset with their units: "width = 0.1 s, beta = 0.02"."""
+    parts = []
+    for k in ds.coords:
+        if ds[k].ndim == 0:
+            unit = ds[k].attrs.get("units", "")
+            v = ds[k].item()
+            parts.append(f"{k} = {v:g} {unit}".rstrip() if not isinstance(v, str) else f"{k} = {v}")
+    return ", ".join(parts)
+
+
 def plot_atlas(ds, axes=None, levels=10):
     """The four panels of the paper's Fig. 2 from an atlas: contour maps over dP
-    (horizontal) and P_N (vertical), invalid points masked, working-area boundary drawn.
+    (horizontal) and P_N (vertical), points without a cycle in the working area masked,
+    the grid's edge of the working area in red, the bound P_N + dP = P_max dashed.
 
     Extra dimensions are reduced to their first value (select with ``ds.sel`` first to
-    choose another). Returns the 2 x 2 array of axes.
+    choose another); the title names the slice drawn. Returns the 2 x 2 array of axes.
     """
     from .errors import ParameterError
     from .sweep import OK
@@ -136,7 +157,7 @@ def plot_atlas(ds, axes=None, levels=10):
     y = sub["p_nominal"].values / 1e3
     ok = sub["status"].values == OK
     p_max = float(ds.attrs.get("joint_p_max", np.nan))
-    for ax, (name, title) in zip(np.ravel(axes), _PANELS, strict=True):
+    for k, (ax, (name, title)) in enumerate(zip(np.ravel(axes), _PANELS, strict=True)):
         z = np.ma.masked_where(~ok | ~np.isfinite(sub[name].values), sub[name].values)
         ax.set_facecolor("0.93")
         if z.count() >= 4 and z.min() < z.max():
@@ -144,25 +165,28 @@ def plot_atlas(ds, axes=None, levels=10):
             cs = ax.contour(x, y, z, levels=levels, colors="k", linewidths=0.8)
             ax.clabel(cs, fontsize=7, fmt="%.3g")
         if ok.any() and not ok.all():
-            ax.contour(x, y, ok.astype(float), levels=[0.5], colors="tab:red", linewidths=1.6)
+            ax.contour(x, y, ok.astype(float), levels=[0.5], colors="tab:red", linewidths=1.0)
+            ax.plot([], [], color="tab:red", lw=1.0, label="working-area edge (grid)")
         if np.isfinite(p_max):
             xx = np.linspace(x.min(), x.max(), 50)
             ax.plot(
                 xx,
                 p_max / 1e3 - xx,
                 "--",
-                color="tab:red",
-                lw=1,
+                color="k",
+                lw=1.4,
+                zorder=5,
                 label="$P_N + \\Delta P = P_{max}$",
             )
             ax.set_ylim(y.min(), y.max())
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("$\\Delta P$ [kPa]")
         ax.set_ylabel("$P_N$ [kPa]")
-    fixed = [f"{k} = {sub[k].item():g}" for k in sub.coords if sub[k].ndim == 0]
+        if k == 0 and ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="lower left")
+    fixed = _settings_text(sub)
     np.ravel(axes)[0].figure.suptitle(
-        "Limit cycles of the phasic joint; red: working-area boundary"
-        + (f" ({', '.join(fixed)})" if fixed else "")
+        "Limit cycles of the phasic joint" + (f" ({fixed})" if fixed else "")
     )
     return axes
 
@@ -241,12 +265,10 @@ def plot_amplitude_vs_width(ds, ax=None):
             ms=3,
             label=f"$P_N$ = {pn / 1e3:g} kPa",
         )
-    dp = [f"{k} = {sub[k].item():g}" for k in sub.coords if sub[k].ndim == 0]
+    fixed = _settings_text(sub)
     ax.set_xlabel("pulse width $\\Delta t$ [s]")
     ax.set_ylabel("$\\Theta_F$ [deg]")
-    ax.set_title(
-        "Peak angle against pulse width" + (f" ({', '.join(dp)})" if dp else ""), fontsize=10
-    )
+    ax.set_title("Peak angle against pulse width" + (f" ({fixed})" if fixed else ""), fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return ax

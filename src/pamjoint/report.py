@@ -14,39 +14,23 @@ from pathlib import Path
 
 import numpy as np
 
+from . import claims
 from .control import PulseWidthController, push_response
 from .design import linearize
 from .joint import FIELDS, TABLE_I, Joint, Pulse
-from .muscle import volume
 from .outputs import REPORT_MARKER, check_output
 from .sweep import OK, atlas
+
+__all__ = [
+    "comparison",
+    "contour_geometry",
+    "reproduce",
+]
 
 PAPER_PULSE = Pulse(1.5e5, 0.4e5, 0.1)
 PUSH = 0.28  # rad/s at t = 2 s: moves the next peak by about 0.5 deg
 PUSH_TIME = 2.0
 FIG5_P_NOMINAL = (1.0e5, 1.5e5, 2.0e5, 2.5e5, 3.0e5)
-
-
-def _row(quantity, paper, computed, unit, source, tolerance, agrees, expected=True, note=""):
-    rel = None
-    if isinstance(paper, int | float) and isinstance(computed, int | float) and paper:
-        rel = (computed - paper) / abs(paper)
-    return {
-        "quantity": quantity,
-        "paper": paper,
-        "computed": computed,
-        "unit": unit,
-        "rel_difference": rel,
-        "agrees": bool(agrees),
-        "tolerance": tolerance,
-        "expected_to_agree": expected,
-        "source": source,
-        "note": note,
-    }
-
-
-def _within(paper, computed, rel):
-    return abs(computed - paper) <= rel * abs(paper)
 
 
 def contour_geometry(ds, name, levels=10):
@@ -73,224 +57,10 @@ def contour_geometry(ds, name, levels=10):
 
 
 def comparison(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5):
-    """One row per published quantitative claim (SPEC section 8 and the paper's text)."""
-    ok = ds["status"] == OK
-    mult = ds["multiplier"].where(ok)
-    amp = ds["amplitude_deg"].where(ok)
-    power = ds["power_mW"].where(ok)
-    band = ok & (ds["amplitude_deg"] >= 8) & (ds["amplitude_deg"] <= 14)
-    pband = ds["power_mW"].where(band)
-    err = lin.error(ds)
-    good = ((np.abs(err.amplitude_error_deg) < 0.5) & (np.abs(err.period_error) < 5e-3)).sum()
-    share = float(good) / float(ok.sum())
-    b, c, L0 = joint.thread_length, joint.force_coefficient, joint.rest_length
-    vol_change = 1.0 - volume(1.18 * L0, b, c) / volume(L0, b, c)
-    d_open, d_closed = fig4_open.deviations_deg, fig4_closed.deviations_deg
-    decay = float(np.mean(d_open[1:6] / d_open[:5]))
-    one_cycle = abs(d_closed[1] / d_closed[0])
-    amp_straight, amp_spread = contour_geometry(ds, "amplitude_deg")
-    per_straight, per_spread = contour_geometry(ds, "period")
-    amp_span = float(amp.max() - amp.min())
-    per_span = float(ds["period"].where(ok).max() - ds["period"].where(ok).min())
-    slope = ds5["dmap_dwidth"].sel(width=PAPER_PULSE.width, method="nearest")
-    rows = [
-        _row(
-            "time constant tau = R C_M",
-            0.043,
-            joint.time_constant,
-            "s",
-            "Sec. III-A",
-            "2 %",
-            _within(0.043, joint.time_constant, 0.02),
-        ),
-        _row(
-            "capacitance C_M, eq. (3)",
-            1.55e-10,
-            joint.capacitance,
-            "kg/Pa",
-            "Table I",
-            "1 %",
-            _within(1.55e-10, joint.capacitance, 0.01),
-        ),
-        _row(
-            "rest length L_0 = b/sqrt(3)",
-            0.065,
-            L0,
-            "m",
-            "Sec. II-B, Table I",
-            "1 %",
-            _within(0.065, L0, 0.01),
-        ),
-        _row(
-            "volume change at 18 % stretch",
-            0.05,
-            float(vol_change),
-            "1",
-            "Sec. II-B",
-            "5 %",
-            _within(0.05, float(vol_change), 0.05),
-            note="the paper gives it as an upper bound ('maximal 5 %')",
-        ),
-        _row(
-            "dominant multiplier grad P^F at the paper's point",
-            0.866,
-            cycle.multiplier,
-            "1",
-            "Sec. IV",
-            "1 %",
-            _within(0.866, cycle.multiplier, 0.01),
-        ),
-        _row(
-            "dP/d(dt) at the paper's point",
-            0.256,
-            cycle.dmap_dwidth,
-            "rad/s",
-            "Sec. IV",
-            "1.5 %",
-            _within(0.256, cycle.dmap_dwidth, 0.015),
-        ),
-        _row(
-            "dead-beat gain G, eq. (16)",
-            -3.38,
-            cycle.deadbeat_gain,
-            "s/rad",
-            "Sec. IV",
-            "1.5 %",
-            _within(-3.38, cycle.deadbeat_gain, 0.015),
-        ),
-        _row(
-            "multipliers over the working area (about 0.9)",
-            [0.8, 1.0],
-            [float(mult.min()), float(mult.max())],
-            "1",
-            "Fig. 2(c), Sec. IV",
-            "all between 0.8 and 1",
-            float(mult.min()) > 0.8 and float(mult.max()) < 1.0,
-        ),
-        _row(
-            "share of working-area settings with all multipliers inside the unit circle",
-            1.0,
-            float((np.abs(mult) < 1).sum() / ok.sum()),
-            "1",
-            "Sec. III-B",
-            "exact",
-            bool((np.abs(mult) < 1).sum() == ok.sum()),
-        ),
-        _row(
-            "power for amplitudes of 8-14 deg",
-            [5.0, 50.0],
-            [float(pband.min()), float(pband.max())],
-            "mW",
-            "Sec. V, Fig. 2(d)",
-            "inside 5-50",
-            float(pband.min()) >= 5 and float(pband.max()) <= 50,
-        ),
-        _row(
-            "power over the whole map domain",
-            [5.0, 50.0],
-            [float(power.min()), float(power.max())],
-            "mW",
-            "Sec. V, Fig. 2(d)",
-            "inside 5-50",
-            float(power.min()) >= 5 and float(power.max()) <= 50,
-            expected=False,
-            note="the 5-50 mW of the paper are for the swings it ran; very small and very "
-            "large swings of the map use less and more",
-        ),
-        _row(
-            "Theta_F contours straight: worst distance from a line, share of the map",
-            0.0,
-            amp_straight,
-            "1",
-            "Sec. III-C, Fig. 2(a)",
-            "below 1 %",
-            amp_straight < 0.01,
-        ),
-        _row(
-            "T_F contours straight: worst distance from a line, share of the map",
-            0.0,
-            per_straight,
-            "1",
-            "Sec. III-C, Fig. 2(b)",
-            "below 1 %",
-            per_straight < 0.01,
-        ),
-        _row(
-            "Theta_F contours parallel: spread of their directions",
-            0.0,
-            amp_spread,
-            "deg",
-            "Sec. III-C, Fig. 2(a)",
-            "below 5 deg",
-            amp_spread < 5.0,
-            expected=False,
-            note="in this model the amplitude contours fan out across the map "
-            "(axes scaled to the map)",
-        ),
-        _row(
-            "T_F contours parallel: spread of their directions",
-            0.0,
-            per_spread,
-            "deg",
-            "Sec. III-C, Fig. 2(b)",
-            "below 5 deg",
-            per_spread < 5.0,
-        ),
-        _row(
-            "linear map (11) at the paper's point: worst amplitude error over the domain",
-            None,
-            float(np.abs(err.amplitude_error_deg).max()),
-            "deg",
-            "Sec. III-C, eq. (11)",
-            "below 5 % of the range",
-            float(np.abs(err.amplitude_error_deg).max()) < 0.05 * amp_span,
-            expected=False,
-            note=f"the amplitude contours fan out and are unevenly spaced, so one tangent "
-            f"plane holds "
-            f"to 0.5 deg and 5 ms on {100 * share:.0f} % of the working area",
-        ),
-        _row(
-            "linear map (11) at the paper's point: worst period error over the domain",
-            None,
-            float(np.abs(err.period_error).max()),
-            "s",
-            "Sec. III-C, eq. (11)",
-            "below 5 % of the range",
-            float(np.abs(err.period_error).max()) < 0.05 * per_span,
-            expected=False,
-        ),
-        _row(
-            "decay of a deviation per cycle without feedback",
-            0.866,
-            decay,
-            "1",
-            "Fig. 4(a), Sec. IV",
-            "1 %",
-            _within(0.866, decay, 0.01),
-            note="ratio of successive peak deviations after the push",
-        ),
-        _row(
-            "Fig. 4(b): deviation one cycle after the push, share of the corrected one",
-            0.0,
-            one_cycle,
-            "1",
-            "Fig. 4(b), Sec. IV",
-            "at most 5 %",
-            one_cycle <= 0.05,
-            note=f"first peak after the push off by {d_closed[0]:.3f} deg; eq. (16) is "
-            f"dead-beat to first order only",
-        ),
-        _row(
-            "dTheta/d(dt) varies with P_N (gain is setting dependent): max/min over P_N",
-            None,
-            float(slope.max() / slope.min()),
-            "1",
-            "Fig. 5, Sec. IV",
-            "clearly above 1 (> 1.2)",
-            float(slope.max() / slope.min()) > 1.2,
-        ),
-    ]
-    return rows
+    """One row per published quantitative claim of the paper (:mod:`pamjoint.claims`)."""
+    return claims.rows(
+        claims.measure(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5, contour_geometry)
+    )
 
 
 def _write_comparison(rows, out: Path):
@@ -393,7 +163,7 @@ def reproduce(
     _write_comparison(rows, out)
     step(7, "report.html")
     (out / "report.html").write_text(
-        _html(joint, cycle, rows, out, __version__, command, fig4_closed)
+        _html(joint, cycle, rows, out, __version__, command, fig4_closed, ds)
     )
     n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
     n_exp = sum(r["expected_to_agree"] for r in rows)
@@ -421,7 +191,7 @@ def _img(path: Path) -> str:
     return f'<img src="data:image/png;base64,{data}" alt="{path.stem}">'
 
 
-def _html(joint, cycle, rows, out, version, command, fig4) -> str:
+def _html(joint, cycle, rows, out, version, command, fig4, ds) -> str:
     t1 = "".join(
         f"<tr><td>{FIELDS[k].symbol}</td><td>{html.escape(FIELDS[k].description)}</td>"
         f"<td>{getattr(joint, k):.6g}</td><td>{FIELDS[k].unit}</td></tr>"
@@ -450,7 +220,8 @@ def _html(joint, cycle, rows, out, version, command, fig4) -> str:
     n_exp = sum(r["expected_to_agree"] for r in rows)
     when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     dev = fig4.deviations_deg
-    mult_range = next(r["computed"] for r in rows if r["quantity"].startswith("multipliers"))
+    grid = " × ".join(str(n) for n in ds.sizes.values())
+    mult_range = next(r["computed"] for r in rows if r["key"] == "multipliers-range")
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <title>pamjoint: reproduction of van der Linde (1999)</title>
@@ -498,13 +269,13 @@ fixed point of the map from one peak to the next.</p>
 {_img(out / "fig2.png")}
 <p>The paper maps four properties of the cycle over ΔP (horizontal) and P_N (vertical) at
 Δt = 0.1 s: the peak angle, the period, the stability multiplier and the power. Here each
-of the 81 × 81 settings is solved by Newton's method on the return map. As in the paper,
+of the {grid} settings is solved by Newton's method on the return map. As in the paper,
 the peak angle grows mainly with ΔP and the period falls mainly with P_N, so the two
 families of contour lines cross almost at right angles, and the lines of each family are
 straight. The period contours are also parallel; the amplitude contours fan out somewhat
 towards large ΔP. The multiplier stays between
 {_fmt(mult_range)}: every cycle is stable, but only slightly, so a disturbance
-dies out slowly. Power grows with the swing. Settings above the dashed line would need
+dies out slowly. Power grows with the swing. Settings above the dashed black line would need
 more than P_max in the pulsed muscle and are not computed. One difference from the text
 of the paper: the amplitude contours are straight but neither quite parallel nor evenly
 spaced, so the plane of eq. (11) through one operating point is accurate near it but not
@@ -516,8 +287,8 @@ true model instead.</p>
 <p>The paper's experiment pushes the pendulum during a steady swing. Here the swing starts
 on the limit cycle and the rate is changed by {PUSH} rad/s at t = {PUSH_TIME} s, which
 moves the next peak by {dev[0]:.3f}°. Without feedback (a) the deviation shrinks by the
-multiplier, about 14 % per cycle. With the dead-beat feedback of eq. (16) on the pulse
-width (b), the width of the pulse that starts at the disturbed peak is changed in
+multiplier, by {100 * (1 - cycle.multiplier):.0f} % per cycle. With the dead-beat feedback of
+eq. (16) on the pulse width (b), the width of the pulse that starts at the disturbed peak is changed in
 proportion to the measured error, and the next peak is back within {abs(dev[1]):.4f}°
 ({100 * abs(dev[1] / dev[0]):.1f} % of the error): back on the orbit after one cycle,
 as in the paper. The rule is exact only to first order, so larger pushes leave a larger

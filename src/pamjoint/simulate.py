@@ -223,6 +223,7 @@ def simulate(
     max_step: float | None = None,
     rtol: float = 1e-10,
     max_samples: int = 1_000_000,
+    sample_rate: float | None = None,
 ) -> Trajectory:
     """Simulate the joint in time.
 
@@ -255,6 +256,9 @@ def simulate(
     max_samples : int
         Most samples kept; a longer run is thinned evenly (``Trajectory.decimation``
         says by how much). Triggers, peaks and widths are always kept whole.
+    sample_rate : float, optional
+        Record the state exactly at multiples of 1/sample_rate [Hz] (as a data logger
+        would) instead of at the integrator's steps.
 
     Returns
     -------
@@ -280,10 +284,17 @@ def simulate(
     rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
     if isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 2:
         raise ParameterError(f"max_samples must be an integer >= 2, got {max_samples!r}")
+    if sample_rate is not None:
+        sample_rate = check_number("sample_rate", sample_rate, "Hz", high=1e6)
+        if duration * sample_rate > MAX_STEPS_PER_RUN:
+            raise ParameterError(
+                f"duration * sample_rate must be <= {MAX_STEPS_PER_RUN:g} samples, got "
+                f"{duration * sample_rate:.3g}"
+            )
     impulses, torques, noises = _split_disturbances(disturbances)
     notice_first_compile()
     par = pack_one(joint, pulse, rtol=rtol, max_step=max_step, t_max=np.inf)
-    run = _Run(par, pulse, controller, noises, max_samples)
+    run = _Run(par, pulse, controller, noises, max_samples, sample_rate)
     run.start(theta0, omega0, p0, impulses, torques)
     run.go(duration, impulses, torques, 0.25 * pressure_time_constant(joint))
     rec = run.recorder.array()
@@ -327,15 +338,17 @@ def _split_disturbances(disturbances):
 class _Run:
     """The state of one simulation between kernel calls."""
 
-    def __init__(self, par, pulse, controller, noises, max_samples):
+    def __init__(self, par, pulse, controller, noises, max_samples, sample_rate=None):
         self.par = par
+        self.rate = sample_rate
+        self.k_next = 1  # the next sample time is k_next / rate
         self.pulse = pulse
         self.controller = controller
         self.noises = noises
         self.ws = np.zeros((L.NWS, L.NFULL))
         self.x = np.zeros(L.NFULL)
         self.tally = np.zeros(L.NTALLY)
-        self.rec = np.empty((_CHUNK, L.REC_COLS))
+        self.rec = np.empty((_CHUNK if sample_rate is None else 0, L.REC_COLS))
         self.recorder = _Recorder(max_samples)
         self.triggers, self.peaks, self.widths = array("d"), array("d"), array("d")
         self.t = 0.0
@@ -344,6 +357,7 @@ class _Run:
         self.nbase = int(par[L.P_NBASE])
 
     def sample(self):
+        """Record the state now."""
         row = np.zeros((1, L.REC_COLS))
         row[0, 0] = self.t
         row[0, 1:4] = self.x[:3]
@@ -386,6 +400,8 @@ class _Run:
                 ib += 1
             if ib < len(breaks):
                 stop = min(stop, breaks[ib])
+            if self.rate is not None:
+                stop = min(stop, self.k_next / self.rate)
             par[L.P_TORQUE] = sum(
                 d.torque for d in torques if d.time <= self.t < d.time + d.duration
             )
@@ -394,7 +410,11 @@ class _Run:
                 x, self.t, stop, h, par, mode, self.nbase, ws, self.rec, 0, tally
             )
             self.mode = mode & ~L.MODE_VALVE
-            self.recorder.add(self.rec[:nrec])
+            if self.rate is None:
+                self.recorder.add(self.rec[:nrec])
+            elif self.t == self.k_next / self.rate:
+                self.sample()
+                self.k_next += 1
             if st in (L.SEG_FULL, S.STEP_BUDGET):
                 continue  # a chunk of the run: go on (Ctrl-C is seen between chunks)
             if st in (S.OVERSTRETCHED, S.OVER_TOP):
@@ -413,4 +433,5 @@ class _Run:
             for d in impulses:
                 if d.time == self.t and self.t > 0.0:
                     x[X_OMEGA] += d.delta_omega
-                    self.sample()
+                    if self.rate is None:  # a logger at a fixed rate sees no extra sample
+                        self.sample()

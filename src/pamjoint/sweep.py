@@ -34,6 +34,14 @@ from .joint import (
 from .limit_cycle import air_figures
 from .store import AtlasStore
 
+__all__ = [
+    "MAX_POINTS",
+    "STATUS_NAMES",
+    "atlas",
+    "grid_points",
+    "summary",
+]
+
 STATUS_NAMES = tuple(st.name for st in S.STATUSES)
 OK, OUTSIDE, SLACK, INVALID = S.OK, S.OUTSIDE, S.SLACK, S.INVALID
 
@@ -294,12 +302,12 @@ def atlas(
     p_nominal,
     delta_p,
     width,
+    *,
     joint: Joint | None = None,
     axes: Mapping[str, object] | None = None,
     client=None,
     progress: bool | Callable[[int, int], None] | None = None,
     store=None,
-    *,
     workers: int | None = None,
     rtol: float = 1e-10,
     overwrite: bool = False,

@@ -8,6 +8,12 @@ import numpy as np
 from .identify import Measurement, free_response, muscle_force_at_length
 from .joint import Joint, Pulse, check_number
 
+__all__ = [
+    "free_swing",
+    "pulsed_run",
+    "stretch_test",
+]
+
 
 def _finish(m: Measurement, path):
     if path is not None:
@@ -16,6 +22,7 @@ def _finish(m: Measurement, path):
 
 
 def free_swing(
+    *,
     joint: Joint | None = None,
     p_nominal: float = 1.5e5,
     duration: float = 8.0,
@@ -34,7 +41,7 @@ def free_swing(
     rate = check_number("rate", rate, "Hz")
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, duration, 1.0 / rate)
-    th, om = free_response(joint, p_nominal, t, theta0, 0.0)
+    th, om = free_response(p_nominal, t, theta0, 0.0, joint=joint)
     cols = {"time_s": t, "theta_rad": th + rng.normal(0.0, noise_theta, t.size)}
     if noise_omega is not None:
         cols["omega_rad_s"] = om + rng.normal(0.0, noise_omega, t.size)
@@ -42,6 +49,7 @@ def free_swing(
 
 
 def stretch_test(
+    *,
     joint: Joint | None = None,
     pressures=(1e5, 1.5e5, 2e5, 2.5e5, 3e5),
     strains=None,
@@ -65,6 +73,7 @@ def stretch_test(
 
 def pulsed_run(
     pulse: Pulse,
+    *,
     joint: Joint | None = None,
     duration: float = 8.0,
     theta0: float = 0.15,
@@ -79,12 +88,12 @@ def pulsed_run(
 
     joint = Joint.paper() if joint is None else joint
     rng = np.random.default_rng(seed)
-    traj = simulate(pulse, duration, theta0=theta0, joint=joint, max_step=0.5 / rate)
-    t = np.arange(0.0, duration, 1.0 / rate)
-    th = np.interp(t, traj.t, traj.theta) + rng.normal(0.0, noise_theta, t.size)
+    traj = simulate(pulse, duration, theta0=theta0, joint=joint, sample_rate=rate)
+    keep = traj.t < duration
+    t = traj.t[keep]
     cols = {
         "time_s": t,
-        "theta_rad": th,
-        "p_activation_pa": np.interp(t, traj.t, traj.p_activation),
+        "theta_rad": traj.theta[keep] + rng.normal(0.0, noise_theta, t.size),
+        "p_activation_pa": traj.p_activation[keep],
     }
     return _finish(Measurement("pulsed_run", cols, "<synthetic>"), path)

@@ -348,3 +348,89 @@ def reference_simulation(pulse, joint, theta0, duration, p0=None):
     except LimitReached as exc:
         return np.array(triggers), np.array(peaks), exc.status
     return np.array(triggers), np.array(peaks), "ok"
+
+
+def _samples(m, x, t0, t1, on, times, out, section=False):
+    """Integrate piecewise from (t0, x) to t1 recording the state at the times inside; the
+    pieces end at slack switches (and at the section, when asked). Returns (t, x, hit)."""
+    r = m.j.radius
+    taut1 = m.l_mount + r * x[0] > m.l_slack
+    taut2 = m.l_mount - r * x[0] > m.l_slack
+    t = t0
+    x = np.array(x, float)
+    scale = np.array([1.0, 1.0, m.j.p_max, 1e-3, 1e-3] + [m.j.p_max * 1e-10] * 3)
+    while t < t1:
+        evs = m._events(taut1, taut2)
+        evs[0].terminal = section
+        sol = solve_ivp(
+            m.f,
+            (t, t1),
+            x,
+            method="DOP853",
+            rtol=RTOL,
+            atol=RTOL * scale,
+            args=(on, taut1, taut2),
+            events=evs,
+            dense_output=True,
+        )
+        best = None
+        for k, e in enumerate(evs):
+            if e.terminal and len(sol.t_events[k]):
+                tk = sol.t_events[k][0]
+                if tk > t and (best is None or tk < best[0]):
+                    best = (tk, k, np.array(sol.y_events[k][0]))
+        t_end = sol.t[-1] if best is None else best[0]
+        inside = (times >= t) & (times <= t_end)
+        if inside.any():
+            out[inside] = sol.sol(times[inside])[:3].T
+        if best is None:
+            return t_end, sol.y[:, -1], False
+        t, k, x = best
+        if k == 0:
+            return t, x, True
+        if k == 2:
+            taut1 = not taut1
+        elif k == 3:
+            taut2 = not taut2
+        else:
+            raise LimitReached("over-top" if k == 6 else "overstretched")
+    return t, x, False
+
+
+def reference_free_swing(joint, p_nominal, times, theta0, omega0=0.0):
+    """(theta, omega) at ``times`` of the joint swinging free (both muscles at P_N)."""
+    from pamjoint import Pulse
+
+    m = JointModel(joint, Pulse(p_nominal, 1.0, 1e-3))
+    times = np.asarray(times, float)
+    out = np.full((times.size, 3), np.nan)
+    _samples(m, [theta0, omega0, p_nominal, 0, 0, 0, 0, 0], times[0], times[-1], False, times, out)
+    return out[:, 0], out[:, 1]
+
+
+def reference_pulsed_run(pulse, joint, times, theta0):
+    """(theta, P_AM) at ``times`` of a run released at rest from theta0 (a peak at t = 0),
+    a pulse at every peak."""
+    m = JointModel(joint, pulse)
+    times = np.asarray(times, float)
+    out = np.full((times.size, 3), np.nan)
+    x = np.array([theta0, 0.0, pulse.p_nominal, 0, 0, 0, 0, 0], float)
+    t, end = 0.0, times[-1]
+    while t < end:
+        t, x, _ = _samples(m, x, t, min(t + pulse.width, end), True, times, out)
+        if t >= end:
+            break
+        t, x, hit = _samples(m, x, t, end, False, times, out, section=True)
+        if not hit:
+            break
+        x[1] = 0.0
+    return out[:, 0], out[:, 2]
+
+
+def reference_muscle_force(joint, length, pressure):
+    """The force of a muscle of absolute length L at pressure P, zero when slack."""
+    from pamjoint import Pulse
+
+    m = JointModel(joint, Pulse(1e5, 1.0, 1e-3))
+    f = np.array([m.force(L, p) for L, p in zip(np.ravel(length), np.ravel(pressure), strict=True)])
+    return np.where(np.ravel(length) > m.l_slack, f, 0.0)
