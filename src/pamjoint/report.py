@@ -288,8 +288,8 @@ true model instead.</p>
 on the limit cycle and the rate is changed by {PUSH} rad/s at t = {PUSH_TIME} s, which
 moves the next peak by {dev[0]:.3f}°. Without feedback (a) the deviation shrinks by the
 multiplier, by {100 * (1 - cycle.multiplier):.0f} % per cycle. With the dead-beat feedback of
-eq. (16) on the pulse width (b), the width of the pulse that starts at the disturbed peak is changed in
-proportion to the measured error, and the next peak is back within {abs(dev[1]):.4f}°
+eq. (16) on the pulse width (b), the width of the pulse that starts at the disturbed peak is
+changed in proportion to the measured error, and the next peak is back within {abs(dev[1]):.4f}°
 ({100 * abs(dev[1] / dev[0]):.1f} % of the error): back on the orbit after one cycle,
 as in the paper. The rule is exact only to first order, so larger pushes leave a larger
 share; pamjoint's <code>ExactPulseWidthController</code> solves the one-step map for the
