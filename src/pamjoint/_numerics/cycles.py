@@ -90,6 +90,7 @@ from .layout import (
     SEG_END,
     SEG_SECTION,
     T_EVALS,
+    T_ITERS,
     T_SLACK,
     T_STEPS,
     T_SWITCHES,
@@ -125,7 +126,7 @@ def _jcol(c, m):
     return c if c < m else MMAX + (c - m)
 
 
-@kernel
+@kernel(inline="always")  # one call site
 def _one_period(x, par, mode, n, ws, tally, rec0, width, nbase, nd, m, ncols):
     """The two segments of a period: the pulse (valve open for ``width``), then on to the
     section. Returns (SEG_SECTION or the status that ended it, t, mode)."""
@@ -380,6 +381,74 @@ def summarize(status, iterations, par, y, out, nw, res, nparam):
         res[R_STATUS] = OUTSIDE
 
 
+@kernel(inline="always")  # one call site
+def _swing(par, ys, y, nbase, nfull, xtol, swing_budget, ws, out, tally, rec0, nw):
+    """The physical swing from ys: the map iterated as the pendulum swings. Newton polishes
+    the peaks' Aitken extrapolation whenever they contract (into y); a swing projected to
+    pass the model's limit is tested once just below it. Returns OK (a stable cycle in y,
+    the map at it in out), the status that ended the swing, or NOT_CONVERGED after
+    ``swing_budget`` periods. Newton's iterations are added to tally[T_ITERS]."""
+    m = int(par[P_NSEC])
+    next_polish = 3
+    dprev = 0.0  # the last increment of the peak y[0]
+    eprev = -1.0  # the swing's extent max(y[0], -valley) one period ago
+    einc = 0.0
+    ratio_prev = 2.0
+    tested = False
+    for k in range(1, swing_budget + 1):
+        st = return_map(ys, par, nbase, ws, out, tally, rec0)
+        if st != OK:
+            return st
+        dy = 0.0
+        inc = out[O_Y] - ys[0]
+        for i in range(m):
+            dy = max(dy, abs(out[O_Y + i] - ys[i]) / par[P_YSCALE + i])
+            ys[i] = out[O_Y + i]
+        extent = max(ys[0], -out[O_VALLEY])
+        beyond = False  # the swing is projected to pass the model's limit
+        if eprev >= 0.0 and par[P_YLIMIT] > 0.0:
+            e_inc = extent - eprev
+            if e_inc > 0.0 and einc > 0.0:
+                ratio = e_inc / einc
+                ahead = math.inf if ratio >= 1.0 else extent + e_inc * ratio / (1.0 - ratio)
+                beyond = ahead > par[P_YLIMIT]
+                if beyond and not tested and (ratio >= 1.0 or abs(ratio - ratio_prev) < 0.05):
+                    # test the map just below the limit (steady ratios only)
+                    tested = True
+                    for i in range(m):
+                        y[i] = ys[i]
+                    y[0] = 0.97 * par[P_YLIMIT]
+                    st = return_map(y, par, nbase, ws, out, tally, rec0)
+                    if st != OK:
+                        return st
+                    if out[O_Y] > y[0]:  # it grows there too: go on from there
+                        for i in range(m):
+                            ys[i] = out[O_Y + i]
+                        dprev = 0.0
+                        eprev = -1.0
+                        continue
+                ratio_prev = ratio
+            einc = e_inc
+        eprev = extent
+        ratio = inc / dprev if dprev != 0.0 else 2.0
+        dprev = inc
+        if dy == 0.0:
+            next_polish = k
+        if k >= next_polish and abs(ratio) < 0.98 and not beyond:
+            # the peaks contract: polish with Newton from their Aitken extrapolation
+            next_polish = 2 * k
+            for i in range(m):
+                y[i] = ys[i]
+            y[0] += inc * ratio / (1.0 - ratio)
+            if not (y[0] > 0.0):
+                y[0] = ys[0]
+            st, it = newton(y, par, nfull, xtol, _POLISH_ITER, ws, out, tally, rec0, nw)
+            tally[T_ITERS] += it
+            if st == OK and _stable(par, out, nw):
+                return OK
+    return NOT_CONVERGED
+
+
 @kernel(inline="always")
 def solve_point(par, guess, nparam, xtol, maxit, swing_budget, ws, out, y, res, tally, rec0, nw):
     """The limit cycle at one setting, from a guess of its section coordinates
@@ -403,91 +472,35 @@ def solve_point(par, guess, nparam, xtol, maxit, swing_budget, ws, out, y, res, 
     for i in range(m):
         y[i] = guess[i] if guess[0] > 0.0 else par[P_YCOLD + i]
         ys[i] = y[i]
-    iters = 0
+    tally[T_ITERS] = 0.0
     have_cand = False
     if guess[0] != _SWING_FIRST:
-        st, iters = newton(y, par, nfull, xtol, maxit, ws, out, tally, rec0, nw)
+        st, it = newton(y, par, nfull, xtol, maxit, ws, out, tally, rec0, nw)
+        tally[T_ITERS] = it
         if st == OK:
             if _stable(par, out, nw):
                 res[R_EVALS] = tally[T_EVALS]
-                summarize(_OK, iters, par, y, out, nw, res, nparam)
+                summarize(_OK, it, par, y, out, nw, res, nparam)
                 return
             have_cand = True
             for i in range(m):
                 ycand[i] = y[i]
                 ys[i] = y[i]
             ys[0] = 0.9 * y[0]
-    fate = NOT_CONVERGED
-    next_polish = 3
-    dprev = 0.0  # the last increment of the peak y[0]
-    eprev = -1.0  # the swing's extent max(y[0], -valley) one period ago
-    einc = 0.0
-    ratio_prev = 2.0
-    tested = False
-    for k in range(1, swing_budget + 1):
-        st = return_map(ys, par, nbase, ws, out, tally, rec0)
-        if st != OK:
-            fate = st
-            break
-        dy = 0.0
-        inc = out[O_Y] - ys[0]
-        for i in range(m):
-            dy = max(dy, abs(out[O_Y + i] - ys[i]) / par[P_YSCALE + i])
-            ys[i] = out[O_Y + i]
-        extent = max(ys[0], -out[O_VALLEY])
-        beyond = False  # the swing is projected to pass the model's limit
-        if eprev >= 0.0 and par[P_YLIMIT] > 0.0:
-            e_inc = extent - eprev
-            if e_inc > 0.0 and einc > 0.0:
-                ratio = e_inc / einc
-                ahead = math.inf if ratio >= 1.0 else extent + e_inc * ratio / (1.0 - ratio)
-                beyond = ahead > par[P_YLIMIT]
-                if beyond and not tested and (ratio >= 1.0 or abs(ratio - ratio_prev) < 0.05):
-                    # test the map just below the limit (steady ratios only)
-                    tested = True
-                    for i in range(m):
-                        y[i] = ys[i]
-                    y[0] = 0.97 * par[P_YLIMIT]
-                    st = return_map(y, par, nbase, ws, out, tally, rec0)
-                    if st != OK:
-                        fate = st
-                        break
-                    if out[O_Y] > y[0]:  # it grows there too: go on from there
-                        for i in range(m):
-                            ys[i] = out[O_Y + i]
-                        dprev = 0.0
-                        eprev = -1.0
-                        continue
-                ratio_prev = ratio
-            einc = e_inc
-        eprev = extent
-        ratio = inc / dprev if dprev != 0.0 else 2.0
-        dprev = inc
-        if dy == 0.0:
-            next_polish = k
-        if k >= next_polish and abs(ratio) < 0.98 and not beyond:
-            # the peaks contract: polish with Newton from their Aitken extrapolation
-            next_polish = 2 * k
-            for i in range(m):
-                y[i] = ys[i]
-            y[0] += inc * ratio / (1.0 - ratio)
-            if not (y[0] > 0.0):
-                y[0] = ys[0]
-            st, it = newton(y, par, nfull, xtol, _POLISH_ITER, ws, out, tally, rec0, nw)
-            iters += it
-            if st == OK and _stable(par, out, nw):
-                res[R_EVALS] = tally[T_EVALS]
-                summarize(_OK, iters, par, y, out, nw, res, nparam)
-                return
+    fate = _swing(par, ys, y, nbase, nfull, xtol, swing_budget, ws, out, tally, rec0, nw)
+    if fate == OK:
+        res[R_EVALS] = tally[T_EVALS]
+        summarize(_OK, int(tally[T_ITERS]), par, y, out, nw, res, nparam)
+        return
     res[R_EVALS] = tally[T_EVALS]
     if have_cand:
         for i in range(m):
             y[i] = ycand[i]
         return_map(y, par, nfull, ws, out, tally, rec0)
         res[R_EVALS] = tally[T_EVALS]
-        summarize(_OK, iters, par, y, out, nw, res, nparam)
+        summarize(_OK, int(tally[T_ITERS]), par, y, out, nw, res, nparam)
         return
-    summarize(fate, iters, par, y, out, nw, res, nparam)
+    summarize(fate, int(tally[T_ITERS]), par, y, out, nw, res, nparam)
 
 
 @kernel

@@ -315,6 +315,53 @@ def _record(rec, nrec, t, x, nd):
     return nrec
 
 
+@kernel(inline="always")  # one call site
+def _where_events(x, h, par, mode, n, nd, nev, ws, tally):
+    """For the candidate events of an accepted step (marked -1 in ws[WS_SEV]): where each
+    falls on the dense output (the fraction of the step, 2 when it does not); valleys on
+    the way are recorded. Returns the earliest fraction of an event that changes the flow."""
+    sev = ws[WS_SEV]
+    g0 = ws[WS_G0]
+    srestart = 2.0
+    dense_prepare(x, h, par, mode, n, ws)
+    for k in range(nev):
+        if sev[k] == -1.0:
+            sev[k] = dense_root(k, x, par, mode, nd, ws, g0[k])
+            act, arg = action(par, k)
+            if act != ACT_VALLEY and sev[k] < srestart:
+                srestart = sev[k]
+    for k in range(nev):  # extrema on the way are recorded without a restart
+        if sev[k] <= srestart and action(par, k)[0] == ACT_VALLEY:
+            dense_state(sev[k], x, ws, nd, ws[WS_XS])
+            tally[T_VALLEY] = min(tally[T_VALLEY], ws[WS_XS, 0])
+    return srestart
+
+
+@kernel(inline="always")  # one call site
+def _act_on_events(srestart, par, mode, nev, sev, tally):
+    """Act on every event at the point the step was landed on (to the dense output's
+    precision): toggle modes (marking those events -3: on their surface), or end the
+    segment. Returns (the terminal action or -1, its status code, the new mode)."""
+    terminal = -1
+    code = 0
+    for k in range(nev):
+        if not (sev[k] <= srestart + 1e-12):
+            continue
+        act, arg = action(par, k)
+        if act == ACT_TOGGLE:
+            sev[k] = -3.0
+            mode ^= arg
+            tally[T_SWITCHES] += 1
+            if is_slack(par, mode):
+                tally[T_SLACK] = 1.0
+        elif act == ACT_SECTION or act == ACT_LIMIT:
+            if terminal < 0 or (act == ACT_LIMIT and terminal == ACT_SECTION):
+                terminal = act
+                tally[T_EVENT] = k
+                code = arg
+    return terminal, code, mode
+
+
 @kernel
 def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
     """Integrate x from t to t_end in the given mode.
@@ -342,7 +389,6 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
     events(x, ws[0], par, mode, g0, gd0)
     _on_surfaces(g0, gd0, nev, tiny)
     cap = rec.shape[0]
-    code = 0
     while t < t_end:
         if cap > 0 and nrec >= cap:
             return SEG_FULL, t, h, nrec, mode
@@ -375,19 +421,7 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
                 if g1[k] <= 0.0 or first_down_crossing(h, g0[k], g1[k], gd0[k], gd1[k]) > 0.0:
                     candidates = True
                     sev[k] = -1.0
-        srestart = 2.0
-        if candidates:  # where exactly, on the dense output
-            dense_prepare(x, h, par, mode, n, ws)
-            for k in range(nev):
-                if sev[k] == -1.0:
-                    sev[k] = dense_root(k, x, par, mode, nd, ws, g0[k])
-                    act, arg = action(par, k)
-                    if act != ACT_VALLEY and sev[k] < srestart:
-                        srestart = sev[k]
-            for k in range(nev):  # extrema on the way are recorded without a restart
-                if sev[k] <= srestart and action(par, k)[0] == ACT_VALLEY:
-                    dense_state(sev[k], x, ws, nd, ws[WS_XS])
-                    tally[T_VALLEY] = min(tally[T_VALLEY], ws[WS_XS, 0])
+        srestart = _where_events(x, h, par, mode, n, nd, nev, ws, tally) if candidates else 2.0
         if srestart > 1.0:  # no event that changes the flow: accept the step whole
             for i in range(n):
                 x[i] = xnew[i]
@@ -412,23 +446,7 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
             x[i] = xnew[i]
         t = t + hs
         nrec = _record(rec, nrec, t, x, nd)
-        # act on every event at that point (to the dense output's precision)
-        terminal = -1
-        for k in range(nev):
-            if not (sev[k] <= srestart + 1e-12):
-                continue
-            act, arg = action(par, k)
-            if act == ACT_TOGGLE:
-                sev[k] = -3.0  # marks it: on its surface after the restart
-                mode ^= arg
-                tally[T_SWITCHES] += 1
-                if is_slack(par, mode):
-                    tally[T_SLACK] = 1.0
-            elif act == ACT_SECTION or act == ACT_LIMIT:
-                if terminal < 0 or (act == ACT_LIMIT and terminal == ACT_SECTION):
-                    terminal = act
-                    tally[T_EVENT] = k
-                    code = arg
+        terminal, code, mode = _act_on_events(srestart, par, mode, nev, sev, tally)
         if terminal == ACT_SECTION:
             return SEG_SECTION, t, h, nrec, mode
         if terminal == ACT_LIMIT:

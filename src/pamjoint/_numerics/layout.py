@@ -82,6 +82,7 @@ T_EVENT = 3  # index of the event that ended the segment
 T_EVALS = 4  # map evaluations (cycle machinery)
 T_SLACK = 5  # 1 if a muscle was slack at any time of the run
 T_TOTAL = 6  # steps of every map evaluated for one setting (the point's step budget)
+T_ITERS = 7  # Newton iterations for one setting
 NTALLY = 8
 
 # --- workspace rows --------------------------------------------------------------------
