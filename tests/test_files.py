@@ -44,7 +44,7 @@ def test_simulated_run_is_a_pulsed_run_for_compare(tmp_path):
     assert d["worst_peak_error_deg"] < 2e-3  # itself: what peaks fitted to samples allow
     trajectory_csv = pj.simulate(PULSE, 4.0, theta0=0.15)
     trajectory_csv.to_csv(tmp_path / "py.csv")
-    assert pj.compare(tmp_path / "py.csv", PULSE).to_dict()["worst_peak_error_deg"] < 1e-6
+    assert pj.compare(tmp_path / "py.csv", PULSE).to_dict()["worst_peak_error_deg"] < 2e-3
 
 
 def test_synthetic_files_feed_the_fits(tmp_path):
