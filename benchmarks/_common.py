@@ -14,7 +14,7 @@ if str(ROOT) not in sys.path:
 
 from tests.reference.joint_model import reference_cycle  # noqa: E402
 
-__all__ = ["ROOT", "best_of", "fresh_process", "reference_cycle"]
+__all__ = ["ROOT", "best_of", "fresh_process", "reference_cycle", "save"]
 
 
 def best_of(fn, repeat):
@@ -35,3 +35,15 @@ def fresh_process(code: str, cache_dir: str) -> dict:
         [sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True
     ).stdout
     return json.loads(out.strip().splitlines()[-1])
+
+
+def save(name: str, result: dict) -> None:
+    """Write a benchmark's result to benchmarks/results/NAME.json (the README's timings)."""
+    import datetime
+    import platform
+
+    out = ROOT / "benchmarks" / "results"
+    out.mkdir(exist_ok=True)
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    result = {**result, "machine": machine, "date": datetime.date.today().isoformat()}
+    (out / f"{name}.json").write_text(json.dumps(result, indent=2) + "\n")

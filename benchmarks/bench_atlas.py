@@ -1,6 +1,6 @@
 """Speed and accuracy of the atlas against the plain scipy implementation, in one run.
 
-    python benchmarks/bench_atlas.py [--n 100] [--ref-points 20] [--workers N]
+    python benchmarks/bench_atlas.py [--n 100] [--ref-points 20] [--workers N] [--save]
 
 1. The paper window: an n x n atlas at dt = 0.1 s over P_N 1-3e5 Pa, dP 0.2-1e5 Pa
    (best of 5, kernels loaded), its cost per point, and `ref-points` of its points with the
@@ -16,7 +16,7 @@ import os
 import time
 
 import numpy as np
-from _common import best_of, reference_cycle
+from _common import best_of, reference_cycle, save
 
 import pamjoint as pj
 from pamjoint import status as S
@@ -31,6 +31,7 @@ def main():
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--ref-points", type=int, default=20)
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--save", action="store_true", help="write benchmarks/results/atlas.json")
     args = ap.parse_args()
     n = args.n
     joint = pj.Joint.paper()
@@ -88,6 +89,28 @@ def main():
         f"  map evaluations per point: mean {float(wide['evaluations'].mean()):.2f}, "
         f"worst {float(wide['evaluations'].max()):g}"
     )
+    if args.save:
+        save(
+            "atlas",
+            {
+                "n": n,
+                "workers": workers,
+                "paper_wall_s": wall,
+                "paper_us_per_point": 1e6 * paper_pp,
+                "reference_ms_per_point": 1e3 * ref_per_point,
+                "ratio": ref_per_point / paper_pp,
+                "paper_evaluations_per_point": float(ds["evaluations"].mean()),
+                "worst_deviation": {
+                    "amplitude_deg": worst[0],
+                    "period_s": worst[1],
+                    "multiplier": worst[2],
+                },
+                "wide_wall_s": wide_wall,
+                "wide_us_per_point": 1e6 * wide_pp,
+                "wide_over_paper": wide_pp / paper_pp,
+                "wide_statuses": counts,
+            },
+        )
 
 
 if __name__ == "__main__":

@@ -1,15 +1,16 @@
 """What a user waits for the first time: numba compiling the kernels, path by path.
 
-    python benchmarks/bench_compile.py
+    python benchmarks/bench_compile.py [--save]
 
 Runs the README's paths (a limit cycle, a simulation, a controller, an atlas, a fit) in a
 fresh process with an empty cache (compiling), then in another fresh process with the cache
 that run wrote (loading), and prints the wall time of each step in both.
 """
 
+import sys
 import tempfile
 
-from _common import fresh_process
+from _common import fresh_process, save
 
 _PATHS = """
 import json, time
@@ -42,6 +43,8 @@ def main():
     print(f"  {'step':<20} {'first run':>10} {'later':>10}")
     for name in cold:
         print(f"  {name:<20} {cold[name]:>9.2f}s {warm[name]:>9.2f}s")
+    if "--save" in sys.argv:
+        save("compile", {"cold": cold, "warm": warm})
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Speed of one limit cycle: the compiled kernels against the plain scipy implementation.
 
-    python benchmarks/bench_cycle.py [--repeat N]
+    python benchmarks/bench_cycle.py [--repeat N] [--save]
 
 Prints the time per limit cycle (cold start and warm start), the scipy reference's time
 for the same setting, their ratio, and the largest deviation between the two.
@@ -9,7 +9,7 @@ for the same setting, their ratio, and the largest deviation between the two.
 import argparse
 import time
 
-from _common import best_of, reference_cycle
+from _common import best_of, reference_cycle, save
 
 import pamjoint as pj
 
@@ -17,6 +17,7 @@ import pamjoint as pj
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=200)
+    ap.add_argument("--save", action="store_true", help="write benchmarks/results/cycle.json")
     args = ap.parse_args()
     joint = pj.Joint.paper()
     pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
@@ -39,6 +40,16 @@ def main():
         f"{1e3 * ref_time:.1f} ms per cycle"
     )
     print(f"ratio scipy / pamjoint: {ref_time / cold:.0f}x (cold), {ref_time / warm:.0f}x (warm)")
+    if args.save:
+        save(
+            "cycle",
+            {
+                "cold_ms": 1e3 * cold,
+                "warm_ms": 1e3 * warm,
+                "reference_ms": 1e3 * ref_time,
+                "ratio": ref_time / cold,
+            },
+        )
     print(
         f"deviation: amplitude {abs(cyc.amplitude_deg - ref['amplitude_deg']):.2e} deg, "
         f"period {abs(cyc.period - ref['period']):.2e} s, multiplier "

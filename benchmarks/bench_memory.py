@@ -1,6 +1,6 @@
 """Peak resident memory of long runs, each in a fresh process.
 
-    python benchmarks/bench_memory.py
+    python benchmarks/bench_memory.py [--save]
 
 `pamjoint simulate` over 1e5 s and `pamjoint control` over a million cycles: both keep
 every peak and pulse, and at most a million samples of the motion (thinned evenly), so
@@ -38,13 +38,19 @@ def peak_mb(args):
 
 
 def main():
+    from _common import save
+
+    found = {}
     base, _ = peak_mb(["params"])
     print(f"a fresh process running `pamjoint params`: {base:.0f} MB")
     for name, args in RUNS.items():
         t0 = time.perf_counter()
         mb, code = peak_mb(args)
         took = time.perf_counter() - t0
+        found[name] = mb
         print(f"{name}: peak resident memory {mb:.0f} MB ({took:.0f} s, exit {code})")
+    if "--save" in sys.argv:
+        save("memory", found)
 
 
 if __name__ == "__main__":

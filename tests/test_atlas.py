@@ -329,6 +329,8 @@ def test_cli_atlas_json_and_plot(tmp_path):
                 "0.1",
                 "--scheduler",
                 "tcp://127.0.0.1:9",
+                "--connect-timeout",
+                "300ms",
             ],
             "cannot reach the Dask scheduler",
         ),

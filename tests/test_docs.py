@@ -1,7 +1,11 @@
 """The documentation in the repository says what the code does."""
 
 import re
+import subprocess
+import sys
 from pathlib import Path
+
+import pytest
 
 from pamjoint import status as S
 
@@ -23,3 +27,58 @@ def _table_rows(text, header):
 def test_status_table_of_the_model_page_is_the_code_table():
     rows = _table_rows((DOCS / "model.md").read_text(), "| code | name | meaning |")
     assert rows == [[str(s.code), s.name, s.sentence] for s in S.STATUSES]
+
+
+FILES = (DOCS / "files.md").read_text() if (DOCS / "files.md").exists() else ""
+
+
+def test_files_page_lists_every_measurement_column_with_its_range():
+    from pamjoint.identify import COLUMNS
+
+    rows = _table_rows(FILES, "| column | meaning | range |")
+    assert [r[0].strip("`") for r in rows] == list(COLUMNS)
+    for r in rows:
+        low, high, _ = COLUMNS[r[0].strip("`")]
+        lo_txt, hi_txt = r[2].split(" .. ")
+        lo_txt = lo_txt.replace("π", "3.141592653589793")
+        hi_txt = hi_txt.split()[0].replace("π", "3.141592653589793")
+        assert abs(float(lo_txt) - low) <= 1e-9 * max(1.0, abs(low)), r
+        assert abs(float(hi_txt) - high) <= 1e-9 * max(1.0, abs(high)), r
+
+
+def test_files_page_lists_every_atlas_variable_with_its_unit():
+    from pamjoint.sweep import _VARIABLES
+
+    rows = _table_rows(FILES, "| variable | unit | meaning |")
+    listed = {r[0].strip("`"): r[1] for r in rows}
+    for name, (unit, _) in _VARIABLES.items():
+        assert listed.get(name) == unit, name
+    assert set(listed) == set(_VARIABLES) | {"in_working_area", "stable", "status"}
+
+
+def test_files_page_toml_example_is_what_to_toml_writes(tmp_path):
+    import pamjoint as pj
+
+    pj.Joint.paper().to_toml(tmp_path / "j.toml")
+    written = (tmp_path / "j.toml").read_text().splitlines()
+    block = FILES[FILES.index("```toml") + 8 :]
+    block = block[: block.index("```")].splitlines()
+    assert [line for line in block if line != "..."] == written[: len(block) - 1]
+
+
+def test_documentation_builds_without_a_warning(tmp_path):
+    """The Sphinx site (pages, examples, API reference from the docstrings) builds with
+    warnings as errors."""
+    pytest.importorskip("sphinx")
+    pytest.importorskip("myst_parser")
+    pytest.importorskip("numpydoc")
+    res = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(DOCS), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    api = (tmp_path / "api.html").read_text()
+    for name in ("find_limit_cycle", "atlas", "simulate", "PulseWidthController", "fit_damping"):
+        assert name in api, name

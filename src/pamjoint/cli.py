@@ -18,7 +18,7 @@ import click
 import numpy as np
 
 from .errors import OutcomeError, PamjointError, ParameterError
-from .joint import FIELDS, Joint, Pulse, format_value
+from .joint import FIELDS, Joint, Pulse, check_number, format_value
 from .units import parse_choices, parse_quantity, parse_range
 
 __all__ = ["main"]
@@ -783,11 +783,12 @@ def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_fi
         click.echo(f"wrote plot to {plot_path}")
 
 
-def _connect(scheduler):
+def _connect(scheduler, timeout):
     from distributed import Client
 
+    timeout = check_number("connect-timeout", timeout, "s", high=3600.0)
     try:
-        return Client(scheduler, timeout="5s")
+        return Client(scheduler, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ParameterError(
             f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {_one_line(exc)}"
@@ -885,6 +886,13 @@ def _at(items, ds):
     metavar="ADDRESS",
     help="Run on this Dask scheduler (e.g. tcp://10.0.0.5:8786).",
 )
+@click.option(
+    "--connect-timeout",
+    type=TIME,
+    default="5s",
+    show_default=True,
+    help="How long to try reaching --scheduler [s].",
+)
 @click.option("--quiet", "-q", is_flag=True, help="No progress.")
 @click.option(
     "--overwrite", is_flag=True, help="Replace what -o (or --plot) holds instead of refusing."
@@ -901,6 +909,7 @@ def atlas(
     plot_at,
     workers,
     scheduler,
+    connect_timeout,
     quiet,
     overwrite,
     params_file,
@@ -921,7 +930,7 @@ def atlas(
     axes = _axes(axis_items)
     grid_points(pn, dp, w, axes)  # refuses a grid too big to hold, before any work
     _check_plot(plot_path, overwrite)
-    client = _connect(scheduler) if scheduler else None
+    client = _connect(scheduler, connect_timeout) if scheduler else None
     t0 = time.perf_counter()
     try:
         ds = run(
@@ -940,22 +949,33 @@ def atlas(
         if client is not None:
             client.close()
     wall = time.perf_counter() - t0
+    slice_note = None
     if plot_path:
         from .plotting import plot_atlas, save_figure
 
         sel = _at(plot_at, ds)
-        axs = plot_atlas(ds.sel(sel, method="nearest") if sel else ds)
+        drawn = ds.sel(sel, method="nearest") if sel else ds
+        extra = {d: 0 for d in drawn.dims if d not in ("p_nominal", "delta_p")}
+        drawn = drawn.isel(extra)
+        axs = plot_atlas(drawn)
         save_figure(axs, plot_path, overwrite=overwrite)
+        sliced = [d for d in ds.dims if d not in ("p_nominal", "delta_p")]
+        if sliced:
+            at = ", ".join(f"{d} = {format_value(drawn[d].item())}" for d in sliced)
+            slice_note = f"the slice {at}; choose another with --plot-at"
     s = {**summary(ds), "wall_time_s": wall, "output": output, "plot": plot_path}
     if as_json:
         _echo_json(s)
         return
     shape = " x ".join(f"{d} ({n})" for d, n in s["dims"].items()) or "one point"
-    fixed = ", ".join(f"{k} = {format_value(v)}" for k, v in s["fixed"].items())
+    fixed = ", ".join(
+        f"{k} = {format_value(v)} {ds[k].attrs.get('units', '')}".rstrip()
+        for k, v in s["fixed"].items()
+    )
     click.echo(
         f"Atlas over {shape}{', ' + fixed if fixed else ''}: {s['points']} points in {wall:.2f} s"
     )
-    click.echo("  " + ", ".join(f"{n}: {c}" for n, c in s["status_counts"].items() if c))
+    click.echo("  " + ", ".join(f"{n}: {c}" for n, c in s["status_counts"].items()))
     click.echo("In the working area:")
     click.echo(
         _table(
@@ -971,7 +991,7 @@ def atlas(
             f"read the finished atlas back from {output}" if read else f"wrote atlas to {output}"
         )
     if plot_path:
-        click.echo(f"wrote plot to {plot_path}")
+        click.echo(f"wrote plot to {plot_path}" + (f" ({slice_note})" if slice_note else ""))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -39,7 +39,7 @@ __all__ = [
 
 
 class LoopStabilityWarning(UserWarning):
-    """The closed loop |lambda + G dP/d(dt)| is not inside the unit circle."""
+    """The closed loop ``|lambda + G dP/d(dt)|`` is not inside the unit circle."""
 
 
 def closed_loop_multiplier(cycle: LimitCycle, gain: float) -> float:

@@ -305,6 +305,13 @@ class DampingFit:
     omega0: float
     joint: Joint = field(repr=False)
 
+    def __repr__(self) -> str:
+        return (
+            f"DampingFit(beta={self.beta:.6g} ({self.ci95[0]:.6g} .. {self.ci95[1]:.6g}), "
+            f"residual rms {self.residual_rms:.3g}, damped frequency "
+            f"{self.measured_frequency:.5g} rad/s)"
+        )
+
     def to_dict(self) -> dict:
         return {
             "beta": self.beta,
@@ -403,6 +410,15 @@ class MuscleFit:
     mean_relative_error: float
     joint: Joint = field(repr=False)
 
+    def __repr__(self) -> str:
+        units = {"thread_length": "m", "turns": ""}
+        parts = [
+            f"{k}={v:.6g}{' ' + units[k] if units[k] else ''} "
+            f"({self.ci95[k][0]:.6g} .. {self.ci95[k][1]:.6g})"
+            for k, v in self.values.items()
+        ]
+        return f"MuscleFit({', '.join(parts)}, mean relative error {self.mean_relative_error:.3g})"
+
     def to_dict(self) -> dict:
         return {
             **self.values,
@@ -461,8 +477,11 @@ def fit_muscle(data, *, joint: Joint | None = None, free=_MUSCLE_FREE) -> Muscle
 
     z0 = np.array([start[f] for f in free])
     fit = least_squares(residual, z0, bounds=(np.full(len(free), 1e-6), np.inf), x_scale=z0)
-    values = params(fit.x)
-    ci = {f: (values[f] - _ci(fit, k), values[f] + _ci(fit, k)) for k, f in enumerate(free)}
+    values = {k: float(v) for k, v in params(fit.x).items()}
+    ci = {
+        f: (values[f] - float(_ci(fit, k)), values[f] + float(_ci(fit, k)))
+        for k, f in enumerate(free)
+    }
     err = float(np.mean(np.abs(residual(fit.x))))
     fitted = joint.replace(**{f: values[f] for f in free})
     return MuscleFit(
@@ -490,6 +509,15 @@ class Comparison:
     @property
     def model_periods(self):
         return np.diff(self.model_peak_times)
+
+    def __repr__(self) -> str:
+        d = self.to_dict()
+        worst = d["worst_peak_error_deg"]
+        worst = "no peaks paired" if worst is None else f"worst peak error {worst:.3g} deg"
+        return (
+            f"Comparison({len(d['peaks_measured_deg'])} peaks paired, {worst}, "
+            f"rms theta error {d['rms_theta_deg']:.3g} deg)"
+        )
 
     def to_dict(self) -> dict:
         """Peaks paired one to one (the record's and the model's k-th peak after the start),

@@ -414,12 +414,12 @@ class Joint:
 
     @property
     def slack_angle(self) -> float:
-        """|theta| beyond which one muscle is slack [rad] (U_0/r for Chou-Hannaford)."""
+        """``|theta|`` beyond which one muscle is slack [rad] (U_0/r for Chou-Hannaford)."""
         return (self.pre_elongation - self.slack_elongation) / self.radius
 
     @property
     def braid_angle(self) -> float:
-        """|theta| at which a muscle reaches its thread length b [rad] (the braid's limit)."""
+        """``|theta|`` at which a muscle reaches its thread length b [rad] (the braid's limit)."""
         return (self.thread_length - self.mounted_length) / self.radius
 
     def _stiffness_slope(self) -> float:
@@ -570,6 +570,11 @@ class Pulse:
     def __post_init__(self):
         for name, spec in PULSE_FIELDS.items():
             object.__setattr__(self, name, spec.check(getattr(self, name)))
+
+    def __str__(self) -> str:
+        return (
+            f"Pulse(P_N={self.p_nominal:.6g} Pa, dP={self.delta_p:.6g} Pa, dt={self.width:.6g} s)"
+        )
 
     def replace(self, **changes) -> Pulse:
         """A copy with some settings changed (validated like the constructor)."""

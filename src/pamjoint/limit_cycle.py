@@ -241,7 +241,7 @@ class LimitCycle:
     def __repr__(self) -> str:
         p = self.pulse
         return (
-            f"LimitCycle(P_N={p.p_nominal:g} Pa, dP={p.delta_p:g} Pa, dt={p.width:g} s: "
+            f"LimitCycle(P_N={p.p_nominal:.6g} Pa, dP={p.delta_p:.6g} Pa, dt={p.width:.6g} s: "
             f"Theta_F={self.amplitude_deg:.6g} deg, T_F={self.period:.6g} s, "
             f"multiplier={self.multiplier:.6g}, Q={self.power_mW:.4g} mW, status={self.status})"
         )

@@ -124,14 +124,26 @@ _PANELS = (
 )
 
 
+_SETTING_LABELS = {  # scalar coordinate -> (label, scale, unit) in titles
+    "p_nominal": ("$P_N$", 1e3, "kPa"),
+    "delta_p": ("$\\Delta P$", 1e3, "kPa"),
+    "width": ("$\\Delta t$", 1.0, "s"),
+}
+
+
 def _settings_text(ds) -> str:
-    """The scalar coordinates of a dataset with their units: "width = 0.1 s, beta = 0.02"."""
+    """The scalar coordinates of a dataset with their units: "Δt = 0.1 s, beta = 0.02"."""
     parts = []
     for k in ds.coords:
-        if ds[k].ndim == 0:
-            unit = ds[k].attrs.get("units", "")
-            v = ds[k].item()
-            parts.append(f"{k} = {v:g} {unit}".rstrip() if not isinstance(v, str) else f"{k} = {v}")
+        if ds[k].ndim != 0:
+            continue
+        v = ds[k].item()
+        if isinstance(v, str):
+            parts.append(f"{k} = {v}")
+            continue
+        label, scale, unit = _SETTING_LABELS.get(k, (k, 1.0, ds[k].attrs.get("units", "")))
+        unit = "" if unit in ("1", "-") else unit
+        parts.append(f"{label} = {v / scale:g} {unit}".rstrip())
     return ", ".join(parts)
 
 

@@ -10,6 +10,7 @@ import html
 import json
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +23,10 @@ from .outputs import REPORT_MARKER, check_output
 from .sweep import OK, atlas
 
 __all__ = [
+    "PaperResults",
     "comparison",
     "contour_geometry",
+    "paper_results",
     "reproduce",
 ]
 
@@ -61,6 +64,43 @@ def comparison(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5):
     return claims.rows(
         claims.measure(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5, contour_geometry)
     )
+
+
+@dataclass(frozen=True)
+class PaperResults:
+    """Everything ``pamjoint reproduce`` computes from a joint (before writing files)."""
+
+    lin: object  # LinearMap at the paper's point
+    ds: object  # Fig. 2 atlas
+    fig4_open: object
+    fig4_closed: object
+    ds5: object  # Fig. 5 atlas
+    rows: list  # the comparison, one row per claim
+
+    @property
+    def cycle(self):
+        return self.lin.cycle
+
+
+def paper_results(joint: Joint | None = None, step=None) -> PaperResults:
+    """Compute the paper's results for ``joint`` (Table I by default); ``step(k, text)`` is
+    told as each of the steps 2..6 starts."""
+    joint = Joint.paper() if joint is None else joint
+    step = step or (lambda k, text: None)
+    step(2, "limit cycle and linear map at the paper's point")
+    lin = linearize(PAPER_PULSE, joint=joint)
+    step(3, "atlas over P_N 1-3e5 Pa, dP 0.2-1e5 Pa at dt = 0.1 s -> atlas.nc, fig2.png")
+    ds = atlas(np.linspace(1e5, 3e5, 81), np.linspace(2e4, 1e5, 81), PAPER_PULSE.width, joint=joint)
+    step(4, f"push of {PUSH} rad/s at t = {PUSH_TIME} s without and with feedback -> fig4.png")
+    fig4_open = push_response(PAPER_PULSE, PUSH, PUSH_TIME, None, joint=joint)
+    fig4_closed = push_response(
+        PAPER_PULSE, PUSH, PUSH_TIME, PulseWidthController.for_cycle(lin.cycle), joint=joint
+    )
+    step(5, "Theta_F against dt for five P_N -> fig5.png")
+    ds5 = atlas(list(FIG5_P_NOMINAL), PAPER_PULSE.delta_p, np.linspace(0.02, 0.3, 29), joint=joint)
+    step(6, "comparison with the published values -> comparison.csv, comparison.json")
+    rows = comparison(joint, lin.cycle, lin, ds, fig4_open, fig4_closed, ds5)
+    return PaperResults(lin, ds, fig4_open, fig4_closed, ds5, rows)
 
 
 def _write_comparison(rows, out: Path):
@@ -133,37 +173,25 @@ def reproduce(
 
     step(1, "Table I -> table1.csv")
     _write_table1(joint, out)
-    step(2, "limit cycle and linear map at the paper's point")
-    lin = linearize(PAPER_PULSE, joint=joint)
-    cycle = lin.cycle
-    step(3, "atlas over P_N 1-3e5 Pa, dP 0.2-1e5 Pa at dt = 0.1 s -> atlas.nc, fig2.png")
-    ds = atlas(np.linspace(1e5, 3e5, 81), np.linspace(2e4, 1e5, 81), PAPER_PULSE.width, joint=joint)
+    res = paper_results(joint, step)
     (out / "atlas.nc").unlink(missing_ok=True)
-    ds.to_netcdf(out / "atlas.nc", engine="h5netcdf")
-    axs = plot_atlas(ds)
+    res.ds.to_netcdf(out / "atlas.nc", engine="h5netcdf")
+    axs = plot_atlas(res.ds)
     axs.ravel()[0].figure.savefig(out / "fig2.png", dpi=110)
     plt.close(axs.ravel()[0].figure)
-    step(4, f"push of {PUSH} rad/s at t = {PUSH_TIME} s without and with feedback -> fig4.png")
-    fig4_open = push_response(PAPER_PULSE, PUSH, PUSH_TIME, None, joint=joint)
-    fig4_closed = push_response(
-        PAPER_PULSE, PUSH, PUSH_TIME, PulseWidthController.for_cycle(cycle), joint=joint
-    )
     axs = plot_response(
-        fig4_open.trajectory, fig4_closed.trajectory, cycle.amplitude_rad, PUSH_TIME
+        res.fig4_open.trajectory, res.fig4_closed.trajectory, res.cycle.amplitude_rad, PUSH_TIME
     )
     axs[0].figure.savefig(out / "fig4.png", dpi=110)
     plt.close(axs[0].figure)
-    step(5, "Theta_F against dt for five P_N -> fig5.png")
-    ds5 = atlas(list(FIG5_P_NOMINAL), PAPER_PULSE.delta_p, np.linspace(0.02, 0.3, 29), joint=joint)
-    ax = plot_amplitude_vs_width(ds5)
+    ax = plot_amplitude_vs_width(res.ds5)
     ax.figure.savefig(out / "fig5.png", dpi=110)
     plt.close(ax.figure)
-    step(6, "comparison with the published values -> comparison.csv, comparison.json")
-    rows = comparison(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5)
+    rows = res.rows
     _write_comparison(rows, out)
     step(7, "report.html")
     (out / "report.html").write_text(
-        _html(joint, cycle, rows, out, __version__, command, fig4_closed, ds)
+        _html(joint, res.cycle, rows, out, __version__, command, res.fig4_closed, res.ds)
     )
     n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
     n_exp = sum(r["expected_to_agree"] for r in rows)

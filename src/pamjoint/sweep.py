@@ -570,8 +570,9 @@ _SUMMARY_UNITS = {
 
 
 def summary(ds) -> dict:
-    """What an atlas holds, for a report: its dimensions, fixed settings, counts of each
-    status, and the range of the main variables over its working area (plain types)."""
+    """What an atlas holds, for a report: its dimensions, fixed settings, counts of the
+    statuses that occur (in the order of the status table), and the range of the main
+    variables over its working area (plain types)."""
     status = ds["status"].values
     ok = status == OK
     ranges = {}
@@ -582,7 +583,11 @@ def summary(ds) -> dict:
         "dims": {d: int(n) for d, n in ds.sizes.items()},
         "fixed": {k: _plain(ds[k].item()) for k in ds.coords if ds[k].ndim == 0},
         "points": int(status.size),
-        "status_counts": {st.name: int((status == st.code).sum()) for st in S.STATUSES},
+        "status_counts": {
+            st.name: int((status == st.code).sum())
+            for st in S.STATUSES
+            if (status == st.code).any()
+        },
         "ranges_in_working_area": ranges,
         "units": dict(_SUMMARY_UNITS),
     }

@@ -1,0 +1,36 @@
+"""The README is what the code gives: every example runs, and its printed output and its
+tables are exactly what this version computes (``python tools/readme.py`` rewrites them)."""
+
+import importlib.util
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _tool():
+    spec = importlib.util.spec_from_file_location("readme_tool", ROOT / "tools" / "readme.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.skipif(
+    shutil.which("pamjoint") is None, reason="the pamjoint command is not installed"
+)
+def test_readme_examples_run_and_their_output_is_current(capsys):
+    rc = _tool().main(["--check"])
+    diff = capsys.readouterr().out
+    assert rc == 0, "README.md is out of date; run `python tools/readme.py`:\n" + diff[-4000:]
+
+
+def test_readme_quick_start_is_two_commands():
+    text = (ROOT / "README.md").read_text()
+    quick = text[text.index("## Quick start") : text.index("## The reproduced figures")]
+    blocks = [b.split("```", 1)[0].strip() for b in quick.split("```bash\n")[1:]]
+    assert blocks[0].endswith("pip install . && pamjoint reproduce")
+    assert blocks[1].endswith('pip install ".[test]" && python -m pytest')
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert blocks[1] in ci  # CI runs the README's test command

@@ -1,0 +1,201 @@
+"""Keep the README true: run its examples, write their outputs under them, and fill in the
+tables the code computes.
+
+    python tools/readme.py            # rewrite README.md
+    python tools/readme.py --check    # exit 1 if README.md differs from what the code gives
+
+Markers in README.md:
+
+- ``<!-- run -->`` before a ```python or ```bash block: the block is executed (python blocks
+  one after the other in one namespace; bash blocks line by line, every line a command);
+- ``<!-- output -->`` before a ```text block: replaced by what the run block before it
+  printed;
+- ``<!-- table: NAME -->`` ... ``<!-- /table -->``: replaced by the table NAME of TABLES.
+
+Everything runs in a fresh temporary folder; numbers are printed by the examples
+themselves, so the README shows exactly what a user sees.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+RESULTS = ROOT / "benchmarks" / "results"
+
+_BLOCK = re.compile(r"(<!-- (run|output) -->\n)```(\w+)\n(.*?)```\n", re.S)
+_TABLE = re.compile(r"(<!-- table: ([\w-]+) -->\n)(.*?)(<!-- /table -->)", re.S)
+
+
+def _run_python(code: str, namespace: dict) -> str:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "<README>", "exec"), namespace)  # noqa: S102 - the README's own code
+    return out.getvalue()
+
+
+def _run_bash(code: str) -> str:
+    out = []
+    for line in code.splitlines():
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        res = subprocess.run(
+            line, shell=True, capture_output=True, text=True, env={**os.environ, "COLUMNS": "100"}
+        )
+        if res.returncode not in (0, 1):
+            raise RuntimeError(f"README command failed ({res.returncode}): {line}\n{res.stderr}")
+        out.append(res.stdout)
+    return "".join(out)
+
+
+def fill(text: str) -> str:
+    """The README with every run block's output and every table brought up to date."""
+    namespace: dict = {"__name__": "__readme__"}
+    last = ""
+    pieces = []
+    pos = 0
+    for m in _BLOCK.finditer(text):
+        pieces.append(text[pos : m.start()])
+        marker, kind, lang, body = m.group(1), m.group(2), m.group(3), m.group(4)
+        if kind == "run":
+            last = _run_python(body, namespace) if lang == "python" else _run_bash(body)
+            pieces.append(m.group(0))
+        else:
+            pieces.append(f"{marker}```{lang}\n{last.rstrip()}\n```\n")
+        pos = m.end()
+    pieces.append(text[pos:])
+    text = "".join(pieces)
+
+    def table(m):
+        return f"{m.group(1)}{TABLES[m.group(2)]()}\n{m.group(4)}"
+
+    return _TABLE.sub(table, text)
+
+
+# --- tables ---------------------------------------------------------------------------------
+def _comparison_rows():
+    from pamjoint import report
+
+    return report.paper_results().rows
+
+
+def _fmt(v):
+    if isinstance(v, list):
+        return " … ".join(_fmt(x) for x in v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return "–" if v is None else str(v)
+
+
+def table_paper() -> str:
+    """The paper's published numbers beside the computed ones (all claims)."""
+    lines = ["| claim | paper | pamjoint | agrees |", "|---|---|---|---|"]
+    for r in _comparison_rows():
+        verdict = (
+            "yes" if r["agrees"] else ("no (expected)" if not r["expected_to_agree"] else "NO")
+        )
+        unit = "" if r["unit"] in ("1", "") else f" {r['unit']}"
+        paper = _fmt(r["paper"]) + (unit if r["paper"] is not None else "")
+        lines.append(
+            f"| {r['quantity']} ({r['source']}) | {paper} | {_fmt(r['computed'])}{unit} | "
+            f"{verdict} |"
+        )
+    return "\n".join(lines)
+
+
+def _result(name):
+    path = RESULTS / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def table_timings() -> str:
+    """What a user waits for, from the benchmarks' saved results (run them with --save)."""
+    lines = [
+        "| what | first run (compiling) | later runs | scipy reference | ratio |",
+        "|---|---|---|---|---|",
+    ]
+    comp = _result("compile")
+    cyc = _result("cycle")
+    atl = _result("atlas")
+    if comp:
+        lines.append(
+            f"| import pamjoint | {comp['cold']['import']:.2f} s | "
+            f"{comp['warm']['import']:.2f} s | | |"
+        )
+        lines.append(
+            f"| first limit cycle of a process (compiles or loads the kernels) | "
+            f"{comp['cold']['limit cycle']:.1f} s | {comp['warm']['limit cycle']:.2f} s | | |"
+        )
+        lines.append(
+            f"| every path of this README | {comp['cold']['total']:.1f} s | "
+            f"{comp['warm']['total']:.1f} s | | |"
+        )
+    if cyc:
+        lines.append(
+            f"| one limit cycle, kernels loaded | | {cyc['cold_ms']:.2f} ms "
+            f"| {cyc['reference_ms']:.0f} ms | {cyc['ratio']:.0f}x |"
+        )
+    if atl:
+        lines.append(
+            f"| 100 x 100 atlas, paper window, 2 threads | | {atl['paper_wall_s']:.2f} s "
+            f"({atl['paper_us_per_point']:.0f} us per point) | "
+            f"{atl['reference_ms_per_point']:.0f} ms per point | {atl['ratio']:.0f}x |"
+        )
+        lines.append(
+            f"| 4 x 100 x 100 atlas, wide domain | | {atl['wide_wall_s']:.2f} s "
+            f"({atl['wide_over_paper']:.1f}x the paper window per point) | | |"
+        )
+    mem = _result("memory")
+    if mem:
+        for k, v in mem.items():
+            if k not in ("machine", "date"):
+                lines.append(f"| {k}: peak resident memory | | {v:.0f} MB | | |")
+    machines = {r["machine"] for r in (comp, cyc, atl, mem) if r}
+    lines.append("")
+    lines.append(
+        f"Measured on {', '.join(sorted(machines))}; `python benchmarks/bench_*.py --save`."
+    )
+    return "\n".join(lines)
+
+
+TABLES = {"paper": table_paper, "timings": table_timings}
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    check = "--check" in argv
+    text = README.read_text()
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            new = fill(text)
+        finally:
+            os.chdir(cwd)
+    if check:
+        if new != text:
+            import difflib
+
+            sys.stdout.writelines(
+                difflib.unified_diff(
+                    text.splitlines(True), new.splitlines(True), "README.md", "generated"
+                )
+            )
+            return 1
+        return 0
+    README.write_text(new)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
