@@ -108,6 +108,18 @@ class PulseWidthController:
             f"limit={self.max_width:.6g} s, {len(self.history)} peaks seen)"
         )
 
+    def _repr_html_(self) -> str:
+        from ._repr import html_table
+
+        rows = [
+            ("nominal width Δt_N", f"{self.nominal_width:.6g}", "s"),
+            ("gain G", f"{self.gain:.6g}", "s/rad"),
+            ("target peak Θ_F", f"{math.degrees(self.target_peak):.6g}", "deg"),
+            ("width limit", f"{self.max_width:.6g}", "s"),
+            ("peaks seen", len(self.history), ""),
+        ]
+        return html_table(type(self).__name__, rows)
+
     def _law(self, theta_peak: float) -> float:
         return self.nominal_width + self.gain * (theta_peak - self.target_peak)
 

@@ -18,6 +18,7 @@ from ._numerics import cycles as _cycles
 from ._numerics import layout as L
 from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one
+from ._repr import html_table
 from .errors import ParameterError, error_for_status
 from .joint import (
     ISO_REFERENCE_DENSITY,
@@ -256,11 +257,11 @@ class LimitCycle:
             ("dead-beat gain G", f"{self.deadbeat_gain:.4g}", "s/rad"),
             ("status", self.status, ""),
         ]
-        body = "".join(f"<tr><td>{a}</td><td>{b}</td><td>{c}</td></tr>" for a, b, c in rows)
         p = self.pulse
-        return (
-            f"<b>LimitCycle</b> at P_N = {p.p_nominal:g} Pa, ΔP = {p.delta_p:g} Pa, "
-            f"Δt = {p.width:g} s<table>{body}</table>"
+        return html_table(
+            f"LimitCycle at P_N = {p.p_nominal:.6g} Pa, ΔP = {p.delta_p:.6g} Pa, "
+            f"Δt = {p.width:.6g} s",
+            rows,
         )
 
 

@@ -117,6 +117,23 @@ def _write_comparison(rows, out: Path):
             )
 
 
+def _derived(joint: Joint) -> list[tuple]:
+    """The derived values of Table I: (name, symbol, value, unit, how)."""
+    return [
+        ("rest_length", "L_0", joint.rest_length, "m", "b/sqrt(3)"),
+        ("capacitance", "C_M", joint.capacitance, "kg/Pa", "V_M/(R_gas T_gas), eq. (3)"),
+        ("time_constant", "tau", joint.time_constant, "s", "R C_M, eq. (1)"),
+        (
+            "natural_frequency",
+            "omega_B",
+            joint.natural_frequency(PAPER_PULSE.p_nominal),
+            "rad/s",
+            f"at P_N = {PAPER_PULSE.p_nominal:g} Pa",
+        ),
+        ("slack_angle", "U_0/r", joint.slack_angle, "rad", "a muscle is slack beyond"),
+    ]
+
+
 def _write_table1(joint: Joint, out: Path):
     with open(out / "table1.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -124,19 +141,7 @@ def _write_table1(joint: Joint, out: Path):
         for k in TABLE_I:
             f = FIELDS[k]
             w.writerow([k, f.symbol, repr(getattr(joint, k)), f.unit, False, f.description])
-        derived = [
-            ("rest_length", "L_0", joint.rest_length, "m", "b/sqrt(3)"),
-            ("capacitance", "C_M", joint.capacitance, "kg/Pa", "V_M/(R_gas T_gas), eq. (3)"),
-            ("time_constant", "tau", joint.time_constant, "s", "R C_M, eq. (1)"),
-            (
-                "natural_frequency",
-                "omega_B",
-                joint.natural_frequency(PAPER_PULSE.p_nominal),
-                "rad/s",
-                "at P_N = 1.5e5 Pa",
-            ),
-            ("slack_angle", "U_0/r", joint.slack_angle, "rad", "a muscle is slack beyond"),
-        ]
+        derived = _derived(joint)
         for name, sym, v, unit, desc in derived:
             w.writerow([name, sym, repr(v), unit, True, desc])
 
@@ -219,31 +224,70 @@ def _img(path: Path) -> str:
     return f'<img src="data:image/png;base64,{data}" alt="{path.stem}">'
 
 
-def _html(joint, cycle, rows, out, version, command, fig4, ds) -> str:
-    t1 = "".join(
+def _table1_html(joint: Joint) -> str:
+    rows = "".join(
         f"<tr><td>{FIELDS[k].symbol}</td><td>{html.escape(FIELDS[k].description)}</td>"
         f"<td>{getattr(joint, k):.6g}</td><td>{FIELDS[k].unit}</td></tr>"
         for k in TABLE_I
     )
-    t1 += "".join(
-        f"<tr class='derived'><td>{s}</td><td>{d} (derived)</td><td>{v:.6g}</td><td>{u}</td></tr>"
-        for s, d, v, u in (
-            ("L_0", "rest length b/√3", joint.rest_length, "m"),
-            ("C_M", "capacitance V_M/(R_gas T_gas)", joint.capacitance, "kg/Pa"),
-            ("τ", "time constant R C_M", joint.time_constant, "s"),
-            ("ω_B", "natural frequency at P_N = 150 kPa", joint.natural_frequency(1.5e5), "rad/s"),
-        )
+    rows += "".join(
+        f"<tr class='derived'><td>{html.escape(sym)}</td><td>{html.escape(how)} (derived)</td>"
+        f"<td>{v:.6g}</td><td>{unit}</td></tr>"
+        for _, sym, v, unit, how in _derived(joint)
     )
-    comp = ""
+    return (
+        "<table><tr><th>symbol</th><th>meaning</th><th>value</th><th>unit</th></tr>"
+        f"{rows}</table>"
+    )
+
+
+def _comparison_html(rows) -> str:
+    body = ""
     for r in rows:
         cls = "agree" if r["agrees"] else ("differ" if r["expected_to_agree"] else "known")
         rel = "–" if r["rel_difference"] is None else f"{100 * r['rel_difference']:+.2f} %"
-        comp += (
+        body += (
             f"<tr class='{cls}'><td>{html.escape(r['quantity'])}</td><td>{_fmt(r['paper'])}"
             f"</td><td>{_fmt(r['computed'])}</td><td>{r['unit']}</td><td>{rel}</td>"
             f"<td>{_fmt(r['agrees'])} ({html.escape(r['tolerance'])})</td>"
             f"<td>{html.escape(r['source'])}</td><td>{html.escape(r['note'])}</td></tr>"
         )
+    return (
+        "<table><tr><th>quantity</th><th>paper</th><th>computed</th><th>unit</th>"
+        "<th>difference</th><th>agrees (tolerance)</th><th>source</th><th>note</th></tr>"
+        f"{body}</table>"
+    )
+
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 70em; margin: 2em auto; padding: 0 1em;
+       line-height: 1.45; color: #222; }
+h1 { font-size: 1.6em; } h2 { margin-top: 2em; border-bottom: 1px solid #ccc; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 0.92em; }
+td, th { border: 1px solid #ccc; padding: 0.25em 0.6em; vertical-align: top; }
+th { background: #f0f0f0; }
+tr.derived td { color: #555; font-style: italic; }
+tr.agree td { background: #e7f6e7; } tr.differ td { background: #fbe3e3; }
+tr.known td { background: #fff6dc; }
+img { max-width: 100%; border: 1px solid #ddd; }
+code { background: #f4f4f4; padding: 0.1em 0.3em; }
+.summary { font-size: 1.1em; background: #f4f8ff; padding: 0.8em; border-radius: 4px; }
+"""
+
+# tells the browser test how many of the embedded figures decoded
+_IMAGE_CHECK = """<script>
+window.addEventListener("load", function () {
+  var imgs = Array.prototype.slice.call(document.images);
+  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; });
+  document.body.setAttribute("data-images-total", imgs.length);
+  document.body.setAttribute("data-images-loaded", ok.length);
+});
+</script>"""
+
+
+def _html(joint, cycle, rows, out, version, command, fig4, ds) -> str:
+    """The report page: one template of prose around the tables and figures (its length
+    is the page's text)."""
     n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
     n_exp = sum(r["expected_to_agree"] for r in rows)
     when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
@@ -253,20 +297,7 @@ def _html(joint, cycle, rows, out, version, command, fig4, ds) -> str:
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <title>pamjoint: reproduction of van der Linde (1999)</title>
-<style>
-body {{ font-family: system-ui, sans-serif; max-width: 70em; margin: 2em auto; padding: 0 1em;
-       line-height: 1.45; color: #222; }}
-h1 {{ font-size: 1.6em; }} h2 {{ margin-top: 2em; border-bottom: 1px solid #ccc; }}
-table {{ border-collapse: collapse; margin: 1em 0; font-size: 0.92em; }}
-td, th {{ border: 1px solid #ccc; padding: 0.25em 0.6em; vertical-align: top; }}
-th {{ background: #f0f0f0; }}
-tr.derived td {{ color: #555; font-style: italic; }}
-tr.agree td {{ background: #e7f6e7; }} tr.differ td {{ background: #fbe3e3; }}
-tr.known td {{ background: #fff6dc; }}
-img {{ max-width: 100%; border: 1px solid #ddd; }}
-code {{ background: #f4f4f4; padding: 0.1em 0.3em; }}
-.summary {{ font-size: 1.1em; background: #f4f8ff; padding: 0.8em; border-radius: 4px; }}
-</style></head>
+<style>{_STYLE}</style></head>
 <body>
 <h1>Reproduction of “Design, Analysis, and Control of a Low Power Joint for Walking Robots,
 by Phasic Activation of McKibben Muscles” (R. Q. van der Linde, IEEE T-RA, 1999)</h1>
@@ -291,7 +322,7 @@ first-order pressure lag and the pendulum's equation of motion; the cycle is fou
 fixed point of the map from one peak to the next.</p>
 
 <h2>Table I: parameters</h2>
-<table><tr><th>symbol</th><th>meaning</th><th>value</th><th>unit</th></tr>{t1}</table>
+{_table1_html(joint)}
 
 <h2>Fig. 2: the cycle over the pressure settings</h2>
 {_img(out / "fig2.png")}
@@ -334,8 +365,7 @@ change.</p>
 <h2>Comparison with the published values</h2>
 <p>Green: agrees within the tolerance. Red: expected to agree but does not. Yellow: a
 statement of the paper this model does not bear out, explained in the note.</p>
-<table><tr><th>quantity</th><th>paper</th><th>computed</th><th>unit</th>
-<th>difference</th><th>agrees (tolerance)</th><th>source</th><th>note</th></tr>{comp}</table>
+{_comparison_html(rows)}
 <p>The paper's model was fitted to a rig, and its numbers were computed from it; this
 reproduction follows its equations exactly, so differences below about 1 % are expected.
 Every number above is also checked in pamjoint's test suite against an independent scipy
@@ -345,13 +375,6 @@ implementation of the model.</p>
 <p><code>{html.escape(command)}</code> with pamjoint {version}, {when}. The same folder
 holds <code>table1.csv</code>, <code>atlas.nc</code>, <code>comparison.csv</code> and
 <code>comparison.json</code>.</p>
-<script>
-window.addEventListener("load", function () {{
-  var imgs = Array.prototype.slice.call(document.images);
-  var ok = imgs.filter(function (i) {{ return i.complete && i.naturalWidth > 0; }});
-  document.body.setAttribute("data-images-total", imgs.length);
-  document.body.setAttribute("data-images-loaded", ok.length);
-}});
-</script>
+{_IMAGE_CHECK}
 </body></html>
 """

@@ -156,6 +156,19 @@ class Trajectory:
             f"{self.trigger_times.size} pulses, status={self.status})"
         )
 
+    def _repr_html_(self) -> str:
+        from ._repr import html_table
+
+        peaks = np.degrees(self.peaks)
+        rows = [
+            ("duration", f"{self.t[-1] - self.t[0]:.6g}", "s"),
+            ("samples", self.t.size, ""),
+            ("pulses", self.trigger_times.size, ""),
+            ("last peaks", ", ".join(f"{x:.4g}" for x in peaks[-3:]), "deg"),
+            ("status", self.status, ""),
+        ]
+        return html_table("Trajectory", rows)
+
 
 def _width_from(controller, theta_peak, nominal):
     if controller is None:

@@ -372,6 +372,10 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
 
     Returns (status, t, h, nrec, mode): status SEG_END, SEG_SECTION, SEG_FULL, or the
     status code of the limit or failure.
+
+    One loop over steps, longer than most functions here: its workspace rows are bound
+    once above the loop, and the event handling it calls is inlined, so the hot loop has
+    no calls and no allocations.
     """
     nd = int(par[P_ND])
     nbase = int(par[P_NBASE])
