@@ -236,8 +236,7 @@ def _table1_html(joint: Joint) -> str:
         for _, sym, v, unit, how in _derived(joint)
     )
     return (
-        "<table><tr><th>symbol</th><th>meaning</th><th>value</th><th>unit</th></tr>"
-        f"{rows}</table>"
+        f"<table><tr><th>symbol</th><th>meaning</th><th>value</th><th>unit</th></tr>{rows}</table>"
     )
 
 
