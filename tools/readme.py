@@ -151,9 +151,11 @@ def table_timings() -> str:
             f"({atl['paper_us_per_point']:.0f} us per point) | "
             f"{atl['reference_ms_per_point']:.0f} ms per point | {atl['ratio']:.0f}x |"
         )
+        nc = atl["wide_statuses"].get("not-converged", 0)
         lines.append(
             f"| 4 x 100 x 100 atlas, wide domain | | {atl['wide_wall_s']:.2f} s "
-            f"({atl['wide_over_paper']:.1f}x the paper window per point) | | |"
+            f"({atl['wide_over_paper']:.1f}x the paper window per point; "
+            f"{nc} of {sum(atl['wide_statuses'].values())} points not-converged) | | |"
         )
     mem = _result("memory")
     if mem:
