@@ -9,6 +9,9 @@
 2. The wide domain: P_N 0.1-3.4e5 Pa, dP 0.1-3e5 Pa (P_N + dP <= P_max) at dt = 0.05,
    0.1, 0.2 and 0.3 s, n x n each: its statuses and its cost per computed point against
    the paper window's, measured in the same run.
+3. Real pneumatics: the paper window with an ISO 6358 valve (its conductance matched to
+   the hose's 10-90 % rise time) and the geometric muscle volume, best of 5, against the
+   paper model's time.
 """
 
 import argparse
@@ -89,6 +92,16 @@ def main():
         f"  map evaluations per point: mean {float(wide['evaluations'].mean()):.2f}, "
         f"worst {float(wide['evaluations'].max()):g}"
     )
+    rise = pj.pneumatics.rise_time(joint)
+    real = joint.replace(
+        valve="iso6358",
+        sonic_conductance=pj.pneumatics.sonic_conductance_for_rise_time(joint, rise),
+        volume_model="geometric",
+    )
+    pj.atlas(pn[:3], dp[:3], 0.1, joint=real)
+    real_wall = best_of(lambda: pj.atlas(pn, dp, 0.1, joint=real, workers=args.workers), 5)
+    print(f"ISO 6358 valve + geometric volume: {n} x {n}: {real_wall:.3f} s (best of 5)")
+    print(f"  against the paper model: {real_wall / wall:.2f}x")
     if args.save:
         save(
             "atlas",
@@ -109,6 +122,8 @@ def main():
                 "wide_us_per_point": 1e6 * wide_pp,
                 "wide_over_paper": wide_pp / paper_pp,
                 "wide_statuses": counts,
+                "pneumatics_wall_s": real_wall,
+                "pneumatics_over_paper": real_wall / wall,
             },
         )
 

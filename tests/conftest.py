@@ -24,7 +24,7 @@ SPREAD = [
 
 PAPER_PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 
-# the public contract of `pamjoint cycle --json` and LimitCycle.to_dict (DESIGN section 3)
+# the public contract of `pamjoint cycle --json` and LimitCycle.to_dict
 CYCLE_JSON_KEYS = (
     "amplitude_deg",
     "amplitude_rad",

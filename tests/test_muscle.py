@@ -30,15 +30,16 @@ def test_force_derivatives_match_finite_differences(joint):
 
 def test_force_is_minus_pressure_times_dvolume(joint):
     """F = -P dV/dL (docs/model.md), checked by a finite difference of the volume."""
-    b, c, L0 = joint.thread_length, joint.force_coefficient, joint.rest_length
+    b, c, L0 = joint.thread_length, joint.volume_coefficient, joint.rest_length
     L, p, h = L0 * 1.15, 2e5, 1e-9
     dv = (muscle.volume(L + h, b, c) - muscle.volume(L - h, b, c)) / (2 * h)
     assert muscle.volume_dlength(L, b, c) == pytest.approx(dv, rel=1e-6)
-    assert muscle.force(L / L0 - 1, p, c) == pytest.approx(-p * dv, rel=1e-6)
+    f = muscle.force(L / L0 - 1, p, joint.force_coefficient)
+    assert f == pytest.approx(-p * dv, rel=1e-6)
 
 
 def test_volume_at_rest_is_table1_volume(joint):
-    v0 = muscle.volume(joint.rest_length, joint.thread_length, joint.force_coefficient)
+    v0 = muscle.volume(joint.rest_length, joint.thread_length, joint.volume_coefficient)
     assert v0 == pytest.approx(13.06e-6, rel=1e-3)
     assert v0 == pytest.approx(joint.muscle_volume, rel=0.005)
 

@@ -26,12 +26,13 @@ def repro(tmp_path_factory):
 
 def test_progress_and_files(repro):
     out, stdout = repro
-    assert "[1/7]" in stdout and "[7/7]" in stdout and "done in" in stdout
+    assert "[1/8]" in stdout and "[8/8]" in stdout and "done in" in stdout
     for name in (
         "table1.csv",
         "fig2.png",
         "fig4.png",
         "fig5.png",
+        "pneumatics.png",
         "atlas.nc",
         "comparison.csv",
         "comparison.json",
@@ -40,7 +41,10 @@ def test_progress_and_files(repro):
         assert (out / name).stat().st_size > 0, name
 
 
-@pytest.mark.parametrize("name", ["fig2.png", "fig4.png", "fig5.png"])
+FIGURES = ["fig2.png", "fig4.png", "fig5.png", "pneumatics.png"]
+
+
+@pytest.mark.parametrize("name", FIGURES)
 def test_figures_decode_and_are_not_blank(repro, name):
     import matplotlib.image as mpimg
 
@@ -91,7 +95,7 @@ def test_table1_and_atlas(repro):
 
 def test_report_is_self_contained(repro):
     text = (repro[0] / "report.html").read_text()
-    assert text.count("data:image/png;base64,") == 3
+    assert text.count("data:image/png;base64,") == len(FIGURES)
     assert not re.search(r"(src|href)=\"https?://", text)
     assert "pamjoint reproduce" in text and "Table I" in text
 
@@ -136,7 +140,7 @@ def test_report_in_headless_chromium(repro):
     body = re.search(r"<body[^>]*>", dom).group(0)
     total = int(re.search(r'data-images-total="(\d+)"', body).group(1))
     loaded = int(re.search(r'data-images-loaded="(\d+)"', body).group(1))
-    assert total == 3 and loaded == total
+    assert total == len(FIGURES) and loaded == total
     shot = repro[0] / "shot.png"
     with tempfile.TemporaryDirectory() as profile:
         subprocess.run(

@@ -157,6 +157,12 @@ def table_timings() -> str:
             f"({atl['wide_over_paper']:.1f}x the paper window per point; "
             f"{nc} of {sum(atl['wide_statuses'].values())} points not-converged) | | |"
         )
+        if "pneumatics_wall_s" in atl:
+            lines.append(
+                f"| 100 x 100 atlas, ISO 6358 valve + geometric volume | | "
+                f"{atl['pneumatics_wall_s']:.2f} s ({atl['pneumatics_over_paper']:.1f}x the "
+                f"paper model) | | |"
+            )
     mem = _result("memory")
     if mem:
         for k, v in mem.items():
@@ -170,7 +176,46 @@ def table_timings() -> str:
     return "\n".join(lines)
 
 
-TABLES = {"paper": table_paper, "timings": table_timings}
+def table_pneumatics() -> str:
+    """The paper's point under each model beyond the paper's, one change at a time."""
+    from pamjoint import pneumatics
+
+    lines = [
+        "| model | 10-90 % rise | Θ_F | T_F | multiplier | air per cycle | free air "
+        "| pneumatic power | Q / pneumatic |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in pneumatics.model_study():
+        c = r["change"]
+        lines.append(
+            f"| {r['model']} | {1e3 * r['rise_time_s']:.1f} ms "
+            f"| {r['amplitude_deg']:.3f}° ({100 * c['amplitude_deg']:+.1f} %) "
+            f"| {r['period_s']:.4f} s ({100 * c['period_s']:+.2f} %) "
+            f"| {r['multiplier']:.4f} ({100 * c['multiplier']:+.1f} %) "
+            f"| {r['air_mg_per_cycle']:.2f} mg ({100 * c['air_mg_per_cycle']:+.1f} %) "
+            f"| {r['free_air_nl_min']:.3f} NL/min | {r['pneumatic_power_mW']:.0f} mW "
+            f"| {100 * r['efficiency']:.1f} % |"
+        )
+    return "\n".join(lines)
+
+
+def table_presets() -> str:
+    """The presets of real parts with their sources."""
+    from pamjoint import pneumatics, presets
+
+    lines = ["| preset | part | from | 10-90 % rise on the paper's joint |", "|---|---|---|---|"]
+    for name, p in presets.PRESETS.items():
+        rise = pneumatics.rise_time(presets.joint_preset(name))
+        lines.append(f"| `{name}` | {p.description} | {p.source} | {1e3 * rise:.1f} ms |")
+    return "\n".join(lines)
+
+
+TABLES = {
+    "paper": table_paper,
+    "timings": table_timings,
+    "pneumatics": table_pneumatics,
+    "presets": table_presets,
+}
 
 
 def main(argv=None) -> int:

@@ -4,7 +4,7 @@ A pendulum driven by two antagonistic pneumatic muscles; a pressure pulse trigge
 each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 """
 
-from . import errors, identify, plotting, status, synthetic
+from . import errors, identify, plotting, pneumatics, presets, status, synthetic, valve
 from .control import (
     ExactPulseWidthController,
     LoopStabilityWarning,
@@ -44,6 +44,9 @@ __all__ = [
     "identify",
     "status",
     "plotting",
+    "pneumatics",
+    "presets",
+    "valve",
     "find_limit_cycle",
     "linearize",
     "settings_for",

@@ -232,7 +232,7 @@ def measure(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5, contour_geometry
     band = ok & (ds["amplitude_deg"] >= 8) & (ds["amplitude_deg"] <= 14)
     pband = ds["power_mW"].where(band)
     err = lin.error(ds)
-    b, c, l0 = joint.thread_length, joint.force_coefficient, joint.rest_length
+    b, c, l0 = joint.thread_length, joint.volume_coefficient, joint.rest_length
     d_open, d_closed = fig4_open.deviations_deg, fig4_closed.deviations_deg
     amp_straight, amp_spread = contour_geometry(ds, "amplitude_deg")
     per_straight, per_spread = contour_geometry(ds, "period")

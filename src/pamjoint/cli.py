@@ -110,7 +110,22 @@ def _silence_stdout():
 
 
 # --- shared options -----------------------------------------------------------------------
+def _remember_presets(ctx, param, value):
+    ctx.meta["pamjoint_presets"] = tuple(value or ())
+    return value
+
+
 def joint_options(f):
+    f = click.option(
+        "--preset",
+        "presets",
+        multiple=True,
+        metavar="NAME",
+        expose_value=False,
+        callback=_remember_presets,
+        help="Start from real parts (a muscle, a valve) on the paper's joint; "
+        "`pamjoint params --presets` lists them. Repeatable; --params and --set apply on top.",
+    )(f)
     f = click.option(
         "--set",
         "sets",
@@ -166,8 +181,18 @@ def overwrite_option(f):
 
 
 def load_joint(params_file, sets) -> Joint:
-    """The joint from --params and --set (the paper's Table I by default)."""
-    joint = Joint.from_toml(params_file) if params_file else Joint.paper()
+    """The joint from --preset, --params and --set, in that order (the paper's Table I by
+    default)."""
+    ctx = click.get_current_context(silent=True)
+    presets = ctx.meta.get("pamjoint_presets", ()) if ctx else ()
+    if params_file:
+        joint = Joint.from_toml(params_file)
+        if presets:
+            from .presets import joint_preset
+
+            joint = joint_preset(*presets, base=joint)
+    else:
+        joint = Joint.preset(*presets) if presets else Joint.paper()
     changes = {}
     for item in sets:
         name, sep, value = item.partition("=")
@@ -255,17 +280,39 @@ def main():
     type=PRESSURE,
     default=1.5e5,
     show_default=True,
-    help="P_N [Pa] at which to give the natural frequency omega_B.",
+    help="P_N [Pa] at which to give omega_B and the pressure's rise time.",
 )
+@click.option(
+    "--delta-p",
+    type=PRESSURE,
+    default=0.4e5,
+    show_default=True,
+    help="The pressure step dP [Pa] whose 10-90 % rise time is given.",
+)
+@click.option("--presets", "list_presets", is_flag=True, help="List the presets of real parts.")
 @json_option
-def params(params_file, sets, p_nominal, as_json):
+def params(params_file, sets, p_nominal, delta_p, list_presets, as_json):
     """The joint's parameters (the paper's Table I unless changed) and the derived values."""
+    if list_presets:
+        _list_presets(as_json)
+        return
+    from .pneumatics import equivalent_time_constant, rise_time
+
     joint = load_joint(params_file, sets)
+    p_nominal = check_number("p-nominal", p_nominal, "Pa", low=0.0, low_open=False, high=1e8)
+    delta_p = check_number("delta-p", delta_p, "Pa", high=1e8)
     derived = joint.derived()
     derived["natural_frequency"] = joint.natural_frequency(p_nominal)
+    derived["rise_time_10_90"] = rise_time(joint, p_nominal, delta_p)
+    derived["equivalent_time_constant"] = equivalent_time_constant(joint, p_nominal, delta_p)
     if as_json:
         _echo_json(
-            {"joint": joint.to_dict(), "derived": derived, "derived_at_p_nominal": p_nominal}
+            {
+                "joint": joint.to_dict(),
+                "derived": derived,
+                "derived_at_p_nominal": p_nominal,
+                "derived_at_delta_p": delta_p,
+            }
         )
         return
     rows = [
@@ -273,17 +320,54 @@ def params(params_file, sets, p_nominal, as_json):
     ]
     click.echo("Joint parameters:")
     click.echo(_table(rows))
-    units = {
-        "rest_length": "m",
-        "capacitance": "kg/Pa",
-        "time_constant": "s",
-        "force_coefficient": "m^2",
-        "slack_angle": "rad",
-        "braid_angle": "rad",
-        "natural_frequency": "rad/s",
-    }
-    click.echo(f"Derived (natural_frequency at P_N = {p_nominal:g} Pa):")
-    click.echo(_table([(k, v, units[k]) for k, v in derived.items()]))
+    click.echo(
+        f"Derived (omega_B at P_N = {p_nominal:g} Pa; the pulsed muscle's pressure for a step "
+        f"of {delta_p:g} Pa, held at theta = 0):"
+    )
+    click.echo(_table([(k, v, _DERIVED_UNITS[k]) for k, v in derived.items()]))
+
+
+_DERIVED_UNITS = {
+    "rest_length": "m",
+    "capacitance": "kg/Pa",
+    "time_constant": "s",
+    "force_coefficient": "m^2",
+    "slack_angle": "rad",
+    "braid_angle": "rad",
+    "natural_frequency": "rad/s",
+    "rise_time_10_90": "s",
+    "equivalent_time_constant": "s",
+}
+
+
+def _list_presets(as_json):
+    from .presets import PRESETS
+
+    if as_json:
+        _echo_json(
+            {
+                n: {
+                    "kind": p.kind,
+                    "description": p.description,
+                    "source": p.source,
+                    "fields": p.fields,
+                }
+                for n, p in PRESETS.items()
+            }
+        )
+        return
+    for name, p in PRESETS.items():
+        click.echo(f"{name} ({p.kind}): {p.description}")
+        click.echo(f"    source: {p.source}")
+        click.echo(
+            "    "
+            + ", ".join(
+                (
+                    f"{k} = {v:.6g} {FIELDS[k].unit}" if isinstance(v, float) else f"{k} = {v}"
+                ).rstrip()
+                for k, v in p.fields.items()
+            )
+        )
 
 
 @main.command(short_help="The limit cycle at one setting.")
@@ -710,31 +794,37 @@ def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_js
 @main.command("fit-muscle", short_help="Fit the muscle law to a stretch test.")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option(
+    "--model",
+    type=click.Choice(["chou-hannaford", "tondu-lopez"]),
+    default=None,
+    help="The muscle law to fit [default: the joint's]: chou-hannaford fits thread_length "
+    "and turns, tondu-lopez also end_effect.",
+)
+@click.option(
     "--free",
-    default="thread_length,turns",
-    show_default=True,
-    help="The parameters to fit (comma separated: thread_length, turns).",
+    default=None,
+    help="The parameters to fit, comma separated [default: all the law has].",
 )
 @_toml_output
 @overwrite_option
 @joint_options
 @json_option
-def fit_muscle_cmd(file, free, output, overwrite, params_file, sets, as_json):
-    """Fit the muscle parameters of eq. (5) to a stretch test (length_m, pressure_pa,
-    force_n)."""
+def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_json):
+    """Fit a muscle law to a stretch test (length_m, pressure_pa, force_n)."""
     from .identify import fit_muscle
     from .outputs import check_output
 
     joint = load_joint(params_file, sets)
     if output:
         check_output(output, "toml", overwrite=overwrite, option="-o")
-    fit = fit_muscle(file, joint=joint, free=[f.strip() for f in free.split(",") if f.strip()])
+    names = None if free is None else [f.strip() for f in free.split(",") if f.strip()]
+    fit = fit_muscle(file, joint=joint, model=model, free=names)
     if output:
         fit.joint.to_toml(output, comment=f"fitted by pamjoint fit-muscle {file}")
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})
         return
-    click.echo(f"Muscle parameters fitted to {file}:")
+    click.echo(f"Muscle parameters ({fit.model}) fitted to {file}:")
     rows = [(k, v, FIELDS[k].unit) for k, v in fit.values.items()]
     rows += [
         (f"{k} 95 % interval", f"{lo:.5g} .. {hi:.5g}", FIELDS[k].unit)

@@ -26,7 +26,7 @@ from ._numerics import cycles as _cycles
 from ._numerics import integrator as _int
 from ._numerics.pack import pack_one
 from .errors import ParameterError
-from .joint import Joint, Pulse, check_number, check_path, format_value
+from .joint import FIELDS, Joint, Pulse, check_instance, check_number, check_path, format_value
 
 __all__ = [
     "COLUMNS",
@@ -403,90 +403,124 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> Dampin
 # --- the stretch test --------------------------------------------------------------------
 @dataclass(frozen=True)
 class MuscleFit:
-    """Chou-Hannaford parameters fitted to a quasi-static stretch test (eq. 5)."""
+    """A muscle law fitted to a quasi-static stretch test."""
 
     values: dict
     ci95: dict
     mean_relative_error: float
-    joint: Joint = field(repr=False)
+    model: str = "chou-hannaford"
+    joint: Joint = field(repr=False, default=None)
 
     def __repr__(self) -> str:
-        units = {"thread_length": "m", "turns": ""}
         parts = [
-            f"{k}={v:.6g}{' ' + units[k] if units[k] else ''} "
+            f"{k}={v:.6g}{' ' + FIELDS[k].unit if FIELDS[k].unit else ''} "
             f"({self.ci95[k][0]:.6g} .. {self.ci95[k][1]:.6g})"
             for k, v in self.values.items()
         ]
-        return f"MuscleFit({', '.join(parts)}, mean relative error {self.mean_relative_error:.3g})"
+        return (
+            f"MuscleFit({self.model}: {', '.join(parts)}, mean relative error "
+            f"{self.mean_relative_error:.3g})"
+        )
 
     def to_dict(self) -> dict:
         return {
+            "muscle_model": self.model,
             **self.values,
             **{f"{k}_ci95": list(v) for k, v in self.ci95.items()},
             "mean_relative_error": self.mean_relative_error,
         }
 
 
-def muscle_force_at_length(length, pressure, thread_length, turns):
-    """Eq. (5) at an absolute muscle length L: P (3 L^2 - b^2)/(4 pi n^2), zero if slack."""
-    f = pressure * (3.0 * length**2 - thread_length**2) / (4.0 * math.pi * turns**2)
-    return np.maximum(f, 0.0)
+# what each law can fit, and what it fits by default
+MUSCLE_FREE = {
+    "chou-hannaford": ("thread_length", "turns"),
+    "tondu-lopez": ("thread_length", "turns", "end_effect"),
+}
 
 
-_MUSCLE_FREE = ("thread_length", "turns")
+def _muscle_start(L, P, F, joint):
+    """b and n from the closed-form linear fit of eq. (5) on relative errors:
+    F/P = 3 L^2/(4 pi n^2) - b^2/(4 pi n^2)."""
+    A = np.column_stack([L**2, -np.ones_like(L)]) * (P / F)[:, None]
+    (a, c), *_ = np.linalg.lstsq(A, np.ones_like(F), rcond=None)
+    return {
+        "turns": math.sqrt(3 / (4 * math.pi * a)) if a > 0 else joint.turns,
+        "thread_length": math.sqrt(3 * c / a) if a > 0 and c > 0 else joint.thread_length,
+        "end_effect": 1.0,  # the Tondu-Lopez law with k = 1 is eq. (5)
+    }
 
 
-def fit_muscle(data, *, joint: Joint | None = None, free=_MUSCLE_FREE) -> MuscleFit:
-    """Fit b and/or n of eq. (5) to a stretch test by least squares on relative force
-    errors, started from the closed-form linear fit of F/P = 3 L^2/(4 pi n^2) - b^2/(4 pi n^2).
+def fit_muscle(
+    data, *, joint: Joint | None = None, model: str | None = None, free=None
+) -> MuscleFit:
+    """Fit a muscle law to a stretch test by least squares on relative force errors.
+
+    ``model`` is ``"chou-hannaford"`` (eq. 5; fits b and n) or ``"tondu-lopez"`` (fits b,
+    n and the end-effect factor k), by default the joint's own law; ``free`` names a
+    subset of those. The start is the closed-form linear fit of eq. (5) (and k = 1).
+    Other fields (the pre-elongation, which sets the Tondu-Lopez reference length) are
+    the joint's.
     """
     from scipy.optimize import least_squares
 
-    joint = Joint.paper() if joint is None else joint
-    m = _as_measurement(data, "stretch_test")
-    free = tuple(free)
-    bad = [f for f in free if f not in _MUSCLE_FREE]
+    joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
+    model = joint.muscle_model if model is None else model
+    if model not in MUSCLE_FREE:
+        raise ParameterError(f"model must be one of {', '.join(MUSCLE_FREE)}, got {model!r}")
+    free = MUSCLE_FREE[model] if free is None else tuple(free)
+    bad = [f for f in free if f not in MUSCLE_FREE[model]]
     if not free or bad:
-        raise ParameterError(f"free must name some of {', '.join(_MUSCLE_FREE)}, got {free!r}")
+        raise ParameterError(
+            f"free must name some of {', '.join(MUSCLE_FREE[model])}, got {free!r}"
+        )
+    m = _as_measurement(data, "stretch_test")
     L, P, F = m["length_m"], m["pressure_pa"], m["force_n"]
-    use = F > 0.0  # slack points carry no information on b, n
-    if use.sum() < 3:
-        raise MeasurementError(f"{m.source}, column force_n: fewer than three rows with force > 0")
+    use = F > 0.0  # slack points carry no information on the law
+    if use.sum() < len(free) + 1:
+        raise MeasurementError(
+            f"{m.source}, column force_n: fewer than {len(free) + 1} rows with force > 0"
+        )
     L, P, F = L[use], P[use], F[use]
-    if np.unique(L).size < 2:
+    if np.unique(L).size < len(free):
         raise MeasurementError(
             f"{m.source}, column length_m: every row with a force has the same length "
-            f"({format_value(L[0])}): b and n cannot be told apart (stretch to several lengths)"
+            f"({format_value(L[0])}): {' and '.join(free)} cannot be told apart (stretch to "
+            f"several lengths)"
         )
-    A = np.column_stack([L**2, -np.ones_like(L)]) * (P / F)[:, None]
-    (a, c), *_ = np.linalg.lstsq(A, np.ones_like(F), rcond=None)  # relative residuals
-    start = {
-        "turns": math.sqrt(3 / (4 * math.pi * a)) if a > 0 else joint.turns,
-        "thread_length": math.sqrt(3 * c / a) if a > 0 and c > 0 else joint.thread_length,
-    }
-    base = {"thread_length": joint.thread_length, "turns": joint.turns}
+    base = joint.replace(muscle_model=model)
+    start = _muscle_start(L, P, F, joint)
 
-    def params(z):
-        p = dict(base)
-        p.update(zip(free, z, strict=True))
-        return p
+    def law(z):
+        try:
+            return base.replace(**dict(zip(free, z, strict=True)))
+        except ParameterError:
+            return None  # outside the fields' ranges
 
     def residual(z):
-        p = params(z)
-        return muscle_force_at_length(L, P, p["thread_length"], p["turns"]) / F - 1.0
+        j = law(z)
+        if j is None:
+            return np.full(F.size, 1e3)
+        return j.muscle_force(L, P) / F - 1.0
 
     z0 = np.array([start[f] for f in free])
-    fit = least_squares(residual, z0, bounds=(np.full(len(free), 1e-6), np.inf), x_scale=z0)
-    values = {k: float(v) for k, v in params(fit.x).items()}
+    if law(z0) is None:  # the linear start is outside the fields' ranges
+        z0 = np.array([getattr(joint, f) for f in free])
+    lower = np.array([1.0 if f == "end_effect" else 1e-6 for f in free])
+    fit = least_squares(residual, z0, bounds=(lower, np.inf), x_scale=z0)
+    fitted = law(fit.x)
+    if fitted is None:
+        raise MeasurementError(
+            f"{m.source}: the fitted {', '.join(free)} leave the joint's ranges "
+            f"({', '.join(f'{v:.4g}' for v in fit.x)}); is the record a stretch test of "
+            f"this muscle?"
+        )
+    values = {f: float(v) for f, v in zip(free, fit.x, strict=True)}
     ci = {
         f: (values[f] - float(_ci(fit, k)), values[f] + float(_ci(fit, k)))
         for k, f in enumerate(free)
     }
     err = float(np.mean(np.abs(residual(fit.x))))
-    fitted = joint.replace(**{f: values[f] for f in free})
-    return MuscleFit(
-        values={f: values[f] for f in free}, ci95=ci, mean_relative_error=err, joint=fitted
-    )
+    return MuscleFit(values=values, ci95=ci, mean_relative_error=err, model=model, joint=fitted)
 
 
 # --- model against a pulsed run ------------------------------------------------------------

@@ -243,10 +243,6 @@ _PAPER = {
 
 TABLE_I = tuple(_PAPER)  # the fields of the paper's Table I
 
-ISO_REFERENCE_DENSITY = 1.185  # kg/m^3, ISO 8778 standard reference atmosphere
-ISO_REFERENCE_TEMPERATURE = 293.15  # K
-ISO_LAMINAR_RATIO = 0.999  # x_lam: above it the flow is linear in the pressure drop
-
 
 @dataclass(frozen=True)
 class Joint:
@@ -334,11 +330,12 @@ class Joint:
         return _paper_joint() if cls is Joint else cls()
 
     @classmethod
-    def preset(cls, name: str) -> Joint:
-        """A joint built from real parts; ``pamjoint.presets.names()`` lists them."""
+    def preset(cls, *names: str) -> Joint:
+        """The paper's joint with real parts, e.g. ``Joint.preset("festo-dmsp-10",
+        "festo-mha2")``; ``pamjoint.presets.names()`` lists them."""
         from .presets import joint_preset
 
-        return joint_preset(name)
+        return joint_preset(*names)
 
     def replace(self, **changes) -> Joint:
         """A copy with some fields changed (validated like the constructor)."""
@@ -374,6 +371,11 @@ class Joint:
         return self.thread_length**2 / (4.0 * math.pi * self.turns**2)
 
     @property
+    def volume_coefficient(self) -> float:
+        """1/(4 pi n^2) [-]: V(L) = L (b^2 - L^2)/(4 pi n^2)."""
+        return 1.0 / (4.0 * math.pi * self.turns**2)
+
+    @property
     def rest_strain(self) -> float:
         """Strain of both muscles at theta = 0, eps_0 = U_0/L_0 [-]."""
         return self.pre_elongation / self.rest_length
@@ -402,6 +404,18 @@ class Joint:
         k = self.end_effect
         g = m.tondu_lopez_area(cr, area, a, c, k)
         return g, -m.tondu_lopez_area_dcontraction(cr, area, a, k) / lref
+
+    def muscle_force(self, length, pressure):
+        """The force [N] of one muscle of this joint at absolute length L [m] and gauge
+        pressure P [Pa] (arrays broadcast): P g(L - L_0), zero where it is slack."""
+        u = np.asarray(length, float) - self.rest_length
+        g, _ = self.area_at(u)
+        return np.where(u > self.slack_elongation, np.asarray(pressure, float) * g, 0.0)
+
+    @property
+    def slack_length(self) -> float:
+        """Absolute length [m] below which a muscle is slack."""
+        return self.rest_length + self.slack_elongation
 
     @property
     def slack_elongation(self) -> float:
@@ -455,11 +469,9 @@ class Joint:
     @property
     def iso_flow_coefficient(self) -> float:
         """C rho_ref sqrt(T_ref/T) [kg/(s Pa)]: choked mass flow per upstream pressure."""
-        return (
-            self.sonic_conductance
-            * ISO_REFERENCE_DENSITY
-            * math.sqrt(ISO_REFERENCE_TEMPERATURE / self.gas_temperature)
-        )
+        from .valve import flow_coefficient
+
+        return flow_coefficient(self.sonic_conductance, self.gas_temperature)
 
     @property
     def is_paper_model(self) -> bool:

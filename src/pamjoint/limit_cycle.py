@@ -21,13 +21,13 @@ from ._numerics.pack import pack_one
 from ._repr import html_table
 from .errors import ParameterError, error_for_status
 from .joint import (
-    ISO_REFERENCE_DENSITY,
     Joint,
     Pulse,
     check_instance,
     check_number,
     format_value,
 )
+from .valve import ISO_REFERENCE_DENSITY
 
 __all__ = ["LimitCycle", "find_limit_cycle", "air_figures", "where"]
 
@@ -346,7 +346,7 @@ def find_limit_cycle(
     max_iter = _check_count("max_iter", max_iter, 1, 1000)
     swing_budget = _check_count("swing_budget", swing_budget, 0, 100000)
     g = _guess_vector(guess, pulse)
-    par = pack_one(joint, pulse, rtol=rtol)
+    par = pack_one(joint, pulse, rtol=rtol, mass_flows=True)  # the mass balance too
     res = solve(par, g, xtol=xtol, max_iter=max_iter, swing_budget=swing_budget)
     code = int(res[L.R_STATUS])
     if S.by_code(code).kind != "cycle":

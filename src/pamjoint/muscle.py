@@ -19,7 +19,7 @@ Tondu-Lopez (Tondu & Lopez, IEEE Control Systems 20(2), 2000), with contraction 
 With ``k = 1`` it is the same function of ``L`` as Chou-Hannaford.
 
 Volume (Chou-Hannaford geometry): ``V(L) = L (b^2 - L^2)/(4 pi n^2)``; for the
-Chou-Hannaford law ``F = -P dV/dL``.
+Chou-Hannaford law ``F = -P dV/dL``. The volume functions take ``1/(4 pi n^2)``.
 """
 
 from __future__ import annotations
@@ -77,18 +77,18 @@ def tondu_lopez_constants(thread_length, turns, reference_length):
 
 
 def volume(length, thread_length, coefficient):
-    """V(L) = L (b^2 - L^2)/(4 pi n^2) [m^3]; ``coefficient`` = b^2/(4 pi n^2)."""
-    return coefficient * length * (thread_length**2 - length**2) / thread_length**2
+    """V(L) = L (b^2 - L^2)/(4 pi n^2) [m^3]; ``coefficient`` = 1/(4 pi n^2)."""
+    return coefficient * length * (thread_length * thread_length - length * length)
 
 
 def volume_dlength(length, thread_length, coefficient):
     """dV/dL [m^2]; F = -P dV/dL for a stretched Chou-Hannaford muscle."""
-    return coefficient * (thread_length**2 - 3.0 * length**2) / thread_length**2
+    return coefficient * (thread_length * thread_length - 3.0 * length * length)
 
 
 def volume_dlength2(length, thread_length, coefficient):
     """d^2V/dL^2 [m]."""
-    return -6.0 * coefficient * length / thread_length**2
+    return -6.0 * coefficient * length
 
 
 # --- numpy conveniences (slack applied) --------------------------------------------------

@@ -10,6 +10,7 @@ __all__ = [
     "check_figure_path",
     "plot_amplitude_vs_width",
     "plot_atlas",
+    "plot_pneumatics",
     "plot_response",
     "plot_trajectory",
     "save_figure",
@@ -284,3 +285,67 @@ def plot_amplitude_vs_width(ds, ax=None):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return ax
+
+
+def plot_pneumatics(study, ds=None, axes=None):
+    """Real pneumatics at a glance: (a) the pulsed muscle's pressure over one cycle for
+    each model of :func:`pamjoint.pneumatics.model_study` (from its own fixed point), and
+    (b), from an atlas ``ds``, the pneumatic power each working-area cycle draws against
+    the mechanical power Q it dissipates, with lines of constant efficiency. Returns the
+    axes."""
+    from .limit_cycle import find_limit_cycle
+    from .simulate import simulate
+    from .sweep import OK
+
+    plt = _pyplot()
+    if axes is None:
+        ncols = 2 if ds is not None else 1
+        _, axes = plt.subplots(1, ncols, figsize=(6 * ncols, 4.2), constrained_layout=True)
+    axes = np.atleast_1d(axes)
+    ax = axes[0]
+    for row in study:
+        joint = row["joint"]
+        pulse = row["pulse"]
+        cyc = find_limit_cycle(pulse, joint=joint)
+        run = simulate(
+            pulse,
+            cyc.period * 0.999,
+            theta0=cyc.amplitude_rad,
+            p0=cyc.p_activation,
+            joint=joint,
+            sample_rate=2000.0,
+        )
+        ax.plot(run.t, run.p_activation / 1e3, lw=1.3, label=row["model"])
+    ax.set_xlabel("time after the peak [s]")
+    ax.set_ylabel("$P_{AM}$ [kPa]")
+    p = study[0]["pulse"]
+    ax.set_title(f"(a) $P_{{AM}}$ over one cycle ({_pulse_text(p)})", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    if ds is not None:
+        ax = axes[1]
+        ok = (ds["status"] == OK).values
+        q = ds["power_mW"].values[ok]
+        w = ds["pneumatic_power_mW"].values[ok]
+        sc = ax.scatter(q, w, c=ds["amplitude_deg"].values[ok], s=4, cmap="viridis")
+        plt.colorbar(sc, ax=ax, label="$\\Theta_F$ [deg]")
+        top = 1.1 * float(np.nanmax(w))
+        for eff in (0.02, 0.05, 0.1, 0.2):  # Q = eff * pneumatic power
+            y = min(top, float(np.nanmax(q)) / eff)
+            ax.plot([0.0, eff * y], [0.0, y], ":", color="0.4", lw=0.8)
+            ax.annotate(
+                f"{100 * eff:g} %", (eff * y, 0.97 * y), fontsize=7, color="0.3", ha="right"
+            )
+        ax.set_ylim(0.0, top)
+        ax.set_xlabel("mechanical power $Q$ [mW]")
+        ax.set_ylabel("pneumatic power [mW]")
+        ax.set_title("(b) what the swing costs in compressed air (working area)", fontsize=10)
+        ax.grid(alpha=0.3)
+    return axes
+
+
+def _pulse_text(p) -> str:
+    return (
+        f"$P_N$ = {p.p_nominal / 1e3:g} kPa, $\\Delta P$ = {p.delta_p / 1e3:g} kPa, "
+        f"$\\Delta t$ = {p.width:g} s"
+    )

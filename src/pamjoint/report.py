@@ -20,6 +20,7 @@ from .control import PulseWidthController, push_response
 from .design import linearize
 from .joint import FIELDS, TABLE_I, Joint, Pulse
 from .outputs import REPORT_MARKER, check_output
+from .pneumatics import model_study
 from .sweep import OK, atlas
 
 __all__ = [
@@ -34,6 +35,7 @@ PAPER_PULSE = Pulse(1.5e5, 0.4e5, 0.1)
 PUSH = 0.28  # rad/s at t = 2 s: moves the next peak by about 0.5 deg
 PUSH_TIME = 2.0
 FIG5_P_NOMINAL = (1.0e5, 1.5e5, 2.0e5, 2.5e5, 3.0e5)
+_STEPS = 8
 
 
 def contour_geometry(ds, name, levels=10):
@@ -76,6 +78,7 @@ class PaperResults:
     fig4_closed: object
     ds5: object  # Fig. 5 atlas
     rows: list  # the comparison, one row per claim
+    study: list  # real pneumatics at the paper's point (pamjoint.pneumatics.model_study)
 
     @property
     def cycle(self):
@@ -100,7 +103,9 @@ def paper_results(joint: Joint | None = None, step=None) -> PaperResults:
     ds5 = atlas(list(FIG5_P_NOMINAL), PAPER_PULSE.delta_p, np.linspace(0.02, 0.3, 29), joint=joint)
     step(6, "comparison with the published values -> comparison.csv, comparison.json")
     rows = comparison(joint, lin.cycle, lin, ds, fig4_open, fig4_closed, ds5)
-    return PaperResults(lin, ds, fig4_open, fig4_closed, ds5, rows)
+    step(7, "beyond the paper: real pneumatics at its point -> pneumatics.png")
+    study = model_study(PAPER_PULSE, joint=joint) if joint.valve == "rc" else []
+    return PaperResults(lin, ds, fig4_open, fig4_closed, ds5, rows, study)
 
 
 def _write_comparison(rows, out: Path):
@@ -163,6 +168,7 @@ def reproduce(
         _pyplot,
         plot_amplitude_vs_width,
         plot_atlas,
+        plot_pneumatics,
         plot_response,
     )
 
@@ -174,7 +180,7 @@ def reproduce(
     plt = _pyplot()
 
     def step(k, text):
-        echo(f"[{k}/7] {text} ({time.perf_counter() - t_start:.1f} s)")
+        echo(f"[{k}/{_STEPS}] {text} ({time.perf_counter() - t_start:.1f} s)")
 
     step(1, "Table I -> table1.csv")
     _write_table1(joint, out)
@@ -194,10 +200,12 @@ def reproduce(
     plt.close(ax.figure)
     rows = res.rows
     _write_comparison(rows, out)
-    step(7, "report.html")
-    (out / "report.html").write_text(
-        _html(joint, res.cycle, rows, out, __version__, command, res.fig4_closed, res.ds)
-    )
+    if res.study:
+        axs = plot_pneumatics(res.study, res.ds)
+        axs[0].figure.savefig(out / "pneumatics.png", dpi=110)
+        plt.close(axs[0].figure)
+    step(_STEPS, "report.html")
+    (out / "report.html").write_text(_html(joint, res, out, __version__, command))
     n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
     n_exp = sum(r["expected_to_agree"] for r in rows)
     echo(
@@ -284,9 +292,50 @@ window.addEventListener("load", function () {
 </script>"""
 
 
-def _html(joint, cycle, rows, out, version, command, fig4, ds) -> str:
+def _pneumatics_html(res, out: Path) -> str:
+    """The section on real pneumatics: the study at the paper's point and what the
+    working area's swings cost in air."""
+    if not res.study:
+        return ""
+    rows = "".join(
+        f"<tr><td>{html.escape(r['model'])}</td><td>{1e3 * r['rise_time_s']:.1f}</td>"
+        f"<td>{r['amplitude_deg']:.4f} ({100 * r['change']['amplitude_deg']:+.1f} %)</td>"
+        f"<td>{r['period_s']:.4f} ({100 * r['change']['period_s']:+.2f} %)</td>"
+        f"<td>{r['multiplier']:.4f}</td>"
+        f"<td>{r['air_mg_per_cycle']:.3f} ({100 * r['change']['air_mg_per_cycle']:+.1f} %)</td>"
+        f"<td>{r['free_air_nl_min']:.3f}</td><td>{r['pneumatic_power_mW']:.0f}</td>"
+        f"<td>{100 * r['efficiency']:.1f} %</td></tr>"
+        for r in res.study
+    )
+    ok = res.ds["status"] == OK
+    air = res.ds["free_air_nl_min"].where(ok)
+    pneu = res.ds["pneumatic_power_mW"].where(ok)
+    eff = res.ds["efficiency"].where(ok)
+    q = res.ds["power_mW"].where(ok)
+    return f"""
+<h2>Beyond the paper: real pneumatics</h2>
+{_img(out / "pneumatics.png")}
+<p>The paper's pressure model is a linear lag into a fixed volume, and its only cost is
+the mechanical power Q. At the paper's point, one model change at a time: an ISO 6358
+valve whose 10-90 % rise time equals the hose's, the muscle's real volume V(L) that
+changes with the swing, and air that heats as it is compressed (κ = 1.4). The swing
+itself changes by a few percent; the air it costs is what a designer needs:</p>
+<table><tr><th>model</th><th>10-90 % rise [ms]</th><th>Θ_F [deg]</th><th>T_F [s]</th>
+<th>multiplier</th><th>air per cycle [mg]</th><th>free air [NL/min]</th>
+<th>pneumatic power [mW]</th><th>efficiency Q/pneumatic</th></tr>{rows}</table>
+<p>Over the working area of Fig. 2 the swings dissipate {float(q.min()):.1f} to
+{float(q.max()):.0f} mW and draw {float(air.min()):.2f} to {float(air.max()):.2f} NL/min
+of free air, a pneumatic power of {float(pneu.min()):.0f} to {float(pneu.max()):.0f} mW
+(the isothermal exergy of the air moved from the high line to the low one): the joint
+turns {100 * float(eff.min()):.1f} to {100 * float(eff.max()):.1f} % of it into
+swing.</p>
+"""
+
+
+def _html(joint, res, out, version, command) -> str:
     """The report page: one template of prose around the tables and figures (its length
     is the page's text)."""
+    cycle, rows, fig4, ds = res.cycle, res.rows, res.fig4_closed, res.ds
     n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
     n_exp = sum(r["expected_to_agree"] for r in rows)
     when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
@@ -370,6 +419,7 @@ reproduction follows its equations exactly, so differences below about 1 % are e
 Every number above is also checked in pamjoint's test suite against an independent scipy
 implementation of the model.</p>
 
+{_pneumatics_html(res, out)}
 <h2>How this page was made</h2>
 <p><code>{html.escape(command)}</code> with pamjoint {version}, {when}. The same folder
 holds <code>table1.csv</code>, <code>atlas.nc</code>, <code>comparison.csv</code> and

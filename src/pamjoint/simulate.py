@@ -407,7 +407,7 @@ class _Run:
         ib = 0
         while self.t < duration:
             on = self.pulse_end > self.t
-            mode = (self.mode | L.MODE_VALVE) if on else (self.mode & ~L.MODE_VALVE)
+            mode = int(_plants.valve_mode(x, par, self.mode, on))
             stop = min(duration, self.pulse_end) if on else duration
             while ib < len(breaks) and breaks[ib] <= self.t:
                 ib += 1
@@ -422,7 +422,7 @@ class _Run:
             st, self.t, h, nrec, mode = _int.segment(
                 x, self.t, stop, h, par, mode, self.nbase, ws, self.rec, 0, tally
             )
-            self.mode = mode & ~L.MODE_VALVE
+            self.mode = mode
             if self.rate is None:
                 self.recorder.add(self.rec[:nrec])
             elif self.t == self.k_next / self.rate:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .identify import Measurement, free_response, muscle_force_at_length
+from .identify import Measurement, free_response
 from .joint import Joint, Pulse, check_number
 
 __all__ = [
@@ -57,15 +57,16 @@ def stretch_test(
     seed: int = 0,
     path=None,
 ) -> Measurement:
-    """Quasi-static stretch tests: the force of eq. (5) at each pressure and absolute
-    length L_0 (1 + strain), with relative Gaussian noise on the force. Strains default
-    to 12 values from 0.02 to 0.25."""
+    """Quasi-static stretch tests: the force of the joint's muscle law at each pressure and
+    absolute length L_s (1 + strain), L_s the length below which the muscle is slack (L_0
+    for eq. 5), with relative Gaussian noise on the force. Strains default to 12 values
+    from 0.02 to 0.25."""
     joint = Joint.paper() if joint is None else joint
     strains = np.linspace(0.02, 0.25, 12) if strains is None else strains
     rng = np.random.default_rng(seed)
     P, E = np.meshgrid(np.asarray(pressures, float), np.asarray(strains, float))
-    L = joint.rest_length * (1.0 + E.ravel())
-    F = muscle_force_at_length(L, P.ravel(), joint.thread_length, joint.turns)
+    L = joint.slack_length * (1.0 + E.ravel())
+    F = joint.muscle_force(L, P.ravel())
     F = F * (1.0 + rng.normal(0.0, noise_force, F.size))
     cols = {"length_m": L, "pressure_pa": P.ravel(), "force_n": F}
     return _finish(Measurement("stretch_test", cols, "<synthetic>"), path)

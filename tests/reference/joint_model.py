@@ -4,8 +4,9 @@ equations (docs/model.md) for the tests and benchmarks. It shares nothing with
 
 ``solve_ivp`` (DOP853, rtol 1e-12) integrates piecewise: every slack switch of a muscle
 (its force law crossing zero), the braid's limit (a muscle at its thread length b), the
-pendulum over the top and the section (omega = 0 going down) are terminal events, and a
-muscle's force keeps its taut or slack formula within each piece. The fixed point comes
+pendulum over the top, the ISO valve's change of flow-law piece and the section (omega = 0
+going down) are terminal events, and a muscle's force keeps its taut or slack formula
+within each piece. The fixed point comes
 from ``scipy.optimize.fsolve``, its Jacobian from central finite differences. Slow on
 purpose: clarity over speed.
 """
@@ -140,6 +141,35 @@ class JointModel:
         ]
 
     # --- integration in pieces -----------------------------------------------------------
+    def _kinks(self, x, on):
+        """The ISO valve's flow law changes piece (its slope jumps) where the ratio of the
+        muscle's and the line's absolute pressures passes X_LAM either way: two surfaces,
+        each a terminal event from the side the piece starts on (moved 1e-12 p_max past
+        the surface, so that a piece starting on it starts on its far side)."""
+        j = self.j
+        if j.valve != "iso6358":
+            return []
+        pa = j.ambient_pressure
+        line = self.pulse.p_nominal + (self.pulse.delta_p if on else 0.0)
+        funcs = (
+            lambda t, y: (y[2] + pa) - X_LAM * (line + pa),
+            lambda t, y: (line + pa) - X_LAM * (y[2] + pa),
+        )
+        rate = self.f(0.0, x, on, True, True)[2]
+        out = []
+        for k, h in enumerate(funcs):
+            value = h(0.0, x)
+            slope = rate if k == 0 else -X_LAM * rate
+            side = math.copysign(1.0, value if abs(value) > 1e-9 * j.p_max else slope)
+            shift = side * 1e-12 * j.p_max
+
+            def ev(t, y, *a, h=h, shift=shift):
+                return h(t, y) + shift
+
+            ev.terminal, ev.direction = True, -side
+            out.append(ev)
+        return out
+
     def _events(self, taut1, taut2):
         j = self.j
         r = j.radius
@@ -195,7 +225,7 @@ class JointModel:
         x = np.array(x, float)
         scale = np.array([1.0, 1.0, self.j.p_max, 1e-3, 1e-3] + [self.j.p_max * 1e-10] * 3)
         while t < t1:
-            evs = self._events(taut1, taut2)
+            evs = self._events(taut1, taut2) + self._kinks(x, on)
             if not section:
                 evs[0].terminal = False
             sol = solve_ivp(
@@ -227,8 +257,9 @@ class JointModel:
                 taut1 = not taut1
             elif k == 3:
                 taut2 = not taut2
-            else:
+            elif k in (4, 5, 6):
                 raise LimitReached("over-top" if k == 6 else "overstretched")
+            # k = 7, 8: the valve's flow law changes piece; go on from there
         return t, x, False
 
     def one_cycle(self, theta0, p0, width=None):
@@ -251,12 +282,14 @@ class JointModel:
         return out
 
 
-def reference_cycle(pulse, joint, guess=0.13, fd_step=1e-6, p_guess=None):
+def reference_cycle(pulse, joint, guess=0.13, fd_step=1e-6, p_guess=None, tol=1e-11):
     """The limit cycle by fsolve on the return map and finite-difference derivatives.
 
     Returns a dict with amplitude_rad, amplitude_deg, p_activation, period, multipliers,
     multiplier, power_mW, dissipation_mW, dmap_dwidth, theta_min, air_mass_high,
-    air_mass_in, air_mass_out; or raises LimitReached.
+    air_mass_in, air_mass_out; or raises LimitReached. ``tol`` bounds the residual of the
+    fixed point (scaled: rad, and pressure over p_max); ``fd_step`` is the central
+    difference step in rad and in p_max (one number, or a pair).
     """
     m = JointModel(joint, pulse)
     pscale = joint.p_max
@@ -271,12 +304,13 @@ def reference_cycle(pulse, joint, guess=0.13, fd_step=1e-6, p_guess=None):
 
     p0 = pulse.p_nominal if p_guess is None else p_guess
     z, info, ier, msg = fsolve(residual, [guess, p0 / pscale], xtol=1e-13, full_output=True)
-    if np.max(np.abs(info["fvec"])) > 1e-11:  # judge the residual, not fsolve's flag
+    if np.max(np.abs(info["fvec"])) > tol:  # judge the residual, not fsolve's flag
         raise RuntimeError(f"reference fixed point not found: {msg} ({info['fvec']})")
     th, p = z[0], z[1] * pscale
     r = m.one_cycle(th, p)
     jac = np.empty((2, 2))
-    for col, (dth, dp) in enumerate(((fd_step, 0.0), (0.0, fd_step * pscale))):
+    fd_th, fd_p = (fd_step, fd_step) if np.ndim(fd_step) == 0 else fd_step
+    for col, (dth, dp) in enumerate(((fd_th, 0.0), (0.0, fd_p * pscale))):
         a = m.one_cycle(th + dth, p + dp)
         b = m.one_cycle(th - dth, p - dp)
         h = 2.0 * (dth + dp)
@@ -284,7 +318,7 @@ def reference_cycle(pulse, joint, guess=0.13, fd_step=1e-6, p_guess=None):
         jac[1, col] = (a["p"] - b["p"]) / h
     eig = np.linalg.eigvals(jac)
     eig = eig[np.argsort(-np.abs(eig))]
-    hw = 1e-6
+    hw = fd_th
     dwidth = (
         m.one_cycle(th, p, pulse.width + hw)["theta"]
         - m.one_cycle(th, p, pulse.width - hw)["theta"]

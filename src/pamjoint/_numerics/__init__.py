@@ -13,7 +13,7 @@ from pathlib import Path
 from numba.core import caching as _caching
 
 _PACKAGE = Path(__file__).resolve().parent.parent
-_KERNEL_SOURCES = ("_numerics/*.py", "muscle.py", "status.py")
+_KERNEL_SOURCES = ("_numerics/*.py", "muscle.py", "valve.py", "status.py")
 _NOT_COMPILED = ("pack.py",)  # Python only: an edit there needs no recompilation
 
 

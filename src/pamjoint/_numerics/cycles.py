@@ -27,7 +27,6 @@ from . import kernel
 from .integrator import segment
 from .layout import (
     MMAX,
-    MODE_VALVE,
     NFULL,
     NJCOL,
     NNW,
@@ -105,7 +104,7 @@ from .layout import (
     WS_X,
 )
 from .linalg import eigenvalues, lin_solve
-from .plants import events, initial_mode, is_slack, lift, rhs, section_gradient
+from .plants import events, initial_mode, is_slack, lift, rhs, section_gradient, valve_mode
 
 _NEWTON_MAX_HALVINGS = 5
 SWING_BUDGET = 200  # periods of the physical swing before a setting is not-converged
@@ -139,7 +138,7 @@ def _one_period(x, par, mode, n, ws, tally, rec0, width, nbase, nd, m, ncols):
             return PULSE_TOO_LONG, t, mode
         if st != SEG_END:
             return st, t, mode
-        off = mode & ~MODE_VALVE
+        off = valve_mode(x, par, mode, False)
         if ncols > m:  # the pulse's end moves with dt: a jump f_on - f_off in d x/d dt
             rhs(x, par, mode, nbase, ws[WS_FA], jw)
             rhs(x, par, off, nbase, ws[WS_FB], jw)
@@ -170,10 +169,8 @@ def return_map(y0, par, n, ws, out, tally, rec0):
     for i in range(n):
         x[i] = 0.0
     lift(y0, x, par, ncols)
-    mode = initial_mode(x, par)
     width = par[P_WIDTH]
-    if width > 0.0:
-        mode |= MODE_VALVE
+    mode = valve_mode(x, par, initial_mode(x, par), width > 0.0)
     rhs(x, par, mode, nbase, ws[0], jw)
     events(x, ws[0], par, mode, ws[WS_G0], ws[WS_GD0])
     if not (ws[WS_GD0, 0] < 0.0):  # the flow must leave the section the right way

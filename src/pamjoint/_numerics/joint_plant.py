@@ -27,13 +27,18 @@ from .layout import (
     J_DDAMP,
     J_INERTIA,
     J_INV_INERTIA,
+    J_INV_XLAM,
     J_L0,
     J_MGL,
+    J_PATM,
     J_RADIUS,
     J_TH_BRAID,
     J_TH_SLACK,
     J_U0,
+    J_VALVE,
     J_VCOEF,
+    J_XLAM,
+    MODE_LAMINAR,
     MODE_TAUT1,
     MODE_TAUT2,
     MODE_VALVE,
@@ -47,11 +52,12 @@ from .layout import (
     Q_MIN,
     Q_MOUT,
     Q_WORK,
+    VALVE_RC,
 )
-from .pneumatic import chamber, muscle_area, volume_dlength
+from .pneumatic import chamber, laminar_flow, muscle_area, volume_dlength
 
 ND = 3
-NEV = 8
+NEV = 10
 X_THETA, X_OMEGA, X_P = 0, 1, 2
 
 
@@ -74,7 +80,8 @@ def rhs(x, par, mode, n, dx, jw):
     on = (mode & MODE_VALVE) != 0
     line = pn + par[P_DP] if on else pn
     length1 = par[J_L0] + u0 + r * theta
-    pdot, dp_p, dp_len, dp_rate, dp_line, mdot = chamber(line, p, length1, r * omega, par)
+    lam = (mode & MODE_LAMINAR) != 0
+    pdot, dp_p, dp_len, dp_rate, dp_line, mdot = chamber(line, p, length1, r * omega, par, lam)
     dx[X_THETA] = omega
     dx[X_OMEGA] = (  # eq. (7) with the damping of eq. (8)
         -par[J_MGL] * math.sin(theta) - r * p * g1 + r * pn * g2 + par[P_TORQUE]
@@ -134,6 +141,20 @@ def events(x, f, par, mode, g, gd):
     gd[6] = -omega
     g[7] = math.pi + theta
     gd[7] = omega
+    if par[J_VALVE] == VALVE_RC:  # no kink in the flow law
+        g[8] = g[9] = 1.0
+        gd[8] = gd[9] = 0.0
+        return
+    # the ISO valve's laminar piece: ratio above x_lam, between the two surfaces
+    # b = x_lam a (the muscle below its line) and b = a / x_lam (above it)
+    pa = par[J_PATM]
+    a = par[P_PN] + (par[P_DP] if mode & MODE_VALVE else 0.0) + pa
+    b = x[X_P] + pa
+    s = 1.0 if mode & MODE_LAMINAR else -1.0
+    g[8] = s * (b - par[J_XLAM] * a)
+    gd[8] = s * f[X_P]
+    g[9] = s * (a * par[J_INV_XLAM] - b)
+    gd[9] = -s * f[X_P]
 
 
 @kernel
@@ -157,12 +178,15 @@ def action(k):
         return ACT_TOGGLE, MODE_TAUT2
     if k == 4 or k == 5:
         return ACT_LIMIT, OVERSTRETCHED
-    return ACT_LIMIT, OVER_TOP
+    if k == 6 or k == 7:
+        return ACT_LIMIT, OVER_TOP
+    return ACT_TOGGLE, MODE_LAMINAR  # 8, 9: the valve's flow law changes piece
 
 
 @kernel
 def initial_mode(x, par):
-    """Which muscles are taut at x (on a switching surface: the side the motion goes to)."""
+    """Which muscles are taut at x (on a switching surface: the side the motion goes to),
+    with the valve closed."""
     theta = x[X_THETA]
     omega = x[X_OMEGA]
     ts = par[J_TH_SLACK]
@@ -171,7 +195,18 @@ def initial_mode(x, par):
         mode |= MODE_TAUT1
     if theta < -ts or (theta == -ts and omega < 0.0):
         mode |= MODE_TAUT2
-    return mode
+    return valve_mode(x, par, mode, False)
+
+
+@kernel
+def valve_mode(x, par, mode, on):
+    """The mode with the valve open (``on``) or closed, and the flow law's piece for the
+    line it now connects."""
+    mode = (mode | MODE_VALVE) if on else (mode & ~MODE_VALVE)
+    line = par[P_PN] + (par[P_DP] if on else 0.0)
+    if laminar_flow(line, x[X_P], par):
+        return mode | MODE_LAMINAR
+    return mode & ~MODE_LAMINAR
 
 
 @kernel

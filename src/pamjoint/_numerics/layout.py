@@ -59,6 +59,7 @@ NQUAD_LEAN = 3  # without the mass in and out
 MODE_VALVE = 1  # the valve connects the high line (a pulse is on)
 MODE_TAUT1 = 2  # muscle 1 is taut
 MODE_TAUT2 = 4  # muscle 2 is taut
+MODE_LAMINAR = 8  # the ISO 6358 valve's flow is on its laminar piece
 
 # --- what an event does (event 0 of every plant is its section) ----------------------
 ACT_SECTION = 1  # the Poincare section: ends a return map, starts a pulse in simulate
@@ -171,7 +172,7 @@ J_TL_A = _b + 11
 J_TL_C = _b + 12
 J_TL_K = _b + 13
 J_TL_L0 = _b + 14  # Tondu-Lopez reference length l_0 (the mounted length)
-J_VCOEF = _b + 15  # b^2/(4 pi n^2) of the volume V(L)
+J_VCOEF = _b + 15  # 1/(4 pi n^2) of the volume V(L)
 J_TH_SLACK = _b + 16  # muscle 1 is slack below this angle, muscle 2 above its negative
 J_TH_BRAID = _b + 17  # muscle 1 reaches its thread length at this angle
 J_PAPER = _b + 18  # 1: the paper's pressure lag, eq. (1), exactly
@@ -189,6 +190,8 @@ J_VM = _b + 29
 J_VDEAD = _b + 30
 J_RT = _b + 31  # R_gas T_gas
 J_XLAM = _b + 32
+J_INV_XLAM = _b + 33  # 1 / x_lam
+J_INV_1MBC = _b + 34  # 1 / (1 - b_c)
 
 MUSCLE_CHOU_HANNAFORD = 0
 MUSCLE_TONDU_LOPEZ = 1

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..joint import ISO_LAMINAR_RATIO
+from .. import valve
 from . import joint_plant
 from . import layout as L
 
@@ -31,16 +31,15 @@ def _header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):
 
 
 def laminar_slope(joint) -> float:
-    """d mdot / d(pressure drop) [kg/(s Pa)] of an ISO 6358 valve near equal pressures:
-    the linear law that continues the subsonic one below 1 - x_lam."""
-    bc = joint.critical_ratio
-    s = (ISO_LAMINAR_RATIO - bc) / (1.0 - bc)
-    return joint.iso_flow_coefficient * math.sqrt(1.0 - s * s) / (1.0 - ISO_LAMINAR_RATIO)
+    """d mdot / d(pressure drop) [kg/(s Pa)] of the joint's ISO 6358 valve near equal
+    pressures."""
+    return valve.laminar_slope(joint.iso_flow_coefficient, joint.critical_ratio)
 
 
 def pressure_time_constant(joint) -> float:
-    """The time constant of the pulsed muscle's pressure for a small step [s]: tau = R C_M
-    for the paper's hose; for an ISO 6358 valve C_M over its laminar slope."""
+    """The shortest time constant of the pulsed muscle's pressure [s] (it sets the first
+    step after a valve switch): tau = R C_M for the paper's hose; for an ISO 6358 valve
+    C_M over its laminar slope (the flow near equal pressures, its steepest)."""
     if joint.valve == "rc":
         return joint.time_constant
     return joint.capacitance / laminar_slope(joint)
@@ -122,7 +121,7 @@ def _joint_block(par, joint):
         par[:, L.J_TL_C] = c
         par[:, L.J_TL_K] = joint.end_effect
         par[:, L.J_TL_L0] = joint.mounted_length
-    par[:, L.J_VCOEF] = joint.force_coefficient
+    par[:, L.J_VCOEF] = joint.volume_coefficient
     par[:, L.J_TH_SLACK] = -joint.slack_angle
     par[:, L.J_TH_BRAID] = joint.braid_angle
     par[:, L.J_PAPER] = 1.0 if joint.is_paper_model else 0.0
@@ -132,7 +131,9 @@ def _joint_block(par, joint):
     par[:, L.J_INV_R] = 1.0 / joint.hose_resistance
     par[:, L.J_CQ] = joint.iso_flow_coefficient
     par[:, L.J_BCRIT] = joint.critical_ratio
-    par[:, L.J_XLAM] = ISO_LAMINAR_RATIO
+    par[:, L.J_XLAM] = valve.ISO_LAMINAR_RATIO
+    par[:, L.J_INV_XLAM] = 1.0 / valve.ISO_LAMINAR_RATIO
+    par[:, L.J_INV_1MBC] = 1.0 / (1.0 - joint.critical_ratio)
     par[:, L.J_KLAM] = laminar_slope(joint)  # continuous with the subsonic law at x_lam
     par[:, L.J_PATM] = joint.ambient_pressure
     par[:, L.J_KAPPA] = joint.polytropic_index

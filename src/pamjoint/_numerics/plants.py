@@ -67,7 +67,14 @@ def action(par, k):
 
 @kernel
 def initial_mode(x, par):
+    """The plant's mode at x with the valve closed."""
     return joint.initial_mode(x, par)
+
+
+@kernel
+def valve_mode(x, par, mode, on):
+    """The mode at x with the valve opened (``on``) or closed."""
+    return joint.valve_mode(x, par, mode, on)
 
 
 @kernel

@@ -6,14 +6,14 @@ Pressures in ``par`` and in the state are gauge; the flow laws work on absolute
 pressures ``p + p_atm``.
 """
 
-import math
-
 from .. import muscle as _m
+from .. import valve as _v
 from . import kernel
 from .layout import (
     J_B,
     J_BCRIT,
     J_CQ,
+    J_INV_1MBC,
     J_INV_R,
     J_INV_TAU,
     J_KAPPA,
@@ -47,6 +47,7 @@ tl_area_dcontraction = kernel(_m.tondu_lopez_area_dcontraction)
 volume = kernel(_m.volume)
 volume_dlength = kernel(_m.volume_dlength)
 volume_dlength2 = kernel(_m.volume_dlength2)
+iso6358_piece = kernel(_v.iso6358_piece)
 
 
 @kernel
@@ -64,44 +65,41 @@ def muscle_area(u, par):
 
 
 @kernel
-def iso6358_flow(pu, pd, par):
-    """ISO 6358 mass flow [kg/s] from upstream pu to downstream pd (absolute, pu >= pd) and
-    its partial derivatives (d/d pu, d/d pd): choked, subsonic, and linear (laminar) for
-    pd/pu above x_lam, continuous there."""
-    cq = par[J_CQ]
-    bc = par[J_BCRIT]
-    x = pd / pu
-    if x > par[J_XLAM]:
-        k = par[J_KLAM]
-        return k * (pu - pd), k, -k
-    if x <= bc:
-        return cq * pu, cq, 0.0
-    s = (x - bc) / (1.0 - bc)
-    phi = math.sqrt(1.0 - s * s)
-    dphi = -s / (phi * (1.0 - bc))  # d phi / d x
-    return cq * pu * phi, cq * (phi - x * dphi), cq * dphi
-
-
-@kernel
-def valve_flow(p_line, p, par):
+def valve_flow(p_line, p, par, laminar):
     """Mass flow [kg/s] from a supply line at gauge p_line into the chamber at gauge p, and
-    its derivatives (d/d p_line, d/d p). Reversed flow is negative."""
+    its derivatives (d/d p_line, d/d p); ``laminar``: the ISO 6358 law's laminar piece.
+    Reversed flow is negative."""
     if par[J_VALVE] == VALVE_RC:
         inv_r = par[J_INV_R]
         return (p_line - p) * inv_r, inv_r, -inv_r
     pa = par[J_PATM]
+    cq, bc, inv, klam = par[J_CQ], par[J_BCRIT], par[J_INV_1MBC], par[J_KLAM]
     if p_line >= p:
-        m, du, dd = iso6358_flow(p_line + pa, p + pa, par)
+        m, du, dd = iso6358_piece(p_line + pa, p + pa, cq, bc, inv, klam, laminar)
         return m, du, dd
-    m, du, dd = iso6358_flow(p + pa, p_line + pa, par)
+    m, du, dd = iso6358_piece(p + pa, p_line + pa, cq, bc, inv, klam, laminar)
     return -m, -dd, -du
 
 
 @kernel
-def chamber(p_line, p, length, dlength, par):
+def laminar_flow(p_line, p, par):
+    """True where the ISO 6358 valve's flow between p_line and p (gauge) is on its laminar
+    piece (the pressure ratio above x_lam)."""
+    if par[J_VALVE] == VALVE_RC:
+        return False
+    pa = par[J_PATM]
+    a = p_line + pa
+    b = p + pa
+    ratio = b / a if b <= a else a / b
+    return ratio > par[J_XLAM]
+
+
+@kernel
+def chamber(p_line, p, length, dlength, par, laminar):
     """dp/dt of the pulsed muscle fed from p_line, with its length and rate of length.
 
-    Returns (dp/dt, d/dp, d/d length, d/d rate of length, d/d p_line, mass flow).
+    Returns (dp/dt, d/dp, d/d length, d/d rate of length, d/d p_line, mass flow);
+    ``laminar`` selects the ISO valve's laminar piece.
     The paper's model (RC valve, constant volume, isothermal) is eq. (1) exactly;
     otherwise dp/dt = kappa (R T mdot - p_abs dV/dt)/V with V = V_M or V(L) + V_dead.
     """
@@ -115,7 +113,7 @@ def chamber(p_line, p, length, dlength, par):
             inv_tau,
             (p_line - p) * par[J_INV_R],
         )
-    mdot, dm_line, dm_p = valve_flow(p_line, p, par)
+    mdot, dm_line, dm_p = valve_flow(p_line, p, par, laminar)
     kappa = par[J_KAPPA]
     rt = par[J_RT]
     pabs = p + par[J_PATM]
@@ -125,16 +123,16 @@ def chamber(p_line, p, length, dlength, par):
         return rate, kappa * rt * dm_p / v, 0.0, 0.0, kappa * rt * dm_line / v, mdot
     b = par[J_B]
     c = par[J_VCOEF]
-    v = volume(length, b, c) + par[J_VDEAD]
+    kv = kappa / (volume(length, b, c) + par[J_VDEAD])  # kappa / V
     dv = volume_dlength(length, b, c)
     vdot = dv * dlength
-    rate = kappa * (rt * mdot - pabs * vdot) / v
-    d_len = -kappa * pabs * volume_dlength2(length, b, c) * dlength / v - rate * dv / v
+    rate = kv * (rt * mdot - pabs * vdot)
+    d_len = -kv * (pabs * volume_dlength2(length, b, c) * dlength) - rate * dv * (kv / kappa)
     return (
         rate,
-        kappa * (rt * dm_p - vdot) / v,
+        kv * (rt * dm_p - vdot),
         d_len,
-        -kappa * pabs * dv / v,
-        kappa * rt * dm_line / v,
+        -kv * pabs * dv,
+        kv * rt * dm_line,
         mdot,
     )

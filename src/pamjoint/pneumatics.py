@@ -1,0 +1,149 @@
+"""What the pneumatic models mean for a designer: how fast the pulsed muscle's pressure
+rises through a valve, the valve that matches a wanted rise, and a study of what each
+model beyond the paper's changes in the cycle.
+
+The rise time is the 10-90 % rise of the pulsed muscle's pressure for a step of its supply
+from ``P_N`` to ``P_N + dP``, with the muscle held at its mounted length (theta = 0, so
+its volume is constant): ``t = integral of V/(kappa R T mdot(p)) dp`` from
+``P_N + 0.1 dP`` to ``P_N + 0.9 dP``. For the paper's hose (``mdot = (P_S - p)/R``,
+``kappa = 1``, ``V = V_M``) it is ``tau ln 9`` exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+from . import muscle as _m
+from . import valve as _v
+from .errors import ParameterError
+from .joint import Joint, Pulse, check_instance, check_number
+
+__all__ = [
+    "chamber_volume_at_rest",
+    "equivalent_time_constant",
+    "rise_time",
+    "sonic_conductance_for_rise_time",
+    "model_study",
+    "STUDY_STEPS",
+]
+
+
+def chamber_volume_at_rest(joint: Joint) -> float:
+    """The pulsed muscle's volume at theta = 0 [m^3]: V_M, or V(L_0 + U_0) + V_dead."""
+    if joint.volume_model == "constant":
+        return joint.muscle_volume
+    return (
+        _m.volume(joint.mounted_length, joint.thread_length, joint.volume_coefficient)
+        + joint.dead_volume
+    )
+
+
+def _inflow(joint: Joint, p_line: float, p: float) -> float:
+    """Mass flow [kg/s] from a line at gauge p_line into the muscle at gauge p."""
+    if joint.valve == "rc":
+        return (p_line - p) / joint.hose_resistance
+    pa = joint.ambient_pressure
+    return _v.mass_flow(
+        p_line + pa, p + pa, joint.sonic_conductance, joint.critical_ratio, joint.gas_temperature
+    )
+
+
+def rise_time(joint: Joint, p_nominal: float = 1.5e5, delta_p: float = 0.4e5) -> float:
+    """The 10-90 % rise time [s] of the pulsed muscle's pressure for a supply step from
+    ``p_nominal`` to ``p_nominal + delta_p`` (gauge), the muscle held at theta = 0."""
+    from scipy.integrate import quad
+
+    joint = check_instance("joint", joint, Joint)
+    p_nominal = check_number("p_nominal", p_nominal, "Pa", low=0.0, low_open=False, high=1e8)
+    delta_p = check_number("delta_p", delta_p, "Pa", high=1e8)
+    line = p_nominal + delta_p
+    scale = chamber_volume_at_rest(joint) / (
+        joint.polytropic_index * joint.gas_constant * joint.gas_temperature
+    )
+    lo, hi = p_nominal + 0.1 * delta_p, p_nominal + 0.9 * delta_p
+    breaks = []
+    if joint.valve == "iso6358":  # where the flow law changes form
+        pa = joint.ambient_pressure
+        for x in (joint.critical_ratio, _v.ISO_LAMINAR_RATIO):
+            pb = x * (line + pa) - pa
+            if lo < pb < hi:
+                breaks.append(pb)
+    value, err = quad(
+        lambda p: 1.0 / _inflow(joint, line, p),
+        lo,
+        hi,
+        points=breaks or None,
+        epsabs=0.0,
+        epsrel=1e-12,
+        limit=200,
+    )
+    return scale * value
+
+
+def equivalent_time_constant(joint: Joint, p_nominal: float = 1.5e5, delta_p: float = 0.4e5):
+    """The time constant [s] of the first-order lag with the same 10-90 % rise time
+    (rise time / ln 9): for the paper's model, tau itself."""
+    return rise_time(joint, p_nominal, delta_p) / math.log(9.0)
+
+
+def sonic_conductance_for_rise_time(
+    joint: Joint, target: float, p_nominal: float = 1.5e5, delta_p: float = 0.4e5
+) -> float:
+    """The ISO 6358 sonic conductance [m^3/(s Pa)] that gives the pulsed muscle of ``joint``
+    the 10-90 % rise time ``target`` [s] (the joint's critical ratio kept). Every regime of
+    the flow law is proportional to C, so the rise time is inversely proportional to it."""
+    target = check_number("target", target, "s", high=1e4)
+    trial = joint.replace(valve="iso6358")
+    return trial.sonic_conductance * rise_time(trial, p_nominal, delta_p) / target
+
+
+# --- the study: from the paper's model to real pneumatics, one change at a time -----------
+STUDY_STEPS = (
+    ("the paper's model (RC hose, constant volume, isothermal)", {}),
+    ("ISO 6358 valve with the same 10-90 % rise time", {"valve": "iso6358"}),
+    ("+ geometric volume V(L)", {"valve": "iso6358", "volume_model": "geometric"}),
+    (
+        "+ adiabatic air (kappa = 1.4)",
+        {"valve": "iso6358", "volume_model": "geometric", "polytropic_index": 1.4},
+    ),
+)
+
+
+def model_study(pulse: Pulse | None = None, *, joint: Joint | None = None) -> list[dict]:
+    """The limit cycle at ``pulse`` (the paper's point by default) for each step of
+    :data:`STUDY_STEPS`: the ISO valve's conductance matched to the joint's own 10-90 %
+    rise time at the pulse's step. One dict per step: label, the joint, the cycle's
+    numbers and their change against the first step."""
+    from .limit_cycle import find_limit_cycle
+
+    joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
+    pulse = Pulse(1.5e5, 0.4e5, 0.1) if pulse is None else check_instance("pulse", pulse, Pulse)
+    if joint.valve != "rc":
+        raise ParameterError("model_study starts from a joint with valve='rc' (the paper's)")
+    target = rise_time(joint, pulse.p_nominal, pulse.delta_p)
+    conductance = sonic_conductance_for_rise_time(joint, target, pulse.p_nominal, pulse.delta_p)
+    rows = []
+    for label, change in STUDY_STEPS:
+        j = joint.replace(**change)
+        if j.valve == "iso6358":
+            j = j.replace(sonic_conductance=conductance)
+        cyc = find_limit_cycle(pulse, joint=j)
+        row = {
+            "model": label,
+            "joint": j,
+            "pulse": pulse,
+            "rise_time_s": rise_time(j, pulse.p_nominal, pulse.delta_p),
+            "amplitude_deg": cyc.amplitude_deg,
+            "period_s": cyc.period,
+            "multiplier": cyc.multiplier,
+            "power_mW": cyc.power_mW,
+            **cyc.air,
+        }
+        rows.append(row)
+    base = rows[0]
+    for row in rows:
+        row["change"] = {
+            k: (row[k] - base[k]) / base[k]
+            for k in ("amplitude_deg", "period_s", "multiplier", "air_mg_per_cycle")
+        }
+    return rows

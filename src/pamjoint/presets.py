@@ -1,0 +1,141 @@
+"""Presets of real parts: a commercial muscle and two valves, each from its data sheet,
+put on the paper's pendulum (or any joint) with :func:`joint_preset`.
+
+Muscles are given by what a data sheet states: the inside diameter, the nominal length,
+the theoretical force at zero contraction at one pressure, and the largest contraction
+(where the force falls to zero). The Tondu-Lopez law (see :mod:`pamjoint.muscle`) meets
+all four with a braid of radius ``r_0 = D/2`` at the nominal length:
+
+- the force at zero contraction is ``pi r_0^2 p (3 cos^2 a_0 - 1)/sin^2 a_0``, so with
+  ``q = F/(pi r_0^2 p)``: ``cos^2 a_0 = (q + 1)/(q + 3)``;
+- the force vanishes at the contraction ``(1 - 1/(sqrt(3) cos a_0))/k``, which gives the
+  end-effect factor ``k``;
+- thread length ``b = L_N/cos a_0``, turns ``n = b sin a_0/(2 pi r_0)``, the muscle mounted
+  at its nominal length (pre-elongation ``L_N - b/sqrt(3)``), volume ``pi r_0^2 L_N``, and
+  ``p_max`` the data sheet's highest operating pressure.
+
+Valves whose data sheets give only the standard nominal flow (6 bar in, 5 bar out) get
+their sonic conductance from the ISO 6358 subsonic law with an assumed critical ratio of
+0.3 (:func:`pamjoint.valve.sonic_conductance_from_nominal_flow`); where a data sheet gives
+C and b, those are used as they are.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .errors import ParameterError
+from .joint import Joint, check_instance
+from .valve import sonic_conductance_from_nominal_flow
+
+__all__ = [
+    "PRESETS",
+    "Preset",
+    "joint_preset",
+    "muscle_from_datasheet",
+    "names",
+    "valve_from_nominal_flow",
+]
+
+
+def muscle_from_datasheet(
+    inner_diameter, nominal_length, force, at_pressure, max_contraction, max_pressure
+) -> dict:
+    """The Joint fields of a muscle from its data sheet (SI units; see the module text)."""
+    r0 = 0.5 * inner_diameter
+    q = force / (math.pi * r0 * r0 * at_pressure)
+    cos_a = math.sqrt((q + 1.0) / (q + 3.0))
+    sin_a = math.sqrt(1.0 - cos_a * cos_a)
+    k = (1.0 - 1.0 / (math.sqrt(3.0) * cos_a)) / max_contraction
+    b = nominal_length / cos_a
+    return {
+        "muscle_model": "tondu-lopez",
+        "end_effect": k,
+        "thread_length": b,
+        "turns": b * sin_a / (2.0 * math.pi * r0),
+        "pre_elongation": nominal_length - b / math.sqrt(3.0),
+        "muscle_volume": math.pi * r0 * r0 * nominal_length,
+        "p_max": max_pressure,
+    }
+
+
+def valve_from_nominal_flow(nominal_flow_l_min, critical_ratio=0.3) -> dict:
+    """The Joint fields of an ISO 6358 valve from its standard nominal flow [l/min]."""
+    return {
+        "valve": "iso6358",
+        "sonic_conductance": sonic_conductance_from_nominal_flow(
+            nominal_flow_l_min / 60e3, critical_ratio
+        ),
+        "critical_ratio": critical_ratio,
+    }
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A real part: what it is, where its numbers come from, and the Joint fields."""
+
+    name: str
+    kind: str  # "muscle" or "valve"
+    description: str
+    source: str
+    fields: dict = field(repr=False)
+
+
+PRESETS = {
+    p.name: p
+    for p in (
+        Preset(
+            "festo-dmsp-10",
+            "muscle",
+            "Festo fluidic muscle DMSP-10, nominal length 100 mm",
+            "Festo data sheet 'Fluidic Muscle DMSP/MAS': inside diameter 10 mm, theoretical "
+            "force 630 N at 6 bar, largest contraction 25 % of the nominal length, operating "
+            "pressure 0-8 bar",
+            muscle_from_datasheet(0.010, 0.100, 630.0, 6e5, 0.25, 8e5),
+        ),
+        Preset(
+            "festo-mha2",
+            "valve",
+            "Festo fast-switching 3/2-way solenoid valve MHA2-MS1H-3/2G-2",
+            "Festo data sheet: standard nominal flow 100 l/min; critical ratio assumed 0.3",
+            valve_from_nominal_flow(100.0),
+        ),
+        Preset(
+            "festo-mh1",
+            "valve",
+            "Festo miniature 3/2-way solenoid valve MH1",
+            "Festo data sheet 'Solenoid valves MH1, miniature': 10 l/min in the 3/2-way "
+            "version; critical ratio assumed 0.3",
+            valve_from_nominal_flow(10.0),
+        ),
+    )
+}
+
+
+def names() -> list[str]:
+    """The preset names."""
+    return list(PRESETS)
+
+
+def joint_preset(*parts: str, base: Joint | None = None) -> Joint:
+    """``base`` (the paper's joint by default) with the fields of each named part, e.g.
+    ``joint_preset("festo-dmsp-10", "festo-mha2")``; at most one part of each kind."""
+    import difflib
+
+    joint = Joint.paper() if base is None else check_instance("base", base, Joint)
+    if not parts:
+        raise ParameterError(f"name at least one preset: {', '.join(PRESETS)}")
+    seen = {}
+    changes = {}
+    for name in parts:
+        if name not in PRESETS:
+            close = difflib.get_close_matches(str(name), list(PRESETS), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ParameterError(f"preset must be one of {', '.join(PRESETS)}, got {name!r}{hint}")
+        kind = PRESETS[name].kind
+        if kind in seen:
+            raise ParameterError(f"presets {seen[kind]!r} and {name!r} are both a {kind}")
+        seen[kind] = name
+        changes.update(PRESETS[name].fields)
+    return joint.replace(**changes)
