@@ -74,13 +74,15 @@ class Unreachable(OutcomeError):
         self.settings = settings
 
 
-def error_for_status(code: int, where: str, no_cycle=NoLimitCycle) -> OutcomeError:
+def error_for_status(
+    code: int, where: str, no_cycle=NoLimitCycle, what: str = "limit cycle"
+) -> OutcomeError:
     """The exception for a status of the table that is not a cycle; ``where`` says at
-    which setting (``"at p_nominal=... Pa, ..."``)."""
+    which setting (``"at p_nominal=... Pa, ..."``), ``what`` was looked for."""
     from .status import by_code
 
     s = by_code(code)
-    msg = f"no limit cycle {where}: {s.sentence} (status {s.name})"
+    msg = f"no {what} {where}: {s.sentence} (status {s.name})"
     if s.kind == "no-cycle":
         return no_cycle(msg, s.name)
     if s.kind == "integration":

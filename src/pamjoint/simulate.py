@@ -407,7 +407,7 @@ class _Run:
         ib = 0
         while self.t < duration:
             on = self.pulse_end > self.t
-            mode = int(_plants.valve_mode(x, par, self.mode, on))
+            mode = int(_plants.valve_mode(x, par, self.mode, int(on)))
             stop = min(duration, self.pulse_end) if on else duration
             while ib < len(breaks) and breaks[ib] <= self.t:
                 ib += 1

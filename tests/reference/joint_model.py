@@ -330,6 +330,7 @@ def reference_cycle(pulse, joint, guess=0.13, fd_step=1e-6, p_guess=None, tol=1e
         "p_activation": p,
         "period": period,
         "multipliers": eig,
+        "jacobian": jac,
         "multiplier": float(np.real(eig[0])),
         "power_mW": 1e3 * r["work"] / period,
         "dissipation_mW": 1e3 * r["diss"] / period,

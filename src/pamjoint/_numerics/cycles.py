@@ -60,6 +60,7 @@ from .layout import (
     P_NSEC,
     P_PN,
     P_PROJ,
+    P_RESET,
     P_RTOL,
     P_TMAX,
     P_WIDTH,
@@ -104,7 +105,17 @@ from .layout import (
     WS_X,
 )
 from .linalg import eigenvalues, lin_solve
-from .plants import events, initial_mode, is_slack, lift, rhs, section_gradient, valve_mode
+from .plants import (
+    events,
+    initial_mode,
+    is_slack,
+    leaves_section,
+    lift,
+    reset,
+    rhs,
+    section_gradient,
+    valve_mode,
+)
 
 _NEWTON_MAX_HALVINGS = 5
 SWING_BUDGET = 200  # periods of the physical swing before a setting is not-converged
@@ -112,6 +123,7 @@ POINT_MAX_STEPS = 200_000  # steps for one setting in all (about 0.2 s): then st
 NEWTON_ITER = 40  # Newton iterations of the first attempt
 # typed constants: a literal at a call site would compile the callee once more for it
 _I0 = np.int64(0)
+_I1 = np.int64(1)
 _OK = np.int64(OK)
 _INVALID = np.int64(INVALID)
 _POLISH_ITER = np.int64(12)  # Newton iterations of a polish during the swing
@@ -138,7 +150,7 @@ def _one_period(x, par, mode, n, ws, tally, rec0, width, nbase, nd, m, ncols):
             return PULSE_TOO_LONG, t, mode
         if st != SEG_END:
             return st, t, mode
-        off = valve_mode(x, par, mode, False)
+        off = valve_mode(x, par, mode, _I0)
         if ncols > m:  # the pulse's end moves with dt: a jump f_on - f_off in d x/d dt
             rhs(x, par, mode, nbase, ws[WS_FA], jw)
             rhs(x, par, off, nbase, ws[WS_FB], jw)
@@ -170,10 +182,10 @@ def return_map(y0, par, n, ws, out, tally, rec0):
         x[i] = 0.0
     lift(y0, x, par, ncols)
     width = par[P_WIDTH]
-    mode = valve_mode(x, par, initial_mode(x, par), width > 0.0)
+    mode = valve_mode(x, par, initial_mode(x, par), _I1 if width > 0.0 else _I0)
     rhs(x, par, mode, nbase, ws[0], jw)
     events(x, ws[0], par, mode, ws[WS_G0], ws[WS_GD0])
-    if not (ws[WS_GD0, 0] < 0.0):  # the flow must leave the section the right way
+    if not leaves_section(par, x, ws[0], ws[WS_GD0, 0]):  # the way a period starts
         return NOT_ON_SECTION
     tally[T_STEPS] = 0.0
     tally[T_VALLEY] = x[0]
@@ -202,6 +214,8 @@ def return_map(y0, par, n, ws, out, tally, rec0):
             for i in range(nd):
                 x[off + i] += f[i] * dt
             out[O_TJAC + _jcol(c, m)] = dt
+    if par[P_RESET] != 0.0:  # the jump at the section: S+ = D Delta (S + f dT/dq)
+        reset(x, par, ncols)
     for i in range(m):
         idx = int(par[P_PROJ + i])
         out[O_Y + i] = x[idx]

@@ -108,8 +108,9 @@ def step(x, h, par, mode, n, ws):
                 a5 += _E5[j] * ws[j, i]
                 a3 += _E3[j] * ws[j, i]
             sc = rtol * (par[P_SCALE + i] + max(abs(x[i]), abs(xnew[i])))
-            e5 += (a5 / sc) ** 2
-            e3 += (a3 / sc) ** 2
+            if sc > 0.0:  # every component has a scale; a zero one stays out
+                e5 += (a5 / sc) ** 2
+                e3 += (a3 / sc) ** 2
         if e5 != 0.0 or e3 != 0.0:
             e = max(e, abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * (hi - lo)))
     return e

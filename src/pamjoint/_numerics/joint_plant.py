@@ -15,6 +15,8 @@ Events (each fires where its g falls through zero)::
 
 import math
 
+import numpy as np
+
 from ..status import OVER_TOP, OVERSTRETCHED
 from . import kernel
 from .layout import (
@@ -48,6 +50,7 @@ from .layout import (
     P_PN,
     P_TORQUE,
     Q_DISS,
+    Q_IMPACT,
     Q_MHIGH,
     Q_MIN,
     Q_MOUT,
@@ -59,6 +62,8 @@ from .pneumatic import chamber, laminar_flow, muscle_area, volume_dlength
 ND = 3
 NEV = 10
 X_THETA, X_OMEGA, X_P = 0, 1, 2
+
+_CLOSED = np.int64(0)  # the valve closed (typed: a literal would compile again)
 
 
 @kernel(inline="always")
@@ -94,6 +99,7 @@ def rhs(x, par, mode, n, dx, jw):
     if nbase == ND + NQUAD:
         dx[ND + Q_MIN] = max(mdot, 0.0)
         dx[ND + Q_MOUT] = max(-mdot, 0.0)
+        dx[ND + Q_IMPACT] = 0.0
     if n > nbase:  # variational equations: d S/dt = A S (+ d f/d P_N, d f/d dP)
         a = (-par[J_MGL] * math.cos(theta) - r * r * (p * dg1 + pn * dg2)) * inv_i
         c = -r * g1 * inv_i
@@ -195,7 +201,7 @@ def initial_mode(x, par):
         mode |= MODE_TAUT1
     if theta < -ts or (theta == -ts and omega < 0.0):
         mode |= MODE_TAUT2
-    return valve_mode(x, par, mode, False)
+    return valve_mode(x, par, mode, _CLOSED)
 
 
 @kernel

@@ -52,14 +52,17 @@ Q_DISS = 1  # energy dissipated by damping
 Q_MHIGH = 2  # air mass taken from the high line (signed)
 Q_MIN = 3  # air mass that entered the pulsed muscle (integrated on request)
 Q_MOUT = 4  # air mass that left it (on request)
-NQUAD = 5
-NQUAD_LEAN = 3  # without the mass in and out
+Q_IMPACT = 5  # kinetic energy lost at the walker's heel strikes (on request)
+NQUAD = 6
+NQUAD_LEAN = 3  # without the mass in and out and the impacts
 
 # --- modes (bits of an int) ------------------------------------------------------------
 MODE_VALVE = 1  # the valve connects the high line (a pulse is on)
 MODE_TAUT1 = 2  # muscle 1 is taut
 MODE_TAUT2 = 4  # muscle 2 is taut
-MODE_LAMINAR = 8  # the ISO 6358 valve's flow is on its laminar piece
+MODE_LAMINAR = 8  # the ISO 6358 valve's flow is on its laminar piece (muscle 1)
+MODE_ARMED = 16  # a walker's heel strike may happen (its stance leg passed the normal)
+MODE_LAMINAR2 = 32  # ... and muscle 2's (a walker's hip)
 
 # --- what an event does (event 0 of every plant is its section) ----------------------
 ACT_SECTION = 1  # the Poincare section: ends a return map, starts a pulse in simulate
@@ -192,6 +195,22 @@ J_RT = _b + 31  # R_gas T_gas
 J_XLAM = _b + 32
 J_INV_XLAM = _b + 33  # 1 / x_lam
 J_INV_1MBC = _b + 34  # 1 / (1 - b_c)
+
+# --- a walker's block (after the joint's, which the compass walker's hip uses) ----------
+_w = P_BLOCK + 40
+W_SLOPE = _w + 0  # gamma
+W_A = _w + 1  # mass-matrix entries (see walkers.py)
+W_B = _w + 2
+W_K = _w + 3
+W_GW = _w + 4  # g W
+W_GWW = _w + 5  # g w
+W_DAMP = _w + 6  # hip damping [N m s]
+W_IMP_A11 = _w + 7  # the impact's constant parts
+W_IMP_A12 = _w + 8
+W_IMP_A22 = _w + 9
+W_IMP_B11 = _w + 10
+W_IMP_B12 = _w + 11
+W_IMP_C = _w + 12
 
 MUSCLE_CHOU_HANNAFORD = 0
 MUSCLE_TONDU_LOPEZ = 1

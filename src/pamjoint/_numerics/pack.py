@@ -88,7 +88,8 @@ def _joint_template(joint, rtol, max_steps, mass_flows):
     par[:, L.P_H0] = 0.25 * pressure_time_constant(joint)
     par[:, L.P_YLIMIT] = min(joint.braid_angle, math.pi)
     mass_scale = joint.capacitance * joint.p_max
-    scales = [1.0, 1.0, joint.p_max, 1.0, 1.0, mass_scale, mass_scale, mass_scale]
+    # theta, omega, P_AM; work, dissipation [J]; air high, in, out [kg]; impacts [J]
+    scales = [1.0, 1.0, joint.p_max, 1.0, 1.0, mass_scale, mass_scale, mass_scale, 1.0]
     par[:, L.P_SCALE : L.P_SCALE + len(scales)] = scales
     par[:, L.P_PROJ] = joint_plant.X_THETA
     par[:, L.P_PROJ + 1] = joint_plant.X_P
@@ -148,3 +149,117 @@ def _joint_block(par, joint):
 def pack_one(joint, pulse, **kw):
     """The parameter vector of the joint plant for one pulse."""
     return pack_joint(joint, pulse.p_nominal, pulse.delta_p, pulse.width, **kw)[0]
+
+
+# --- walkers --------------------------------------------------------------------------------
+def _walker_header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):
+    _header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows)
+    par[:, L.P_RESET] = 1.0  # the heel strike
+    par[:, L.P_YLIMIT] = 0.0
+
+
+def pack_simplest(slope, *, rtol=1e-10, max_steps=MAX_STEPS):
+    """The parameter vector of Garcia's simplest walker on a slope [rad] (time in units of
+    sqrt(l/g))."""
+    from . import walkers
+
+    par = np.zeros((1, L.NPAR))
+    _walker_header(
+        par,
+        L.PLANT_SIMPLEST_WALKER,
+        walkers.ND_SIMPLEST,
+        2,
+        walkers.NEV_SIMPLEST,
+        rtol,
+        max_steps,
+        False,
+    )
+    par[:, L.P_HMAX] = 0.25  # a step takes about 4
+    par[:, L.P_H0] = 0.05
+    par[:, L.P_TMAX] = 40.0
+    par[:, L.P_SCALE : L.P_SCALE + 7] = 1.0
+    par[:, L.P_PROJ] = walkers.X_TH
+    par[:, L.P_PROJ + 1] = walkers.X_THD
+    par[:, L.P_YSCALE : L.P_YSCALE + 2] = 1.0
+    theta = SIMPLEST_GAIT_SCALE * max(slope, 1e-6) ** (1.0 / 3.0)  # theta* ~ gamma^(1/3)
+    par[:, L.P_YCOLD] = theta
+    par[:, L.P_YCOLD + 1] = -theta
+    par[:, L.W_SLOPE] = slope
+    return par[0]
+
+
+SIMPLEST_GAIT_SCALE = 0.963  # theta* / gamma^(1/3) of Garcia's long-period gait, small gamma
+
+
+def pack_compass(
+    walker,
+    p_nominal,
+    delta_p,
+    width,
+    *,
+    rtol=1e-10,
+    max_steps=MAX_STEPS,
+    mass_flows=False,
+    guess=None,
+):
+    """Parameter vectors of the pneumatic compass walker, one row per setting (broadcast
+    like :func:`pack_joint`); the hip's muscles and valve are ``walker.joint``'s."""
+    from . import walkers
+
+    joint = walker.joint
+    pn, dp, w = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(v, float)) for v in (p_nominal, delta_p, width))
+    )
+    pn, dp, w = pn.ravel(), dp.ravel(), w.ravel()
+    par = np.zeros((pn.size, L.NPAR))
+    _walker_header(
+        par,
+        L.PLANT_PNEUMATIC_WALKER,
+        walkers.ND_COMPASS,
+        5,
+        walkers.NEV_COMPASS,
+        rtol,
+        max_steps,
+        mass_flows,
+    )
+    _joint_block(par, joint)
+    period = 2.0 * math.pi * math.sqrt(walker.leg_length / walker.gravity)
+    par[:, L.P_HMAX] = _HMAX_PER_PERIOD * period
+    par[:, L.P_H0] = 0.25 * pressure_time_constant(joint)
+    par[:, L.P_TMAX] = 4.0 * period
+    energy = walker.total_mass * walker.gravity * walker.leg_length
+    pmax = joint.p_max
+    mass_scale = joint.capacitance * pmax
+    scales = [
+        1.0,
+        1.0,
+        1.0,
+        1.0,
+        pmax,
+        pmax,
+        energy,
+        energy,
+        mass_scale,
+        mass_scale,
+        mass_scale,
+        energy,
+    ]
+    par[:, L.P_SCALE : L.P_SCALE + len(scales)] = scales
+    for i, idx in enumerate(
+        (walkers.X_TH, walkers.X_THD, walkers.X_PHD, walkers.X_P1, walkers.X_P2)
+    ):
+        par[:, L.P_PROJ + i] = idx
+    rate = math.sqrt(walker.gravity / walker.leg_length)
+    par[:, L.P_YSCALE : L.P_YSCALE + 5] = [1.0, rate, rate, pmax, pmax]
+    par[:, L.P_YPRES + 3] = 1.0
+    par[:, L.P_YPRES + 4] = 1.0
+    cold = walker.cold_guess() if guess is None else guess
+    par[:, L.P_YCOLD : L.P_YCOLD + 3] = cold[:3]
+    par[:, L.P_YCOLD + 3] = pn
+    par[:, L.P_YCOLD + 4] = pn
+    par[:, L.P_WIDTH] = w
+    par[:, L.P_PN] = pn
+    par[:, L.P_DP] = dp
+    for k, v in walker.mechanics().items():
+        par[:, getattr(L, k)] = v
+    return par

@@ -1,0 +1,588 @@
+"""Walkers: Garcia's simplest walker on a slope, and a compass-gait biped whose hip is the
+phasic McKibben joint, walking on level ground on the energy of its pulses.
+
+The equations, the impact and the parameter sets are in ``docs/walking.md``. A gait is a
+fixed point of the step map (from just after one heel strike to just after the next),
+found by the same machinery as the joint's limit cycles: Newton on the step map with its
+Jacobian from variational equations carried through the impact, the walk itself as the
+fallback, and a named status when there is no gait.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from . import status as S
+from ._numerics import cycles as _cycles
+from ._numerics import integrator as _int
+from ._numerics import layout as L
+from ._numerics import notice_first_compile
+from ._numerics import plants as _plants
+from ._numerics import walkers as _w
+from ._numerics.pack import pack_compass, pack_simplest
+from .errors import NoGait, ParameterError, error_for_status
+from .joint import Joint, Pulse, check_instance, check_number, format_value
+from .limit_cycle import air_figures, where
+
+__all__ = [
+    "Gait",
+    "PneumaticWalker",
+    "SimplestWalker",
+    "WalkTrajectory",
+    "WalkerFell",
+    "find_gait",
+    "simulate_walk",
+]
+
+_NPARAM_PULSE = 3  # sensitivities to (width, P_N, dP)
+
+
+class WalkerFell(UserWarning):
+    """simulate_walk stopped before its last step: the walker fell (or a muscle reached its
+    thread length)."""
+
+
+@dataclass(frozen=True)
+class SimplestWalker:
+    """Garcia, Chatterjee, Ruina and Coleman's simplest walking model (J. Biomech. Eng.
+    120, 1998): a point-mass hip on massless legs of length 1 with point feet, walking
+    down a slope; time in units of sqrt(l/g).
+
+    Parameters
+    ----------
+    slope : float
+        gamma [rad], 0 to 0.1 (period-one gaits exist up to about 0.019).
+    """
+
+    slope: float = 0.009
+
+    def __post_init__(self):
+        v = check_number("slope", self.slope, "rad", low=0.0, low_open=False, high=0.1)
+        object.__setattr__(self, "slope", v)
+
+    kind = "simplest"
+    leg_length = 1.0
+    gravity = 1.0
+    total_mass = 1.0
+
+    def _par(self, pulse, rtol, mass_flows=False, guess=None):
+        return pack_simplest(self.slope, rtol=rtol)
+
+    def to_dict(self) -> dict:
+        return {"walker": "simplest", "slope": self.slope}
+
+
+# a small biped: 0.6 m legs, 12 kg in all, DMSP-10 muscles at the hip (docs/walking.md)
+_PNEUMATIC_DEFAULTS = {
+    "leg_length": 0.6,
+    "leg_mass": 1.5,
+    "leg_com": 0.25,
+    "leg_inertia": 0.04,
+    "hip_mass": 9.0,
+    "hip_damping": 0.05,
+    "slope": 0.0,
+    "gravity": 9.81,
+}
+_PNEUMATIC_BOUNDS = {  # name: (unit, low, high, description)
+    "leg_length": ("m", 0.05, 3.0, "leg length l"),
+    "leg_mass": ("kg", 0.0, 100.0, "mass of one leg m"),
+    "leg_com": ("m", 0.0, 3.0, "distance of a leg's centre of mass from the hip c"),
+    "leg_inertia": ("kg m^2", 0.0, 100.0, "a leg's inertia about its centre of mass I_c"),
+    "hip_mass": ("kg", 0.0, 1000.0, "hip (body) mass M"),
+    "hip_damping": ("N m s", 0.0, 100.0, "viscous damping of the hip"),
+    "slope": ("rad", -0.1, 0.1, "ground slope gamma (positive downhill)"),
+    "gravity": ("m/s^2", 0.1, 100.0, "gravitational acceleration"),
+}
+
+
+HIP_MUSCLE_LENGTH = 0.200  # m, nominal length of the hip's DMSP-10 muscles
+
+
+def _hip_joint() -> Joint:
+    """The hip: Festo DMSP-10 muscles of 200 mm nominal length (the data sheet of the
+    festo-dmsp-10 preset) on a 20 mm pulley, the paper's hose and gas."""
+    from .presets import muscle_from_datasheet
+
+    fields_ = muscle_from_datasheet(0.010, HIP_MUSCLE_LENGTH, 630.0, 6e5, 0.25, 8e5)
+    return Joint.paper().replace(radius=0.02, **fields_)
+
+
+@dataclass(frozen=True)
+class PneumaticWalker:
+    """A compass-gait biped whose hip carries the phasic McKibben joint: two legs with mass
+    and inertia, a hip mass, and between the legs a pulley of radius ``joint.radius`` with
+    two antagonistic muscles. At every heel strike the muscle that swings the new swing leg
+    forward gets the pulse; the other stays at P_N. ``PneumaticWalker()`` is the
+    documented level-ground design (docs/walking.md).
+
+    The joint's pendulum fields (mass, inertia, damping) are not used: the legs replace the
+    pendulum. Its muscles, valve and gas are.
+    """
+
+    leg_length: float = _PNEUMATIC_DEFAULTS["leg_length"]
+    leg_mass: float = _PNEUMATIC_DEFAULTS["leg_mass"]
+    leg_com: float = _PNEUMATIC_DEFAULTS["leg_com"]
+    leg_inertia: float = _PNEUMATIC_DEFAULTS["leg_inertia"]
+    hip_mass: float = _PNEUMATIC_DEFAULTS["hip_mass"]
+    hip_damping: float = _PNEUMATIC_DEFAULTS["hip_damping"]
+    slope: float = _PNEUMATIC_DEFAULTS["slope"]
+    gravity: float = _PNEUMATIC_DEFAULTS["gravity"]
+    joint: Joint = field(default_factory=_hip_joint)
+
+    kind = "pneumatic"
+
+    def __post_init__(self):
+        for name, (unit, low, high, _) in _PNEUMATIC_BOUNDS.items():
+            low_open = name in ("leg_length", "gravity")
+            v = check_number(name, getattr(self, name), unit, low=low, low_open=low_open, high=high)
+            object.__setattr__(self, name, v)
+        check_instance("joint", self.joint, Joint)
+        if self.leg_com > self.leg_length:
+            raise ParameterError(
+                f"leg_com must be <= leg_length = {self.leg_length:g} m, got "
+                f"{format_value(self.leg_com)} m"
+            )
+        if self.hip_mass + 2.0 * self.leg_mass <= 0.0:
+            raise ParameterError("hip_mass + 2 leg_mass must be > 0 kg")
+
+    def replace(self, **changes) -> PneumaticWalker:
+        """A copy with some fields changed (validated like the constructor)."""
+        import dataclasses
+
+        unknown = sorted(set(changes) - {f.name for f in fields(self)})
+        if unknown:
+            raise ParameterError(
+                f"unknown PneumaticWalker field {unknown[0]!r}; expected one of: "
+                f"{', '.join(f.name for f in fields(self))}"
+            )
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def total_mass(self) -> float:
+        return self.hip_mass + 2.0 * self.leg_mass
+
+    def mechanics(self) -> dict:
+        """The constants of the equations of motion and of the impact (docs/walking.md)."""
+        M, m, ell, c, ic, g = (
+            self.hip_mass,
+            self.leg_mass,
+            self.leg_length,
+            self.leg_com,
+            self.leg_inertia,
+            self.gravity,
+        )
+        return {
+            "W_SLOPE": self.slope,
+            "W_A": M * ell**2 + m * (ell - c) ** 2 + m * ell**2 + ic,
+            "W_B": m * c**2 + ic,
+            "W_K": m * ell * c,
+            "W_GW": g * (M * ell + m * (2.0 * ell - c)),
+            "W_GWW": g * m * c,
+            "W_DAMP": self.hip_damping,
+            "W_IMP_A11": M * ell**2 + ic + m * (ell - c) ** 2 + m * ell**2,
+            "W_IMP_A12": ic + m * c**2,
+            "W_IMP_A22": ic + m * c**2,
+            "W_IMP_B11": ic - m * c * (ell - c),
+            "W_IMP_B12": ic - m * c * (ell - c),
+            "W_IMP_C": M * ell**2 + 2.0 * m * ell * (ell - c),
+        }
+
+    def cold_guess(self) -> tuple:
+        """Where a walk starts when nothing better is known: (theta, theta', phi')."""
+        rate = math.sqrt(self.gravity / self.leg_length)
+        return (0.2, -1.28 * 0.2 * rate, -0.83 * 0.2 * rate)
+
+    def _par(self, pulse, rtol, mass_flows=False, guess=None):
+        if pulse is None:
+            raise ParameterError("a PneumaticWalker needs a pulse (Pulse(P_N, dP, dt))")
+        check_instance("pulse", pulse, Pulse)
+        return pack_compass(
+            self,
+            pulse.p_nominal,
+            pulse.delta_p,
+            pulse.width,
+            rtol=rtol,
+            mass_flows=mass_flows,
+            guess=guess,
+        )[0]
+
+    def to_dict(self) -> dict:
+        d = {"walker": "pneumatic"}
+        d.update({f.name: getattr(self, f.name) for f in fields(self) if f.name != "joint"})
+        return d
+
+
+# the documented level-ground setting of PneumaticWalker()
+LEVEL_GROUND_PULSE = Pulse(2.0e5, 1.0e5, 0.1)
+
+
+def _check_walker(walker):
+    if not isinstance(walker, SimplestWalker | PneumaticWalker):
+        raise ParameterError(
+            f"walker must be a SimplestWalker or a PneumaticWalker, got {type(walker).__name__}"
+        )
+    return walker
+
+
+# --- gaits ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Gait:
+    """A period-one gait: the fixed point of the step map and what it means.
+
+    ``state`` is the state just after heel strike: for the simplest walker (theta, phi,
+    theta', phi') in Garcia's convention, for the pneumatic walker (theta, phi, theta',
+    phi', p_1, p_2). Lengths in metres (the simplest walker: leg lengths), times in seconds
+    (the simplest walker: sqrt(l/g))."""
+
+    walker: object
+    pulse: Pulse | None
+    state: np.ndarray
+    step_period: float
+    step_length: float
+    multipliers: np.ndarray
+    muscle_work: float  # per step [J]
+    damping_loss: float  # per step [J]
+    impact_loss: float  # per step [J]
+    air_mass_high: float  # per step [kg]
+    dmap_dwidth: float  # d theta_{n+1} / d(width) [rad/s]
+    deadbeat_gain: float  # eq. (16) for the step map [s/rad]
+    status: str
+    iterations: int = field(repr=False, default=0)
+
+    @property
+    def speed(self) -> float:
+        return self.step_length / self.step_period
+
+    @property
+    def multiplier(self) -> float:
+        """The multiplier of largest modulus (its modulus)."""
+        return float(np.abs(self.multipliers[0]))
+
+    @property
+    def stable(self) -> bool:
+        return self.multiplier < 1.0
+
+    @property
+    def cost_of_transport(self) -> float:
+        """Mechanical cost of transport: the work that drives a step over m_total g times
+        the step length (the muscles' net work; on a slope, gravity's for the passive
+        walker)."""
+        w = self.walker
+        gravity_work = w.total_mass * w.gravity * self.step_length * math.sin(w.slope)
+        work = self.muscle_work if isinstance(w, PneumaticWalker) else gravity_work
+        return work / (w.total_mass * w.gravity * self.step_length)
+
+    @property
+    def air(self) -> dict:
+        """Air per step and pneumatic power (the pneumatic walker), as for a limit cycle."""
+        if self.pulse is None:
+            return {}
+        j = self.walker.joint
+        figs = air_figures(
+            self.pulse.p_nominal,
+            self.pulse.delta_p,
+            self.air_mass_high,
+            self.step_period,
+            self.muscle_work / self.step_period,
+            gas_constant=j.gas_constant,
+            gas_temperature=j.gas_temperature,
+            ambient_pressure=j.ambient_pressure,
+        )
+        return {k.replace("per_cycle", "per_step"): float(v) for k, v in figs.items()}
+
+    def controller(self, **kw):
+        """The dead-beat pulse-width controller for this gait (eq. 14 with the gain of eq.
+        16 on the step map): it reads theta just after each heel strike."""
+        from .control import PulseWidthController
+
+        if self.pulse is None:
+            raise ParameterError("the simplest walker has no pulse to control")
+        return PulseWidthController(
+            self.pulse.width,
+            self.deadbeat_gain,
+            float(self.state[0]),
+            kw.pop("max_width", 0.5 * self.step_period),
+            **kw,
+        )
+
+    def to_dict(self) -> dict:
+        d = {
+            **self.walker.to_dict(),
+            **(self.pulse.to_dict() if self.pulse else {}),
+            "state": self.state.tolist(),
+            "step_period": self.step_period,
+            "step_length": self.step_length,
+            "speed": self.speed,
+            "multipliers": [
+                complex(m) if abs(m.imag) > 0 else float(m.real) for m in self.multipliers
+            ],
+            "multiplier": self.multiplier,
+            "stable": self.stable,
+            "cost_of_transport": self.cost_of_transport,
+            "muscle_work": self.muscle_work,
+            "damping_loss": self.damping_loss,
+            "impact_loss": self.impact_loss,
+            "status": self.status,
+            **self.air,
+        }
+        return d
+
+    def __repr__(self) -> str:
+        return (
+            f"Gait({self.walker.kind}, slope {self.walker.slope:g}: theta {self.state[0]:.6g}"
+            f" rad, step {self.step_length:.4g}, period {self.step_period:.4g}, speed "
+            f"{self.speed:.4g}, |multiplier| {self.multiplier:.4g}, status={self.status})"
+        )
+
+
+def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, swing_budget=200):
+    """The period-one gait of ``walker`` (its pulse settings ``pulse`` for the pneumatic
+    walker; the documented level-ground setting by default).
+
+    ``guess``: the state just after heel strike to start from, (theta, theta') for the
+    simplest walker, (theta, theta', phi', p_1, p_2) for the pneumatic one. Raises
+    :class:`pamjoint.errors.NoGait` (``.status`` names why: ``falls``, ``overstretched``,
+    ``not-converged``, ...).
+    """
+    walker = SimplestWalker() if walker is None else _check_walker(walker)
+    if isinstance(walker, PneumaticWalker) and pulse is None:
+        pulse = LEVEL_GROUND_PULSE
+    if isinstance(walker, SimplestWalker):
+        pulse = None
+    else:
+        _check_pulse(pulse, walker)
+    notice_first_compile()
+    par = walker._par(pulse, rtol, mass_flows=True)
+    m = int(par[L.P_NSEC])
+    g = np.zeros(L.MMAX)
+    if guess is not None:
+        guess = np.asarray(guess, float).ravel()
+        if guess.size != m or not np.all(np.isfinite(guess)) or not guess[0] > 0.0:
+            raise ParameterError(
+                f"guess must be {m} finite numbers with theta > 0 (the state after heel "
+                f"strike), got {guess.tolist()}"
+            )
+        g[:m] = guess
+    else:
+        g[0] = -1.0
+    nparam = _NPARAM_PULSE if pulse is not None else 0
+    res = _cycles.solve_one(par, g, nparam, 1e-10, max_iter, swing_budget)
+    code = int(res[L.R_STATUS])
+    if S.by_code(code).kind != "cycle":
+        raise error_for_status(code, "for " + _where(walker, pulse), NoGait, "gait")
+    return _gait_from(walker, pulse, par, res)
+
+
+def _check_pulse(pulse, walker):
+    """The pulse fits the hip: P_N + dP within the muscles' p_max."""
+    check_instance("pulse", pulse, Pulse)
+    total = pulse.p_nominal + pulse.delta_p
+    if total > walker.joint.p_max:
+        raise ParameterError(
+            f"p_nominal + delta_p must be <= p_max = {walker.joint.p_max:g} Pa (the hip's "
+            f"muscles), got {total:g} Pa"
+        )
+
+
+def _where(walker, pulse):
+    s = f"the {walker.kind} walker on slope {walker.slope:g} rad"
+    return s if pulse is None else f"{s} {where(pulse)}"
+
+
+def _gait_from(walker, pulse, par, res):
+    m = int(par[L.P_NSEC])
+    y = res[L.R_Y : L.R_Y + m]
+    nd = int(par[L.P_ND])
+    x = np.zeros(L.NFULL)
+    _plants.lift(np.ascontiguousarray(np.pad(y, (0, L.MMAX - m))), x, par, 0)
+    state = x[:nd].copy()
+    theta = float(state[0])
+    eig = res[L.R_MRE : L.R_MRE + m] + 1j * res[L.R_MIM : L.R_MIM + m]
+    q = res[L.R_QUAD : L.R_QUAD + L.NQUAD]
+    status = S.by_code(int(res[L.R_STATUS])).name
+    if status == "outside-working-area":
+        status = "ok"  # a pulse longer than half a step is allowed for a walker
+    return Gait(
+        walker=walker,
+        pulse=pulse,
+        state=state,
+        step_period=float(res[L.R_PERIOD]),
+        step_length=2.0 * walker.leg_length * math.sin(theta),
+        multipliers=eig,
+        muscle_work=float(q[L.Q_WORK]),
+        damping_loss=float(q[L.Q_DISS]),
+        impact_loss=float(q[L.Q_IMPACT]),
+        air_mass_high=float(q[L.Q_MHIGH]),
+        dmap_dwidth=float(res[L.R_DMAP]),
+        deadbeat_gain=float(res[L.R_GAIN]),
+        status=status,
+        iterations=int(res[L.R_ITER]),
+    )
+
+
+# --- walking in time ----------------------------------------------------------------------
+@dataclass
+class WalkTrajectory:
+    """A simulated walk: samples of the state, the heel strikes, and how it ended.
+
+    ``state`` columns as :attr:`Gait.state`; ``strike_times`` and ``strike_states`` (the
+    state just after each heel strike); ``status`` is ``"ok"`` or why it stopped
+    (``falls``, ``overstretched``)."""
+
+    walker: object
+    pulse: Pulse | None
+    t: np.ndarray
+    state: np.ndarray
+    strike_times: np.ndarray
+    strike_states: np.ndarray
+    widths: np.ndarray
+    status: str = "ok"
+
+    @property
+    def steps(self) -> int:
+        return int(self.strike_times.size)
+
+    @property
+    def fell(self) -> bool:
+        return self.status != "ok"
+
+    @property
+    def hip(self) -> np.ndarray:
+        """Hip positions (x forward along the ground, y up from it), with the stance foot
+        advancing at each heel strike."""
+        ell = self.walker.leg_length
+        foot = np.zeros(self.t.size)
+        if self.strike_times.size:
+            k = np.searchsorted(self.strike_times, self.t, side="right")
+            lengths = 2.0 * ell * np.sin(np.abs(self.strike_states[:, 0]))
+            foot = np.concatenate([[0.0], np.cumsum(lengths)])[k]
+        th = self.state[:, 0]
+        return np.column_stack([foot - ell * np.sin(th), ell * np.cos(th)])
+
+    def plot(self, ax=None, save=None, overwrite=False, every=None):
+        """A stick figure of the walk (legs at the heel strikes and in between); returns the
+        axes (``save``: also write the figure)."""
+        from .plotting import plot_walk, save_figure
+
+        ax = plot_walk(self, ax=ax, every=every)
+        if save is not None:
+            save_figure(ax, save, overwrite=overwrite)
+        return ax
+
+    def animate(self, path, *, fps=25, overwrite=False):
+        """An animation of the walk: a GIF (or MP4 where ffmpeg is installed); returns the
+        path written (a PNG strip of frames when no writer is available)."""
+        from .plotting import animate_walk
+
+        return animate_walk(self, path, fps=fps, overwrite=overwrite)
+
+    def __repr__(self) -> str:
+        return (
+            f"WalkTrajectory({self.walker.kind}: {self.steps} steps in {self.t[-1]:.4g}, "
+            f"status={self.status})"
+        )
+
+
+def simulate_walk(
+    walker=None,
+    steps=20,
+    pulse=None,
+    *,
+    state=None,
+    controller=None,
+    pushes=(),
+    rtol=1e-10,
+    samples_per_step=60,
+):
+    """Walk ``steps`` steps from ``state`` (the state just after a heel strike; the gait's
+    by default, so pass one to perturb it). ``pushes``: (step, delta_theta_rate) pairs, a
+    change of the stance leg's rate just after that heel strike. ``controller``: any
+    object with ``on_peak(theta) -> width`` (called with theta just after each heel strike)
+    chooses each pulse's width. Stops early, with a :class:`WalkerFell` warning, where the
+    walker falls or a muscle reaches its thread length."""
+    walker = SimplestWalker() if walker is None else _check_walker(walker)
+    if isinstance(walker, PneumaticWalker) and pulse is None:
+        pulse = LEVEL_GROUND_PULSE
+    if isinstance(walker, SimplestWalker):
+        pulse = None
+    steps = int(check_number("steps", steps, "", low=1.0, low_open=False, high=1e6))
+    par = walker._par(pulse, rtol).copy()
+    nd = int(par[L.P_ND])
+    if state is None:
+        state = find_gait(walker, pulse, rtol=rtol).state
+    state = np.asarray(state, float)
+    if state.shape != (nd,) or not np.all(np.isfinite(state)):
+        raise ParameterError(f"state must be {nd} finite numbers, got {state.tolist()}")
+    pushes = {int(k): float(v) for k, v in pushes}
+    nbase = int(par[L.P_NBASE])
+    x = np.zeros(L.NFULL)
+    x[:nd] = state
+    ws, out, y, res, tally, rec0, nw = _cycles.new_workspaces()
+    rec = np.zeros((4096, L.REC_COLS))
+    ts, xs = [np.zeros(1)], [state[None, :].copy()]
+    strikes, strike_states, widths = [], [], []
+    t0 = 0.0
+    status = "ok"
+    for k in range(steps):
+        if k in pushes:
+            x[_w.X_THD] += pushes[k]
+        width = pulse.width if pulse is not None else 0.0
+        if controller is not None and pulse is not None:
+            width = float(controller.on_peak(float(x[_w.X_TH])))
+            width = min(max(width, 0.0), 10.0)
+        widths.append(width)
+        par[L.P_WIDTH] = width
+        mode = int(_plants.initial_mode(x, par))
+        code, t, mode = _step(x, par, mode, nbase, ws, rec, tally, width, ts, xs, t0)
+        if code != L.SEG_SECTION:
+            status = S.by_code(code).name if code < 100 else "falls"
+            break
+        _plants.reset(x, par, 0)
+        t0 = t
+        strikes.append(t)
+        strike_states.append(x[:nd].copy())
+    if status != "ok":
+        warnings.warn(
+            f"the walker stopped after {len(strikes)} steps: {status}", WalkerFell, stacklevel=2
+        )
+    return WalkTrajectory(
+        walker=walker,
+        pulse=pulse,
+        t=np.concatenate(ts),
+        state=np.concatenate(xs)[:, :nd],
+        strike_times=np.array(strikes),
+        strike_states=np.array(strike_states).reshape(-1, nd),
+        widths=np.array(widths[: len(strikes)]),
+        status=status,
+    )
+
+
+def _step(x, par, mode, nbase, ws, rec, tally, width, ts, xs, t0):
+    """One step from t0: the pulse, then on to heel strike, recording the samples."""
+    nd = int(par[L.P_ND])
+    h = min(par[L.P_HMAX], par[L.P_H0])
+    t = t0
+    phases = (
+        ((t0 + width, True), (t0 + par[L.P_TMAX], False))
+        if width > 0
+        else ((t0 + par[L.P_TMAX], False),)
+    )
+    for t_end, on in phases:
+        mode = int(_plants.valve_mode(x, par, mode, int(on)))
+        while True:
+            tally[L.T_STEPS] = 0.0
+            st, t, h, nrec, mode = _int.segment(x, t, t_end, h, par, mode, nbase, ws, rec, 0, tally)
+            ts.append(rec[:nrec, 0].copy())
+            xs.append(rec[:nrec, 1 : 1 + nd].copy())
+            if st != L.SEG_FULL:
+                break
+        if st == L.SEG_SECTION:  # heel strike (during the pulse too: the step ends there)
+            return L.SEG_SECTION, t, mode
+        if st != L.SEG_END:
+            return st, t, mode
+        h = min(h, par[L.P_H0])
+    return S.FALLS, t, mode
