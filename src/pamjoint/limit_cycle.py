@@ -29,7 +29,7 @@ from .joint import (
 )
 from .valve import ISO_REFERENCE_DENSITY
 
-__all__ = ["LimitCycle", "find_limit_cycle", "air_figures", "where"]
+__all__ = ["LimitCycle", "find_limit_cycle", "air_figures", "multipliers_json", "where"]
 
 
 def where(pulse: Pulse) -> str:
@@ -73,6 +73,14 @@ def air_figures(
         "pneumatic_power_mW": 1e3 * pneumatic,
         "efficiency": eff,
     }
+
+
+def multipliers_json(multipliers) -> list:
+    """Multipliers as JSON: numbers, or [re, im] pairs where any is complex."""
+    m = np.asarray(multipliers)
+    if np.iscomplexobj(m) and np.any(m.imag != 0.0):
+        return [[float(z.real), float(z.imag)] for z in m]
+    return [float(z.real) for z in m]
 
 
 @dataclass(frozen=True)
@@ -210,10 +218,7 @@ class LimitCycle:
 
     def to_dict(self) -> dict:
         """The properties as plain Python types (the keys of ``pamjoint cycle --json``)."""
-        mult = [
-            [float(m.real), float(m.imag)] if np.iscomplexobj(self.multipliers) else float(m)
-            for m in self.multipliers
-        ]
+        mult = multipliers_json(self.multipliers)
         return {
             "p_nominal": self.pulse.p_nominal,
             "delta_p": self.pulse.delta_p,

@@ -7,12 +7,14 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "animate_walk",
     "check_figure_path",
     "plot_amplitude_vs_width",
     "plot_atlas",
     "plot_pneumatics",
     "plot_response",
     "plot_trajectory",
+    "plot_walk",
     "save_figure",
 ]
 
@@ -349,3 +351,120 @@ def _pulse_text(p) -> str:
         f"$P_N$ = {p.p_nominal / 1e3:g} kPa, $\\Delta P$ = {p.delta_p / 1e3:g} kPa, "
         f"$\\Delta t$ = {p.width:g} s"
     )
+
+
+def _walker_pose(traj, t):
+    """(stance foot x, hip (x, y), swing foot (x, y)) at times t, interpolated (slope
+    frame: x along the ground, y normal to it)."""
+    ell = traj.walker.leg_length
+    cols = [np.interp(t, traj.t, traj.state[:, i]) for i in (0, 1)]
+    th, ph = cols
+    foot = np.zeros(np.size(t))
+    if traj.strike_times.size:
+        k = np.searchsorted(traj.strike_times, t, side="right")
+        lengths = 2.0 * ell * np.sin(np.abs(traj.strike_states[:, 0]))
+        foot = np.concatenate([[0.0], np.cumsum(lengths)])[k]
+    hip = np.column_stack([foot - ell * np.sin(th), ell * np.cos(th)])
+    al = th - ph
+    swing = hip + ell * np.column_stack([np.sin(al), -np.cos(al)])
+    return foot, hip, swing
+
+
+def plot_walk(traj, ax=None, every=None):
+    """A stick figure of a walk: the legs at each heel strike (dark) and in between
+    (faint), the hip's path, the ground. Returns the axes."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(10, 3.2), constrained_layout=True)
+    t_end = float(traj.t[-1])
+    n = max(int(every or 0), 0) or 40
+    times = np.linspace(0.0, t_end, n)
+    foot, hip, swing = _walker_pose(traj, times)
+    for i in range(times.size):
+        ax.plot(
+            [foot[i], hip[i, 0], swing[i, 0]],
+            [0.0, hip[i, 1], swing[i, 1]],
+            color="0.75",
+            lw=0.8,
+            zorder=1,
+        )
+    if traj.strike_times.size:
+        sf, sh, ss = _walker_pose(traj, traj.strike_times - 1e-9)
+        for i in range(sf.size):
+            ax.plot(
+                [sf[i], sh[i, 0], ss[i, 0]], [0.0, sh[i, 1], ss[i, 1]], color="k", lw=1.6, zorder=2
+            )
+            ax.plot(sh[i, 0], sh[i, 1], "o", color="tab:red", ms=5, zorder=3)
+    path = traj.hip
+    ax.plot(path[:, 0], path[:, 1], color="tab:blue", lw=1.0, label="hip")
+    lo, hi = float(min(0.0, swing[:, 0].min())), float(max(path[:, 0].max(), swing[:, 0].max()))
+    ax.axhline(0.0, color="0.3", lw=1.0)
+    ax.set_xlim(lo - 0.1, hi + 0.1)
+    ax.set_aspect("equal")
+    unit = "leg lengths" if traj.walker.kind == "simplest" else "m"
+    ax.set_xlabel(f"along the ground [{unit}]")
+    ax.set_ylabel(f"height [{unit}]")
+    ax.set_title(
+        f"{traj.walker.kind} walker on slope {traj.walker.slope:g} rad: {traj.steps} steps"
+        + (f", {traj.status}" if traj.fell else ""),
+        fontsize=10,
+    )
+    return ax
+
+
+def animate_walk(traj, path, fps=25, overwrite=False):
+    """Write an animation of a walk: GIF (Pillow) or MP4 (ffmpeg, if installed); where no
+    writer is available, a PNG strip of frames next to ``path``. Returns the path written."""
+    import warnings
+
+    import matplotlib.animation as animation
+
+    from .errors import ParameterError
+
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in (".gif", ".mp4"):
+        raise ParameterError(f"animation must end in .gif or .mp4, got {str(path)!r}")
+    from .outputs import check_output
+
+    check_output(path, "figure", overwrite=overwrite, option="animation")
+    plt = _pyplot()
+    frames = np.arange(0.0, float(traj.t[-1]), 1.0 / fps)
+    foot, hip, swing = _walker_pose(traj, frames)
+    fig, ax = plt.subplots(figsize=(6, 3), constrained_layout=True)
+    ell = traj.walker.leg_length
+    ax.axhline(0.0, color="0.3")
+    ax.set_aspect("equal")
+    ax.set_ylim(-0.05 * ell, 1.2 * ell)
+    (line,) = ax.plot([], [], "k-", lw=2)
+    (head,) = ax.plot([], [], "o", color="tab:red", ms=8)
+    title = ax.set_title("", fontsize=9)
+
+    def draw(i):
+        x = hip[i, 0]
+        ax.set_xlim(x - 1.5 * ell, x + 1.5 * ell)
+        line.set_data([foot[i], hip[i, 0], swing[i, 0]], [0.0, hip[i, 1], swing[i, 1]])
+        head.set_data([hip[i, 0]], [hip[i, 1]])
+        title.set_text(f"{traj.walker.kind} walker, t = {frames[i]:.2f}")
+        return line, head, title
+
+    anim = animation.FuncAnimation(fig, draw, frames=len(frames), blit=False)
+    try:
+        if ext == ".gif":
+            writer = animation.PillowWriter(fps=fps, metadata={"software": "pamjoint"})
+        elif animation.FFMpegWriter.isAvailable():
+            writer = animation.FFMpegWriter(fps=fps, metadata={"comment": "pamjoint"})
+        else:
+            writer = None
+        if writer is not None:
+            anim.save(path, writer=writer)
+            return path
+    finally:
+        plt.close(fig)
+    strip = path.with_suffix(".png")
+    warnings.warn(
+        f"no MP4 writer (ffmpeg) installed: wrote a strip of frames to {strip}", stacklevel=2
+    )
+    ax = plot_walk(traj, every=12)
+    save_figure(ax, strip, overwrite=overwrite)
+    return strip

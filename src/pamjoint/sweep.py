@@ -311,8 +311,13 @@ def atlas(
     workers: int | None = None,
     rtol: float = 1e-10,
     overwrite: bool = False,
+    walker=None,
 ):
     """Limit-cycle properties over a grid of settings, as an ``xarray.Dataset``.
+
+    With ``walker`` (a :mod:`pamjoint.walking` walker) the grid is of gaits instead: the
+    pulse settings and the walker's fields in ``axes`` (see
+    :func:`pamjoint.walking.gait_atlas`).
 
     Parameters
     ----------
@@ -346,6 +351,19 @@ def atlas(
         iterations, in_working_area and status (codes in ``attrs['status_meanings']``).
         Points without a valid cycle are NaN with their status.
     """
+    if walker is not None:
+        from .walking import gait_atlas
+
+        if joint is not None or store is not None or client is not None:
+            raise ParameterError("a gait atlas takes no joint, store or client")
+        return gait_atlas(
+            walker,
+            p_nominal,
+            delta_p,
+            width,
+            axes=axes,
+            progress=progress if callable(progress) else None,
+        )
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     if axes is not None and not isinstance(axes, Mapping):
         raise ParameterError(f"axes must be a dict of Joint field -> values, got {axes!r}")

@@ -26,7 +26,7 @@ from ._numerics import walkers as _w
 from ._numerics.pack import pack_compass, pack_simplest
 from .errors import NoGait, ParameterError, error_for_status
 from .joint import Joint, Pulse, check_instance, check_number, format_value
-from .limit_cycle import air_figures, where
+from .limit_cycle import air_figures, multipliers_json, where
 
 __all__ = [
     "Gait",
@@ -69,11 +69,28 @@ class SimplestWalker:
     gravity = 1.0
     total_mass = 1.0
 
+    def replace(self, **changes) -> SimplestWalker:
+        """A copy with the slope changed (validated like the constructor)."""
+        return _replace(self, changes)
+
     def _par(self, pulse, rtol, mass_flows=False, guess=None):
         return pack_simplest(self.slope, rtol=rtol)
 
     def to_dict(self) -> dict:
         return {"walker": "simplest", "slope": self.slope}
+
+
+def _replace(walker, changes):
+    import dataclasses
+
+    names = [f.name for f in fields(walker)]
+    unknown = sorted(set(changes) - set(names))
+    if unknown:
+        raise ParameterError(
+            f"unknown {type(walker).__name__} field {unknown[0]!r}; expected one of: "
+            f"{', '.join(names)}"
+        )
+    return dataclasses.replace(walker, **changes)
 
 
 # a small biped: 0.6 m legs, 12 kg in all, DMSP-10 muscles at the hip (docs/walking.md)
@@ -151,15 +168,7 @@ class PneumaticWalker:
 
     def replace(self, **changes) -> PneumaticWalker:
         """A copy with some fields changed (validated like the constructor)."""
-        import dataclasses
-
-        unknown = sorted(set(changes) - {f.name for f in fields(self)})
-        if unknown:
-            raise ParameterError(
-                f"unknown PneumaticWalker field {unknown[0]!r}; expected one of: "
-                f"{', '.join(f.name for f in fields(self))}"
-            )
-        return dataclasses.replace(self, **changes)
+        return _replace(self, changes)
 
     @property
     def total_mass(self) -> float:
@@ -252,6 +261,8 @@ class Gait:
     deadbeat_gain: float  # eq. (16) for the step map [s/rad]
     status: str
     iterations: int = field(repr=False, default=0)
+    jacobian: np.ndarray = field(repr=False, default=None)  # d y_{n+1} / d y_n
+    width_column: np.ndarray = field(repr=False, default=None)  # d y_{n+1} / d(width)
 
     @property
     def speed(self) -> float:
@@ -294,20 +305,62 @@ class Gait:
         )
         return {k.replace("per_cycle", "per_step"): float(v) for k, v in figs.items()}
 
-    def controller(self, **kw):
-        """The dead-beat pulse-width controller for this gait (eq. 14 with the gain of eq.
-        16 on the step map): it reads theta just after each heel strike."""
-        from .control import PulseWidthController
+    def closed_loop_multipliers(self, gain: float) -> np.ndarray:
+        """The step map's multipliers with the width set each step by ``dt_N + gain
+        (theta_n - theta*)`` (theta just after heel strike): eigenvalues of J + b gain e_0^T,
+        b the map's sensitivity to the width."""
+        self._need_pulse()
+        e0 = np.zeros(self.jacobian.shape[0])
+        e0[0] = 1.0
+        a = self.jacobian + np.outer(self.width_column, e0) * float(gain)
+        eig = np.linalg.eigvals(a)
+        return eig[np.argsort(-np.abs(eig))]
 
-        if self.pulse is None:
-            raise ParameterError("the simplest walker has no pulse to control")
+    def best_gain(self) -> float:
+        """The gain [s/rad] that makes the closed loop's largest multiplier smallest. With
+        one measured angle and a five-dimensional step map, the paper's dead-beat gain
+        (eq. 16, :attr:`deadbeat_gain`) does not make the loop dead-beat; this one is the
+        best a per-step rule on theta can do."""
+        from scipy.optimize import minimize_scalar
+
+        self._need_pulse()
+        scale = abs(self.deadbeat_gain) if math.isfinite(self.deadbeat_gain) else 1.0
+        scale = max(scale, 1e-6)
+        res = minimize_scalar(
+            lambda g: float(np.abs(self.closed_loop_multipliers(g)).max()),
+            bounds=(-4.0 * scale, 4.0 * scale),
+            method="bounded",
+            options={"xatol": 1e-6 * scale},
+        )
+        return float(res.x)
+
+    def controller(self, gain: float | None = None, **kw):
+        """A pulse-width controller for this gait (eq. 14 on theta just after each heel
+        strike) with ``gain`` (by default :meth:`best_gain`); warns with
+        :class:`pamjoint.LoopStabilityWarning` if the closed loop is not stable."""
+        from .control import LoopStabilityWarning, PulseWidthController
+
+        self._need_pulse()
+        gain = self.best_gain() if gain is None else float(gain)
+        rho = float(np.abs(self.closed_loop_multipliers(gain)).max())
+        if rho >= 1.0:
+            warnings.warn(
+                f"the walker's closed loop with gain {gain:.4g} s/rad has a multiplier of "
+                f"modulus {rho:.4g} >= 1 (best gain {self.best_gain():.4g} s/rad)",
+                LoopStabilityWarning,
+                stacklevel=2,
+            )
         return PulseWidthController(
             self.pulse.width,
-            self.deadbeat_gain,
+            gain,
             float(self.state[0]),
             kw.pop("max_width", 0.5 * self.step_period),
             **kw,
         )
+
+    def _need_pulse(self):
+        if self.pulse is None:
+            raise ParameterError("the simplest walker has no pulse to control")
 
     def to_dict(self) -> dict:
         d = {
@@ -317,9 +370,7 @@ class Gait:
             "step_period": self.step_period,
             "step_length": self.step_length,
             "speed": self.speed,
-            "multipliers": [
-                complex(m) if abs(m.imag) > 0 else float(m.real) for m in self.multipliers
-            ],
+            "multipliers": multipliers_json(self.multipliers),
             "multiplier": self.multiplier,
             "stable": self.stable,
             "cost_of_transport": self.cost_of_transport,
@@ -421,6 +472,8 @@ def _gait_from(walker, pulse, par, res):
         deadbeat_gain=float(res[L.R_GAIN]),
         status=status,
         iterations=int(res[L.R_ITER]),
+        jacobian=res[L.R_JAC : L.R_JAC + L.MMAX * L.MMAX].reshape(L.MMAX, L.MMAX)[:m, :m].copy(),
+        width_column=res[L.R_JAC_Q : L.R_JAC_Q + 3 * L.MMAX].reshape(L.MMAX, 3)[:m, 0].copy(),
     )
 
 
@@ -586,3 +639,177 @@ def _step(x, par, mode, nbase, ws, rec, tally, width, ts, xs, t0):
             return st, t, mode
         h = min(h, par[L.P_H0])
     return S.FALLS, t, mode
+
+
+# --- the step map from Python: period two ----------------------------------------------
+def _step_map(par, y, ws_tuple, jacobian=True):
+    """One step from y; (status, y', J) with J = d y'/d y (m x m)."""
+    ws, out, _, _, tally, rec0, _ = ws_tuple
+    m = int(par[L.P_NSEC])
+    nbase = int(par[L.P_NBASE])
+    n = nbase + (m * int(par[L.P_ND]) if jacobian else 0)
+    y0 = np.zeros(L.MMAX)
+    y0[:m] = y
+    tally[:] = 0.0
+    st = _cycles.return_map(y0, par, n, ws, out, tally, rec0)
+    y1 = out[L.O_Y : L.O_Y + m].copy()
+    jac = np.array([[out[L.O_JAC + i * L.NJCOL + j] for j in range(m)] for i in range(m)])
+    return int(st), y1, jac, float(out[L.O_PERIOD])
+
+
+@dataclass(frozen=True)
+class PeriodTwoGait:
+    """A period-two gait: two alternating steps (states just after each heel strike, in
+    the order walked), their step times, and the multipliers of the two-step map."""
+
+    walker: object
+    states: np.ndarray  # 2 x m section coordinates
+    step_periods: np.ndarray
+    multipliers: np.ndarray
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.abs(self.multipliers).max() < 1.0)
+
+
+def find_period_two(walker, pulse=None, *, guess, rtol=1e-10, max_iter=30, tol=1e-12):
+    """The period-two gait near ``guess`` (section coordinates of one of its two steps) by
+    Newton on the two-step map P(P(y)) = y, its Jacobian the product of the steps'."""
+    walker = _check_walker(walker)
+    if isinstance(walker, PneumaticWalker) and pulse is None:
+        pulse = LEVEL_GROUND_PULSE
+    par = walker._par(None if isinstance(walker, SimplestWalker) else pulse, rtol)
+    m = int(par[L.P_NSEC])
+    y = np.asarray(guess, float).copy()
+    if y.shape != (m,):
+        raise ParameterError(f"guess must be {m} numbers, got {y.tolist()}")
+    work = _cycles.new_workspaces()
+    for _ in range(max_iter):
+        st1, y1, j1, t1 = _step_map(par, y, work)
+        st2, y2, j2, t2 = _step_map(par, y1, work) if st1 == 0 else (st1, y1, j1, 0.0)
+        if st1 != 0 or st2 != 0:
+            raise error_for_status(
+                st1 or st2, "for " + _where(walker, pulse), NoGait, "period-two gait"
+            )
+        r = y2 - y
+        d = np.linalg.solve(j2 @ j1 - np.eye(m), -r)
+        y = y + d
+        if np.abs(d).max() < tol:
+            break
+    else:
+        raise NoGait(f"no period-two gait found near {np.asarray(guess).tolist()}", "not-converged")
+    _, y1, j1, t1 = _step_map(par, y, work)
+    _, _, j2, t2 = _step_map(par, y1, work)
+    return PeriodTwoGait(walker, np.array([y, y1]), np.array([t1, t2]), np.linalg.eigvals(j2 @ j1))
+
+
+# --- maps of gaits ----------------------------------------------------------------------------
+_GAIT_VARIABLES = {
+    "speed": ("m/s", "walking speed (leg lengths per sqrt(l/g) for the simplest walker)"),
+    "step_length": ("m", "step length"),
+    "step_period": ("s", "step time"),
+    "multiplier": ("1", "modulus of the step map's dominant multiplier"),
+    "cost_of_transport": ("1", "mechanical cost of transport"),
+    "air_mg_per_step": ("mg", "air taken from the high line per step"),
+    "free_air_nl_min": ("NL/min", "free air consumption"),
+}
+MAX_GAIT_POINTS = 200_000
+
+
+def gait_atlas(walker=None, p_nominal=None, delta_p=None, width=None, *, axes=None, progress=None):
+    """Gaits over a grid: the pulse settings (the pneumatic walker) and any walker fields
+    given in ``axes`` (e.g. ``{"slope": [...]}``, ``{"hip_mass": [...]}``). Each point is
+    warm-started from the last gait found. Returns an ``xarray.Dataset`` with speed,
+    step_length, step_period, multiplier, stable, cost_of_transport, air and status."""
+    import xarray as xr
+
+    walker = SimplestWalker() if walker is None else _check_walker(walker)
+    dims, coords = [], {}
+    if isinstance(walker, PneumaticWalker):
+        base = LEVEL_GROUND_PULSE
+        for name, v in (("p_nominal", p_nominal), ("delta_p", delta_p), ("width", width)):
+            vals = np.atleast_1d(np.asarray(getattr(base, name) if v is None else v, float))
+            if vals.size > 1:
+                dims.append(name)
+            coords[name] = vals
+    elif any(v is not None for v in (p_nominal, delta_p, width)):
+        raise ParameterError("the simplest walker has no pulse: give only axes={'slope': ...}")
+    for name, vals in (axes or {}).items():
+        if name not in {f.name for f in fields(walker)} or name == "joint":
+            raise ParameterError(
+                f"axes: {name!r} is not a field of {type(walker).__name__} (one of "
+                f"{', '.join(f.name for f in fields(walker) if f.name != 'joint')})"
+            )
+        vals = np.atleast_1d(np.asarray(vals, float))
+        dims.insert(0, name)
+        coords[name] = vals
+    shape = tuple(coords[d].size for d in dims)
+    size = int(np.prod(shape)) if shape else 1
+    if size > MAX_GAIT_POINTS:
+        raise ParameterError(f"the grid has {size} points; at most {MAX_GAIT_POINTS}")
+    out = {k: np.full(size, np.nan) for k in _GAIT_VARIABLES}
+    status = np.zeros(size, dtype=np.int8)
+    guess = None
+    for k, idx in enumerate(_serpentine(shape)):
+        point = {d: float(coords[d][i]) for d, i in zip(dims, idx, strict=True)}
+        w = (
+            walker.replace(**{n: v for n, v in point.items() if n in (axes or {})})
+            if axes
+            else walker
+        )
+        pulse = None
+        if isinstance(w, PneumaticWalker):
+            pulse = Pulse(
+                *(point.get(n, float(coords[n][0])) for n in ("p_nominal", "delta_p", "width"))
+            )
+        flat = np.ravel_multi_index(idx, shape) if shape else 0
+        try:
+            g = find_gait(w, pulse, guess=guess)
+        except (NoGait, ParameterError) as exc:
+            status[flat] = S.by_name(getattr(exc, "status", "invalid-setting")).code
+            guess = None
+            continue
+        status[flat] = S.by_name(g.status).code
+        m = 2 if isinstance(w, SimplestWalker) else 5
+        guess = g.state[[0, 2]] if m == 2 else g.state[[0, 2, 3, 4, 5]]
+        out["speed"][flat] = g.speed
+        out["step_length"][flat] = g.step_length
+        out["step_period"][flat] = g.step_period
+        out["multiplier"][flat] = g.multiplier
+        out["cost_of_transport"][flat] = g.cost_of_transport
+        air = g.air
+        out["air_mg_per_step"][flat] = air.get("air_mg_per_step", np.nan)
+        out["free_air_nl_min"][flat] = air.get("free_air_nl_min", np.nan)
+        if progress:
+            progress(k + 1, size)
+    data = {
+        name: (dims, v.reshape(shape), {"units": u, "long_name": ln})
+        for name, v, (u, ln) in ((n, out[n], _GAIT_VARIABLES[n]) for n in _GAIT_VARIABLES)
+    }
+    data["stable"] = (dims, (status == S.OK).reshape(shape), {"long_name": "a stable gait"})
+    data["status"] = (dims, status.reshape(shape), {"long_name": "status of the grid point"})
+    ds_coords = {d: (d, coords[d]) for d in dims}
+    for name, vals in coords.items():
+        if name not in dims:
+            ds_coords[name] = ((), float(vals[0]))
+    attrs = {
+        "title": f"pamjoint gaits of the {walker.kind} walker",
+        "status_meanings": S.meanings(),
+        **{f"walker_{k}": v for k, v in walker.to_dict().items()},
+    }
+    return xr.Dataset(data, coords=ds_coords, attrs=attrs)
+
+
+def _serpentine(shape):
+    """Grid indices in an order where each point neighbours the last (the last axis runs
+    back and forth)."""
+    if not shape:
+        yield ()
+        return
+    import itertools
+
+    outer = list(itertools.product(*(range(n) for n in shape[:-1])))
+    for k, head in enumerate(outer):
+        inner = range(shape[-1]) if k % 2 == 0 else range(shape[-1] - 1, -1, -1)
+        for i in inner:
+            yield (*head, i)
