@@ -163,12 +163,20 @@ def table_timings() -> str:
                 f"{atl['pneumatics_wall_s']:.2f} s ({atl['pneumatics_over_paper']:.1f}x the "
                 f"paper model) | | |"
             )
+    wal = _result("walker")
+    if wal:
+        for name, label in (("simplest", "Garcia's walker"), ("pneumatic", "the pneumatic walker")):
+            r = wal[name]
+            lines.append(
+                f"| one gait of {label}, kernels loaded | | {r['warm_ms']:.2f} ms | "
+                f"{r['reference_ms']:.0f} ms | {r['ratio']:.0f}x |"
+            )
     mem = _result("memory")
     if mem:
         for k, v in mem.items():
             if k not in ("machine", "date"):
                 lines.append(f"| {k}: peak resident memory | | {v:.0f} MB | | |")
-    machines = {r["machine"] for r in (comp, cyc, atl, mem) if r}
+    machines = {r["machine"] for r in (comp, cyc, atl, wal, mem) if r}
     lines.append("")
     lines.append(
         f"Measured on {', '.join(sorted(machines))}; `python benchmarks/bench_*.py --save`."
@@ -210,7 +218,40 @@ def table_presets() -> str:
     return "\n".join(lines)
 
 
+def table_walking() -> str:
+    """The passive walkers on slopes beside the pneumatic walker on level ground."""
+    import math
+
+    from pamjoint import walking as w
+
+    ell, g = w.PneumaticWalker().leg_length, w.PneumaticWalker().gravity
+    lines = [
+        "| walker | slope | speed | step length | step time | largest \\|multiplier\\| "
+        "| cost of transport | free air |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    simplest = w.find_gait(w.SimplestWalker(0.009))
+    rate = math.sqrt(g / ell)
+    lines.append(
+        f"| simplest walker (Garcia), legs of {ell:g} m | 0.009 rad | "
+        f"{simplest.speed * math.sqrt(g * ell):.3f} m/s | {simplest.step_length * ell:.3f} m | "
+        f"{simplest.step_period / rate:.3f} s | {simplest.multiplier:.3f} | "
+        f"{simplest.cost_of_transport:.4f} | – |"
+    )
+    for slope in (0.0, 0.02):
+        gait = w.find_gait(w.PneumaticWalker(slope=slope))
+        p = gait.pulse
+        lines.append(
+            f"| pneumatic walker (P_N {p.p_nominal / 1e5:g} bar, dP {p.delta_p / 1e5:g} bar, "
+            f"dt {p.width:g} s) | {slope:g} rad | {gait.speed:.3f} m/s | "
+            f"{gait.step_length:.3f} m | {gait.step_period:.3f} s | {gait.multiplier:.3f} | "
+            f"{gait.cost_of_transport:.4f} | {gait.air['free_air_nl_min']:.2f} NL/min |"
+        )
+    return "\n".join(lines)
+
+
 TABLES = {
+    "walking": table_walking,
     "paper": table_paper,
     "timings": table_timings,
     "pneumatics": table_pneumatics,

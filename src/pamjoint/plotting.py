@@ -11,6 +11,7 @@ __all__ = [
     "check_figure_path",
     "plot_amplitude_vs_width",
     "plot_atlas",
+    "plot_gait_map",
     "plot_pneumatics",
     "plot_response",
     "plot_trajectory",
@@ -468,3 +469,44 @@ def animate_walk(traj, path, fps=25, overwrite=False):
     ax = plot_walk(traj, every=12)
     save_figure(ax, strip, overwrite=overwrite)
     return strip
+
+
+def plot_gait_map(ds, ax=None):
+    """A gait atlas over (delta_p, width): speed as colour, contours of the largest
+    multiplier, unstable and failed settings marked. Returns the axes."""
+    from .errors import ParameterError
+
+    if set(ds["speed"].dims) != {"delta_p", "width"}:
+        raise ParameterError("plot_gait_map needs a gait atlas over delta_p and width")
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.5, 4.6), constrained_layout=True)
+    sub = ds.transpose("width", "delta_p")
+    x = sub["delta_p"].values / 1e3
+    y = sub["width"].values
+    speed = np.ma.masked_invalid(sub["speed"].values)
+    pcm = ax.pcolormesh(x, y, speed, shading="nearest", cmap="viridis")
+    plt.colorbar(pcm, ax=ax, label="speed [m/s]")
+    mult = sub["multiplier"].values
+    if np.isfinite(mult).sum() >= 4:
+        cs = ax.contour(
+            x,
+            y,
+            np.ma.masked_invalid(mult),
+            levels=[0.6, 0.7, 0.8, 0.9, 1.0],
+            colors="w",
+            linewidths=0.8,
+        )
+        ax.clabel(cs, fontsize=7, fmt="|λ| %.1f")
+    bad = sub["status"].values != 0
+    yy, xx = np.meshgrid(y, x, indexing="ij")
+    ax.plot(xx[bad], yy[bad], "x", color="tab:red", ms=4, label="no stable gait")
+    ax.set_xlabel("$\\Delta P$ [kPa]")
+    ax.set_ylabel("pulse width $\\Delta t$ [s]")
+    slope = float(ds.attrs.get("walker_slope", 0.0))
+    pn = float(ds["p_nominal"]) if "p_nominal" in ds.coords and ds["p_nominal"].ndim == 0 else None
+    extra = f", $P_N$ = {pn / 1e3:g} kPa" if pn else ""
+    ax.set_title(f"gaits of the pneumatic walker, slope {slope:g} rad{extra}", fontsize=10)
+    if bad.any():
+        ax.legend(fontsize=7, loc="upper right")
+    return ax

@@ -750,6 +750,7 @@ def gait_atlas(walker=None, p_nominal=None, delta_p=None, width=None, *, axes=No
     out = {k: np.full(size, np.nan) for k in _GAIT_VARIABLES}
     status = np.zeros(size, dtype=np.int8)
     guess = None
+    found = {}  # grid index -> the gait's section coordinates
     for k, idx in enumerate(_serpentine(shape)):
         point = {d: float(coords[d][i]) for d, i in zip(dims, idx, strict=True)}
         w = (
@@ -763,8 +764,9 @@ def gait_atlas(walker=None, p_nominal=None, delta_p=None, width=None, *, axes=No
                 *(point.get(n, float(coords[n][0])) for n in ("p_nominal", "delta_p", "width"))
             )
         flat = np.ravel_multi_index(idx, shape) if shape else 0
+        guesses = [guess] + [found[n] for n in _neighbours(idx, shape) if n in found]
         try:
-            g = find_gait(w, pulse, guess=guess)
+            g = _first_gait(w, pulse, guesses)
         except (NoGait, ParameterError) as exc:
             status[flat] = S.by_name(getattr(exc, "status", "invalid-setting")).code
             guess = None
@@ -772,6 +774,7 @@ def gait_atlas(walker=None, p_nominal=None, delta_p=None, width=None, *, axes=No
         status[flat] = S.by_name(g.status).code
         m = 2 if isinstance(w, SimplestWalker) else 5
         guess = g.state[[0, 2]] if m == 2 else g.state[[0, 2, 3, 4, 5]]
+        found[idx] = guess
         out["speed"][flat] = g.speed
         out["step_length"][flat] = g.step_length
         out["step_period"][flat] = g.step_period
@@ -798,6 +801,31 @@ def gait_atlas(walker=None, p_nominal=None, delta_p=None, width=None, *, axes=No
         **{f"walker_{k}": v for k, v in walker.to_dict().items()},
     }
     return xr.Dataset(data, coords=ds_coords, attrs=attrs)
+
+
+def _first_gait(walker, pulse, guesses):
+    """The gait from the first of ``guesses`` (the last gait found, then the grid's
+    computed neighbours) that leads to one, else from the cold start: a neighbour across
+    the edge of the gaits' region can lead Newton and the walk astray."""
+    tried = set()
+    for guess in guesses:
+        if guess is None or tuple(guess) in tried:
+            continue
+        tried.add(tuple(guess))
+        try:
+            return find_gait(walker, pulse, guess=guess)
+        except NoGait:
+            pass
+    return find_gait(walker, pulse)
+
+
+def _neighbours(idx, shape):
+    """The grid points next to idx (one index one step away)."""
+    for axis in range(len(idx)):
+        for step in (-1, 1):
+            j = idx[axis] + step
+            if 0 <= j < shape[axis]:
+                yield (*idx[:axis], j, *idx[axis + 1 :])
 
 
 def _serpentine(shape):

@@ -1,0 +1,56 @@
+"""Speed of a gait's fixed point against the independent scipy walkers, in one run.
+
+    python benchmarks/bench_walker.py [--save]
+
+For Garcia's simplest walker (slope 0.009) and the pneumatic walker on level ground:
+pamjoint's find_gait from its cold start and from a guess 1 % off (kernels loaded, best
+of 20), against tests/reference/walkers.py (solve_ivp DOP853 rtol 1e-12, fsolve, central
+differences) from the same 1 % guess; the ratio and the deviation.
+"""
+
+import sys
+import time
+
+import numpy as np
+from _common import best_of, save
+from tests.reference.walkers import reference_compass_gait, reference_simplest_gait
+
+from pamjoint import walking as w
+
+
+def main():
+    found = {}
+    cases = {
+        "simplest": (w.SimplestWalker(0.009), None, [0, 2]),
+        "pneumatic": (w.PneumaticWalker(), w.LEVEL_GROUND_PULSE, [0, 2, 3, 4, 5]),
+    }
+    for name, (walker, pulse, idx) in cases.items():
+        gait = w.find_gait(walker, pulse)  # load the kernels
+        guess = gait.state[idx] * 1.01
+        cold = best_of(lambda: w.find_gait(walker, pulse), 20)  # noqa: B023
+        warm = best_of(lambda: w.find_gait(walker, pulse, guess=guess), 20)  # noqa: B023
+        t0 = time.perf_counter()
+        if name == "simplest":
+            y, eig, _ = reference_simplest_gait(walker.slope, guess)
+        else:
+            y, eig, _ = reference_compass_gait(walker, pulse, guess)
+        ref = time.perf_counter() - t0
+        dev = float(np.abs(gait.state[idx] - y).max() / np.abs(y).max())
+        dmul = float(abs(gait.multiplier - np.abs(eig).max()))
+        print(
+            f"{name} walker: pamjoint {1e3 * cold:.2f} ms (cold start), {1e3 * warm:.2f} ms "
+            f"(guess 1 % off); scipy reference {1e3 * ref:.0f} ms: ratio {ref / warm:.0f}x"
+        )
+        print(f"  deviation: state {dev:.1e} (relative), largest multiplier {dmul:.1e}")
+        found[name] = {
+            "cold_ms": 1e3 * cold,
+            "warm_ms": 1e3 * warm,
+            "reference_ms": 1e3 * ref,
+            "ratio": ref / warm,
+        }
+    if "--save" in sys.argv:
+        save("walker", found)
+
+
+if __name__ == "__main__":
+    main()

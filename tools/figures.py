@@ -1,0 +1,44 @@
+"""Regenerate the figures of README.md and docs/ that are not made by `pamjoint reproduce`:
+
+    python tools/figures.py
+
+docs/figures/walk.png (a walk of the pneumatic walker, 12 steps from its level-ground
+gait) and docs/figures/walker_map.png (its gaits over the pulse's rise and width).
+The paper's figures (fig2, fig4, fig5) are copied from a `pamjoint reproduce` run.
+"""
+
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+import pamjoint as pj
+from pamjoint import walking
+from pamjoint.report import reproduce
+
+FIGURES = Path(__file__).resolve().parent.parent / "docs" / "figures"
+
+
+def main() -> int:
+    walk = walking.simulate_walk(walking.PneumaticWalker(), 12)
+    walk.plot(save=FIGURES / "walk.png", overwrite=True)
+    ds = pj.atlas(
+        None,
+        np.linspace(0.25e5, 3e5, 23),
+        np.linspace(0.02, 0.25, 24),
+        walker=walking.PneumaticWalker(),
+    )
+    pj.plotting.save_figure(
+        pj.plotting.plot_gait_map(ds), FIGURES / "walker_map.png", overwrite=True
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        reproduce(Path(tmp) / "out", echo=lambda *a: None)
+        for name in ("fig2.png", "fig4.png", "fig5.png", "pneumatics.png"):
+            shutil.copy(Path(tmp) / "out" / name, FIGURES / name)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
