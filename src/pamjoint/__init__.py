@@ -5,6 +5,8 @@ each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 """
 
 from . import errors, identify, plotting, pneumatics, presets, status, synthetic, valve
+from .boundaries import Envelope, envelope
+from .branch import Branch, SpecialPoint, continuation
 from .control import (
     ExactPulseWidthController,
     LoopStabilityWarning,
@@ -15,12 +17,31 @@ from .design import LinearMap, linearize, settings_for
 from .identify import Measurement, compare, fit_damping, fit_muscle
 from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
+from .robustness import (
+    Push,
+    basin,
+    gait_sensitivity_norm,
+    largest_push,
+    mean_first_passage,
+    robustness_map,
+)
 from .simulate import Impulse, PeakNoise, SimulationStopped, TorquePulse, Trajectory, simulate
 from .sweep import atlas
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Branch",
+    "SpecialPoint",
+    "continuation",
+    "Envelope",
+    "Push",
+    "basin",
+    "gait_sensitivity_norm",
+    "largest_push",
+    "mean_first_passage",
+    "robustness_map",
+    "envelope",
     "ExactPulseWidthController",
     "Impulse",
     "LinearMap",

@@ -1247,3 +1247,202 @@ def atlas(
 
 if __name__ == "__main__":  # pragma: no cover
     main()
+
+
+# --- continuation, envelope, robustness ---------------------------------------------------
+@main.command("continue", short_help="Follow a branch of cycles along a parameter.")
+@pulse_options
+@click.option(
+    "--parameter",
+    required=True,
+    help="What to vary: p_nominal, delta_p, width or a joint field (beta, mass, ...).",
+)
+@click.option("--to", "stop", type=float, required=True, help="Where to stop (SI units).")
+@click.option("--step", type=float, default=None, help="First step (SI units); 1/50 of the way.")
+@click.option(
+    "--max-points",
+    type=click.IntRange(2, 100000),
+    default=2000,
+    show_default=True,
+    help="Most points on the branch.",
+)
+@plot_option("the branch (Theta_F against the parameter)")
+@overwrite_option
+@joint_options
+@json_option
+def continue_cmd(
+    p_nominal,
+    delta_p,
+    width,
+    parameter,
+    stop,
+    step,
+    max_points,
+    plot_path,
+    overwrite,
+    params_file,
+    sets,
+    as_json,
+):
+    """Pseudo-arclength continuation of the limit cycle from a setting as PARAMETER goes to
+    --to, with its special points (fold, period doubling, grazing, working-area edge,
+    p-max, run-away) located."""
+    from .branch import continuation
+
+    joint = load_joint(params_file, sets)
+    _check_plot(plot_path, overwrite)
+    branch = continuation(
+        Pulse(p_nominal, delta_p, width),
+        parameter,
+        stop,
+        joint=joint,
+        step=step,
+        max_points=max_points,
+    )
+    if plot_path:
+        branch.plot(save=plot_path, overwrite=overwrite)
+    if as_json:
+        _echo_json(branch.to_dict())
+        return
+    lam = branch.ds[parameter].values
+    click.echo(
+        f"Branch along {parameter} from {lam[0]:.8g} to {lam[-1]:.8g}: {len(branch)} points, "
+        f"ends: {branch.end}"
+    )
+    rows = [(f"{p.kind} at {parameter}", f"{p.value:.10g}", "") for p in branch.special_points] or [
+        ("special points", "none", "")
+    ]
+    click.echo(_table(rows))
+    if plot_path:
+        click.echo(f"wrote {plot_path}")
+
+
+@main.command("envelope", short_help="The boundary curves of the cycles over (dP, P_N).")
+@click.option("--width", type=TIME, default=0.1, show_default=True, help="Pulse width dt [s].")
+@click.option(
+    "--p-nominal",
+    "pn_range",
+    nargs=2,
+    type=PRESSURE,
+    default=(1e4, 3.4e5),
+    show_default=True,
+    help="P_N range [Pa]: LOW HIGH.",
+)
+@click.option(
+    "--delta-p",
+    "dp_range",
+    nargs=2,
+    type=PRESSURE,
+    default=(1e4, 3e5),
+    show_default=True,
+    help="dP range [Pa]: LOW HIGH.",
+)
+@click.option(
+    "--at",
+    "at_pn",
+    type=PRESSURE,
+    multiple=True,
+    help="Also print each boundary's dP at this P_N [Pa]. Repeatable.",
+)
+@plot_option("the boundary curves")
+@overwrite_option
+@joint_options
+@json_option
+def envelope_cmd(
+    width, pn_range, dp_range, at_pn, plot_path, overwrite, params_file, sets, as_json
+):
+    """Slack onset, working-area edge and run-away as curves in the (dP, P_N) plane, traced
+    by two-parameter continuation."""
+    from .boundaries import BOUNDARIES, envelope
+
+    joint = load_joint(params_file, sets)
+    _check_plot(plot_path, overwrite)
+    env = envelope(width, joint=joint, p_nominal=pn_range, delta_p=dp_range)
+    at = {f"{pn:g}": {k: env.delta_p_at(k, pn) for k in BOUNDARIES} for pn in at_pn}
+    if plot_path:
+        env.plot(save=plot_path, overwrite=overwrite)
+    if as_json:
+        _echo_json({**env.to_dict(), "delta_p_at": at})
+        return
+    click.echo(
+        f"Envelope at dt = {width:g} s over P_N {pn_range[0]:g}..{pn_range[1]:g} Pa, "
+        f"dP {dp_range[0]:g}..{dp_range[1]:g} Pa"
+    )
+    rows = []
+    for kind, pieces in env.curves.items():
+        n = sum(len(c) for c in pieces)
+        rows.append(
+            (kind, f"{len(pieces)} piece(s), {n} points" if pieces else "not in the domain", "")
+        )
+    for pn, vals in at.items():
+        for kind, v in vals.items():
+            rows.append((f"{kind} at P_N = {pn} Pa: dP", f"{v:.10g}", "Pa"))
+    click.echo(_table(rows))
+    if plot_path:
+        click.echo(f"wrote {plot_path}")
+
+
+@main.command("robustness", short_help="Largest push, basin, sensitivity, first passage.")
+@pulse_options
+@click.option(
+    "--noise",
+    "dp_std",
+    type=PRESSURE,
+    default=1e4,
+    show_default=True,
+    help="Standard deviation of dP noise [Pa] for the mean first passage time.",
+)
+@click.option("--basin", "basin_path", default=None, help="Draw the basin into this image file.")
+@click.option("--basin-cells", type=click.IntRange(2, 400), default=40, show_default=True)
+@overwrite_option
+@joint_options
+@json_option
+def robustness_cmd(
+    p_nominal,
+    delta_p,
+    width,
+    dp_std,
+    basin_path,
+    basin_cells,
+    overwrite,
+    params_file,
+    sets,
+    as_json,
+):
+    """How hard a push the cycle survives and what brings it back."""
+    from . import robustness as R
+    from .limit_cycle import find_limit_cycle
+
+    joint = load_joint(params_file, sets)
+    _check_plot(basin_path, overwrite)
+    cyc = find_limit_cycle(Pulse(p_nominal, delta_p, width), joint=joint)
+    push = R.largest_push(cyc)
+    d = {
+        **push.to_dict(),
+        "gait_sensitivity_norm": R.gait_sensitivity_norm(cyc),
+        "mean_first_passage": R.mean_first_passage(cyc, dp_std),
+        "noise_delta_p_std": dp_std,
+    }
+    if basin_path:
+        from .plotting import plot_basin
+
+        ds = R.basin(cyc, n=basin_cells)
+        plot_basin(ds, save=basin_path, overwrite=overwrite)
+        d["basin_area_fraction"] = ds.attrs["area_fraction"]
+    if as_json:
+        _echo_json(d)
+        return
+    click.echo(f"Robustness of the cycle at {_pulse_text(cyc.pulse)}")
+    rows = [
+        ("largest push survived", d["delta_omega"], "rad/s"),
+        ("cycles to recover (to 1e-6 rad)", d["cycles_to_recover"], ""),
+        ("a larger push ends", d["fate_beyond"], ""),
+        ("push that stops the swing", d["stopping_push"], "rad/s"),
+        ("gait sensitivity norm (width)", d["gait_sensitivity_norm"], ""),
+        (f"mean first passage (dP noise {dp_std:g} Pa)", d["mean_first_passage"], "cycles"),
+    ]
+    if basin_path:
+        rows.append(("basin: share of the grid", d["basin_area_fraction"], ""))
+    click.echo(_table(rows))
+    if basin_path:
+        click.echo(f"wrote {basin_path}")

@@ -16,11 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from . import claims
+from .boundaries import envelope
 from .control import PulseWidthController, push_response
 from .design import linearize
 from .joint import FIELDS, TABLE_I, Joint, Pulse
 from .outputs import REPORT_MARKER, check_output
 from .pneumatics import model_study
+from .robustness import largest_push, robustness_map
 from .sweep import OK, atlas
 
 __all__ = [
@@ -35,7 +37,9 @@ PAPER_PULSE = Pulse(1.5e5, 0.4e5, 0.1)
 PUSH = 0.28  # rad/s at t = 2 s: moves the next peak by about 0.5 deg
 PUSH_TIME = 2.0
 FIG5_P_NOMINAL = (1.0e5, 1.5e5, 2.0e5, 2.5e5, 3.0e5)
-_STEPS = 8
+_STEPS = 9
+ENVELOPE_DOMAIN = {"p_nominal": (1e4, 3.4e5), "delta_p": (1e4, 3e5)}  # Pa
+PUSH_MAP_POINTS = 6  # per axis of the largest-push map over the Fig. 2 window
 
 
 def contour_geometry(ds, name, levels=10):
@@ -79,6 +83,9 @@ class PaperResults:
     ds5: object  # Fig. 5 atlas
     rows: list  # the comparison, one row per claim
     study: list  # real pneumatics at the paper's point (pamjoint.pneumatics.model_study)
+    envelope: object = None  # boundary curves over ENVELOPE_DOMAIN
+    push: object = None  # the largest push at the paper's point
+    push_map: object = None  # the largest push over the Fig. 2 window
 
     @property
     def cycle(self):
@@ -105,7 +112,14 @@ def paper_results(joint: Joint | None = None, step=None) -> PaperResults:
     rows = comparison(joint, lin.cycle, lin, ds, fig4_open, fig4_closed, ds5)
     step(7, "beyond the paper: real pneumatics at its point -> pneumatics.png")
     study = model_study(PAPER_PULSE, joint=joint) if joint.valve == "rc" else []
-    return PaperResults(lin, ds, fig4_open, fig4_closed, ds5, rows, study)
+    step(8, "beyond the paper: operating envelope and the largest push -> envelope.png")
+    env = envelope(PAPER_PULSE.width, joint=joint, **ENVELOPE_DOMAIN)
+    push = largest_push(lin.cycle)
+    n = PUSH_MAP_POINTS
+    push_map = robustness_map(
+        np.linspace(1e5, 3e5, n), np.linspace(2e4, 1e5, n), PAPER_PULSE.width, joint=joint
+    )
+    return PaperResults(lin, ds, fig4_open, fig4_closed, ds5, rows, study, env, push, push_map)
 
 
 def _write_comparison(rows, out: Path):
@@ -168,6 +182,7 @@ def reproduce(
         _pyplot,
         plot_amplitude_vs_width,
         plot_atlas,
+        plot_envelope_and_push,
         plot_pneumatics,
         plot_response,
     )
@@ -187,7 +202,7 @@ def reproduce(
     res = paper_results(joint, step)
     (out / "atlas.nc").unlink(missing_ok=True)
     res.ds.to_netcdf(out / "atlas.nc", engine="h5netcdf")
-    axs = plot_atlas(res.ds)
+    axs = plot_atlas(res.ds, envelope=res.envelope)
     axs.ravel()[0].figure.savefig(out / "fig2.png", dpi=110)
     plt.close(axs.ravel()[0].figure)
     axs = plot_response(
@@ -204,6 +219,9 @@ def reproduce(
         axs = plot_pneumatics(res.study, res.ds)
         axs[0].figure.savefig(out / "pneumatics.png", dpi=110)
         plt.close(axs[0].figure)
+    axs = plot_envelope_and_push(res.envelope, res.push_map)
+    axs[0].figure.savefig(out / "envelope.png", dpi=110)
+    plt.close(axs[0].figure)
     step(_STEPS, "report.html")
     (out / "report.html").write_text(_html(joint, res, out, __version__, command))
     n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
@@ -332,6 +350,33 @@ swing.</p>
 """
 
 
+def _envelope_html(res, out: Path) -> str:
+    """The section on the operating envelope and the largest push."""
+    if res.envelope is None:
+        return ""
+    env, push = res.envelope, res.push
+    at = {k: env.delta_p_at(k, 1e5) for k in ("grazing", "run-away")}
+    pm = res.push_map["largest_push"]
+    return f"""
+<h2>Beyond the paper: where it stops working, and how hard a push it survives</h2>
+{_img(out / "envelope.png")}
+<p>Left: the boundaries of the cycles at Δt = {env.width:g} s over a wider domain than
+Fig. 2, traced as curves by two-parameter continuation (not read off a grid). Below the
+orange line both muscles stay taut all through the swing; above it one goes slack for
+part of each swing (the model still holds: a slack muscle pulls nothing); at the red line
+the swing reaches the braid's limit, the length at which a muscle's fibres lie straight,
+and beyond it no cycle exists: the swing grows until a muscle is overstretched. At
+P_N = 100 kPa these lie at ΔP = {at["grazing"] / 1e3:.4f} kPa and
+{at["run-away"] / 1e3:.4f} kPa. Right: the largest push the swing survives, over the
+window of Fig. 2 — a sudden change of the rate in the direction of motion as the
+pendulum passes the vertical, after which the swing comes back to its cycle. At the
+paper's point it is {push.delta_omega:.3f} rad/s (the rate there is
+{push.stopping_push:.3f} rad/s), and the swing needs {push.cycles_to_recover} cycles to
+come back within 1e-6 rad; a larger push ends {push.fate_beyond}. Over the window it
+ranges from {float(pm.min()):.2f} to {float(pm.max()):.2f} rad/s.</p>
+"""
+
+
 def _html(joint, res, out, version, command) -> str:
     """The report page: one template of prose around the tables and figures (its length
     is the page's text)."""
@@ -409,6 +454,8 @@ Since the dead-beat gain is the multiplier divided by this slope, the best gain 
 from one operating point to another; pamjoint's
 <code>ScheduledPulseWidthController</code> looks it up in an atlas when the settings
 change.</p>
+
+{_envelope_html(res, out)}
 
 <h2>Comparison with the published values</h2>
 <p>Green: agrees within the tolerance. Red: expected to agree but does not. Yellow: a

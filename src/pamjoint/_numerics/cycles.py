@@ -197,6 +197,10 @@ def return_map(y0, par, n, ws, out, tally, rec0):
     tally[T_TOTAL] += tally[T_STEPS]
     if st != SEG_SECTION:
         return st
+    if par[P_YLIMIT] > 0.0 and -tally[T_VALLEY] > par[P_YLIMIT]:
+        # the valley passed the limit and came back within one step (no sign change of
+        # the limit's event at the step's ends): the swing left the model all the same
+        return OVERSTRETCHED if par[P_YLIMIT] < math.pi else OVER_TOP
     if ncols > 0:  # dT/dq from g(x(T)) = 0, then d x(T)/dq = S + f dT/dq
         f = ws[WS_FA]
         grad = ws[WS_GRAD]

@@ -1,0 +1,726 @@
+"""Continuation of limit cycles and gaits along a parameter, and their special points.
+
+A cycle is a fixed point of the return map, G(y, lambda) = P(y; lambda) - y = 0. Along a
+parameter lambda these fixed points form curves (branches); pseudo-arclength continuation
+follows one with the Jacobian the kernels integrate (d P / d y and, for the pulse
+settings, d P / d lambda; finite differences for any other field), through folds, with
+its step adapted to the branch's curvature. On the way it watches test functions and
+locates where one changes sign, by Brent's method on the arclength between the two
+points that bracket it:
+
+========================  ===================================================  ==========
+kind                      test function                                        models
+========================  ===================================================  ==========
+``fold``                  det(J - I): a multiplier crosses +1                  all
+``period-doubling``       det(J + I): a multiplier crosses -1                  all
+``neimark-sacker``        |mu|^2 - 1 of a complex pair                         all
+``grazing``               max(theta_F, -theta_min) - U_0/r: a muscle goes      joint
+                          slack somewhere on the cycle
+``working-area-edge``     width - T_F/2                                        joint
+``p-max``                 P_N + dP - P_max                                     joint
+``run-away``              max(theta_F, -theta_min) - the braid's (or the       joint
+                          top's) angle: the branch ends there
+========================  ===================================================  ==========
+
+See ``docs/continuation.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from scipy.optimize import brentq
+
+from . import status as S
+from ._numerics import cycles as _cycles
+from ._numerics import layout as L
+from ._numerics import notice_first_compile
+from ._numerics.pack import pack_one
+from .errors import ParameterError
+from .joint import FIELDS, PULSE_FIELDS, Joint, Pulse, check_number, format_value
+
+__all__ = ["Branch", "SpecialPoint", "continuation", "SPECIAL_KINDS"]
+
+SPECIAL_KINDS = {  # the one table of special points: kind -> what happens there
+    "fold": "a multiplier crosses +1: two cycles meet and vanish (saddle-node)",
+    "period-doubling": "a multiplier crosses -1: a period-two cycle branches off",
+    "neimark-sacker": "a complex pair of multipliers crosses the unit circle",
+    "grazing": "the cycle starts to reach a slack muscle (|theta| = U_0/r somewhere on it)",
+    "working-area-edge": "the pulse lasts half the period (width = T_F/2)",
+    "p-max": "P_N + dP reaches the muscles' p_max",
+    "run-away": "the cycle reaches the braid's limit or the top: no cycle beyond",
+}
+PULSE_COLUMNS = {"width": 0, "p_nominal": 1, "delta_p": 2}  # the kernels' parameter columns
+_RUN_AWAY = (S.OVERSTRETCHED, S.OVER_TOP)
+_NEWTON_TOL = 1e-12  # scaled step that ends the corrector (quadratic: the error is far below)
+_NEWTON_ITER = 10
+_MAX_TURN = 0.2  # rad between successive tangents
+_MAX_CORRECTION = 0.3  # corrector displacement over the step
+
+
+def joint_margins(joint, pulse, y, out):
+    """The joint's boundary test functions at section coordinates y with the map's output
+    ``out`` there (each zero on its boundary, negative on the side of the paper's cycles):
+    ``grazing`` max(theta_F, -theta_min) - U_0/r, ``working-area-edge`` width - T/2,
+    ``p-max`` P_N + dP - P_max, ``run-away`` max(theta_F, -theta_min) minus the braid's
+    angle (or pi, the top, if that comes first)."""
+    extent = max(y[0], -out[L.O_VALLEY])
+    return {
+        "grazing": extent - joint.slack_angle,
+        "working-area-edge": pulse.width - 0.5 * out[L.O_PERIOD],
+        "p-max": pulse.p_nominal + pulse.delta_p - joint.p_max,
+        "run-away": extent - min(joint.braid_angle, math.pi),
+    }
+
+
+def map_once(work, m, par, y, n):
+    """One period of the map from section coordinates y with n integrated components:
+    (status, y', d y'/d y, d y'/d(width, P_N, dP), period, the kernels' output)."""
+    ws, out, _, _, tally, rec0, _ = work
+    y0 = np.zeros(L.MMAX)
+    y0[:m] = y
+    tally[:] = 0.0
+    st = int(_cycles.return_map(y0, par, n, ws, out, tally, rec0))
+    jac = np.array([[out[L.O_JAC + i * L.NJCOL + j] for j in range(m)] for i in range(m)])
+    cols = np.array([[out[L.O_JAC + i * L.NJCOL + L.MMAX + q] for q in range(3)] for i in range(m)])
+    return st, out[L.O_Y : L.O_Y + m].copy(), jac, cols, float(out[L.O_PERIOD]), out.copy()
+
+
+# --- the model seen by continuation: the map and its derivatives -------------------------
+@dataclass
+class _Evaluation:
+    status: int
+    y: np.ndarray  # P(y)
+    jac: np.ndarray  # d P / d y
+    dlam: np.ndarray  # d P / d lambda
+    period: float
+    out: np.ndarray  # the kernels' output of the (last) period
+
+
+class _Problem:
+    """The return map of a joint or a walker at parameter value lambda, iterated
+    ``iterate`` times (2: the period-two map)."""
+
+    def __init__(self, start, parameter, rtol, iterate=1):
+        from .limit_cycle import LimitCycle
+        from .walking import Gait
+
+        self.iterate = iterate
+        self.parameter = parameter
+        self.rtol = rtol
+        if isinstance(start, LimitCycle):
+            self.model, self.pulse, self.kind = start.joint, start.pulse, "joint"
+            self.y0 = np.array([start.amplitude_rad, start.p_activation])
+        elif isinstance(start, Gait):
+            self.model, self.pulse, self.kind = start.walker, start.pulse, "walker"
+            par = start.walker._par(start.pulse, rtol)
+            m = int(par[L.P_NSEC])
+            self.y0 = np.array([start.state[int(par[L.P_PROJ + i])] for i in range(m)])
+        else:
+            raise TypeError(start)
+        self.nparam = 3 if self.pulse is not None else 0
+        self.backtrack = self.kind == "joint"  # halve Newton steps that pass the braid
+        self.lam0 = float(self._get(parameter))
+        self.column = PULSE_COLUMNS.get(parameter) if self.pulse is not None else None
+        self._cache = (None, None)
+        par = self.par(self.lam0)
+        self.m = int(par[L.P_NSEC])
+        self.yscale = par[L.P_YSCALE : L.P_YSCALE + self.m].copy()
+        self.lscale = abs(self.lam0) if self.lam0 != 0.0 else 1.0
+        self.work = _cycles.new_workspaces()
+
+    # the model at lambda
+    def _get(self, name):
+        if self.pulse is not None and name in PULSE_FIELDS:
+            return getattr(self.pulse, name)
+        return getattr(self.model, name)
+
+    def models(self, lam):
+        """(model, pulse) with the parameter set to lam (validated: ParameterError)."""
+        name = self.parameter
+        if self.pulse is not None and name in PULSE_FIELDS:
+            return self.model, self.pulse.replace(**{name: lam})
+        return self.model.replace(**{name: lam}), self.pulse
+
+    def par(self, lam):
+        if self._cache[0] == lam:
+            return self._cache[1]
+        model, pulse = self.models(lam)
+        if self.kind == "joint":
+            par = pack_one(model, pulse, rtol=self.rtol, mass_flows=True)  # as find_limit_cycle
+        else:
+            par = model._par(pulse, self.rtol, mass_flows=True)  # as find_gait
+        self._cache = (lam, par)
+        return par
+
+    # the map
+    def _once(self, par, y, n):
+        return map_once(self.work, self.m, par, y, n)
+
+    def _iterated(self, par, y, n):
+        """P^iterate from y: (status, y', J, d y'/d(width, P_N, dP), period, out)."""
+        m = self.m
+        jac, cols, period = np.eye(m), np.zeros((m, 3)), 0.0
+        for _ in range(self.iterate):
+            st, y, j1, c1, t1, out = self._once(par, y, n)
+            if st != 0:
+                return st, y, jac, cols, period, out
+            jac, cols, period = j1 @ jac, j1 @ cols + c1, period + t1
+        return 0, y, jac, cols, period, out
+
+    def evaluate(self, y, lam, jacobian=True):
+        """The map at (y, lam) with d/dy and d/dlambda (finite differences for a field the
+        kernels have no column for)."""
+        try:
+            par = self.par(lam)
+        except ParameterError:
+            return _Evaluation(S.INVALID, y, None, None, math.nan, None)
+        nd, nbase = int(par[L.P_ND]), int(par[L.P_NBASE])
+        n = nbase + nd * (self.m + self.nparam) if jacobian else nbase
+        st, y1, jac, cols, period, out = self._iterated(par, y, n)
+        if st != 0 or not jacobian:
+            return _Evaluation(st, y1, jac, None, period, out)
+        if self.column is not None:
+            dlam = cols[:, self.column]
+        else:  # central differences of the map (no variational columns needed)
+            h = 1e-6 * max(abs(lam), self.lscale)
+            try:
+                sp = self._iterated(self.par(lam + h), y, nbase)
+                sm = self._iterated(self.par(lam - h), y, nbase)
+            except ParameterError:
+                return _Evaluation(S.INVALID, y1, jac, None, period, out)
+            if sp[0] != 0 or sm[0] != 0:
+                return _Evaluation(sp[0] or sm[0], y1, jac, None, period, out)
+            dlam = (sp[1] - sm[1]) / (2.0 * h)
+            self.par(lam)  # keep lam's vector current
+        return _Evaluation(0, y1, jac, dlam, period, out)
+
+    def result(self, y, lam, ev):
+        """The kernels' summary (layout R_*) at a fixed point with its evaluation."""
+        par = self.par(lam)
+        _, _, _, res, _, _, nw = self.work
+        res = np.zeros(L.NRES)
+        yy = np.zeros(L.MMAX)
+        yy[: self.m] = y
+        _cycles.summarize(_cycles._OK, 0, par, yy, ev.out, nw, res, self.nparam)
+        if self.iterate > 1:  # the multipliers of the iterated map
+            eig = np.linalg.eigvals(ev.jac)
+            eig = eig[np.argsort(-np.abs(eig))]
+            res[L.R_MRE : L.R_MRE + self.m] = eig.real
+            res[L.R_MIM : L.R_MIM + self.m] = eig.imag
+            res[L.R_PERIOD] = ev.period
+            stable = np.abs(eig).max() < 1.0
+            res[L.R_STABLE] = float(stable)
+            if not stable:
+                res[L.R_STATUS] = S.UNSTABLE
+            elif res[L.R_STATUS] == S.UNSTABLE:
+                res[L.R_STATUS] = S.OK
+        return res
+
+    def cycle(self, y, lam, ev):
+        """The LimitCycle or Gait at a point of the branch."""
+        from .limit_cycle import LimitCycle
+        from .walking import _gait_from
+
+        res = self.result(y, lam, ev)
+        model, pulse = self.models(lam)
+        if self.kind == "joint":
+            return LimitCycle.from_result(pulse, model, res)
+        return _gait_from(model, pulse, self.par(lam), res)
+
+    # test functions
+    def tests(self, y, lam, ev):
+        jac = ev.jac
+        eye = np.eye(self.m)
+        t = {"fold": np.linalg.det(jac - eye), "period-doubling": np.linalg.det(jac + eye)}
+        eig = np.linalg.eigvals(jac)
+        pair = eig[np.abs(eig.imag) > 1e-12]
+        t["neimark-sacker"] = float(np.abs(pair).max() ** 2 - 1.0) if pair.size else math.nan
+        if self.kind == "joint" and self.iterate == 1:
+            margins = joint_margins(*self.models(lam), y, ev.out)
+            t.update({k: margins[k] for k in ("grazing", "working-area-edge", "p-max")})
+        return t
+
+    def run_away_margin(self, y, lam, ev):
+        return joint_margins(*self.models(lam), y, ev.out)["run-away"]
+
+    # scaled coordinates w = (y / yscale, lambda / lscale)
+    def w(self, y, lam):
+        return np.append(y / self.yscale, lam / self.lscale)
+
+    def unscale(self, w):
+        return w[:-1] * self.yscale, float(w[-1] * self.lscale)
+
+    def scaled_jacobian(self, ev):
+        """d G / d w with G = (P(y) - y) / yscale: m x (m + 1)."""
+        a = (ev.jac - np.eye(self.m)) * self.yscale[None, :] / self.yscale[:, None]
+        b = ev.dlam * self.lscale / self.yscale
+        return np.column_stack([a, b])
+
+    def residual(self, y, ev):
+        return (ev.y - y) / self.yscale
+
+
+# --- points and branches --------------------------------------------------------------------
+@dataclass
+class _Point:
+    w: np.ndarray
+    ev: _Evaluation
+    tangent: np.ndarray = None
+    iterations: int = 0
+
+
+@dataclass(frozen=True)
+class SpecialPoint:
+    """A special point of a branch: ``kind`` (one of :data:`SPECIAL_KINDS`), ``value``
+    (the parameter there), ``index`` (it lies between the branch's points ``index`` and
+    ``index + 1``), ``cycle`` (the LimitCycle or Gait there) and ``multipliers``."""
+
+    kind: str
+    parameter: str
+    value: float
+    index: int
+    cycle: object = field(repr=False)
+    multipliers: np.ndarray = field(repr=False)
+    state: np.ndarray = field(repr=False)
+
+    @property
+    def meaning(self) -> str:
+        return SPECIAL_KINDS[self.kind]
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "parameter": self.parameter,
+            "value": self.value,
+            "index": self.index,
+            "multipliers": [
+                [float(np.real(c)), float(np.imag(c))] for c in np.atleast_1d(self.multipliers)
+            ],
+            "state": [float(v) for v in self.state],
+        }
+
+    def __repr__(self) -> str:
+        return f"SpecialPoint({self.kind} at {self.parameter} = {self.value:.10g})"
+
+
+@dataclass
+class Branch:
+    """A branch of cycles (or gaits) along a parameter.
+
+    ``ds`` is an :class:`xarray.Dataset` along ``point`` (coordinate ``arclength``, scaled):
+    the parameter, the section coordinates ``y``, the period, the multipliers, ``stable``,
+    and for the joint the peak angles, power and status. Items and attributes not found on
+    the branch are looked up on ``ds`` (``branch["amplitude_deg"]``, ``branch.sel(...)``).
+    ``special_points`` lists what was found on the way, ``end`` says why the branch ends.
+    """
+
+    ds: xr.Dataset
+    special_points: list
+    end: str
+    parameter: str
+    _problem: _Problem = field(repr=False)
+    _points: list = field(repr=False)
+
+    def __getitem__(self, key):
+        return self.ds[key]
+
+    def __getattr__(self, name):
+        if name.startswith("_") or name in ("ds",):
+            raise AttributeError(name)
+        return getattr(self.ds, name)
+
+    def __len__(self) -> int:
+        return self.ds.sizes["point"]
+
+    def points_of(self, kind: str) -> list:
+        """The special points of one kind."""
+        if kind not in SPECIAL_KINDS:
+            raise ParameterError(
+                f"kind must be one of {', '.join(SPECIAL_KINDS)}, got {format_value(kind)}"
+            )
+        return [p for p in self.special_points if p.kind == kind]
+
+    def cycle_at(self, i: int):
+        """The LimitCycle (or Gait) at point i of the branch."""
+        p = self._points[i]
+        y, lam = self._problem.unscale(p.w)
+        return self._problem.cycle(y, lam, p.ev)
+
+    def period_two(self, stop: float, *, point: SpecialPoint | None = None, **kw) -> Branch:
+        """The period-two branch that starts at a period doubling of this branch (the first
+        one unless ``point`` is given), continued towards ``stop``."""
+        if point is None:
+            found = self.points_of("period-doubling")
+            if not found:
+                raise ParameterError("this branch has no period-doubling point to switch at")
+            point = found[0]
+        return _period_two(self, point, stop, **kw)
+
+    def to_dict(self) -> dict:
+        var = {k: self.ds[k].values.tolist() for k in self.ds.data_vars}
+        return {
+            "parameter": self.parameter,
+            "end": self.end,
+            "points": len(self),
+            "special_points": [p.to_dict() for p in self.special_points],
+            "branch": var,
+        }
+
+    def plot(self, y="amplitude_deg", ax=None, save=None, overwrite=False):
+        """The branch: ``y`` against the parameter, stable solid, unstable dashed, the
+        special points marked."""
+        from .plotting import plot_branch
+
+        return plot_branch(self, y=y, ax=ax, save=save, overwrite=overwrite)
+
+    def __repr__(self) -> str:
+        sp = ", ".join(f"{p.kind} {p.value:.6g}" for p in self.special_points) or "none"
+        lam = self.ds[self.parameter].values
+        return (
+            f"Branch({self.parameter} {lam[0]:.6g} -> {lam[-1]:.6g}, {len(self)} points, "
+            f"special points: {sp}; ends: {self.end})"
+        )
+
+
+# --- the continuation -------------------------------------------------------------------------
+def _check_parameter(problem_kind, model, pulse, parameter):
+    """The names continuation can follow: the pulse settings and the model's numeric
+    fields."""
+    if problem_kind == "joint":
+        names = list(PULSE_FIELDS) + [n for n, f in FIELDS.items() if not f.is_choice]
+    else:
+        names = [f.name for f in dataclasses.fields(model) if f.name != "joint"]
+        if pulse is not None:
+            names = list(PULSE_FIELDS) + names
+    if parameter not in names:
+        raise ParameterError(f"parameter must be one of {', '.join(names)}, got {parameter!r}")
+
+
+def _start(start, joint, guess, rtol):
+    from .limit_cycle import LimitCycle, find_limit_cycle
+    from .walking import Gait
+
+    if isinstance(start, Pulse):
+        return find_limit_cycle(start, joint=joint, guess=guess, rtol=rtol)
+    if isinstance(start, LimitCycle | Gait):
+        return start
+    raise ParameterError(
+        f"start must be a Pulse, a LimitCycle or a Gait, got {type(start).__name__}"
+    )
+
+
+def continuation(
+    start,
+    parameter: str,
+    stop: float,
+    *,
+    joint: Joint | None = None,
+    step: float | None = None,
+    max_step: float | None = None,
+    max_points: int = 2000,
+    guess=None,
+    rtol: float = 1e-10,
+) -> Branch:
+    """Follow a branch of limit cycles (or gaits) from ``start`` as ``parameter`` goes
+    towards ``stop``.
+
+    Parameters
+    ----------
+    start : Pulse, LimitCycle or Gait
+        Where the branch starts: a pulse setting (its cycle is found first, on ``joint``),
+        a cycle already found, or a walker's gait (:func:`pamjoint.walking.find_gait`).
+    parameter : str
+        ``p_nominal``, ``delta_p``, ``width`` or any numeric field of the joint (or of the
+        walker: ``slope``, ``leg_mass``, ...).
+    stop : float
+        The parameter value where the branch ends (in the parameter's SI unit).
+    step, max_step : float, optional
+        First and largest step along the branch, in parameter units (about); 1/50 and
+        1/10 of the way by default. Steps adapt to the branch's curvature.
+    max_points : int
+        Most points on the branch (the work is bounded).
+
+    Returns
+    -------
+    Branch
+        With ``special_points`` located to 1e-8 relative and ``end`` naming why it ends
+        (``reached stop``, ``run-away``, a status such as ``falls``, ``step too small``).
+    """
+    rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
+        raise ParameterError(f"max_points must be an integer >= 2, got {max_points!r}")
+    notice_first_compile()
+    cyc = _start(start, joint, guess, rtol)
+    from .limit_cycle import LimitCycle
+
+    kind = "joint" if isinstance(cyc, LimitCycle) else "walker"
+    model = cyc.joint if kind == "joint" else cyc.walker
+    _check_parameter(kind, model, cyc.pulse, parameter)
+    problem = _Problem(cyc, parameter, rtol)
+    lam0 = problem.lam0
+    stop = check_number("stop", stop, "", low=None)
+    try:
+        problem.models(stop)
+    except ParameterError as exc:
+        raise ParameterError(f"stop is outside {parameter}'s allowed range: {exc}") from None
+    if stop == lam0:
+        raise ParameterError(
+            f"stop must differ from the start's {parameter} = {lam0:g}, got {stop:g}"
+        )
+    span = abs(stop - lam0) / problem.lscale
+    h = span / 50.0 if step is None else abs(check_number("step", step, "", low=None))
+    h = h / problem.lscale if step is not None else h
+    hmax = span / 10.0 if max_step is None else abs(max_step) / problem.lscale
+    h = min(h, hmax)
+    ev = problem.evaluate(problem.y0, lam0)
+    if ev.status != 0:
+        raise ParameterError(f"the start is not a cycle of the map: status {ev.status}")
+    first = _Point(problem.w(problem.y0, lam0), ev)
+    direction = np.zeros(problem.m + 1)
+    direction[-1] = math.copysign(1.0, stop - lam0)
+    first.tangent = _tangent(problem, first.ev, direction)
+    return _trace(problem, first, stop, h, hmax, max_points)
+
+
+def _tangent(problem, ev, previous):
+    """The unit null vector of dG/dw, oriented like ``previous``."""
+    a = problem.scaled_jacobian(ev)
+    mat = np.vstack([a, previous])
+    rhs = np.zeros(previous.size)
+    rhs[-1] = 1.0
+    try:
+        t = np.linalg.solve(mat, rhs)
+    except np.linalg.LinAlgError:
+        return previous
+    t /= np.linalg.norm(t)
+    return t if t @ previous >= 0.0 else -t
+
+
+def _correct(problem, w_pred, normal, offset):
+    """Newton on G(w) = 0 with normal . w = offset, from w_pred: (point or None, status).
+    A problem with ``backtrack`` set halves a step that leaves the model (a boundary the
+    map ends at lies close by)."""
+    w = w_pred.copy()
+    y, lam = problem.unscale(w)
+    ev = problem.evaluate(y, lam)
+    previous, seen = math.inf, None
+    for it in range(1, _NEWTON_ITER + 1):
+        if ev.status != 0:
+            return None, ev.status
+        rhs = np.append(-problem.residual(y, ev), offset - normal @ w)
+        mat = np.vstack([problem.scaled_jacobian(ev), normal])
+        try:
+            dw = np.linalg.solve(mat, rhs)
+        except np.linalg.LinAlgError:
+            return None, S.SINGULAR
+        for _ in range(6 if getattr(problem, "backtrack", False) else 1):
+            y, lam = problem.unscale(w + dw)
+            ev = problem.evaluate(y, lam)
+            if ev.status == 0:
+                break
+            seen = ev.status
+            dw = 0.5 * dw
+        w = w + dw
+        size = np.abs(dw).max()
+        floor = size < 1e-9 and size > 0.1 * previous  # stalled at the map's own accuracy
+        if (size < _NEWTON_TOL or floor) and ev.status == 0:
+            return _Point(w, ev, iterations=it), 0
+        previous = size
+    if ev.status == 0:  # what stopped the steps, if a limit of the model did
+        return None, S.NOT_CONVERGED if seen is None else seen
+    return None, ev.status
+
+
+def _along(problem, a, sigma):
+    """The corrected point at arclength sigma along a's tangent."""
+    return _correct(problem, a.w + sigma * a.tangent, a.tangent, a.tangent @ a.w + sigma)
+
+
+def _trace(problem, first, stop, h, hmax, max_points, special=None):
+    points = [first]
+    special = [] if special is None else special
+    hmin = 1e-9 * max(hmax, 1e-6)
+    end = f"the most points ({max_points})"
+    lam_stop = stop / problem.lscale
+    sign = math.copysign(1.0, stop - problem.unscale(first.w)[1])
+    tests_prev = problem.tests(*problem.unscale(first.w), first.ev)
+    limit = None
+    while len(points) < max_points:
+        a = points[-1]
+        b, st = _along(problem, a, h)
+        if b is not None:
+            b.tangent = _tangent(problem, b.ev, a.tangent)
+            turn = math.acos(min(1.0, abs(float(b.tangent @ a.tangent))))
+            moved = np.linalg.norm(b.w - (a.w + h * a.tangent))
+            if turn > _MAX_TURN or moved > _MAX_CORRECTION * h:
+                b, st = None, S.NOT_CONVERGED
+        if b is None:
+            at_limit = st in _RUN_AWAY and problem.kind == "joint" and problem.iterate == 1
+            if at_limit and h < 1e-3 * hmax:  # the step shrank onto the model's limit
+                sp = _locate_run_away(problem, a, h, len(points) - 1)
+                if sp is not None:
+                    special.append(sp)
+                    end = "run-away"
+                    break
+            h *= 0.5
+            if st < S.NOT_ON_SECTION and S.by_code(st).kind in ("no-cycle", "input"):
+                limit = st  # what the model says lies ahead (Newton may give up nearer)
+            if h < hmin:  # the branch ends at a limit of the model, or Newton gives up
+                st = limit if limit is not None else st
+                end = S.by_code(st).name if st < S.NOT_ON_SECTION else "not-converged"
+                if st == S.INVALID:
+                    end = f"{problem.parameter} leaves its allowed range"
+                break
+            continue
+        limit = None
+        y, lam = problem.unscale(b.w)
+        if (lam - stop) * sign > 0.0:  # passed the stop: end exactly there
+            sig = brentq(_parameter_offset, 0.0, h, args=(problem, a, lam_stop), xtol=1e-14)
+            b, _ = _along(problem, a, sig)
+            b.tangent = _tangent(problem, b.ev, a.tangent)
+            _special_between(problem, a, b, sig, tests_prev, special, len(points) - 1)
+            points.append(b)
+            end = "reached stop"
+            break
+        sig = h
+        tests_prev = _special_between(problem, a, b, sig, tests_prev, special, len(points) - 1)
+        points.append(b)
+        h = min(hmax, h * (1.6 if b.iterations <= 2 else 1.0 if b.iterations <= 4 else 0.5))
+    return _branch(problem, points, special, end)
+
+
+def _parameter_offset(s, problem, a, lam_scaled):
+    """The scaled parameter at arclength s along a's tangent, minus lam_scaled."""
+    return _along(problem, a, s)[0].w[-1] - lam_scaled
+
+
+def _special_between(problem, a, b, sigma, tests_a, special, index):
+    """Locate every test function that changes sign between a and b (sigma apart)."""
+    tests_b = problem.tests(*problem.unscale(b.w), b.ev)
+    for kind, ta in tests_a.items():
+        tb = tests_b.get(kind, math.nan)
+        if not (np.isfinite(ta) and np.isfinite(tb)) or ta * tb > 0.0 or ta == tb == 0.0:
+            continue
+
+        def f(s, kind=kind):
+            p, _ = _along(problem, a, s)
+            if p is None:
+                raise _Unlocatable
+            return problem.tests(*problem.unscale(p.w), p.ev)[kind]
+
+        try:
+            s0 = brentq(f, 0.0, sigma, xtol=1e-12 * max(sigma, 1e-12), rtol=1e-14)
+        except (_Unlocatable, ValueError):
+            continue
+        p, _ = _along(problem, a, s0)
+        special.append(_special(problem, kind, p, index))
+    return tests_b
+
+
+class _Unlocatable(Exception):
+    pass
+
+
+def _special(problem, kind, p, index):
+    y, lam = problem.unscale(p.w)
+    cyc = problem.cycle(y, lam, p.ev)
+    eig = np.linalg.eigvals(p.ev.jac)
+    return SpecialPoint(kind, problem.parameter, lam, index, cyc, eig[np.argsort(-abs(eig))], y)
+
+
+def _locate_run_away(problem, a, h, index):
+    """Where max(theta_F, -theta_min) reaches the model's limit, between a and a + h."""
+
+    def f(s):
+        p, st = _along(problem, a, s)
+        if p is None:  # past the limit (the corrector's iterates there leave the model)
+            return 1.0
+        return problem.run_away_margin(*problem.unscale(p.w), p.ev)
+
+    fa, fb = f(0.0), f(h)
+    if not (fa < 0.0 < fb):
+        return None
+    s0 = brentq(f, 0.0, h, xtol=1e-13 * max(h, 1e-12), rtol=1e-15)
+    p, _ = _along(problem, a, s0)
+    if p is None:
+        return None
+    return _special(problem, "run-away", p, index)
+
+
+def _branch(problem, points, special, end):
+    """The Dataset of a branch."""
+    m = problem.m
+    rows = []
+    for p in points:
+        y, lam = problem.unscale(p.w)
+        rows.append((lam, y, problem.result(y, lam, p.ev)))
+    res = np.array([r[2] for r in rows])
+    steps = np.linalg.norm(np.diff([p.w for p in points], axis=0), axis=1)
+    arclength = np.concatenate([[0.0], np.cumsum(steps)])
+    name = problem.parameter
+    data = {
+        name: ("point", np.array([r[0] for r in rows])),
+        "y": (("point", "coordinate"), np.array([r[1] for r in rows])),
+        "period": ("point", res[:, L.R_PERIOD]),
+        "multiplier_re": (("point", "k"), res[:, L.R_MRE : L.R_MRE + m]),
+        "multiplier_im": (("point", "k"), res[:, L.R_MIM : L.R_MIM + m]),
+        "multiplier": ("point", np.hypot(res[:, L.R_MRE], res[:, L.R_MIM])),
+        "stable": ("point", res[:, L.R_STABLE] == 1.0),
+        "status": ("point", res[:, L.R_STATUS].astype(np.int8)),
+    }
+    if problem.kind == "joint":
+        data["amplitude_deg"] = ("point", np.degrees(res[:, L.R_Y]))
+        data["theta_min_deg"] = ("point", np.degrees(res[:, L.R_VALLEY]))
+        data["p_activation"] = ("point", res[:, L.R_Y + 1])
+        data["power_mW"] = ("point", 1e3 * res[:, L.R_QUAD + L.Q_WORK] / res[:, L.R_PERIOD])
+    ds = xr.Dataset(data, coords={"arclength": ("point", arclength)})
+    ds.attrs.update(
+        parameter=name,
+        end=end,
+        period_multiple=problem.iterate,
+        status_meanings=S.meanings(),
+    )
+    special.sort(key=lambda s: (s.index, s.value))
+    return Branch(ds, special, end, name, problem, points)
+
+
+# --- switching to the period-two branch --------------------------------------------------
+def _period_two(branch, point, stop, *, step=None, max_step=None, max_points=2000):
+    base = branch._problem
+    problem = _Problem.__new__(_Problem)
+    problem.__dict__.update(base.__dict__)
+    problem.iterate = 2
+    problem.work = _cycles.new_workspaces()
+    problem._cache = (None, None)
+    y, lam = point.state, point.value
+    w0 = problem.w(y, lam)
+    ev1 = base.evaluate(y, lam)
+    eig, vec = np.linalg.eig(ev1.jac)
+    k = int(np.argmin(np.abs(eig + 1.0)))
+    v = np.append(np.real(vec[:, k]) / base.yscale, 0.0)
+    v /= np.linalg.norm(v)
+    t1 = _tangent(base, ev1, np.eye(base.m + 1)[-1])
+    d = v - (v @ t1) * t1  # the new branch leaves across the old one
+    d /= np.linalg.norm(d)
+    span = abs(stop - lam) / base.lscale
+    h = span / 50.0 if step is None else abs(step) / base.lscale
+    hmax = span / 10.0 if max_step is None else abs(max_step) / base.lscale
+    for amp in (0.1 * h, -0.1 * h):
+        p, st = _correct(problem, w0 + amp * v / (d @ v), d, d @ w0 + amp)
+        if p is None:
+            continue
+        if (problem.unscale(p.w)[1] - lam) * (stop - lam) < 0.0:
+            continue
+        direction = np.zeros(base.m + 1)
+        direction[-1] = math.copysign(1.0, stop - lam)
+        p.tangent = _tangent(problem, p.ev, direction)
+        return _trace(problem, p, stop, h, hmax, max_points)
+    raise ParameterError(
+        f"no period-two branch leaves the period doubling at {point.parameter} = "
+        f"{point.value:.8g} towards {stop:g}"
+    )

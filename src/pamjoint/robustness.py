@@ -1,0 +1,429 @@
+"""How hard a push a cycle survives, and what brings it back: the largest push, the basin
+of attraction, the gait sensitivity norm and the mean first passage time.
+
+* **Largest push** (joint): an instantaneous change of the rate in the direction of motion
+  when theta crosses 0 going down; survived when the swing comes back to the cycle (a peak
+  within 1e-6 rad of Theta_F within 200 cycles) rather than ending ``overstretched`` or
+  ``over-top``. Found by bisection on the push. The push against the motion that stops the
+  swing is the rate there (the joint is left at rest at theta = 0, where no pulse fires).
+  For a walker the push changes the stance leg's rate just after heel strike.
+* **Basin**: the trigger states (theta, P_AM) (a walker: the states after heel strike)
+  from which the map iterated returns to the cycle.
+* **Gait sensitivity norm** (Hobbelen & Wisse 2007): ||(D, CB, CAB, CA^2B, ...)||_2 of the
+  linearised map x' = A x + B e, g = C x + D e, with e a pulse-width error [s] and g the
+  peak angle [rad] and the period [s] (a walker: the step length [m] and the step time).
+* **Mean first passage time** (Byl & Tedrake 2009): cycles before failure when every pulse
+  carries Gaussian noise on dP (or on its width), from the Markov chain of the noisy map
+  on the peak angle.
+
+See ``docs/continuation.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+from . import status as S
+from ._numerics import cycles as _cycles
+from ._numerics import layout as L
+from ._numerics import notice_first_compile
+from ._numerics.pack import pack_one
+from .branch import map_once
+from .errors import NoLimitCycle, ParameterError
+from .joint import Joint, Pulse, check_number
+from .limit_cycle import LimitCycle, find_limit_cycle
+from .simulate import Impulse, SimulationStopped, simulate
+
+__all__ = [
+    "Push",
+    "largest_push",
+    "basin",
+    "gait_sensitivity_norm",
+    "mean_first_passage",
+    "robustness_map",
+]
+
+RECOVERY_TOL = 1e-6  # rad: back on the cycle
+RECOVERY_BUDGET = 200  # cycles to get there
+_BASIN_BALL = 1e-3  # scaled distance from the cycle inside which the map contracts
+
+
+# --- a cycle or gait as a map --------------------------------------------------------------
+class _Model:
+    """The cycle's map, from Python: (status, next section coordinates) from y."""
+
+    def __init__(self, cycle, rtol=1e-10):
+        from .walking import Gait
+
+        self.cycle = cycle
+        self.work = _cycles.new_workspaces()
+        if isinstance(cycle, LimitCycle):
+            self.walker = None
+            self.par = pack_one(cycle.joint, cycle.pulse, rtol=rtol)
+            self.y = np.array([cycle.amplitude_rad, cycle.p_activation])
+        elif isinstance(cycle, Gait):
+            self.walker = cycle.walker
+            self.par = cycle.walker._par(cycle.pulse, rtol)
+            m = int(self.par[L.P_NSEC])
+            self.y = np.array([cycle.state[int(self.par[L.P_PROJ + i])] for i in range(m)])
+        else:
+            raise ParameterError(f"expected a LimitCycle or a Gait, got {type(cycle).__name__}")
+        self.m = self.y.size
+        self.scale = self.par[L.P_YSCALE : L.P_YSCALE + self.m].copy()
+
+    def step(self, y, par=None):
+        par = self.par if par is None else par
+        st, y1, *_ = map_once(self.work, self.m, par, y, int(par[L.P_NBASE]))
+        return st, y1
+
+    def linear(self):
+        """(A, B, the output of the map): the Jacobian and d y'/d(width) at the cycle."""
+        par = self.par
+        n = int(par[L.P_NBASE]) + int(par[L.P_ND]) * (self.m + 3)
+        st, _, jac, cols, _, out = map_once(self.work, self.m, par, self.y, n)
+        return jac, cols[:, 0], out
+
+    def fate(self, y, budget=RECOVERY_BUDGET, tol=RECOVERY_TOL, ball=None):
+        """(status name, cycles): ``"cycle"`` once within tol of the cycle's first
+        coordinate (or inside the scaled ball), else what ended the swing."""
+        for k in range(1, budget + 1):
+            st, y = self.step(y)
+            if st != 0:
+                return S.by_code(st).name, k
+            d = np.abs(y - self.y) / self.scale
+            if (ball is not None and d.max() < ball) or (
+                ball is None and abs(y[0] - self.y[0]) < tol
+            ):
+                return "cycle", k
+        return "not-settled", budget
+
+
+def _cycle_of(start, joint):
+    if isinstance(start, Pulse):
+        return find_limit_cycle(start, joint=joint)
+    return start
+
+
+# --- the largest push -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Push:
+    """The result of :func:`largest_push`.
+
+    ``delta_omega`` [rad/s]: the largest push in the direction of motion survived;
+    ``cycles_to_recover``: cycles after it until the peak is within 1e-6 rad of Theta_F;
+    ``stopping_push`` [rad/s]: the push against the motion that leaves the joint at rest;
+    ``fate_beyond``: how the swing ends after a larger push; ``recovery``: cycles to
+    recover from fractions of the largest push."""
+
+    delta_omega: float
+    cycles_to_recover: int
+    stopping_push: float
+    fate_beyond: str
+    recovery: dict
+    push_time: float  # s after the peak (the joint), 0 for a walker
+    cycle: object = field(repr=False)
+
+    def to_dict(self) -> dict:
+        return {
+            "delta_omega": self.delta_omega,
+            "cycles_to_recover": self.cycles_to_recover,
+            "stopping_push": self.stopping_push,
+            "fate_beyond": self.fate_beyond,
+            "recovery": {str(k): v for k, v in self.recovery.items()},
+            "push_time": self.push_time,
+        }
+
+
+def _zero_crossing(cycle):
+    """Time after the peak when theta crosses 0 going down, and the rate there."""
+    kw = {"joint": cycle.joint, "theta0": cycle.amplitude_rad, "p0": cycle.p_activation}
+    run = simulate(cycle.pulse, 0.5 * cycle.period, **kw)
+    i = int(np.argmax(run.theta < 0.0))
+    t = float(run.t[i - 1] - run.theta[i - 1] / run.omega[i - 1])
+    for _ in range(4):  # Newton on theta(t) = 0
+        end = simulate(cycle.pulse, t, **kw)
+        t -= float(end.theta[-1] / end.omega[-1])
+    end = simulate(cycle.pulse, t, **kw)
+    return t, float(end.omega[-1])
+
+
+def _joint_push_fate(model, t0, dw):
+    """Fate of the cycle pushed by dw (positive: with the motion) at theta = 0."""
+    c = model.cycle
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SimulationStopped)
+        run = simulate(
+            c.pulse,
+            t0 + 2.0 * c.period,
+            joint=c.joint,
+            theta0=c.amplitude_rad,
+            p0=c.p_activation,
+            disturbances=[Impulse(t0, -dw)],
+        )
+    if run.status != "ok":
+        return run.status, 0
+    if run.trigger_times.size < 2:
+        return "dies-out", 0
+    k = int(np.searchsorted(run.t, run.trigger_times[1]))
+    y = np.array([run.peaks[1], run.p_activation[min(k, run.t.size - 1)]])
+    if abs(y[0] - c.amplitude_rad) < RECOVERY_TOL:
+        return "cycle", 1
+    fate, n = model.fate(y, RECOVERY_BUDGET - 1)
+    return fate, n + 1
+
+
+def _walker_push_fate(model, dw):
+    y = model.y.copy()
+    y[1] += -dw if y[1] < 0 else dw  # the stance leg's rate, with its motion
+    return model.fate(y, RECOVERY_BUDGET)
+
+
+def largest_push(
+    start,
+    *,
+    joint: Joint | None = None,
+    rtol: float = 1e-6,
+    recovery: bool = True,
+    scan: int = 32,
+) -> Push:
+    """The largest push the cycle survives (see the module's description).
+
+    ``start``: a Pulse (its cycle on ``joint``), a LimitCycle or a walker's Gait.
+    ``rtol``: relative width of the final bracket on the push; ``recovery``: also count
+    the cycles to recover from 1/4, 1/2 and 3/4 of it; ``scan``: pushes tried evenly up
+    to the first failing one found by doubling, so that bisection starts at the first
+    failure (a set of survived pushes with holes narrower than that is not seen).
+    """
+    rtol = check_number("rtol", rtol, "", low=1e-12, high=0.1)
+    notice_first_compile()
+    cycle = _cycle_of(start, joint)
+    model = _Model(cycle)
+    if model.walker is None:
+        t0, rate = _zero_crossing(cycle)
+
+        def fate(dw):
+            return _joint_push_fate(model, t0, dw)
+
+        stopping = abs(rate)
+    else:
+        t0, rate = 0.0, float(model.y[1])
+
+        def fate(dw):
+            return _walker_push_fate(model, dw)
+
+        stopping = abs(rate)
+    lo, hi = 0.0, max(abs(rate), 1e-3)
+    for _ in range(30):  # a push that is too large
+        f, _ = fate(hi)
+        if f != "cycle":
+            beyond = f
+            break
+        lo, hi = hi, 2.0 * hi
+    else:
+        raise NoLimitCycle(f"the cycle survived every push up to {hi:g} rad/s", "not-converged")
+    lo = 0.0
+    for dw in np.linspace(0.0, hi, scan + 1)[1:-1]:  # the first failure, not just any
+        f, _ = fate(float(dw))
+        if f != "cycle":
+            hi, beyond = float(dw), f
+            break
+        lo = float(dw)
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        f, _ = fate(mid)
+        if f == "cycle":
+            lo = mid
+        else:
+            hi, beyond = mid, f
+    fractions = (0.25, 0.5, 0.75, 1.0) if recovery else (1.0,)
+    recovery = {}
+    for frac in fractions:
+        f, n = fate(frac * lo)
+        recovery[frac] = n if f == "cycle" else None
+    return Push(lo, recovery[1.0], stopping, beyond, recovery, t0, cycle)
+
+
+# --- the basin of attraction ------------------------------------------------------------
+def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int = 40):
+    """The basin of attraction over a grid of section states.
+
+    The joint: trigger states (theta [rad], P_AM [Pa]); by default theta from 0.02 rad to
+    the braid's angle and P_AM over P_N +- dP. A walker: (theta, theta') after heel strike
+    (the other coordinates at the gait's values), by default +-50 % around the gait. Each
+    cell's fate: ``cycle`` (the map iterated enters a small ball around the cycle, inside
+    which it contracts), or what ends the swing (``overstretched``, ``falls``,
+    ``dies-out``, ``not-settled`` after 200 cycles). Returns an xarray.Dataset with
+    ``fate`` (names in ``attrs['fates']``), ``cycles`` and ``attrs['area_fraction']``.
+    """
+    if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 400:
+        raise ParameterError(f"n must be an integer from 2 to 400, got {n!r}")
+    notice_first_compile()
+    cycle = _cycle_of(start, joint)
+    model = _Model(cycle)
+    y0 = model.y
+    if model.walker is None:
+        j, p = cycle.joint, cycle.pulse
+        theta = np.linspace(0.02, 0.999 * j.braid_angle, n) if theta is None else theta
+        second = (
+            np.linspace(p.p_nominal - p.delta_p, p.p_nominal + p.delta_p, n)
+            if second is None
+            else second
+        )
+        names = ("theta", "p_activation")
+    else:
+        theta = np.linspace(0.5 * y0[0], 1.5 * y0[0], n) if theta is None else theta
+        second = np.linspace(1.5 * y0[1], 0.5 * y0[1], n) if second is None else second
+        names = ("theta", "theta_rate")
+    theta, second = np.asarray(theta, float), np.asarray(second, float)
+    fates = ["cycle"] + [s.name for s in S.STATUSES if s.kind == "no-cycle"] + ["not-settled"]
+    code = np.zeros((theta.size, second.size), np.int8)
+    cycles = np.zeros_like(code, dtype=np.int16)
+    for i, th in enumerate(theta):
+        for k, s in enumerate(second):
+            y = y0.copy()
+            y[0], y[1] = th, s
+            f, c = model.fate(y, ball=_BASIN_BALL)
+            if f not in fates:
+                fates.append(f)
+            code[i, k], cycles[i, k] = fates.index(f), c
+    ds = xr.Dataset(
+        {"fate": ((names[0], names[1]), code), "cycles": ((names[0], names[1]), cycles)},
+        coords={names[0]: theta, names[1]: second},
+    )
+    ds.attrs.update(
+        fates=",".join(fates),
+        area_fraction=float((code == 0).mean()),
+        cycle_state=[float(v) for v in y0[:2]],
+    )
+    return ds
+
+
+# --- the gait sensitivity norm ---------------------------------------------------------
+def gait_sensitivity_norm(start, *, joint: Joint | None = None, terms: int = 2000) -> float:
+    """Hobbelen and Wisse's gait sensitivity norm for a pulse-width disturbance [s]:
+    indicators the peak angle [rad] and the period [s] (a walker: step length [m] and step
+    time [s])."""
+    cycle = _cycle_of(start, joint)
+    model = _Model(cycle)
+    a, b, out = model.linear()
+    m = model.m
+    dt_dy = np.array([out[L.O_TJAC + j] for j in range(m)])
+    dt_dw = out[L.O_TJAC + L.MMAX]
+    if model.walker is None:
+        c = np.vstack([np.eye(m)[0], dt_dy])
+        d = np.array([0.0, dt_dw])
+    else:  # the step length 2 l sin(theta) after the step
+        leg = model.walker.leg_length
+        c = np.vstack([2.0 * leg * math.cos(model.y[0]) * np.eye(m)[0], dt_dy])
+        d = np.array([0.0, dt_dw])
+    total = float(d @ d)
+    x = b.copy()
+    for _ in range(terms):
+        g = c @ x
+        total += float(g @ g)
+        if np.abs(x).max() < 1e-14 * (1.0 + np.abs(b).max()):
+            break
+        x = a @ x
+    return math.sqrt(total)
+
+
+# --- the mean first passage time ------------------------------------------------------------
+_NOISES = {"delta_p": (L.P_DP, "Pa"), "width": (L.P_WIDTH, "s")}
+
+
+def mean_first_passage(
+    start,
+    std: float,
+    *,
+    noise: str = "delta_p",
+    joint: Joint | None = None,
+    bins: int = 150,
+    nodes: int = 9,
+) -> float:
+    """Mean number of cycles before failure (the swing runs away or dies out) when the
+    setting ``noise`` (``delta_p`` [Pa] or ``width`` [s]) of every pulse is its value plus
+    N(0, std^2) (clipped at zero), from the Markov chain of the noisy map on the peak angle
+    (``bins`` cells up to the model's limit, Gauss-Hermite quadrature over the noise). The
+    chain's state is the peak angle alone: the map's second multiplier is ~1e-8, so P_AM at
+    a peak follows from the peak (it is taken on the map's image)."""
+    if noise not in _NOISES:
+        raise ParameterError(f"noise must be one of {', '.join(_NOISES)}, got {noise!r}")
+    index, unit = _NOISES[noise]
+    std = check_number("std", std, unit, high=1e6)
+    cycle = _cycle_of(start, joint)
+    model = _Model(cycle)
+    if model.walker is not None:
+        raise ParameterError("mean_first_passage takes a joint's cycle")
+    limit = cycle.joint.braid_angle
+    edges = np.linspace(0.0, limit, bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    p_of = _slaved_pressure(model, centres)
+    z, wts = np.polynomial.hermite_e.hermegauss(nodes)
+    wts = wts / wts.sum()
+    q = np.zeros((bins, bins))
+    for zk, wk in zip(z, wts, strict=True):
+        par = model.par.copy()
+        par[index] = max(0.0, par[index] + std * zk)
+        for i, th in enumerate(centres):
+            st, y1 = model.step(np.array([th, p_of[i]]), par)
+            if st == 0 and 0.0 < y1[0] < limit:
+                q[i, min(int(y1[0] / limit * bins), bins - 1)] += wk
+    i0 = min(int(cycle.amplitude_rad / limit * bins), bins - 1)
+    try:
+        m = np.linalg.solve(np.eye(bins) - q, np.ones(bins))
+    except np.linalg.LinAlgError:
+        return math.inf
+    return float(m[i0]) if np.isfinite(m[i0]) and 0 < m[i0] < 1e300 else math.inf
+
+
+def _slaved_pressure(model, thetas):
+    """P_AM at a peak as a function of the peak: the map's image of (theta, P_N)."""
+    pts = []
+    for th in np.linspace(thetas.min(), thetas.max(), 40):
+        st, y1 = model.step(np.array([th, model.y[1]]))
+        if st == 0:
+            pts.append(y1)
+    pts = np.array(sorted(pts, key=lambda r: r[0]))
+    return np.interp(thetas, pts[:, 0], pts[:, 1])
+
+
+# --- over a grid -------------------------------------------------------------------------------
+def robustness_map(
+    p_nominal, delta_p, width, *, joint: Joint | None = None, delta_p_std=None, rtol=1e-3
+):
+    """Largest push [rad/s], cycles to recover and the gait sensitivity norm over a grid of
+    (P_N, dP) at one width (and the mean first passage time under dP noise of standard
+    deviation ``delta_p_std`` [Pa] if it is given): an xarray.Dataset with the atlas's
+    dimensions, NaN where there is no cycle. ``rtol``: the pushes' relative precision."""
+    joint = Joint.paper() if joint is None else joint
+    pn = np.atleast_1d(np.asarray(p_nominal, float))
+    dp = np.atleast_1d(np.asarray(delta_p, float))
+    names = ["largest_push", "cycles_to_recover", "gait_sensitivity_norm"]
+    if delta_p_std is not None:
+        names.append("mean_first_passage")
+    out = {k: np.full((pn.size, dp.size), np.nan) for k in names}
+    for i, a in enumerate(pn):
+        for k, b in enumerate(dp):
+            try:
+                cyc = find_limit_cycle(Pulse(a, b, width), joint=joint)
+                push = largest_push(cyc, rtol=rtol, recovery=False, scan=4)
+            except (NoLimitCycle, ParameterError):
+                continue
+            out["largest_push"][i, k] = push.delta_omega
+            out["cycles_to_recover"][i, k] = push.cycles_to_recover or np.nan
+            out["gait_sensitivity_norm"][i, k] = gait_sensitivity_norm(cyc)
+            if delta_p_std is not None:
+                out["mean_first_passage"][i, k] = mean_first_passage(cyc, delta_p_std)
+    ds = xr.Dataset(
+        {k: (("p_nominal", "delta_p"), v) for k, v in out.items()},
+        coords={"p_nominal": pn, "delta_p": dp, "width": width},
+    )
+    ds["largest_push"].attrs.update(units="rad/s", long_name="largest push survived")
+    ds["gait_sensitivity_norm"].attrs.update(long_name="gait sensitivity norm (width error)")
+    ds.attrs["joint_p_max"] = joint.p_max
+    return ds
