@@ -26,13 +26,14 @@ def repro(tmp_path_factory):
 
 def test_progress_and_files(repro):
     out, stdout = repro
-    assert "[1/8]" in stdout and "[8/8]" in stdout and "done in" in stdout
+    assert "[1/9]" in stdout and "[9/9]" in stdout and "done in" in stdout
     for name in (
         "table1.csv",
         "fig2.png",
         "fig4.png",
         "fig5.png",
         "pneumatics.png",
+        "envelope.png",
         "atlas.nc",
         "comparison.csv",
         "comparison.json",
@@ -41,7 +42,7 @@ def test_progress_and_files(repro):
         assert (out / name).stat().st_size > 0, name
 
 
-FIGURES = ["fig2.png", "fig4.png", "fig5.png", "pneumatics.png"]
+FIGURES = ["fig2.png", "fig4.png", "fig5.png", "pneumatics.png", "envelope.png"]
 
 
 @pytest.mark.parametrize("name", FIGURES)

@@ -13,7 +13,7 @@ kind                      test function                                        m
 ========================  ===================================================  ==========
 ``fold``                  det(J - I): a multiplier crosses +1                  all
 ``period-doubling``       det(J + I): a multiplier crosses -1                  all
-``neimark-sacker``        |mu|^2 - 1 of a complex pair                         all
+``neimark-sacker``        modulus^2 - 1 of a complex pair of multipliers       all
 ``grazing``               max(theta_F, -theta_min) - U_0/r: a muscle goes      joint
                           slack somewhere on the cycle
 ``working-area-edge``     width - T_F/2                                        joint

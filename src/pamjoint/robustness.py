@@ -9,7 +9,7 @@ of attraction, the gait sensitivity norm and the mean first passage time.
   For a walker the push changes the stance leg's rate just after heel strike.
 * **Basin**: the trigger states (theta, P_AM) (a walker: the states after heel strike)
   from which the map iterated returns to the cycle.
-* **Gait sensitivity norm** (Hobbelen & Wisse 2007): ||(D, CB, CAB, CA^2B, ...)||_2 of the
+* **Gait sensitivity norm** (Hobbelen & Wisse 2007): the 2-norm of (D, CB, CAB, CA^2B, ...) of the
   linearised map x' = A x + B e, g = C x + D e, with e a pulse-width error [s] and g the
   peak angle [rad] and the period [s] (a walker: the step length [m] and the step time).
 * **Mean first passage time** (Byl & Tedrake 2009): cycles before failure when every pulse
@@ -342,7 +342,7 @@ def mean_first_passage(
     *,
     noise: str = "delta_p",
     joint: Joint | None = None,
-    bins: int = 150,
+    bins: int = 600,
     nodes: int = 9,
 ) -> float:
     """Mean number of cycles before failure (the swing runs away or dies out) when the

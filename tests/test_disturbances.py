@@ -1,0 +1,122 @@
+"""The largest push, the basin, the gait sensitivity norm and the mean first passage time,
+checked by direct simulation and by Monte Carlo on the map."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import pamjoint as pj
+from pamjoint import robustness as R
+
+PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+
+
+@pytest.fixture(scope="module")
+def cycle():
+    return pj.find_limit_cycle(PULSE)
+
+
+@pytest.fixture(scope="module")
+def push(cycle):
+    return pj.largest_push(cycle)
+
+
+def _run(cycle, t0, dw, cycles=200):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", pj.SimulationStopped)
+        return pj.simulate(
+            PULSE,
+            t0 + cycles * cycle.period,
+            theta0=cycle.amplitude_rad,
+            p0=cycle.p_activation,
+            disturbances=[pj.Impulse(t0, -dw)],
+            max_samples=1000,
+        )
+
+
+def test_largest_push_by_direct_simulation(cycle, push, report):
+    """A push 1 % smaller comes back to the cycle; 1 % larger overstretches a muscle."""
+    report(
+        f"largest push at the paper's point: {push.delta_omega:.4f} rad/s, "
+        f"{push.cycles_to_recover} cycles to recover, a larger one ends {push.fate_beyond}"
+    )
+    small = _run(cycle, push.push_time, 0.99 * push.delta_omega)
+    assert small.status == "ok"
+    assert abs(small.peaks[-1] - cycle.amplitude_rad) < 1e-6
+    large = _run(cycle, push.push_time, 1.01 * push.delta_omega)
+    assert large.status == push.fate_beyond == "overstretched"
+    # the push lands where theta crosses zero going down, and stops the swing there
+    at = pj.simulate(PULSE, push.push_time, theta0=cycle.amplitude_rad, p0=cycle.p_activation)
+    assert abs(at.theta[-1]) < 1e-9 and at.omega[-1] < 0
+    assert push.stopping_push == pytest.approx(-at.omega[-1], rel=1e-9)
+    assert all(v is not None for v in push.recovery.values())
+
+
+def test_basin(cycle):
+    ds = pj.basin(cycle, n=8)
+    assert set(ds["fate"].dims) == {"theta", "p_activation"}
+    fates = ds.attrs["fates"].split(",")
+    assert 0.0 < ds.attrs["area_fraction"] <= 1.0
+    # the cell nearest the cycle returns to it, and each cell's fate is the map's own
+    i = int(np.argmin(abs(ds.theta.values - cycle.amplitude_rad)))
+    assert fates[int(ds["fate"].values[i, 4])] == "cycle"
+    model = R._Model(cycle)
+    for k in (0, 3, 7):
+        y = np.array([ds.theta.values[k], ds.p_activation.values[2]])
+        assert fates[int(ds["fate"].values[k, 2])] == model.fate(y, ball=1e-3)[0]
+
+
+def test_gait_sensitivity_norm_by_simulation(cycle):
+    """One pulse 1 ms too long: the squared peak and period deviations that follow, summed,
+    are the squared norm (times 1 ms squared)."""
+    e = 1e-3
+
+    class Once:
+        def __init__(self):
+            self.n = 0
+
+        def on_peak(self, theta):
+            self.n += 1
+            return PULSE.width + (e if self.n == 1 else 0.0)
+
+    kw = {"theta0": cycle.amplitude_rad, "p0": cycle.p_activation}
+    run = pj.simulate(PULSE, 150 * cycle.period, controller=Once(), **kw)
+    g_theta = run.peaks[1:] - cycle.amplitude_rad
+    g_period = np.diff(run.trigger_times) - cycle.period
+    total = math.sqrt(np.sum(g_theta**2) + np.sum(g_period**2)) / e
+    assert total == pytest.approx(pj.gait_sensitivity_norm(cycle), rel=2e-2)
+
+
+def test_mean_first_passage_by_monte_carlo():
+    """Near the run-away, with noisy dP: the chain's mean first passage against the mean
+    of 400 noisy runs of the map."""
+    c = pj.find_limit_cycle(pj.Pulse(1e5, 1.72e5, 0.1))
+    std = 3e4
+    mfpt = pj.mean_first_passage(c, std)
+    assert 3.0 < mfpt < 1e4
+    model = R._Model(c)
+    rng = np.random.default_rng(7)
+    lengths = []
+    for _ in range(400):
+        y = model.y.copy()
+        for k in range(1, 100000):  # noqa: B007 (k counts the cycles survived)
+            par = model.par.copy()
+            par[pj._numerics.layout.P_DP] = max(0.0, c.pulse.delta_p + std * rng.standard_normal())
+            st, y = model.step(y, par)
+            if st != 0:
+                break
+        lengths.append(k)
+    mc = np.mean(lengths)
+    assert mfpt == pytest.approx(mc, rel=0.12)  # 400 runs: a standard error of ~5 %
+
+
+def test_walker_push_and_robustness_map():
+    from pamjoint import walking as w
+
+    g = w.find_gait(w.SimplestWalker(0.009))
+    p = pj.largest_push(g)
+    assert p.delta_omega > 0 and p.fate_beyond == "falls"
+    ds = pj.robustness_map([1.5e5], [0.4e5, 0.6e5], 0.1)
+    assert ds["largest_push"].shape == (1, 2) and np.isfinite(ds["largest_push"]).all()
