@@ -120,3 +120,22 @@ def test_walker_push_and_robustness_map():
     assert p.delta_omega > 0 and p.fate_beyond == "falls"
     ds = pj.robustness_map([1.5e5], [0.4e5, 0.6e5], 0.1)
     assert ds["largest_push"].shape == (1, 2) and np.isfinite(ds["largest_push"]).all()
+
+
+def test_cli_robustness(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from pamjoint.cli import main
+
+    args = ["robustness", "--p-nominal", "1.5e5", "--delta-p", "4e4", "--width", "0.1"]
+    res = CliRunner().invoke(
+        main, [*args, "--json", "--basin", str(tmp_path / "b.png"), "--basin-cells", "6"]
+    )
+    assert res.exit_code == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["delta_omega"] > 0 and d["fate_beyond"] == "overstretched"
+    assert 0 < d["basin_area_fraction"] <= 1 and (tmp_path / "b.png").exists()
+    res = CliRunner().invoke(main, [*args[:-1], "-1"])
+    assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1

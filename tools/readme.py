@@ -163,6 +163,18 @@ def table_timings() -> str:
                 f"{atl['pneumatics_wall_s']:.2f} s ({atl['pneumatics_over_paper']:.1f}x the "
                 f"paper model) | | |"
             )
+    env = _result("envelope")
+    if env:
+        lines.append(
+            f"| the envelope's boundary curves, wide domain, dt = 0.1 s (1 thread) | | "
+            f"{env['envelope_s']:.2f} s (the 100 x 100 atlas over it: {env['atlas_s']:.2f} s) "
+            f"| | |"
+        )
+        ratio = env["reference_s"] / env["branch_s"]
+        lines.append(
+            f"| a branch along dP with its special points | | {env['branch_s']:.2f} s | "
+            f"{env['reference_s']:.1f} s (pointwise) | {ratio:.0f}x |"
+        )
     wal = _result("walker")
     if wal:
         for name, label in (("simplest", "Garcia's walker"), ("pneumatic", "the pneumatic walker")):
@@ -176,7 +188,7 @@ def table_timings() -> str:
         for k, v in mem.items():
             if k not in ("machine", "date"):
                 lines.append(f"| {k}: peak resident memory | | {v:.0f} MB | | |")
-    machines = {r["machine"] for r in (comp, cyc, atl, wal, mem) if r}
+    machines = {r["machine"] for r in (comp, cyc, atl, env, wal, mem) if r}
     lines.append("")
     lines.append(
         f"Measured on {', '.join(sorted(machines))}; `python benchmarks/bench_*.py --save`."
@@ -250,7 +262,43 @@ def table_walking() -> str:
     return "\n".join(lines)
 
 
+def table_robustness() -> str:
+    """Boundaries, special points and the largest push, computed."""
+    import pamjoint as pj
+    from pamjoint import walking as w
+
+    paper = pj.Pulse(1.5e5, 0.4e5, 0.1)
+    b = pj.continuation(pj.Pulse(1e5, 0.4e5, 0.1), "delta_p", 2.5e5)
+    sp = {p.kind: p.value for p in b.special_points}
+    push = pj.largest_push(paper)
+    cyc = push.cycle
+    simplest = pj.continuation(w.find_gait(w.SimplestWalker(0.009)), "slope", 0.0175)
+    uphill = pj.continuation(w.find_gait(w.PneumaticWalker()), "slope", -0.006, max_points=300)
+    fold = uphill.points_of("fold")[0].value
+    pd = simplest.points_of("period-doubling")[0].value
+    noise = 1e5
+    mfpt = pj.mean_first_passage(cyc, noise)
+    rows = [
+        ("slack onset at P_N = 1 bar, dt = 0.1 s", f"dP = {sp['grazing'] / 1e3:.3f} kPa"),
+        ("run-away (braid's limit) there", f"dP = {sp['run-away'] / 1e3:.3f} kPa"),
+        (
+            "largest push survived at the paper's point",
+            f"{push.delta_omega:.2f} rad/s (the rate there: {push.stopping_push:.3f} rad/s)",
+        ),
+        ("cycles to recover from it (to 1e-6 rad)", f"{push.cycles_to_recover}"),
+        ("a larger push ends", push.fate_beyond),
+        ("gait sensitivity norm (pulse-width error)", f"{pj.gait_sensitivity_norm(cyc):.3f}"),
+        (f"mean first passage, dP noise of {noise / 1e3:g} kPa", f"{mfpt:.2g} cycles"),
+        ("simplest walker: period doubling", f"slope {pd:.6f} rad"),
+        ("pneumatic walker uphill: fold (no gait beyond)", f"slope {fold:.6f} rad"),
+    ]
+    lines = ["| what | computed |", "|---|---|"]
+    lines += [f"| {a} | {b} |" for a, b in rows]
+    return "\n".join(lines)
+
+
 TABLES = {
+    "robustness": table_robustness,
     "walking": table_walking,
     "paper": table_paper,
     "timings": table_timings,

@@ -309,5 +309,5 @@ def _trace_curve(problem, start, box, max_points, h=0.02, hmax=0.1):
             break  # the first point outside: the drawing clips it at the edge
         if len(points) > 3 and np.linalg.norm(b.w[2:] - start.w[2:]) < 0.5 * h:
             break  # a closed curve
-        h = min(hmax, h * (1.5 if b.iterations <= 2 else 1.0 if b.iterations <= 4 else 0.5))
+        h = min(hmax, h * (1.5 if b.iterations <= 4 else 1.0 if b.iterations <= 6 else 0.5))
     return points

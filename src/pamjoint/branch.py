@@ -590,7 +590,7 @@ def _trace(problem, first, stop, h, hmax, max_points, special=None):
         sig = h
         tests_prev = _special_between(problem, a, b, sig, tests_prev, special, len(points) - 1)
         points.append(b)
-        h = min(hmax, h * (1.6 if b.iterations <= 2 else 1.0 if b.iterations <= 4 else 0.5))
+        h = min(hmax, h * (1.6 if b.iterations <= 3 else 1.0 if b.iterations <= 5 else 0.5))
     return _branch(problem, points, special, end)
 
 
