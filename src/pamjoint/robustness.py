@@ -357,8 +357,8 @@ def mean_first_passage(
     std = check_number("std", std, unit, high=1e6)
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
-    if model.walker is not None:
-        raise ParameterError("mean_first_passage takes a joint's cycle")
+    if model.walker is not None:  # a walker's map has no 1-D reduction (see docs)
+        raise ParameterError("mean_first_passage takes a joint's cycle, not a gait")
     limit = cycle.joint.braid_angle
     edges = np.linspace(0.0, limit, bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
