@@ -1446,3 +1446,152 @@ def robustness_cmd(
     click.echo(_table(rows))
     if basin_path:
         click.echo(f"wrote {basin_path}")
+
+
+# --- the rig ----------------------------------------------------------------------------
+@main.group("rig", short_help="A real rig: run a session, simulate one, get the firmware.")
+def rig():
+    """Per-cycle control of a rig over a serial link (docs/rig.md)."""
+
+
+def _rig_controller_option(f):
+    from .control import CONTROLLERS
+
+    return click.option(
+        "--controller",
+        type=click.Choice(list(CONTROLLERS)),
+        default="deadbeat",
+        show_default=True,
+        help="The width law for each pulse (pamjoint.control).",
+    )(f)
+
+
+def _rig_logs(f):
+    f = click.option("--log", default=None, help="Write the samples to this measurement CSV.")(f)
+    return click.option("--cycles-log", default=None, help="Write one row per cycle here.")(f)
+
+
+def _live(quiet):
+    if quiet:
+        return None
+
+    def show(r):
+        sat = " saturated" if r.saturated else ""
+        click.echo(
+            f"cycle {r.seq:5d}  t {r.time_s:9.3f} s  peak {math.degrees(r.peak_rad):8.4f} deg  "
+            f"width {1e3 * r.width_fired_s:6.1f} ms -> {1e3 * r.next_width_s:6.1f} ms{sat}",
+            err=True,
+        )
+
+    return show
+
+
+def _check_logs(log, cycles_log, overwrite):
+    from .outputs import check_output
+
+    for path, opt in ((log, "--log"), (cycles_log, "--cycles-log")):
+        if path:
+            check_output(path, "csv", overwrite=overwrite, option=opt)
+
+
+@rig.command("run", short_help="Serve a rig on a serial port, one width per swing.")
+@pulse_options
+@click.option("--port", required=True, help="The device's serial port, e.g. /dev/ttyACM0.")
+@click.option("--duration", type=TIME, default=3600.0, show_default=True, help="Run length.")
+@click.option("--dead-time", type=TIME, default=0.005, show_default=True, help="Valve dead time.")
+@_rig_controller_option
+@_rig_logs
+@click.option("--quiet", "-q", is_flag=True, help="No live status.")
+@overwrite_option
+@joint_options
+@json_option
+def rig_run(
+    p_nominal, delta_p, width, port, duration, dead_time, controller, log, cycles_log, quiet,
+    overwrite, params_file, sets, as_json,
+):  # fmt: skip
+    """Configure the device, start it, and answer each peak with the next pulse's width;
+    Ctrl-C stops it cleanly (the valve is closed first)."""
+    from .control import controller_for
+    from .limit_cycle import find_limit_cycle
+    from .rig import RigSession
+
+    joint = load_joint(params_file, sets)
+    _check_logs(log, cycles_log, overwrite)
+    cyc = find_limit_cycle(Pulse(p_nominal, delta_p, width), joint=joint)
+    ctl = controller_for(controller, cyc, joint=joint)
+    session = RigSession(
+        port, cyc, ctl, log=log, cycles_log=cycles_log, status=_live(quiet), dead_time=dead_time
+    )
+    with session:
+        session.configure()
+        session.start()
+        records = session.run(duration)
+    d = {"cycles": len(records), "rejected_lines": session.rejected, "errors": session.errors}
+    if as_json:
+        _echo_json(d)
+    else:
+        click.echo(_table([(k, str(v), "") for k, v in d.items()]))
+
+
+@rig.command("simulate", short_help="The host and the firmware against a simulated rig.")
+@pulse_options
+@_rig_controller_option
+@click.option("--sample-rate", type=float, default=1000.0, show_default=True, help="[Hz]")
+@click.option("--gyro-noise", type=float, default=0.01, show_default=True, help="[rad/s]")
+@click.option("--dead-time", type=TIME, default=0.005, show_default=True, help="Valve [s].")
+@click.option("--latency", type=TIME, default=0.016, show_default=True, help="Each way [s].")
+@click.option("--jitter", type=TIME, default=0.005, show_default=True, help="Each way [s].")
+@click.option("--drop", type=click.FloatRange(0, 1), default=0.0, help="Share of lines lost.")
+@click.option("--corrupt", type=click.FloatRange(0, 1), default=0.0, help="Share damaged.")
+@click.option("--push", type=RATE, default=0.0, help="A push [rad/s] at --push-time.")
+@click.option("--push-time", type=TIME, default=None, help="When [s]; half-way by default.")
+@click.option("--duration", type=TIME, default=30.0, show_default=True, help="Real time [s].")
+@click.option("--seed", type=int, default=0, show_default=True)
+@_rig_logs
+@click.option("--quiet", "-q", is_flag=True, help="No live status.")
+@overwrite_option
+@joint_options
+@json_option
+def rig_simulate(
+    p_nominal, delta_p, width, controller, sample_rate, gyro_noise, dead_time, latency, jitter,
+    drop, corrupt, push, push_time, duration, seed, log, cycles_log, quiet, overwrite,
+    params_file, sets, as_json,
+):  # fmt: skip
+    """Run the host session and the device firmware against the joint model over a
+    pseudo-terminal, in real time, and report how well the cycle is held."""
+    from .rig import simulate_session
+
+    joint = load_joint(params_file, sets)
+    _check_logs(log, cycles_log, overwrite)
+    out = simulate_session(
+        Pulse(p_nominal, delta_p, width), controller=controller, duration=duration,
+        joint=joint, log=log, cycles_log=cycles_log, status=_live(quiet or as_json),
+        sample_rate=sample_rate, gyro_noise=gyro_noise, dead_time=dead_time,
+        latency=latency, jitter=jitter, drop=drop, corrupt=corrupt, push=push,
+        push_time=0.5 * duration if push_time is None else push_time, seed=seed,
+    )  # fmt: skip
+    out.pop("session")
+    if as_json:
+        _echo_json(out)
+    else:
+        click.echo(_table([(k, v if isinstance(v, float) else str(v), "") for k, v in out.items()]))
+
+
+@rig.command("firmware", short_help="Write the device firmware (MicroPython) to a folder.")
+@click.argument("folder", type=click.Path(file_okay=False))
+@overwrite_option
+def rig_firmware(folder, overwrite):
+    """protocol.py, device.py, hal_board.py and main.py, to copy to the board (e.g. with
+    mpremote cp)."""
+    from importlib import resources
+    from pathlib import Path
+
+    from .outputs import check_output
+
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    src = resources.files("pamjoint.rig.firmware")
+    for name in ("protocol.py", "device.py", "hal_board.py", "main.py"):
+        target = check_output(out / name, "firmware", overwrite=overwrite, option="folder")
+        target.write_text(src.joinpath(name).read_text())
+        click.echo(f"wrote {target}")

@@ -355,6 +355,19 @@ def push_response(
 CONTROLLERS = ("none", "deadbeat", "scheduled", "exact")
 
 
+def controller_for(name: str, cycle: LimitCycle, *, joint: Joint | None = None, gain=None):
+    """The controller ``name`` (one of CONTROLLERS) around ``cycle`` (None for "none")."""
+    if name not in CONTROLLERS:
+        raise ParameterError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    if name == "deadbeat":
+        return PulseWidthController.for_cycle(cycle, gain=gain)
+    if name == "exact":
+        return ExactPulseWidthController(cycle)
+    if name == "scheduled":
+        return ScheduledPulseWidthController.around(cycle.pulse, joint=joint)
+    return None
+
+
 class PushExperiment:
     """A push on the limit cycle with one of the controllers; the same push without
     feedback (for the paper's Fig. 4) is run when it is asked for."""
@@ -448,13 +461,7 @@ def push_experiment(
     cyc = find_limit_cycle(pulse, joint=joint)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", LoopStabilityWarning)
-        ctl = None
-        if controller == "deadbeat":
-            ctl = PulseWidthController.for_cycle(cyc, gain=gain)
-        elif controller == "exact":
-            ctl = ExactPulseWidthController(cyc)
-        elif controller == "scheduled":
-            ctl = ScheduledPulseWidthController.around(pulse, joint=joint)
+        ctl = controller_for(controller, cyc, joint=joint, gain=gain)
     noise = check_number("noise", noise, "rad", low=0.0, low_open=False, high=1.0)
     peak_noise = PeakNoise(noise, seed) if noise > 0 else None
     duration = push_time + cycles * cyc.period

@@ -17,7 +17,7 @@ __all__ = ["TOML_HEADER", "check_output", "FIGURE_METADATA"]
 TOML_HEADER = "# pamjoint joint parameters"
 FIGURE_METADATA = {"Software": "pamjoint"}
 REPORT_MARKER = ".pamjoint-reproduction"
-_CSV_HEADERS = ("time_s,", "length_m,")
+_CSV_HEADERS = ("time_s,", "length_m,", "cycle,time_s,")
 
 
 def _written_by_pamjoint(path: Path, kind: str) -> bool:
@@ -30,7 +30,7 @@ def _written_by_pamjoint(path: Path, kind: str) -> bool:
         return head.startswith(TOML_HEADER.encode())
     if kind == "csv":
         return head.startswith(tuple(h.encode() for h in _CSV_HEADERS))
-    if kind == "figure":
+    if kind in ("figure", "firmware"):
         return b"pamjoint" in head
     return False
 

@@ -1,0 +1,37 @@
+"""A real rig: the line protocol, the device firmware (MicroPython), the host session and
+a rig simulator. See ``docs/rig.md``."""
+
+from .host import CycleRecord, RigError, RigSession
+from .simulator import RigSimulator
+
+__all__ = ["CycleRecord", "RigError", "RigSession", "RigSimulator", "simulate_session"]
+
+
+def simulate_session(
+    pulse, *, controller="deadbeat", duration=30.0, joint=None, log=None, cycles_log=None,
+    status=None, **rig,
+):  # fmt: skip
+    """Run the host (:class:`RigSession` with a controller of :mod:`pamjoint.control`)
+    against the simulated rig over a pseudo-terminal for ``duration`` seconds; ``rig``
+    are :class:`RigSimulator`'s settings. Returns the simulator's report (with the
+    session's records)."""
+    from ..control import controller_for
+
+    sim = RigSimulator(pulse, joint=joint, **rig)
+    ctl = controller_for(controller, sim.cycle, joint=joint)
+    sim.start()
+    try:
+        session = RigSession(
+            sim.port, sim.cycle, ctl, log=log, cycles_log=cycles_log, status=status,
+            dead_time=rig.get("dead_time", 0.005),
+        )  # fmt: skip
+        with session:
+            session.configure()
+            session.start()
+            session.run(duration)
+    finally:
+        sim.stop()
+    out = sim.report()
+    out["host_rejected_lines"] = session.rejected
+    out["session"] = session
+    return out

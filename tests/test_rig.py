@@ -1,0 +1,230 @@
+"""The rig: the protocol, the firmware's safety rules and peak detector on a simulated
+HAL, and the host against the simulated joint over a pseudo-terminal, end to end."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+import pamjoint as pj
+from pamjoint.rig import RigSession, RigSimulator, simulate_session
+from pamjoint.rig.firmware import protocol as P
+from pamjoint.rig.firmware.device import DEFAULTS, Device
+
+PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+
+
+# --- the protocol --------------------------------------------------------------------------
+def test_protocol_round_trip_and_malformed_lines():
+    line = P.encode(P.PEAK, 3, 1234567, 128000, 100000)
+    assert line.endswith("\n") and P.decode(line) == (P.PEAK, [3, 1234567, 128000, 100000])
+    assert P.decode(P.encode(P.CONFIG, "watchdog_ms", 900)) == (P.CONFIG, ["watchdog_ms", "900"])
+    bad = [
+        line.replace("3", "4", 1),  # a changed character: the checksum fails
+        line[:-4] + "*ZZ\n",
+        "PK,3,1,2,3*00\n",  # no $
+        P.encode("XX", 1),  # unknown kind
+        P.encode(P.WIDTH, 1),  # a field missing
+        P.encode(P.WIDTH, 1, "a"),
+        "$" + "W," * 60 + "*00\n",  # too long
+    ]
+    for b in bad:
+        with pytest.raises(P.Malformed):
+            P.decode(b)
+
+
+# --- the firmware on a scripted HAL ------------------------------------------------------
+class ScriptedHAL:
+    """theta = A cos(w t) (a swing), gyro noise, lines fed by the test."""
+
+    def __init__(self, amplitude=0.13, omega=7.1, noise=0.0, seed=0):
+        self.t = 0
+        self.a, self.w = amplitude, omega
+        self.rng = np.random.default_rng(seed)
+        self.noise = noise
+        self.inbox, self.out = [], []
+        self.valve_log = []  # (t_us, on)
+        self.is_open = False
+
+    def ticks_us(self):
+        return self.t
+
+    def read(self):
+        s = self.t * 1e-6
+        om = -self.a * self.w * math.sin(self.w * s)
+        return self.a * math.cos(self.w * s), om + self.rng.normal(0, self.noise), 1.5e5
+
+    def valve(self, on):
+        if on != self.is_open:
+            self.valve_log.append((self.t, on))
+        self.is_open = on
+
+    def read_line(self):
+        return self.inbox.pop(0) if self.inbox else None
+
+    def write(self, text):
+        self.out.append((self.t, P.decode(text)))
+
+
+def _run(dev, hal, until_us, host_every_us=None, answer=None):
+    """Tick at 1 kHz; the host heartbeats (and answers peaks with ``answer`` us)."""
+    seen = len(hal.out)
+    while hal.t < until_us:
+        hal.t += 1000
+        if host_every_us and hal.t % host_every_us == 0:
+            hal.inbox.append(P.encode(P.HEARTBEAT, hal.t))
+        dev.tick(hal.t)
+        for _, (kind, f) in hal.out[seen:]:
+            if kind == P.PEAK and answer is not None:
+                hal.inbox.append(P.encode(P.WIDTH, f[0], answer))
+        seen = len(hal.out)
+
+
+def _peaks(hal):
+    return [(t, f) for t, (k, f) in hal.out if k == P.PEAK]
+
+
+def _started(**kw):
+    hal = ScriptedHAL(**kw)
+    dev = Device(hal)
+    dev.receive(P.encode(P.START), 0)
+    return hal, dev
+
+
+def test_watchdog_closes_the_valve_mid_pulse_and_keeps_it_closed():
+    hal, dev = _started()
+    _run(dev, hal, 3_000_000, host_every_us=100_000, answer=100_000)
+    assert _peaks(hal) and dev.state == "running"
+    # the host goes silent just after a pulse opened; the swing goes on
+    while not hal.is_open:
+        hal.t += 1000
+        dev.tick(hal.t)
+    silent_from = dev.last_host
+    watchdog = 1000 * DEFAULTS["watchdog_ms"]
+    _run(dev, hal, hal.t + 3 * watchdog)
+    assert dev.state == "halted" and not hal.is_open
+    opened_after = [t for t, on in hal.valve_log if on and t > silent_from + watchdog]
+    closed = [t for t, on in hal.valve_log if not on and t > silent_from]
+    assert not opened_after and closed and min(closed) <= silent_from + watchdog + 1000
+    assert any(f[0] == "watchdog" for _, (k, f) in hal.out if k == P.ERROR)
+
+
+def test_corrupted_out_of_order_and_out_of_range_lines_are_never_acted_on():
+    hal, dev = _started()
+    _run(dev, hal, 2_000_000, host_every_us=100_000, answer=90_000)
+    seq, kept = dev.seq, dev.next_width
+    assert kept == 90_000  # the host's answer to the last peak
+    good = P.encode(P.WIDTH, seq, 150_000)
+    corrupted = good.replace("150000", "150400")  # the checksum no longer matches
+    for line in (corrupted, P.encode(P.WIDTH, seq - 1, 120_000), P.encode(P.WIDTH, seq, 10**7)):
+        before = dev.rejected
+        dev.receive(line, hal.t)
+        assert dev.rejected == before + 1 and dev.next_width in (kept, None)
+    # the next pulse fires no width that was rejected
+    _run(dev, hal, hal.t + 900_000, host_every_us=100_000)
+    assert _peaks(hal)[-1][1][3] in (90_000, DEFAULTS["nominal_width_us"])
+    widths = [f[3] for _, f in _peaks(hal)]
+    assert all(0 <= w <= DEFAULTS["max_width_us"] for w in widths)
+
+
+def test_an_angle_limit_stops_the_valve():
+    hal, dev = _started(amplitude=2.2)  # beyond the 2 rad limit
+    _run(dev, hal, 1_000_000, host_every_us=100_000)
+    assert dev.state == "fault" and not hal.is_open
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.003, 0.01, 0.03])
+def test_peak_detector_on_noisy_gyro(noise, report):
+    """Every peak found once; the timing error of the reported zero crossing."""
+    hal, dev = _started(noise=noise, seed=int(1000 * noise))
+    duration = 20_000_000
+    _run(dev, hal, duration, host_every_us=100_000, answer=100_000)
+    period = 2 * math.pi / hal.w
+    true = np.arange(1, int(duration * 1e-6 / period) + 1) * period
+    got = np.array([f[1] * 1e-6 for _, f in _peaks(hal)])
+    assert len(got) == len(true)
+    err = got - true[: len(got)]
+    report(
+        f"peak detector, gyro noise {noise:g} rad/s at 1 kHz: {len(got)} of {len(true)} peaks, "
+        f"timing error mean {1e3 * err.mean():+.2f} ms, largest {1e3 * np.abs(err).max():.2f} ms"
+    )
+    assert np.abs(err).max() < 0.01
+
+
+# --- end to end over a pseudo-terminal ----------------------------------------------------
+@pytest.fixture(scope="module")
+def session_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("rig")
+    out = simulate_session(
+        PULSE, controller="deadbeat", duration=12.0, log=d / "log.csv",
+        cycles_log=d / "cycles.csv", sample_rate=1000, gyro_noise=0.01, dead_time=0.005,
+        latency=0.016, jitter=0.005, push=0.28, push_time=6.0,
+    )  # fmt: skip
+    return out, d
+
+
+def test_end_to_end_deadbeat_holds_the_cycle_and_corrects_a_push(session_run, report):
+    out, _ = session_run
+    report(
+        f"rig simulator (1 kHz, gyro 0.01 rad/s, 5 ms dead time, 16 +- 5 ms link): steady "
+        f"error {out['steady_error_deg']:.4f} deg, push 0.28 rad/s recovered in "
+        f"{out['cycles_to_recover']} cycles"
+    )
+    assert out["status"] == "ok"
+    assert out["steady_error_deg"] < 0.05
+    assert out["cycles_to_recover"] is not None and out["cycles_to_recover"] <= 2
+    assert out["peaks_missed"] == 0 and out["rejected_lines"] == 0
+    assert out["widths_out_of_range"] == 0
+
+
+def test_a_session_log_round_trips_through_compare(session_run):
+    _, d = session_run
+    cmp = pj.compare(d / "log.csv", PULSE)
+    assert len(cmp.measured_peaks) >= 5
+    lines = (d / "cycles.csv").read_text().splitlines()
+    assert lines[0].startswith("cycle,time_s,peak_rad") and len(lines) > 10
+
+
+def test_host_killed_the_device_stops_within_the_watchdog():
+    sim = RigSimulator(PULSE, latency=0.016, jitter=0.005).start()
+    try:
+        s = RigSession(sim.port, sim.cycle, None)
+        s.configure(watchdog_ms=600)
+        s.start()
+        s.run(2.5)
+        s.ser.close()  # the host is gone: no STOP, no heartbeat
+        t_gone = time.perf_counter()
+        time.sleep(2.0)
+        assert sim.device.state == "halted" and not sim.plant.on
+        last_open = max(a for a, _ in sim.pulses)
+        t_host = sim.device.last_host * 1e-6
+        assert last_open <= t_host + 0.6 + 0.01
+        assert time.perf_counter() - t_gone < 5
+    finally:
+        sim.stop()
+
+
+def test_cli_rig_firmware(tmp_path):
+    from click.testing import CliRunner
+
+    from pamjoint.cli import main
+
+    res = CliRunner().invoke(main, ["rig", "firmware", str(tmp_path / "fw")])
+    assert res.exit_code == 0, res.stderr
+    names = sorted(p.name for p in (tmp_path / "fw").iterdir())
+    assert names == ["device.py", "hal_board.py", "main.py", "protocol.py"]
+    # the device logic runs as copied (no pamjoint on the board)
+    import subprocess
+    import sys
+
+    code = "import device, protocol; print(protocol.VERSION)"
+    r = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path / "fw",
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": ""},
+        check=False,
+    )
+    assert r.returncode == 0 and r.stdout.strip() == "1", r.stderr
