@@ -1,5 +1,6 @@
-"""The pamjoint rig firmware's hardware-abstraction layer on an RP2040 board (Raspberry Pi Pico) under
-MicroPython; copy protocol.py, device.py, hal_board.py and main.py to the board.
+"""The pamjoint rig firmware's hardware-abstraction layer on an RP2040 board (Raspberry
+Pi Pico) under MicroPython; copy protocol.py, device.py, hal_board.py and main.py to the
+board.
 
 Wiring (change the pin numbers below to yours):
 - an AS5600 magnetic angle sensor on I2C0 (SDA GP4, SCL GP5): the joint's angle;
