@@ -297,7 +297,37 @@ def table_robustness() -> str:
     return "\n".join(lines)
 
 
+def table_rig() -> str:
+    """The rig simulator at a range of link latencies (benchmarks/bench_rig.py --save)."""
+    res = _result("rig")
+    if not res:
+        return "(run `python benchmarks/bench_rig.py --save`)"
+    lines = [
+        "| latency each way (+- 5 ms) | steady error | cycles to recover a 0.28 rad/s push "
+        "| peaks missed | lines rejected | widths out of range | holds the cycle |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in res["rows"]:
+        lines.append(
+            f"| {1e3 * r['latency_s']:.0f} ms | {r['steady_error_deg']:.3f}° | "
+            f"{r['cycles_to_recover']} | {r['peaks_missed']} | {r['rejected_lines']} | "
+            f"{r['widths_out_of_range']} | {'yes' if r['holds'] else 'no'} |"
+        )
+    in_time = [r["latency_s"] for r in res["rows"] if r["stale_widths"] <= 2]
+    late = [r["latency_s"] for r in res["rows"] if r["stale_widths"] > 2]
+    lines.append("")
+    if in_time and late:
+        lines.append(
+            f"The host's answers reach the device before the next pulse up to "
+            f"{1e3 * max(in_time):.0f} ms each way; at {1e3 * min(late):.0f} ms they come after "
+            f"the next peak, are rejected, and the loop runs open. Runs of "
+            f"{res['duration_s']:g} s in real time on {res['machine']}."
+        )
+    return "\n".join(lines)
+
+
 TABLES = {
+    "rig": table_rig,
     "robustness": table_robustness,
     "walking": table_walking,
     "paper": table_paper,

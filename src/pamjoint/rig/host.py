@@ -134,8 +134,10 @@ class RigSession:
             "max_width_us": int(1e6 * 0.5 * c.period),
             "dead_time_us": round(1e6 * self.dead_time),
         }
-        for key, value in {**base, **settings}.items():
+        items = {**base, **settings}
+        for key, value in items.items():
             self.send(P.CONFIG, key, int(value))
+        for _ in items:  # each setting is answered by a status line
             self._wait_for(P.STATUS)
 
     def start(self):

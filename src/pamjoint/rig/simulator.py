@@ -145,6 +145,7 @@ class RigSimulator:
         self.pulses = []  # (open, close) times of the physical valve
         self.lines_dropped = self.lines_corrupted = 0
         self.reported_peak_times = []
+        self.started_at = None  # when the host's START reached the device
         self.master, slave = os.openpty()
         self.port = os.ttyname(slave)
         self._slave = slave
@@ -219,6 +220,8 @@ class RigSimulator:
         plant.advance(t)
         self.hal.now_us = t_us
         self.device.tick(t_us)
+        if self.started_at is None and self.device.state == "running":
+            self.started_at = t
 
     def _run(self):
         t0 = time.perf_counter()
@@ -260,13 +263,21 @@ class RigSimulator:
 
     # --- what happened --------------------------------------------------------------
     def report(self, settle_cycles=5, within_deg=0.05) -> dict:
-        """The run's numbers: ``steady_error_deg`` (the largest |peak - Theta_F| after
-        ``settle_cycles`` and before the push), ``cycles_to_recover`` (peaks after the push
-        until every later one is within ``within_deg``; None if never), ``peaks_missed``
-        (true peaks the firmware did not report within 50 ms), ``rejected_lines`` (by the
-        firmware), ``widths_out_of_range`` (valve pulses longer than T_F/2), ``status``."""
+        """The run's numbers, from the moment the device started: ``steady_error_deg``
+        (the largest abs(peak - Theta_F) after ``settle_cycles`` and before the push),
+        ``cycles_to_recover`` (peaks after the push until every later one is within
+        ``within_deg``; None if never), ``peaks_missed`` (true peaks the firmware did not
+        report within 50 ms), ``rejected_lines`` (by the firmware), ``widths_out_of_range``
+        (valve pulses longer than T_F/2), ``status``."""
         c = self.cycle
-        peaks = np.array(self.plant.peaks).reshape(-1, 2)
+        t_start = math.inf if self.started_at is None else self.started_at
+        gap = 1e-3 * self.device.cfg["min_interval_ms"]
+        swings, last = [], -math.inf
+        for p in self.plant.peaks:  # a push can turn the swing for an instant: not a swing
+            if p[0] > t_start and p[0] - last >= gap:
+                swings.append(p)
+            last = p[0]
+        peaks = np.array(swings).reshape(-1, 2)
         dev = np.degrees(np.abs(peaks[:, 1] - c.amplitude_rad)) if peaks.size else np.array([])
         t_push = math.inf if self.pushed_at is None else self.pushed_at
         before = dev[settle_cycles:][peaks[settle_cycles:, 0] < t_push]
@@ -278,7 +289,7 @@ class RigSimulator:
             if recover >= after.size:
                 recover = None
         reported = np.array(self.reported_peak_times)
-        missed = sum(1 for t, _ in self.plant.peaks if not (np.abs(reported - t) < 0.05).any())
+        missed = sum(1 for t in peaks[:, 0] if not (np.abs(reported - t) < 0.05).any())
         half = 0.5 * c.period
         out_of_range = sum(1 for a, b in self.pulses if b is not None and not 0 <= b - a <= half)
         return {

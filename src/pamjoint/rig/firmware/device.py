@@ -9,8 +9,9 @@ blocking) and ``write(text)``.
 Peak detection works on the least-squares line through the last eight rate samples (the
 gyro's noise averaged out): the detector arms on the positive side of the swing when the
 fitted rate exceeds +hysteresis, and reports the peak when it reaches zero (the time where
-the line crosses zero, the peak angle the largest angle seen while armed); nothing is
-reported within ``min_interval_ms`` of the last peak. Dead time: the valve is commanded
+the line crosses zero, the peak angle the value there of the least-squares parabola
+through the last 40 angle samples: finer than the encoder's step); nothing is reported
+within ``min_interval_ms`` of the last peak. Dead time: the valve is commanded
 open when the fitted rate, extrapolated by its slope, would reach zero within the valve's
 dead time, so that the air arrives at the peak.
 
@@ -40,6 +41,7 @@ DEFAULTS = {
     "sample_us": 1000,
 }
 SLOPE_SAMPLES = 8  # samples of omega for its slope
+ANGLE_SAMPLES = 40  # samples of the angle for the peak's parabola
 
 
 class Device:
@@ -62,6 +64,7 @@ class Device:
         self.last_peak = -(10**12)
         self.hist_t = []
         self.hist_w = []
+        self.hist_a = []
         self.ticks = 0
         hal.valve(False)
         self.send(P.HELLO, P.VERSION, "pamjoint-rig")
@@ -171,12 +174,42 @@ class Device:
             den += (a - mt) * (a - mt)
         return mt, mw, (num / den if den > 0 else 0.0)
 
+    def _peak_angle(self, tz):
+        """The angle at tz from the least-squares parabola through the last angle samples
+        (finer than the encoder's step: the swing moves across many steps meanwhile)."""
+        n = len(self.hist_a)
+        if n < 5:
+            return self.peak_angle
+        m = [[0.0] * 4 for _ in range(3)]  # normal equations of a + b s + c s^2
+        for ts, th in self.hist_a:
+            s = (ts - tz) * 1e-3  # ms
+            row = (1.0, s, s * s)
+            for i in range(3):
+                for j in range(3):
+                    m[i][j] += row[i] * row[j]
+                m[i][3] += row[i] * th
+        for i in range(3):  # Gauss-Jordan elimination
+            piv = m[i][i]
+            if piv == 0.0:
+                return self.peak_angle
+            for j in range(4):
+                m[i][j] /= piv
+            for k in range(3):
+                if k != i:
+                    f = m[k][i]
+                    for j in range(4):
+                        m[k][j] -= f * m[i][j]
+        return m[0][3]
+
     def _detect(self, t, theta, omega):
         self.hist_t.append(t)
         self.hist_w.append(omega)
+        self.hist_a.append((t, theta))
         if len(self.hist_t) > SLOPE_SAMPLES:
             self.hist_t.pop(0)
             self.hist_w.pop(0)
+        if len(self.hist_a) > ANGLE_SAMPLES:
+            self.hist_a.pop(0)
         if len(self.hist_t) < 3:
             return
         mt, mw, slope = self._fit()
@@ -205,7 +238,8 @@ class Device:
                 if not self.fired:
                     self._open(t)
                 self.seq += 1
-                self.send(P.PEAK, self.seq, int(tz), int(self.peak_angle * 1e6), self.width_fired)
+                angle = self._peak_angle(tz)
+                self.send(P.PEAK, self.seq, int(tz), int(angle * 1e6), self.width_fired)
 
     # --- on the board ------------------------------------------------------------------
     def run(self):
