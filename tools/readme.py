@@ -316,6 +316,16 @@ def table_rig() -> str:
     in_time = [r["latency_s"] for r in res["rows"] if r["stale_widths"] <= 2]
     late = [r["latency_s"] for r in res["rows"] if r["stale_widths"] > 2]
     lines.append("")
+    holds_to = None
+    for r in res["rows"]:  # the latencies from the smallest up, while every one holds
+        if not r["holds"]:
+            break
+        holds_to = r["latency_s"]
+    if holds_to is not None:
+        lines.append(
+            f"The cycle is held (within 0.05° once settled, a push corrected within two "
+            f"cycles) at every latency up to {1e3 * holds_to:.0f} ms each way."
+        )
     if in_time and late:
         lines.append(
             f"The host's answers reach the device before the next pulse up to "

@@ -6,14 +6,16 @@ CPython in pamjoint's rig simulator and tests (a simulated HAL). The HAL is five
 [rad/s], pressure [Pa]), ``valve(on)``, ``read_line()`` (a received line or None, never
 blocking) and ``write(text)``.
 
-Peak detection works on the least-squares line through the last eight rate samples (the
+Peak detection works on the least-squares line through the last 32 rate samples (the
 gyro's noise averaged out): the detector arms on the positive side of the swing when the
 fitted rate exceeds +hysteresis, and reports the peak when it reaches zero (the time where
 the line crosses zero, the peak angle the value there of the least-squares parabola
 through the last 40 angle samples: finer than the encoder's step); nothing is reported
 within ``min_interval_ms`` of the last peak. Dead time: the valve is commanded
 open when the fitted rate, extrapolated by its slope, would reach zero within the valve's
-dead time, so that the air arrives at the peak.
+dead time, so that the air arrives at the peak; opening and closing fall on the samples
+nearest their times, so that neither the pulse's start nor its width is biased by the
+sampling.
 
 Safety, on the device itself: the valve closes and stays closed (until START) when the
 host has been silent for ``watchdog_ms`` or an angle or pressure limit is passed; a
@@ -40,7 +42,7 @@ DEFAULTS = {
     "log_every": 10,
     "sample_us": 1000,
 }
-SLOPE_SAMPLES = 8  # samples of omega for its slope
+SLOPE_SAMPLES = 32  # samples of omega for its slope (noise in the slope falls as n^-1.5)
 ANGLE_SAMPLES = 40  # samples of the angle for the peak's parabola
 
 
@@ -127,8 +129,8 @@ class Device:
         if self.state == "running":
             self._safety(t, theta, p)
         self._detect(t, theta, omega)
-        if self.valve_on and t >= self.pulse_end:
-            self._close()
+        if self.valve_on and t >= self.pulse_end - self.cfg["sample_us"] // 2:
+            self._close()  # the sample nearest the pulse's end: no bias in the width
         self.ticks += 1
         if self.state == "running" and self.ticks % self.cfg["log_every"] == 0:
             self.send(P.SAMPLE, t, int(theta * 1e6), int(omega * 1e6), int(p))
@@ -228,7 +230,8 @@ class Device:
             return
         self.peak_angle = max(self.peak_angle, theta)
         running = self.state == "running"
-        if running and not self.fired and rate + slope * self.cfg["dead_time_us"] <= 0.0:
+        lead = self.cfg["dead_time_us"] + self.cfg["sample_us"] // 2  # the nearest sample
+        if running and not self.fired and rate + slope * lead <= 0.0:
             self._open(t)  # the air arrives a dead time later: at the peak
         if rate <= 0.0:
             tz = mt - mw / slope if slope < 0.0 else t  # where the fitted rate is zero
