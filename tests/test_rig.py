@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
-from pamjoint.rig import RigSession, RigSimulator, simulate_session
+from pamjoint.rig import RigSimulator, simulate_session
 from pamjoint.rig.firmware import protocol as P
 from pamjoint.rig.firmware.device import DEFAULTS, Device
 
@@ -186,23 +186,62 @@ def test_a_session_log_round_trips_through_compare(session_run):
     assert lines[0].startswith("cycle,time_s,peak_rad") and len(lines) > 10
 
 
-def test_host_killed_the_device_stops_within_the_watchdog():
+_HOST = """
+import sys, pamjoint as pj
+from pamjoint.rig import RigSession
+cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
+s = RigSession(sys.argv[1], cycle, None)
+s.configure(watchdog_ms=600)
+s.start()
+print("started", flush=True)
+s.run(60)
+"""
+
+
+def test_host_killed_mid_pulse_the_valve_closes_within_the_watchdog():
+    """A host process killed (SIGKILL) while the valve is open: the device fires nothing
+    after the watchdog time and halts with the valve closed."""
+    import subprocess
+    import sys
+
     sim = RigSimulator(PULSE, latency=0.016, jitter=0.005).start()
     try:
-        s = RigSession(sim.port, sim.cycle, None)
-        s.configure(watchdog_ms=600)
-        s.start()
-        s.run(2.5)
-        s.ser.close()  # the host is gone: no STOP, no heartbeat
-        t_gone = time.perf_counter()
+        host = subprocess.Popen(
+            [sys.executable, "-c", _HOST, sim.port], stdout=subprocess.PIPE, text=True
+        )
+        assert host.stdout.readline().strip() == "started"
+        end = time.monotonic() + 10
+        while time.monotonic() < end and not (len(sim.pulses) >= 3 and sim.plant.on):
+            time.sleep(0.001)  # wait for a pulse under way
+        assert sim.plant.on
+        host.kill()
+        host.wait()
+        host.stdout.close()
         time.sleep(2.0)
         assert sim.device.state == "halted" and not sim.plant.on
-        last_open = max(a for a, _ in sim.pulses)
-        t_host = sim.device.last_host * 1e-6
-        assert last_open <= t_host + 0.6 + 0.01
-        assert time.perf_counter() - t_gone < 5
+        t_host = sim.device.last_host * 1e-6  # the last line the device got
+        assert max(a for a, _ in sim.pulses) <= t_host + 0.6 + 0.002
+        closed = [b for _, b in sim.pulses if b is not None]
+        assert closed and max(closed) <= t_host + 0.6 + sim.dead_time + 0.002
     finally:
         sim.stop()
+
+
+def test_cli_rig_simulate_with_a_lossy_link():
+    import json
+
+    from click.testing import CliRunner
+
+    from pamjoint.cli import main
+
+    args = ["rig", "simulate", "--p-nominal", "1.5e5", "--delta-p", "4e4", "--width", "0.1",
+            "--latency", "16ms", "--dead-time", "5ms", "--corrupt", "0.1", "--drop", "0.05",
+            "--duration", "6", "--seed", "2", "--json"]  # fmt: skip
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["lines_corrupted"] > 0 and d["rejected_lines"] + d["host_rejected_lines"] > 0
+    assert d["widths_out_of_range"] == 0 and d["status"] == "ok"
 
 
 def test_cli_rig_firmware(tmp_path):
@@ -228,3 +267,27 @@ def test_cli_rig_firmware(tmp_path):
         check=False,
     )
     assert r.returncode == 0 and r.stdout.strip() == "1", r.stderr
+
+
+def test_cli_rig_run_against_the_simulator(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from pamjoint.cli import main
+
+    sim = RigSimulator(PULSE).start()
+    try:
+        log = tmp_path / "session.csv"
+        args = ["rig", "run", "--port", sim.port, "--p-nominal", "1.5e5", "--delta-p", "4e4",
+                "--width", "0.1", "--duration", "4", "--log", str(log), "--json"]  # fmt: skip
+        res = CliRunner().invoke(main, args)
+        assert res.exit_code == 0, res.stderr
+        d = json.loads(res.stdout)
+        assert d["cycles"] >= 3 and d["rejected_lines"] == 0
+        assert "cycle" in res.stderr and "peak" in res.stderr  # the live status
+        time.sleep(0.1)  # the STOP line crosses the link
+        assert sim.device.state == "idle" and not sim.plant.on  # stopped: the valve closed
+        assert log.read_text().startswith("time_s,theta_rad,omega_rad_s")
+    finally:
+        sim.stop()
