@@ -139,3 +139,25 @@ def test_cli_robustness(tmp_path):
     assert 0 < d["basin_area_fraction"] <= 1 and (tmp_path / "b.png").exists()
     res = CliRunner().invoke(main, [*args[:-1], "-1"])
     assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_walker_mean_first_passage_by_monte_carlo():
+    """Garcia's walker on rough ground (slope noise per step): the chain on the mesh of
+    visited states against the mean of 400 noisy walks."""
+    from pamjoint import walking as w
+
+    g = w.find_gait(w.SimplestWalker(0.009))
+    std = 0.002
+    mfpt = pj.mean_first_passage(g, std, noise="slope")
+    model = R._Model(g)
+    rng = np.random.default_rng(11)
+    steps = []
+    for _ in range(400):
+        y = model.y.copy()
+        for k in range(1, 100000):  # noqa: B007 (k counts the steps walked)
+            par = R._noisy_par(model, "slope", 0.009 + std * rng.standard_normal())
+            st, y = model.step(y, par)
+            if st != 0:
+                break
+        steps.append(k)
+    assert mfpt == pytest.approx(np.mean(steps), rel=0.25)  # the mesh's discretisation

@@ -14,7 +14,8 @@ of attraction, the gait sensitivity norm and the mean first passage time.
   peak angle [rad] and the period [s] (a walker: the step length [m] and the step time).
 * **Mean first passage time** (Byl & Tedrake 2009): cycles before failure when every pulse
   carries Gaussian noise on dP (or on its width), from the Markov chain of the noisy map
-  on the peak angle.
+  on the peak angle; for a walker, steps before a fall with noise on each step's slope
+  (or dP), from the chain on a mesh of the states the noisy walker visits.
 
 See ``docs/continuation.md``.
 """
@@ -32,7 +33,7 @@ from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import layout as L
 from ._numerics import notice_first_compile
-from ._numerics.pack import pack_one
+from ._numerics.pack import pack_one, pack_simplest
 from .branch import map_once
 from .errors import NoLimitCycle, ParameterError
 from .joint import Joint, Pulse, check_number
@@ -350,15 +351,20 @@ def mean_first_passage(
     N(0, std^2) (clipped at zero), from the Markov chain of the noisy map on the peak angle
     (``bins`` cells up to the model's limit, Gauss-Hermite quadrature over the noise). The
     chain's state is the peak angle alone: the map's second multiplier is ~1e-8, so P_AM at
-    a peak follows from the peak (it is taken on the map's image)."""
+    a peak follows from the peak (it is taken on the map's image).
+
+    For a walker's Gait the noise is on each step's ``slope`` [rad] (rough ground, as in
+    Byl and Tedrake) or, for the pneumatic walker, on ``delta_p``; the chain lives on a
+    mesh of the states after heel strike that noisy walks visit (see
+    ``_walker_first_passage``)."""
+    cycle = _cycle_of(start, joint)
+    model = _Model(cycle)
+    if model.walker is not None:
+        return _walker_first_passage(model, std, noise, nodes)
     if noise not in _NOISES:
         raise ParameterError(f"noise must be one of {', '.join(_NOISES)}, got {noise!r}")
     index, unit = _NOISES[noise]
     std = check_number("std", std, unit, high=1e6)
-    cycle = _cycle_of(start, joint)
-    model = _Model(cycle)
-    if model.walker is not None:  # a walker's map has no 1-D reduction (see docs)
-        raise ParameterError("mean_first_passage takes a joint's cycle, not a gait")
     limit = cycle.joint.braid_angle
     edges = np.linspace(0.0, limit, bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
@@ -379,6 +385,73 @@ def mean_first_passage(
     except np.linalg.LinAlgError:
         return math.inf
     return float(m[i0]) if np.isfinite(m[i0]) and 0 < m[i0] < 1e300 else math.inf
+
+
+_WALKER_NOISES = {"slope": "rad", "delta_p": "Pa"}
+
+
+def _noisy_par(model, noise, value):
+    """The walker's parameter vector with the noisy setting at ``value``."""
+    if noise == "slope" and model.cycle.pulse is None:  # Garcia's walker: any slope
+        return pack_simplest(value, rtol=1e-10)
+    if noise == "slope":
+        walker = model.walker.replace(slope=min(max(value, -0.1), 0.1))
+        return walker._par(model.cycle.pulse, 1e-10)
+    par = model.par.copy()
+    par[L.P_DP] = max(0.0, value)
+    return par
+
+
+def _walker_first_passage(model, std, noise, nodes, cell=5e-4, walks=40, steps=200, seed=1):
+    """Byl and Tedrake's chain on a mesh of the states the noisy walker visits: Monte
+    Carlo walks find the visited region (thin: a gait's basin is a narrow strip), cells of
+    ``cell`` (scaled) cover it, and each cell's centre is mapped under the noise's
+    quadrature nodes; an image outside the mesh goes to its nearest cell, a fall is the
+    failure state."""
+    from scipy.sparse import identity, lil_matrix
+    from scipy.sparse.linalg import spsolve
+
+    if noise not in _WALKER_NOISES or (noise == "delta_p" and model.cycle.pulse is None):
+        raise ParameterError(
+            f"noise must be slope (or delta_p for the pneumatic walker), got {noise!r}"
+        )
+    std = check_number("std", std, _WALKER_NOISES[noise], high=1e6)
+    base = model.walker.slope if noise == "slope" else model.cycle.pulse.delta_p
+    scale = model.scale
+    rng = np.random.default_rng(seed)
+    cells = {}
+
+    def key(y):
+        return tuple(np.round(y / (cell * scale)).astype(int))
+
+    cells[key(model.y)] = None
+    for _ in range(walks):  # the region the noisy walks visit
+        y = model.y.copy()
+        for _ in range(steps):
+            st, y = model.step(y, _noisy_par(model, noise, base + std * rng.standard_normal()))
+            if st != 0:
+                break
+            cells.setdefault(key(y), None)
+    keys = list(cells)
+    index = {k: i for i, k in enumerate(keys)}
+    centres = np.array(keys, float) * cell * scale
+    z, wts = np.polynomial.hermite_e.hermegauss(nodes)
+    wts = wts / wts.sum()
+    q = lil_matrix((len(keys), len(keys)))
+    grid = centres / (cell * scale)
+    for zk, wk in zip(z, wts, strict=True):
+        par = _noisy_par(model, noise, base + std * zk)
+        for i, c in enumerate(centres):
+            st, y1 = model.step(c, par)
+            if st != 0:
+                continue  # a fall: absorbed
+            j = index.get(key(y1))
+            if j is None:
+                j = int(np.argmin(np.abs(grid - y1 / (cell * scale)).max(axis=1)))
+            q[i, j] += wk
+    m = spsolve((identity(len(keys)) - q.tocsr()).tocsc(), np.ones(len(keys)))
+    v = float(m[index[key(model.y)]])
+    return v if np.isfinite(v) and 0 < v < 1e300 else math.inf
 
 
 def _slaved_pressure(model, thetas):
