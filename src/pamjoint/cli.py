@@ -1439,7 +1439,13 @@ def robustness_cmd(
         ("a larger push ends", d["fate_beyond"], ""),
         ("push that stops the swing", d["stopping_push"], "rad/s"),
         ("gait sensitivity norm (width)", d["gait_sensitivity_norm"], ""),
-        (f"mean first passage (dP noise {dp_std:g} Pa)", d["mean_first_passage"], "cycles"),
+        (
+            f"mean first passage (dP noise {dp_std:g} Pa)",
+            d["mean_first_passage"]
+            if math.isfinite(d["mean_first_passage"])
+            else "beyond 1e300 (no failure the chain can resolve)",
+            "cycles",
+        ),
     ]
     if basin_path:
         rows.append(("basin: share of the grid", d["basin_area_fraction"], ""))
