@@ -4,7 +4,8 @@
 
 docs/figures/walk.png (a walk of the pneumatic walker, 12 steps from its level-ground
 gait) and docs/figures/walker_map.png (its gaits over the pulse's rise and width).
-The paper's figures (fig2, fig4, fig5) are copied from a `pamjoint reproduce` run.
+The paper's figures (fig2, fig4, fig5) and pneumatics.png, envelope.png are copied from
+a `pamjoint reproduce` run.
 """
 
 import shutil
@@ -35,7 +36,7 @@ def main() -> int:
     )
     with tempfile.TemporaryDirectory() as tmp:
         reproduce(Path(tmp) / "out", echo=lambda *a: None)
-        for name in ("fig2.png", "fig4.png", "fig5.png", "pneumatics.png"):
+        for name in ("fig2.png", "fig4.png", "fig5.png", "pneumatics.png", "envelope.png"):
             shutil.copy(Path(tmp) / "out" / name, FIGURES / name)
     return 0
 

@@ -197,7 +197,7 @@ def plot_atlas(ds, axes=None, levels=10, envelope=None):
             )
             ax.set_ylim(y.min(), y.max())
         if envelope is not None:
-            draw_envelope(ax, envelope)
+            draw_envelope(ax, envelope, window=(x.min(), x.max(), y.min(), y.max()))
             ax.set_xlim(x.min(), x.max())
             ax.set_ylim(y.min(), y.max())
         ax.set_title(title, fontsize=10)
@@ -568,21 +568,21 @@ def plot_branch(branch, y="amplitude_deg", ax=None, save=None, overwrite=False):
     return ax
 
 
-def draw_envelope(ax, env, kpa=True):
-    """Draw an Envelope's curves on axes over (dP, P_N)."""
+def draw_envelope(ax, env, kpa=True, window=None):
+    """Draw an Envelope's curves on axes over (dP, P_N); with ``window`` (x0, x1, y0, y1)
+    in the plotted units, only the pieces that cross it (and in the legend only those)."""
     scale = 1e3 if kpa else 1.0
     for kind, pieces in env.curves.items():
         colour, style, label = _BOUNDARY_STYLE[kind]
-        for i, c in enumerate(pieces):
-            ax.plot(
-                c[:, 1] / scale,
-                c[:, 0] / scale,
-                style,
-                color=colour,
-                lw=2.0,
-                label=label if i == 0 else None,
-                zorder=6,
-            )
+        drawn = 0
+        for c in pieces:
+            x, y = c[:, 1] / scale, c[:, 0] / scale
+            if window is not None:
+                x0, x1, y0, y1 = window
+                if not ((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)).any():
+                    continue
+            ax.plot(x, y, style, color=colour, lw=2.0, label=None if drawn else label, zorder=6)
+            drawn += 1
 
 
 def plot_envelope(env, ax=None, save=None, overwrite=False):
