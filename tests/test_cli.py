@@ -361,3 +361,9 @@ def test_fuzz_the_command_line(args):
     assert "Traceback" not in out + err and "internal error" not in err, (args, err)
     if code != 0:
         assert len(err.strip().splitlines()) <= 1, (args, err)
+
+
+def test_a_push_that_ends_the_swing_is_an_outcome_not_an_error():
+    code, _, err = run("control", *PAPER, "--push", "15.0", "--cycles", "2")
+    assert code == 1 and "ends the swing" in err and "overstretched" in err
+    assert "internal error" not in err

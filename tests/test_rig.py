@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
-from pamjoint.rig import RigSimulator, simulate_session
+from pamjoint.rig import RigSession, RigSimulator, simulate_session
 from pamjoint.rig.firmware import protocol as P
 from pamjoint.rig.firmware.device import DEFAULTS, Device
 
@@ -291,3 +291,24 @@ def test_cli_rig_run_against_the_simulator(tmp_path):
         assert log.read_text().startswith("time_s,theta_rad,omega_rad_s")
     finally:
         sim.stop()
+
+
+def test_a_free_swing_session_feeds_fit_damping(tmp_path):
+    """Widths of zero (no pulses): the rig's log is a free swing, and fit-damping reads it
+    as it is and finds the simulated joint's damping ratio."""
+
+    class NoPulse:
+        def on_peak(self, theta):
+            return 0.0
+
+    sim = RigSimulator(PULSE, gyro_noise=0.0).start()
+    try:
+        log = tmp_path / "free.csv"
+        with RigSession(sim.port, sim.cycle, NoPulse(), log=log, predict=False) as s:
+            s.configure(nominal_width_us=0)
+            s.start()
+            s.run(6.0)
+    finally:
+        sim.stop()
+    fit = pj.fit_damping(log, PULSE.p_nominal)
+    assert fit.beta == pytest.approx(pj.Joint.paper().beta, rel=0.02)

@@ -60,6 +60,7 @@ class _Group(click.Group):
 
         code = 0
         with warnings.catch_warnings():
+            warnings.simplefilter("default")  # a warning is a line, whatever the caller's filters
             warnings.showwarning = show
             try:
                 rv = super().main(args=args, prog_name=prog_name, standalone_mode=False, **kwargs)
@@ -674,6 +675,15 @@ def control(
     )
     for w in exp.stability_warnings:
         click.echo(f"pamjoint: warning: {_one_line(w)}", err=True)
+    status = exp.response.trajectory.status
+    if status != "ok":  # the push drove the swing out of the model
+        from . import status as S
+
+        raise OutcomeError(
+            f"the push of {push:g} rad/s ends the swing: {S.by_name(status).sentence} "
+            f"(status {status})",
+            status,
+        )
     if plot_path:
         exp.plot(save=plot_path, overwrite=overwrite)
     d = exp.to_dict()

@@ -4,7 +4,7 @@ parameters, and model-against-measurement comparison of a pulsed run.
 Measurement files are CSV with a header; the unit is part of each column's name:
 
 - free swing (unactuated, both muscles at P_N): ``time_s`` and ``theta_rad`` and/or
-  ``omega_rad_s``;
+  ``omega_rad_s`` (a ``p_activation_pa`` column, as a rig session logs it, is ignored);
 - stretch test (quasi-static): ``length_m`` (the muscle's absolute length),
   ``pressure_pa``, ``force_n``;
 - pulsed run: ``time_s``, ``theta_rad`` and/or ``omega_rad_s``, optionally
@@ -48,7 +48,7 @@ KINDS = {
     "free_swing": {
         "required": ("time_s",),
         "one_of": ("theta_rad", "omega_rad_s"),
-        "optional": (),
+        "optional": ("p_activation_pa",),  # a rig's log has it (constant: not used)
         "min_rows": 20,
     },
     "stretch_test": {
