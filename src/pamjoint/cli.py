@@ -662,19 +662,21 @@ def control(
     if gain is not None and controller != "deadbeat":
         raise ParameterError("--gain goes with --controller deadbeat")
     _check_plot(plot_path, overwrite)
-    exp = push_experiment(
-        pulse,
-        push,
-        push_time=push_time,
-        controller=controller,
-        gain=gain,
-        noise=noise,
-        seed=seed,
-        cycles=cycles,
-        joint=joint,
-    )
-    for w in exp.stability_warnings:
-        click.echo(f"pamjoint: warning: {_one_line(w)}", err=True)
+    from .simulate import SimulationStopped
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SimulationStopped)  # said below, in one line
+        exp = push_experiment(
+            pulse,
+            push,
+            push_time=push_time,
+            controller=controller,
+            gain=gain,
+            noise=noise,
+            seed=seed,
+            cycles=cycles,
+            joint=joint,
+        )
     status = exp.response.trajectory.status
     if status != "ok":  # the push drove the swing out of the model
         from . import status as S
@@ -684,6 +686,8 @@ def control(
             f"(status {status})",
             status,
         )
+    for w in exp.stability_warnings:
+        click.echo(f"pamjoint: warning: {_one_line(w)}", err=True)
     if plot_path:
         exp.plot(save=plot_path, overwrite=overwrite)
     d = exp.to_dict()
