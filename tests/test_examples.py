@@ -13,6 +13,7 @@ WRITES = {
     "design_a_joint.py": ("design.png", "design.toml"),
     "identify_a_rig.py": ("rig.toml", "rig.png", "swing.csv", "stretch.csv", "run.csv"),
     "map_and_control.py": ("map.png", "control.png"),
+    "how_far_it_goes.py": ("branch.png", "envelope.png", "basin.png", "rig.csv"),
 }
 
 

@@ -94,6 +94,8 @@ class _Model:
         coordinate (or inside the scaled ball), else what ended the swing."""
         for k in range(1, budget + 1):
             st, y = self.step(y)
+            if st == S.NOT_ON_SECTION and k == 1:
+                return "not-a-peak", k  # at rest there the swing goes up, not down
             if st != 0:
                 return S.by_code(st).name, k
             d = np.abs(y - self.y) / self.scale
@@ -258,7 +260,8 @@ def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int 
     (the other coordinates at the gait's values), by default +-50 % around the gait. Each
     cell's fate: ``cycle`` (the map iterated enters a small ball around the cycle, inside
     which it contracts), or what ends the swing (``overstretched``, ``falls``,
-    ``dies-out``, ``not-settled`` after 200 cycles). Returns an xarray.Dataset with
+    ``dies-out``, ``not-settled`` after 200 cycles); ``not-a-peak`` where the state is no
+    trigger state (from rest there the joint swings up, not down). Returns an xarray.Dataset with
     ``fate`` (names in ``attrs['fates']``), ``cycles`` and ``attrs['area_fraction']``.
     """
     if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 400:
