@@ -89,6 +89,21 @@ def test_gait_sensitivity_norm_by_simulation(cycle):
     assert total == pytest.approx(pj.gait_sensitivity_norm(cycle), rel=2e-2)
 
 
+def _monte_carlo_passage(model, noisy_par, seed, runs=400):
+    """The mean number of cycles (steps) before failure of ``runs`` noisy runs of the map,
+    each cycle's parameters ``noisy_par(z)`` with z standard normal."""
+    rng = np.random.default_rng(seed)
+    lengths = []
+    for _ in range(runs):
+        y = model.y.copy()
+        for k in range(1, 100000):  # noqa: B007 (k counts the cycles survived)
+            st, y = model.step(y, noisy_par(rng.standard_normal()))
+            if st != 0:
+                break
+        lengths.append(k)
+    return float(np.mean(lengths))
+
+
 def test_mean_first_passage_by_monte_carlo():
     """Near the run-away, with noisy dP: the chain's mean first passage against the mean
     of 400 noisy runs of the map."""
@@ -97,18 +112,9 @@ def test_mean_first_passage_by_monte_carlo():
     mfpt = pj.mean_first_passage(c, std)
     assert 3.0 < mfpt < 1e4
     model = R._Model(c)
-    rng = np.random.default_rng(7)
-    lengths = []
-    for _ in range(400):
-        y = model.y.copy()
-        for k in range(1, 100000):  # noqa: B007 (k counts the cycles survived)
-            par = model.par.copy()
-            par[pj._numerics.layout.P_DP] = max(0.0, c.pulse.delta_p + std * rng.standard_normal())
-            st, y = model.step(y, par)
-            if st != 0:
-                break
-        lengths.append(k)
-    mc = np.mean(lengths)
+    mc = _monte_carlo_passage(
+        model, lambda z: R._noisy_par(model, "delta_p", c.pulse.delta_p + std * z), 7
+    )
     assert mfpt == pytest.approx(mc, rel=0.12)  # 400 runs: a standard error of ~5 %
 
 
@@ -150,14 +156,5 @@ def test_walker_mean_first_passage_by_monte_carlo():
     std = 0.002
     mfpt = pj.mean_first_passage(g, std, noise="slope")
     model = R._Model(g)
-    rng = np.random.default_rng(11)
-    steps = []
-    for _ in range(400):
-        y = model.y.copy()
-        for k in range(1, 100000):  # noqa: B007 (k counts the steps walked)
-            par = R._noisy_par(model, "slope", 0.009 + std * rng.standard_normal())
-            st, y = model.step(y, par)
-            if st != 0:
-                break
-        steps.append(k)
-    assert mfpt == pytest.approx(np.mean(steps), rel=0.25)  # the mesh's discretisation
+    mc = _monte_carlo_passage(model, lambda z: R._noisy_par(model, "slope", 0.009 + std * z), 11)
+    assert mfpt == pytest.approx(mc, rel=0.25)  # the mesh's discretisation

@@ -1331,26 +1331,17 @@ def continue_cmd(
         click.echo(f"wrote {plot_path}")
 
 
+def _pressure_range(flag, name, default, symbol):
+    return click.option(
+        flag, name, nargs=2, type=PRESSURE, default=default, show_default=True,
+        help=f"{symbol} range [Pa]: LOW HIGH.",
+    )  # fmt: skip
+
+
 @main.command("envelope", short_help="The boundary curves of the cycles over (dP, P_N).")
 @click.option("--width", type=TIME, default=0.1, show_default=True, help="Pulse width dt [s].")
-@click.option(
-    "--p-nominal",
-    "pn_range",
-    nargs=2,
-    type=PRESSURE,
-    default=(1e4, 3.4e5),
-    show_default=True,
-    help="P_N range [Pa]: LOW HIGH.",
-)
-@click.option(
-    "--delta-p",
-    "dp_range",
-    nargs=2,
-    type=PRESSURE,
-    default=(1e4, 3e5),
-    show_default=True,
-    help="dP range [Pa]: LOW HIGH.",
-)
+@_pressure_range("--p-nominal", "pn_range", (1e4, 3.4e5), "P_N")
+@_pressure_range("--delta-p", "dp_range", (1e4, 3e5), "dP")
 @click.option(
     "--at",
     "at_pn",

@@ -394,7 +394,7 @@ _WALKER_NOISES = {"slope": "rad", "delta_p": "Pa"}
 
 
 def _noisy_par(model, noise, value):
-    """The walker's parameter vector with the noisy setting at ``value``."""
+    """The map's parameter vector with the noisy setting (slope or dP) at ``value``."""
     if noise == "slope" and model.cycle.pulse is None:  # Garcia's walker: any slope
         return pack_simplest(value, rtol=1e-10)
     if noise == "slope":
