@@ -11,7 +11,8 @@
    the paper window's, measured in the same run.
 3. Real pneumatics: the paper window with an ISO 6358 valve (its conductance matched to
    the hose's 10-90 % rise time) and the geometric muscle volume, best of 5, against the
-   paper model's time.
+   paper model's time, and what one period costs each model at its cycle: accepted and
+   rejected steps, and the flow law's changes of piece.
 """
 
 import argparse
@@ -23,10 +24,30 @@ from _common import best_of, reference_cycle, save
 
 import pamjoint as pj
 from pamjoint import status as S
+from pamjoint._numerics import cycles as _cycles
+from pamjoint._numerics import layout as L
+from pamjoint._numerics.pack import pack_one
 
 
 def per_valid_point(ds, wall):
     return wall / int((ds["status"].values != S.INVALID).sum())
+
+
+def steps_per_period(joint, pulses):
+    """Mean (accepted, rejected, switches) of one period at the cycle of each pulse, with
+    the variational columns Newton integrates."""
+    ws, out, _, _, tally, rec0, _ = _cycles.new_workspaces()
+    counts = []
+    for pulse in pulses:
+        cycle = pj.find_limit_cycle(pulse, joint=joint)
+        par = pack_one(joint, pulse)
+        y0 = np.zeros(L.MMAX)
+        y0[:2] = cycle.amplitude_rad, cycle.p_activation
+        tally[:] = 0.0
+        n = int(par[L.P_NBASE]) + 5 * int(par[L.P_ND])
+        _cycles.return_map(y0, par, n, ws, out, tally, rec0)
+        counts.append((out[L.O_STEPS], out[L.O_REJECTED], out[L.O_SWITCHES]))
+    return np.mean(counts, axis=0)
 
 
 def main():
@@ -102,6 +123,14 @@ def main():
     real_wall = best_of(lambda: pj.atlas(pn, dp, 0.1, joint=real, workers=args.workers), 5)
     print(f"ISO 6358 valve + geometric volume: {n} x {n}: {real_wall:.3f} s (best of 5)")
     print(f"  against the paper model: {real_wall / wall:.2f}x")
+    pulses = [pj.Pulse(a, b, 0.1) for a in (1.2e5, 2e5, 2.8e5) for b in (3e4, 6e4)]
+    per_period = {}
+    for name, model in (("paper model", joint), ("ISO 6358 + geometric", real)):
+        acc, rej, sw = per_period[name] = steps_per_period(model, pulses)
+        print(
+            f"  one period at the cycle, {name}: {acc:.1f} steps, {rej:.1f} rejected, "
+            f"{sw:.1f} flow-law switches"
+        )
     if args.save:
         save(
             "atlas",
@@ -124,6 +153,10 @@ def main():
                 "wide_statuses": counts,
                 "pneumatics_wall_s": real_wall,
                 "pneumatics_over_paper": real_wall / wall,
+                "steps_per_period": {
+                    k: dict(zip(("accepted", "rejected", "switches"), map(float, v), strict=True))
+                    for k, v in per_period.items()
+                },
             },
         )
 

@@ -244,3 +244,39 @@ def test_one_signature_per_kernel(tmp_path):
             if sigs is not None and len(sigs) > 1:
                 many[f"{info.name}.{name}"] = len(sigs)
     assert not many
+
+
+def _one_period(joint, pulse):
+    """(accepted, rejected) steps of one period at the cycle, with Newton's columns."""
+    from pamjoint._numerics import cycles, layout
+    from pamjoint._numerics.pack import pack_one
+
+    cycle = pj.find_limit_cycle(pulse, joint=joint)
+    par = pack_one(joint, pulse)
+    ws, out, y, _, tally, rec0, _ = cycles.new_workspaces()
+    y[:2] = cycle.amplitude_rad, cycle.p_activation
+    n = int(par[layout.P_NBASE]) + 5 * int(par[layout.P_ND])
+    assert cycles.return_map(y, par, n, ws, out, tally, rec0) == 0
+    return out[layout.O_STEPS], out[layout.O_REJECTED]
+
+
+def test_step_control_stays_inside_the_stability_interval(report):
+    """The ISO valve's laminar piece relaxes at ~160 /s; where the moving volume keeps
+    that mode excited, a plain controller oscillates about DOP853's stability edge and
+    rejects one step in three (measured before the guard: 47 rejected besides 141
+    accepted over these three periods). With h times the relaxation rate kept below 5,
+    what is rejected is the approach to the laminar piece, not the swing on it. The
+    paper's model rejects none."""
+    joint = pj.Joint()
+    rise = pj.pneumatics.rise_time(joint)
+    c = pj.pneumatics.sonic_conductance_for_rise_time(joint, rise)
+    real = joint.replace(valve="iso6358", sonic_conductance=c, volume_model="geometric")
+    total = np.zeros(2)
+    for setting in [(1.2e5, 3e4, 0.1), (2e5, 6e4, 0.1), (2.6e5, 9e4, 0.1)]:
+        pulse = pj.Pulse(*setting)
+        total += _one_period(real, pulse)
+        assert _one_period(joint, pulse)[1] == 0
+    report(
+        f"three periods, ISO valve + geometric volume: {total[0]:g} steps, {total[1]:g} rejected"
+    )
+    assert total[1] <= 0.25 * total[0]

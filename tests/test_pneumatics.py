@@ -49,16 +49,19 @@ def test_cycle_agrees_with_the_reference(case, results, report):
     joint = pj.Joint(**MODELS[name])
     pulse = pj.Pulse(*setting)
     cyc = pj.find_limit_cycle(pulse, joint=joint)
-    # central differences of 1e-5 rad and 1e-4 p_max: the ISO valve's flow law has a kink
-    # (its slope jumps at x_lam), so the map is only once differentiable there, and
-    # smaller steps drown in the reference's own integration noise
+    # central differences of 1e-4 rad and 1e-3 p_max: the ISO valve's flow law has a kink
+    # (its slope jumps at x_lam), so the map is only once differentiable there, and the
+    # reference's explicit integration of the fast valve leaves ~1e-3 Pa of noise in p':
+    # with 1e-5 rad its d p'/d theta was off by hundreds of Pa/rad (seen: 297 and -8.9
+    # against the kernels' 11.3 for two starts 1e-12 apart), 1e-5 in the multiplier
+    # through the coupling J12 J21
     ref = reference_cycle(
         pulse,
         joint,
         guess=cyc.amplitude_rad,
         p_guess=cyc.p_activation,
         tol=1e-9,
-        fd_step=(1e-5, 1e-4),
+        fd_step=(1e-4, 1e-3),
     )
     d_amp = abs(cyc.amplitude_deg - ref["amplitude_deg"])
     d_per = abs(cyc.period - ref["period"])

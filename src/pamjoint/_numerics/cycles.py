@@ -47,6 +47,7 @@ from .layout import (
     O_JAC,
     O_PERIOD,
     O_QUAD,
+    O_REJECTED,
     O_SLACK,
     O_STEPS,
     O_SWITCHES,
@@ -91,6 +92,7 @@ from .layout import (
     SEG_SECTION,
     T_EVALS,
     T_ITERS,
+    T_REJECTED,
     T_SLACK,
     T_STEPS,
     T_SWITCHES,
@@ -188,6 +190,7 @@ def return_map(y0, par, n, ws, out, tally, rec0):
     if not leaves_section(par, x, ws[0], ws[WS_GD0, 0]):  # the way a period starts
         return NOT_ON_SECTION
     tally[T_STEPS] = 0.0
+    tally[T_REJECTED] = 0.0
     tally[T_VALLEY] = x[0]
     tally[T_SWITCHES] = 0.0
     tally[T_SLACK] = 1.0 if is_slack(par, mode) else 0.0
@@ -232,6 +235,7 @@ def return_map(y0, par, n, ws, out, tally, rec0):
     out[O_SWITCHES] = tally[T_SWITCHES]
     out[O_SLACK] = tally[T_SLACK]
     out[O_STEPS] = tally[T_STEPS]
+    out[O_REJECTED] = tally[T_REJECTED]
     tally[T_EVALS] += 1.0
     return 0
 

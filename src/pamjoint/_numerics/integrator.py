@@ -27,6 +27,7 @@ from .layout import (
     SEG_FULL,
     SEG_SECTION,
     T_EVENT,
+    T_REJECTED,
     T_SLACK,
     T_STEPS,
     T_SWITCHES,
@@ -46,7 +47,16 @@ from .layout import (
     WS_XNEW,
     WS_XS,
 )
-from .plants import action, events, events_inline, initial_mode, is_slack, rhs, rhs_inline
+from .plants import (
+    action,
+    events,
+    events_inline,
+    initial_mode,
+    is_slack,
+    relaxation_rate,
+    rhs,
+    rhs_inline,
+)
 from .tableau import A_DENSE as _AD
 from .tableau import E3 as _E3
 from .tableau import E5 as _E5
@@ -56,6 +66,10 @@ from .tableau import B as _B
 from .tableau import D as _D
 
 _A = np.ascontiguousarray(_A)
+# h times the plant's fastest relaxation rate stays below this: DOP853 is stable on the
+# negative real axis up to h lambda = -6.39, and its error estimate starts rejecting steps
+# near -6 (a step controller left to itself would oscillate about that edge)
+STABLE_H_RATE = 5.0
 _I0 = np.int64(0)  # a typed zero: a literal at a call site would compile the callee again
 _AD = np.ascontiguousarray(_AD)
 _D = np.ascontiguousarray(_D)
@@ -394,6 +408,7 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
     events(x, ws[0], par, mode, g0, gd0)
     _on_surfaces(g0, gd0, nev, tiny)
     cap = rec.shape[0]
+    rejected = False  # the last step tried was rejected
     while t < t_end:
         if cap > 0 and nrec >= cap:
             return SEG_FULL, t, h, nrec, mode
@@ -405,13 +420,17 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
             h = t_end - t
         err = step(x, h, par, mode, n, ws)
         if not (err <= 1.0):  # rejected (or NaN)
+            tally[T_REJECTED] += 1
             if not math.isfinite(err):
                 h *= 0.2
             else:
                 h *= max(0.2, 0.9 * err ** (-1.0 / 8.0))
             if h < 1e-14 * (1.0 + abs(t)):
                 return INTEGRATION, t, h, nrec, mode
+            rejected = True
             continue
+        grow = 1.0 if rejected else 10.0  # no step larger right after a rejected one
+        rejected = False
         tally[T_STEPS] += 1
         for i in range(nbase):
             if not math.isfinite(xnew[i]):
@@ -436,10 +455,12 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
                 gd0[k] = gd1[k]
             t = t_end if last else t + h
             nrec = _record(rec, nrec, t, x, nd)
-            if err == 0.0:
-                h *= 10.0
-            else:
-                h *= min(10.0, 0.9 * err ** (-1.0 / 8.0))
+            if err > 0.0:
+                grow = min(grow, 0.9 * err ** (-1.0 / 8.0))
+            rate_h = relaxation_rate(x, par, mode) * h
+            if rate_h * grow > STABLE_H_RATE:  # nor one the method cannot keep stable
+                grow = max(STABLE_H_RATE / rate_h, 0.2)  # (at most a fivefold cut)
+            h *= grow
             continue
         kfirst = 0
         for k in range(nev):

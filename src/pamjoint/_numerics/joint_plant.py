@@ -29,9 +29,11 @@ from .layout import (
     J_DDAMP,
     J_INERTIA,
     J_INV_INERTIA,
+    J_INV_TAU,
     J_INV_XLAM,
     J_L0,
     J_MGL,
+    J_PAPER,
     J_PATM,
     J_RADIUS,
     J_TH_BRAID,
@@ -120,6 +122,19 @@ def rhs(x, par, mode, n, dx, jw):
         j += ND
         if n > j and on:  # ... and of the dP column
             dx[j + 2] += dp_line
+
+
+@kernel(inline="always")
+def relaxation_rate(x, par, mode):
+    """-d(dP_AM/dt)/dP_AM at x [1/s]: how fast the pulsed muscle's pressure relaxes to its
+    line, the joint's stiffest eigenvalue."""
+    if par[J_PAPER] == 1.0:
+        return par[J_INV_TAU]  # eq. (1)
+    r = par[J_RADIUS]
+    line = par[P_PN] + (par[P_DP] if mode & MODE_VALVE else 0.0)
+    length1 = par[J_L0] + par[J_U0] + r * x[X_THETA]
+    lam = (mode & MODE_LAMINAR) != 0
+    return -chamber(line, x[X_P], length1, r * x[X_OMEGA], par, lam)[1]
 
 
 @kernel(inline="always")

@@ -87,7 +87,8 @@ T_EVALS = 4  # map evaluations (cycle machinery)
 T_SLACK = 5  # 1 if a muscle was slack at any time of the run
 T_TOTAL = 6  # steps of every map evaluated for one setting (the point's step budget)
 T_ITERS = 7  # Newton iterations for one setting
-NTALLY = 8
+T_REJECTED = 8  # rejected steps so far
+NTALLY = 9
 
 # --- workspace rows --------------------------------------------------------------------
 WS_F1 = 12  # f(x_new)
@@ -135,7 +136,8 @@ O_Y = O_QUAD + NQUAD  # the m section coordinates at the return
 O_JAC = O_Y + MMAX  # d y_1 / d(y_0, width, P_N, dP): MMAX rows of MMAX + 3
 NJCOL = MMAX + 3
 O_TJAC = O_JAC + MMAX * NJCOL  # d T / d(y_0, width, P_N, dP)
-NOUT = O_TJAC + NJCOL
+O_REJECTED = O_TJAC + NJCOL  # steps rejected on the way
+NOUT = O_REJECTED + 1
 
 # --- a summarized cycle ----------------------------------------------------------------
 R_STATUS = 0

@@ -1,10 +1,11 @@
 """Dispatch to the plant named by ``par[P_PLANT]``.
 
 A plant supplies its vector field (and, on request, its Jacobian and the variational
-columns), its events, what each event does, its initial mode and how opening the valve
-changes it, how a point of its section is lifted into the state, which way the flow must
-leave the section, and (a walker) the reset at the section. The integrator and the cycle
-machinery call only the functions here; adding a plant means adding one branch to each.
+columns), its fastest relaxation rate, its events, what each event does, its initial
+mode and how opening the valve changes it, how a point of its section is lifted into the
+state, which way the flow must leave the section, and (a walker) the reset at the
+section. The integrator and the cycle machinery call only the functions here; adding a
+plant means adding one branch to each.
 """
 
 from . import joint_plant as joint
@@ -123,6 +124,19 @@ def reset(x, par, ncols):
         walk.simplest_reset(x, par, nbase, ncols)
     elif plant == PLANT_PNEUMATIC_WALKER:
         walk.compass_reset(x, par, nbase, ncols)
+
+
+@kernel(inline="always")  # one call site, once per accepted step
+def relaxation_rate(x, par, mode):
+    """The plant's fastest relaxation rate at x [1/s] (a muscle's pressure; 0 for a plant
+    without one): the integrator keeps its step times this inside DOP853's stability
+    interval."""
+    plant = par[P_PLANT]
+    if plant == PLANT_JOINT:
+        return joint.relaxation_rate(x, par, mode)
+    if plant == PLANT_SIMPLEST_WALKER:
+        return 0.0
+    return walk.compass_relaxation_rate(x, par, mode)
 
 
 @kernel

@@ -360,6 +360,19 @@ def compass_events(x, f, par, mode, g, gd):
 
 
 @kernel
+def compass_relaxation_rate(x, par, mode):
+    """The faster of the two muscles' pressure relaxation rates -d(dp/dt)/dp at x [1/s]."""
+    r = par[J_RADIUS]
+    u0 = par[J_U0]
+    ph = x[X_PH]
+    rate = r * x[X_PHD]
+    line1, line2 = _lines(par, mode)
+    k1 = chamber(line1, x[X_P1], par[J_L0] + u0 + r * ph, rate, par, (mode & MODE_LAMINAR) != 0)
+    k2 = chamber(line2, x[X_P2], par[J_L0] + u0 - r * ph, -rate, par, (mode & MODE_LAMINAR2) != 0)
+    return max(-k1[1], -k2[1])
+
+
+@kernel
 def compass_valve_mode(x, par, mode, on):
     """The mode with muscle 1's valve open or closed, and each flow law's piece."""
     mode = (mode | MODE_VALVE) if on else (mode & ~MODE_VALVE)
