@@ -280,3 +280,34 @@ def test_step_control_stays_inside_the_stability_interval(report):
         f"three periods, ISO valve + geometric volume: {total[0]:g} steps, {total[1]:g} rejected"
     )
     assert total[1] <= 0.25 * total[0]
+
+
+def test_the_stability_guard_as_the_model_page_states_it():
+    """docs/model.md: DOP853 is stable on the negative real axis to h lambda = -6.39; the
+    guard (h rate < 5) never binds for the paper's hose (5 tau = 218 ms, longer than any
+    largest step: 91 ms at the window's lowest P_N, 123 ms with gravity alone),
+    and an ISO valve with the hose's rise time relaxes at about 160 /s."""
+    from scipy.optimize import brentq
+
+    from pamjoint._numerics import integrator, layout, tableau
+    from pamjoint._numerics.pack import pack_one, pressure_time_constant
+
+    a = np.asarray(tableau.A)[: tableau.N_STAGES, : tableau.N_STAGES]
+    b = np.asarray(tableau.B)[: tableau.N_STAGES]
+
+    def growth(z):  # |R(z)| - 1, R the stability function 1 + z b (I - z A)^-1 1
+        ones = np.ones(len(b))
+        return abs(1.0 + z * b @ np.linalg.solve(np.eye(len(b)) - z * a, ones)) - 1.0
+
+    edge = brentq(growth, -6.0, -7.0)
+    assert abs(edge + 6.39) < 0.005
+    assert integrator.STABLE_H_RATE < abs(edge)
+    joint = pj.Joint()
+    window = pack_one(joint, pj.Pulse(1e5, 2e4, 0.1))[layout.P_HMAX]  # its slowest swing
+    slowest = pack_one(joint, pj.Pulse(1.0, 2e4, 0.1))[layout.P_HMAX]  # gravity's alone
+    assert window < 0.095 and slowest < 0.125
+    assert integrator.STABLE_H_RATE * joint.time_constant > slowest
+    rise = pj.pneumatics.rise_time(joint)
+    c = pj.pneumatics.sonic_conductance_for_rise_time(joint, rise)
+    rate = 1.0 / pressure_time_constant(joint.replace(valve="iso6358", sonic_conductance=c))
+    assert 150.0 < rate < 170.0
