@@ -365,10 +365,12 @@ def compass_relaxation_rate(x, par, mode):
     r = par[J_RADIUS]
     u0 = par[J_U0]
     ph = x[X_PH]
-    rate = r * x[X_PHD]
+    stretch = r * x[X_PHD]  # muscle 1's rate of length (muscle 2's is -stretch)
     line1, line2 = _lines(par, mode)
-    k1 = chamber(line1, x[X_P1], par[J_L0] + u0 + r * ph, rate, par, (mode & MODE_LAMINAR) != 0)
-    k2 = chamber(line2, x[X_P2], par[J_L0] + u0 - r * ph, -rate, par, (mode & MODE_LAMINAR2) != 0)
+    k1 = chamber(line1, x[X_P1], par[J_L0] + u0 + r * ph, stretch, par, (mode & MODE_LAMINAR) != 0)
+    k2 = chamber(
+        line2, x[X_P2], par[J_L0] + u0 - r * ph, -stretch, par, (mode & MODE_LAMINAR2) != 0
+    )
     return max(-k1[1], -k2[1])
 
 
