@@ -9,6 +9,7 @@ import pytest
 
 import pamjoint as pj
 from pamjoint import robustness as R
+from pamjoint.errors import ParameterError
 
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 
@@ -121,9 +122,34 @@ def test_mean_first_passage_by_monte_carlo():
 def test_walker_push_and_robustness_map():
     from pamjoint import walking as w
 
-    g = w.find_gait(w.SimplestWalker(0.009))
+    walker = w.SimplestWalker(0.009)
+    g = w.find_gait(walker)
     p = pj.largest_push(g)
-    assert p.delta_omega > 0 and p.fate_beyond == "falls"
+    assert p.fate_beyond == "falls"
+
+    def walk_after(dw):  # the push on the stance leg's rate just after heel strike, the
+        th, thd = g.state[0], g.state[2] - dw  # swing leg's rate as the strike leaves it
+        state = [th, 2.0 * th, thd, (1.0 - math.cos(2.0 * th)) * thd]  # (Garcia et al.)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", w.WalkerFell)
+            return w.simulate_walk(walker, 200, state=state)
+
+    # every push up to the largest comes back (a coarse first scan once stepped over the
+    # falls between 0.0070 and 0.0092 rad/s and reported 0.0114); 1 % more falls
+    for frac in np.linspace(0.05, 0.99, 24):
+        walk = walk_after(frac * p.delta_omega)
+        assert walk.status == "ok", frac
+        assert np.abs(walk.strike_states[-1] - g.state).max() < 1e-6
+    assert walk_after(1.01 * p.delta_omega).status == "falls"
+    # the survived set beyond it is ragged, as docs/continuation.md says
+    assert 0.0068 < p.delta_omega < 0.00696
+    assert [walk_after(dw).status for dw in (0.0071, 0.0091, 0.0100, 0.0113, 0.0115)] == [
+        "falls",
+        "falls",
+        "ok",
+        "ok",
+        "falls",
+    ]
     ds = pj.robustness_map([1.5e5], [0.4e5, 0.6e5], 0.1)
     assert ds["largest_push"].shape == (1, 2) and np.isfinite(ds["largest_push"]).all()
 
@@ -158,3 +184,9 @@ def test_walker_mean_first_passage_by_monte_carlo():
     model = R._Model(g)
     mc = _monte_carlo_passage(model, lambda z: R._noisy_par(model, "slope", 0.009 + std * z), 11)
     assert mfpt == pytest.approx(mc, rel=0.25)  # the mesh's discretisation
+
+
+@pytest.mark.parametrize("scan", [0, 1, 2.5, True])
+def test_largest_push_scan_is_checked(cycle, scan):
+    with pytest.raises(ParameterError, match="scan must be an integer from 2 to 10000"):
+        pj.largest_push(cycle, scan=scan)

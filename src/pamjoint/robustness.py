@@ -6,7 +6,9 @@ of attraction, the gait sensitivity norm and the mean first passage time.
   within 1e-6 rad of Theta_F within 200 cycles) rather than ending ``overstretched`` or
   ``over-top``. Found by bisection on the push. The push against the motion that stops the
   swing is the rate there (the joint is left at rest at theta = 0, where no pulse fires).
-  For a walker the push changes the stance leg's rate just after heel strike.
+  For a walker the push changes the stance leg's rate just after heel strike (Garcia's
+  walker's swing leg keeps the rate the strike gives it, its section being (theta,
+  theta')).
 * **Basin**: the trigger states (theta, P_AM) (a walker: the states after heel strike)
   from which the map iterated returns to the cycle.
 * **Gait sensitivity norm** (Hobbelen & Wisse 2007): the 2-norm of (D, CB, CAB, CA^2B, ...) of the
@@ -199,10 +201,14 @@ def largest_push(
     ``start``: a Pulse (its cycle on ``joint``), a LimitCycle or a walker's Gait.
     ``rtol``: relative width of the final bracket on the push; ``recovery``: also count
     the cycles to recover from 1/4, 1/2 and 3/4 of it; ``scan``: pushes tried evenly up
-    to the first failing one found by doubling, so that bisection starts at the first
-    failure (a set of survived pushes with holes narrower than that is not seen).
+    to the first failing one found by doubling from the rate, and again up to the first
+    failure while it lies in the scan's lower half, so that bisection starts at the first
+    failure: a failing interval narrower than 2/``scan`` of that push may go unseen (a
+    walker's set of survived pushes can be ragged beyond the first failure).
     """
     rtol = check_number("rtol", rtol, "", low=1e-12, high=0.1)
+    if isinstance(scan, bool) or not isinstance(scan, int) or not 2 <= scan <= 10000:
+        raise ParameterError(f"scan must be an integer from 2 to 10000, got {scan!r}")
     notice_first_compile()
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
@@ -220,35 +226,47 @@ def largest_push(
             return _walker_push_fate(model, dw)
 
         stopping = abs(rate)
-    lo, hi = 0.0, max(abs(rate), 1e-3)
-    for _ in range(30):  # a push that is too large
-        f, _ = fate(hi)
-        if f != "cycle":
-            beyond = f
-            break
-        lo, hi = hi, 2.0 * hi
-    else:
-        raise NoLimitCycle(f"the cycle survived every push up to {hi:g} rad/s", "not-converged")
-    lo = 0.0
-    for dw in np.linspace(0.0, hi, scan + 1)[1:-1]:  # the first failure, not just any
-        f, _ = fate(float(dw))
-        if f != "cycle":
-            hi, beyond = float(dw), f
-            break
-        lo = float(dw)
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        f, _ = fate(mid)
-        if f == "cycle":
-            lo = mid
-        else:
-            hi, beyond = mid, f
+    lo, beyond = _first_failure(fate, abs(rate), scan, rtol)
     fractions = (0.25, 0.5, 0.75, 1.0) if recovery else (1.0,)
     recovery = {}
     for frac in fractions:
         f, n = fate(frac * lo)
         recovery[frac] = n if f == "cycle" else None
     return Push(lo, recovery[1.0], stopping, beyond, recovery, t0, cycle)
+
+
+def _first_failure(fate, rate, scan, rtol):
+    """(the largest push below the first failing one, that one's fate): doubling from the
+    rate to a push that fails, ``scan`` pushes evenly up to it for the first failure, again
+    up to that one while it lies in the lower half (so that the scan's spacing ends below
+    1/16 of it), then bisection to ``rtol``."""
+    known = {}
+
+    def survives(dw):
+        if dw not in known:
+            known[dw] = fate(dw)[0]
+        return known[dw] == "cycle"
+
+    hi = max(rate, 1e-3)
+    for _ in range(40):
+        if not survives(hi):
+            break
+        hi *= 2.0
+    else:
+        raise NoLimitCycle(f"the cycle survived every push up to {hi:g} rad/s", "not-converged")
+    for _ in range(20):
+        pushes = [float(dw) for dw in np.linspace(0.0, hi, scan + 1)[1:]]  # ends at hi
+        first = next(k for k, dw in enumerate(pushes) if not survives(dw))  # not just any
+        lo, hi = (pushes[first - 1] if first else 0.0), pushes[first]
+        if first >= scan // 2:
+            break
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if survives(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, known[hi]
 
 
 # --- the basin of attraction ------------------------------------------------------------
