@@ -180,7 +180,7 @@ def test_walker_mean_first_passage_by_monte_carlo():
 
     g = w.find_gait(w.SimplestWalker(0.009))
     std = 0.002
-    mfpt = pj.mean_first_passage(g, std, noise="slope")
+    mfpt = pj.mean_first_passage(g, std)  # a walker's noise: the slope by default
     model = R._Model(g)
     mc = _monte_carlo_passage(model, lambda z: R._noisy_par(model, "slope", 0.009 + std * z), 11)
     assert mfpt == pytest.approx(mc, rel=0.25)  # the mesh's discretisation

@@ -362,7 +362,7 @@ def mean_first_passage(
     start,
     std: float,
     *,
-    noise: str = "delta_p",
+    noise: str | None = None,
     joint: Joint | None = None,
     bins: int = 600,
     nodes: int = 9,
@@ -377,11 +377,13 @@ def mean_first_passage(
     For a walker's Gait the noise is on each step's ``slope`` [rad] (rough ground, as in
     Byl and Tedrake) or, for the pneumatic walker, on ``delta_p``; the chain lives on a
     mesh of the states after heel strike that noisy walks visit (see
-    ``_walker_first_passage``)."""
+    ``_walker_first_passage``). ``noise`` defaults to ``delta_p`` for a joint and to
+    ``slope`` for a walker."""
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
     if model.walker is not None:
-        return _walker_first_passage(model, std, noise, nodes)
+        return _walker_first_passage(model, std, noise or "slope", nodes)
+    noise = noise or "delta_p"
     if noise not in _NOISES:
         raise ParameterError(f"noise must be one of {', '.join(_NOISES)}, got {noise!r}")
     index, unit = _NOISES[noise]
