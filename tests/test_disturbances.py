@@ -90,6 +90,44 @@ def test_gait_sensitivity_norm_by_simulation(cycle):
     assert total == pytest.approx(pj.gait_sensitivity_norm(cycle), rel=2e-2)
 
 
+def _indicator_norm(model, first_par, e, steps=300):
+    """The indicators' deviations after one cycle with ``first_par`` (the disturbance e),
+    iterating the map: sqrt(sum of squares) / e."""
+    from pamjoint._numerics import layout as L
+    from pamjoint.branch import map_once
+
+    y, total, par = model.y.copy(), 0.0, first_par
+    period0 = map_once(model.work, model.m, model.par, model.y, int(model.par[L.P_NBASE]))[4]
+    for _ in range(steps):
+        st, y, _, _, period, _ = map_once(model.work, model.m, par, y, int(par[L.P_NBASE]))
+        assert st == 0
+        par = model.par
+        if model.walker is None:
+            first = y[0] - model.y[0]
+        else:  # the step length
+            first = 2.0 * model.walker.leg_length * (math.sin(y[0]) - math.sin(model.y[0]))
+        total += first**2 + (period - period0) ** 2
+    return math.sqrt(total) / e
+
+
+def test_gait_sensitivity_norm_of_other_disturbances(cycle):
+    """A slope 1e-4 rad steeper for one step of Garcia's walker, a pulse 100 Pa higher
+    once for the joint: the norm against the map iterated."""
+    from pamjoint import walking as w
+
+    g = w.find_gait(w.SimplestWalker(0.009))
+    model = R._Model(g)
+    e = 1e-4
+    sim = _indicator_norm(model, R._noisy_par(model, "slope", 0.009 + e), e)
+    assert pj.gait_sensitivity_norm(g) == pytest.approx(sim, rel=2e-3)  # 1e-3 seen
+    model = R._Model(cycle)
+    e = 100.0
+    sim = _indicator_norm(model, R._noisy_par(model, "delta_p", PULSE.delta_p + e), e)
+    assert pj.gait_sensitivity_norm(cycle, disturbance="delta_p") == pytest.approx(sim, rel=2e-3)
+    with pytest.raises(ParameterError, match="disturbance must be one of slope, got 'width'"):
+        pj.gait_sensitivity_norm(g, disturbance="width")
+
+
 def _monte_carlo_passage(model, noisy_par, seed, runs=400):
     """The mean number of cycles (steps) before failure of ``runs`` noisy runs of the map,
     each cycle's parameters ``noisy_par(z)`` with z standard normal."""

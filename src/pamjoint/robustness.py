@@ -326,24 +326,44 @@ def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int 
 
 
 # --- the gait sensitivity norm ---------------------------------------------------------
-def gait_sensitivity_norm(start, *, joint: Joint | None = None, terms: int = 2000) -> float:
-    """Hobbelen and Wisse's gait sensitivity norm for a pulse-width disturbance [s]:
-    indicators the peak angle [rad] and the period [s] (a walker: step length [m] and step
-    time [s])."""
+_DISTURBANCES = {"width": 0, "delta_p": 2}  # their columns of the variational equations
+
+
+def gait_sensitivity_norm(
+    start, *, disturbance: str | None = None, joint: Joint | None = None, terms: int = 2000
+) -> float:
+    """Hobbelen and Wisse's gait sensitivity norm: the 2-norm of the indicators' response
+    to a unit disturbance of one cycle, the peak angle [rad] and the period [s] (a walker:
+    step length [m] and step time [s]).
+
+    ``disturbance``: ``width`` [s] (the default where there is a pulse) or ``delta_p``
+    [Pa] of one pulse, or (a walker) ``slope`` [rad] of one step, the default for
+    Garcia's walker; the slope's sensitivities are central differences of the map
+    (1e-5 rad)."""
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
-    a, b, out = model.linear()
+    allowed = (() if cycle.pulse is None else tuple(_DISTURBANCES)) + (
+        ("slope",) if model.walker is not None else ()
+    )
+    disturbance = allowed[0] if disturbance is None else disturbance
+    if disturbance not in allowed:
+        raise ParameterError(
+            f"disturbance must be one of {', '.join(allowed)}, got {disturbance!r}"
+        )
+    a, _, out = model.linear()
     m = model.m
     dt_dy = np.array([out[L.O_TJAC + j] for j in range(m)])
-    dt_dw = out[L.O_TJAC + L.MMAX]
-    if model.walker is None:
-        c = np.vstack([np.eye(m)[0], dt_dy])
-        d = np.array([0.0, dt_dw])
-    else:  # the step length 2 l sin(theta) after the step
-        leg = model.walker.leg_length
-        c = np.vstack([2.0 * leg * math.cos(model.y[0]) * np.eye(m)[0], dt_dy])
-        d = np.array([0.0, dt_dw])
-    total = float(d @ d)
+    if disturbance == "slope":
+        b, dt_de = _slope_sensitivity(model)
+    else:
+        col = _DISTURBANCES[disturbance]
+        b = np.array([out[L.O_JAC + i * L.NJCOL + L.MMAX + col] for i in range(m)])
+        dt_de = out[L.O_TJAC + L.MMAX + col]
+    first = np.eye(m)[0]
+    if model.walker is not None:  # the step length 2 l sin(theta) after the step
+        first = 2.0 * model.walker.leg_length * math.cos(model.y[0]) * first
+    c = np.vstack([first, dt_dy])
+    total = dt_de**2
     x = b.copy()
     for _ in range(terms):
         g = c @ x
@@ -352,6 +372,21 @@ def gait_sensitivity_norm(start, *, joint: Joint | None = None, terms: int = 200
             break
         x = a @ x
     return math.sqrt(total)
+
+
+def _slope_sensitivity(model, h=1e-5):
+    """(d y'/d slope, d T/d slope) of one step at the gait, by central differences."""
+    ys, ts = [], []
+    for slope in (model.walker.slope + h, model.walker.slope - h):
+        par = _noisy_par(model, "slope", slope)
+        st, y1, _, _, period, _ = map_once(model.work, model.m, par, model.y, int(par[L.P_NBASE]))
+        if st != 0:
+            raise NoLimitCycle(
+                f"the step on slope {slope:g} rad ends: {S.by_code(st).name}", S.by_code(st).name
+            )
+        ys.append(y1)
+        ts.append(period)
+    return (ys[0] - ys[1]) / (2.0 * h), (ts[0] - ts[1]) / (2.0 * h)
 
 
 # --- the mean first passage time ------------------------------------------------------------
