@@ -82,3 +82,23 @@ def test_documentation_builds_without_a_warning(tmp_path):
     api = (tmp_path / "api.html").read_text()
     for name in ("find_limit_cycle", "atlas", "simulate", "PulseWidthController", "fit_damping"):
         assert name in api, name
+
+
+def _python_blocks(page):
+    return re.findall(r"```python\n(.*?)```", (DOCS / page).read_text(), re.S)
+
+
+@pytest.mark.parametrize(
+    "page", sorted(p.name for p in DOCS.glob("*.md") if _python_blocks(p.name))
+)
+def test_documentation_examples_run(page, tmp_path, monkeypatch):
+    """Each page's python blocks, one after another as a reader would paste them, in a
+    fresh folder."""
+    blocks = _python_blocks(page)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    monkeypatch.chdir(tmp_path)
+    namespace = {"__name__": "__main__"}
+    for k, code in enumerate(blocks):
+        exec(compile(code, f"{page}, example {k + 1}", "exec"), namespace)

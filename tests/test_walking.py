@@ -289,3 +289,21 @@ def test_reference_rejects_what_the_package_rejects():
     model = CompassModel(w.PneumaticWalker(joint=short), w.LEVEL_GROUND_PULSE)
     with warnings.catch_warnings(), pytest.raises(LimitReached):
         model.step(np.array([0.15, -0.6, -0.4, 2e5, 2e5]))
+
+
+def test_animation_frames_and_replacing_its_own_file(tmp_path, monkeypatch):
+    """A GIF at 25 frames a second of the walk's time, marked as pamjoint's (so writing it
+    again needs no --overwrite), and at most MAX_FRAMES frames for a longer walk."""
+    from PIL import Image
+
+    from pamjoint import plotting
+
+    walk = w.simulate_walk(w.SimplestWalker(0.009), 2)
+    path = tmp_path / "w.gif"
+    assert walk.animate(path) == path
+    with Image.open(path) as im:
+        assert im.n_frames == len(np.arange(0.0, walk.t[-1], 1 / 25)) and im.info["duration"] == 40
+    monkeypatch.setattr(plotting, "MAX_FRAMES", 12)
+    walk.animate(path)  # its own file: replaced
+    with Image.open(path) as im:
+        assert im.n_frames == 12

@@ -418,25 +418,57 @@ def plot_walk(traj, ax=None, every=None):
     return ax
 
 
+MAX_FRAMES = 1500  # an animation's frames (a minute at 25 fps); a longer walk plays faster
+
+
 def animate_walk(traj, path, fps=25, overwrite=False):
     """Write an animation of a walk: GIF (Pillow) or MP4 (ffmpeg, if installed); where no
-    writer is available, a PNG strip of frames next to ``path``. Returns the path written."""
+    MP4 writer is available, a PNG strip of frames next to ``path``. Returns the path
+    written. At most ``MAX_FRAMES`` frames: a longer walk plays faster than real time (the
+    title shows the walk's time)."""
     import warnings
 
-    import matplotlib.animation as animation
-
     from .errors import ParameterError
+    from .outputs import check_output
 
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in (".gif", ".mp4"):
         raise ParameterError(f"animation must end in .gif or .mp4, got {str(path)!r}")
-    from .outputs import check_output
-
     check_output(path, "figure", overwrite=overwrite, option="animation")
+    duration = float(traj.t[-1])
+    times = np.arange(0.0, duration, 1.0 / fps)  # real time, if it fits
+    if times.size > MAX_FRAMES:
+        times = np.linspace(0.0, duration, MAX_FRAMES)
+    fig, draw = _walk_figure(traj, times)
+    try:
+        if ext == ".gif":
+            _write_gif(fig, draw, len(times), fps, path)
+            return path
+        import matplotlib.animation as animation
+
+        if animation.FFMpegWriter.isAvailable():
+            writer = animation.FFMpegWriter(fps=fps, metadata={"comment": "pamjoint"})
+            animation.FuncAnimation(fig, draw, frames=len(times), blit=False).save(
+                path, writer=writer
+            )
+            return path
+    finally:
+        _pyplot().close(fig)
+    strip = path.with_suffix(".png")
+    warnings.warn(
+        f"no MP4 writer (ffmpeg) installed: wrote a strip of frames to {strip}", stacklevel=2
+    )
+    ax = plot_walk(traj, every=12)
+    save_figure(ax, strip, overwrite=overwrite)
+    return strip
+
+
+def _walk_figure(traj, times):
+    """The stick figure's axes and ``draw(i)``, which poses it at ``times[i]``; laid out
+    once (a layout engine run on every frame would cost most of the time)."""
     plt = _pyplot()
-    frames = np.arange(0.0, float(traj.t[-1]), 1.0 / fps)
-    foot, hip, swing = _walker_pose(traj, frames)
+    foot, hip, swing = _walker_pose(traj, times)
     fig, ax = plt.subplots(figsize=(6, 3), constrained_layout=True)
     ell = traj.walker.leg_length
     ax.axhline(0.0, color="0.3")
@@ -451,29 +483,36 @@ def animate_walk(traj, path, fps=25, overwrite=False):
         ax.set_xlim(x - 1.5 * ell, x + 1.5 * ell)
         line.set_data([foot[i], hip[i, 0], swing[i, 0]], [0.0, hip[i, 1], swing[i, 1]])
         head.set_data([hip[i, 0]], [hip[i, 1]])
-        title.set_text(f"{traj.walker.kind} walker, t = {frames[i]:.2f}")
+        title.set_text(f"{traj.walker.kind} walker, t = {times[i]:.2f}")
         return line, head, title
 
-    anim = animation.FuncAnimation(fig, draw, frames=len(frames), blit=False)
-    try:
-        if ext == ".gif":
-            writer = animation.PillowWriter(fps=fps, metadata={"software": "pamjoint"})
-        elif animation.FFMpegWriter.isAvailable():
-            writer = animation.FFMpegWriter(fps=fps, metadata={"comment": "pamjoint"})
-        else:
-            writer = None
-        if writer is not None:
-            anim.save(path, writer=writer)
-            return path
-    finally:
-        plt.close(fig)
-    strip = path.with_suffix(".png")
-    warnings.warn(
-        f"no MP4 writer (ffmpeg) installed: wrote a strip of frames to {strip}", stacklevel=2
+    draw(0)
+    fig.canvas.draw()
+    fig.set_layout_engine("none")
+    return fig, draw
+
+
+def _write_gif(fig, draw, n, fps, path):
+    """The n frames as a GIF, each mapped onto the first frame's palette (the figure's
+    colours do not change), marked as pamjoint's."""
+    from PIL import Image
+
+    frames, palette = [], None
+    for i in range(n):
+        draw(i)
+        fig.canvas.draw()
+        image = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+        if palette is None:
+            palette = image.quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+        frames.append(image.quantize(palette=palette, dither=Image.Dither.NONE))
+    frames[0].save(
+        path,
+        save_all=True,
+        append_images=frames[1:],
+        duration=round(1000 / fps),
+        loop=0,
+        comment=b"pamjoint",
     )
-    ax = plot_walk(traj, every=12)
-    save_figure(ax, strip, overwrite=overwrite)
-    return strip
 
 
 def plot_gait_map(ds, ax=None):
