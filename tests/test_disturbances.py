@@ -209,6 +209,8 @@ def test_cli_robustness(tmp_path):
     assert 0 < d["basin_area_fraction"] <= 1 and (tmp_path / "b.png").exists()
     res = CliRunner().invoke(main, [*args[:-1], "-1"])
     assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1
+    res = CliRunner().invoke(main, [*args, "--noise", "-3"])  # named as the user typed it
+    assert res.exit_code == 2 and "noise must be > 0 Pa" in res.stderr
 
 
 def test_walker_mean_first_passage_by_monte_carlo():

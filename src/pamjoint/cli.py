@@ -1418,6 +1418,7 @@ def robustness_cmd(
     from . import robustness as R
     from .limit_cycle import find_limit_cycle
 
+    check_number("noise", dp_std, "Pa", high=1e6)  # before the work, by its option's name
     joint = load_joint(params_file, sets)
     _check_plot(basin_path, overwrite)
     cyc = find_limit_cycle(Pulse(p_nominal, delta_p, width), joint=joint)
