@@ -82,6 +82,14 @@ def test_a_point_has_a_step_budget():
         (lambda: pj.fit_damping(123, p_nominal=1.5e5), "measurement file must be a file path"),
         (lambda: pj.PulseWidthController("0.1", -3.0, 0.1, 0.4), "nominal_width must be a number"),
         (lambda: pj.settings_for("10", 0.75, 0.1), "amplitude_deg must be a number"),
+        (lambda: pj.envelope(0.1, seeds="x"), "seeds must be an integer from 1 to 50"),
+        (lambda: pj.envelope(0.1, max_points=0), "max_points must be an integer from 2"),
+        (lambda: pj.continuation(PULSE, "delta_p", 2e5, step=0), "step must be nonzero"),
+        (lambda: pj.continuation(PULSE, "delta_p", 2e5, max_step="x"), "max_step must be a fi"),
+        (lambda: pj.basin(PULSE, theta="abc"), "theta must be one or more finite numbers"),
+        (lambda: pj.gait_sensitivity_norm(PULSE, terms=0), "terms must be an integer from 1"),
+        (lambda: pj.mean_first_passage(PULSE, 1e4, bins=1), "bins must be an integer from 10"),
+        (lambda: pj.mean_first_passage(PULSE, 1e4, nodes=0), "nodes must be an integer from 1"),
     ],
 )
 def test_wrong_input_from_python_is_a_parameter_error(call, needle):

@@ -32,7 +32,7 @@ from .branch import (
     map_once,
 )
 from .errors import NoLimitCycle, ParameterError
-from .joint import Joint, Pulse, check_instance, check_number
+from .joint import Joint, Pulse, check_count, check_instance, check_number
 from .limit_cycle import find_limit_cycle
 
 __all__ = ["Envelope", "envelope", "BOUNDARIES"]
@@ -214,11 +214,13 @@ def envelope(
     """
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     width = check_number("width", width, "s", high=10.0)
+    seeds = check_count("seeds", seeds, 1, 50)
+    max_points = check_count("max_points", max_points, 2, 100000)
     pn_lo, pn_hi = _range("p_nominal", p_nominal)
     dp_lo, dp_hi = _range("delta_p", delta_p)
     notice_first_compile()
     found = {k: [] for k in BOUNDARIES}
-    for pn in np.linspace(pn_lo, pn_hi, max(1, int(seeds)) + 2)[1:-1]:
+    for pn in np.linspace(pn_lo, pn_hi, seeds + 2)[1:-1]:
         try:
             start = find_limit_cycle(Pulse(pn, dp_lo, width), joint=joint, rtol=rtol)
             branch = continuation(start, "delta_p", dp_hi, rtol=rtol)

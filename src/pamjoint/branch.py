@@ -473,9 +473,8 @@ def continuation(
             f"stop must differ from the start's {parameter} = {lam0:g}, got {stop:g}"
         )
     span = abs(stop - lam0) / problem.lscale
-    h = span / 50.0 if step is None else abs(check_number("step", step, "", low=None))
-    h = h / problem.lscale if step is not None else h
-    hmax = span / 10.0 if max_step is None else abs(max_step) / problem.lscale
+    h = span / 50.0 if step is None else _magnitude("step", step) / problem.lscale
+    hmax = span / 10.0 if max_step is None else _magnitude("max_step", max_step) / problem.lscale
     h = min(h, hmax)
     ev = problem.evaluate(problem.y0, lam0)
     if ev.status != 0:
@@ -690,6 +689,14 @@ def _branch(problem, points, special, end):
 
 
 # --- switching to the period-two branch --------------------------------------------------
+def _magnitude(name, value):
+    """|value| of a step along the branch (its sign is the stop's business): nonzero."""
+    v = abs(check_number(name, value, "", low=None))
+    if v == 0.0:
+        raise ParameterError(f"{name} must be nonzero, got 0")
+    return v
+
+
 def _period_two(branch, point, stop, *, step=None, max_step=None, max_points=2000):
     base = branch._problem
     problem = _Problem.__new__(_Problem)
@@ -708,8 +715,8 @@ def _period_two(branch, point, stop, *, step=None, max_step=None, max_points=200
     d = v - (v @ t1) * t1  # the new branch leaves across the old one
     d /= np.linalg.norm(d)
     span = abs(stop - lam) / base.lscale
-    h = span / 50.0 if step is None else abs(step) / base.lscale
-    hmax = span / 10.0 if max_step is None else abs(max_step) / base.lscale
+    h = span / 50.0 if step is None else _magnitude("step", step) / base.lscale
+    hmax = span / 10.0 if max_step is None else _magnitude("max_step", max_step) / base.lscale
     for amp in (0.1 * h, -0.1 * h):
         p, st = _correct(problem, w0 + amp * v / (d @ v), d, d @ w0 + amp)
         if p is None:

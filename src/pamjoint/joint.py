@@ -66,7 +66,8 @@ def check_number(
         parts.append(f"{'<' if high_open else '<='} {high:g}{u}")
     rng = " and ".join(parts) if parts else "finite"
     if not _is_number(value) or (isinstance(value, np.ndarray)):
-        raise ParameterError(f"{name} must be a number {rng}, got {format_value(value)}")
+        what = f"a number {rng}" if parts else "a finite number"
+        raise ParameterError(f"{name} must be {what}, got {format_value(value)}")
     v = float(value)
     bad = not math.isfinite(v)
     if not bad and low is not None:
@@ -76,6 +77,20 @@ def check_number(
     if bad:
         raise ParameterError(f"{name} must be {rng}, got {format_value(v)}")
     return v
+
+
+def check_count(name: str, value, low: int, high: int) -> int:
+    """``value`` as an int if it is a whole number (not a bool) from ``low`` to ``high``,
+    else a ParameterError naming ``name``, the range and the value."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer)
+        or not (low <= value <= high)
+    ):
+        raise ParameterError(
+            f"{name} must be an integer from {low} to {high}, got {format_value(value)}"
+        )
+    return int(value)
 
 
 def check_path(name: str, value) -> Path:

@@ -23,9 +23,9 @@ from .errors import ParameterError, error_for_status
 from .joint import (
     Joint,
     Pulse,
+    check_count,
     check_instance,
     check_number,
-    format_value,
 )
 from .valve import ISO_REFERENCE_DENSITY
 
@@ -348,8 +348,8 @@ def find_limit_cycle(
     check_instance("pulse", pulse, Pulse).check_for(joint)
     rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
     xtol = check_number("xtol", xtol, "", low=0.0, high=1e-2)
-    max_iter = _check_count("max_iter", max_iter, 1, 1000)
-    swing_budget = _check_count("swing_budget", swing_budget, 0, 100000)
+    max_iter = check_count("max_iter", max_iter, 1, 1000)
+    swing_budget = check_count("swing_budget", swing_budget, 0, 100000)
     g = _guess_vector(guess, pulse)
     par = pack_one(joint, pulse, rtol=rtol, mass_flows=True)  # the mass balance too
     res = solve(par, g, xtol=xtol, max_iter=max_iter, swing_budget=swing_budget)
@@ -361,15 +361,3 @@ def find_limit_cycle(
 
 def _check_joint(joint):
     return Joint.paper() if joint is None else check_instance("joint", joint, Joint)
-
-
-def _check_count(name, value, low, high):
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | np.integer)
-        or not (low <= value <= high)
-    ):
-        raise ParameterError(
-            f"{name} must be an integer from {low} to {high}, got {format_value(value)}"
-        )
-    return int(value)

@@ -38,7 +38,7 @@ from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one, pack_simplest
 from .branch import map_once
 from .errors import NoLimitCycle, ParameterError
-from .joint import Joint, Pulse, check_number
+from .joint import Joint, Pulse, check_count, check_number
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .simulate import Impulse, SimulationStopped, simulate
 
@@ -207,8 +207,7 @@ def largest_push(
     walker's set of survived pushes can be ragged beyond the first failure).
     """
     rtol = check_number("rtol", rtol, "", low=1e-12, high=0.1)
-    if isinstance(scan, bool) or not isinstance(scan, int) or not 2 <= scan <= 10000:
-        raise ParameterError(f"scan must be an integer from 2 to 10000, got {scan!r}")
+    scan = check_count("scan", scan, 2, 10000)
     notice_first_compile()
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
@@ -269,6 +268,17 @@ def _first_failure(fate, rate, scan, rtol):
     return lo, known[hi]
 
 
+def _grid(name, values):
+    """A basin axis: one or more finite numbers."""
+    try:
+        grid = np.atleast_1d(np.asarray(values, float))
+    except (TypeError, ValueError):
+        grid = None
+    if grid is None or grid.ndim != 1 or grid.size == 0 or not np.isfinite(grid).all():
+        raise ParameterError(f"{name} must be one or more finite numbers, got {values!r}")
+    return grid
+
+
 # --- the basin of attraction ------------------------------------------------------------
 def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int = 40):
     """The basin of attraction over a grid of section states.
@@ -282,8 +292,7 @@ def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int 
     trigger state (from rest there the joint swings up, not down). Returns an xarray.Dataset with
     ``fate`` (names in ``attrs['fates']``), ``cycles`` and ``attrs['area_fraction']``.
     """
-    if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 400:
-        raise ParameterError(f"n must be an integer from 2 to 400, got {n!r}")
+    n = check_count("n", n, 2, 400)
     notice_first_compile()
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
@@ -301,7 +310,7 @@ def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int 
         theta = np.linspace(0.5 * y0[0], 1.5 * y0[0], n) if theta is None else theta
         second = np.linspace(1.5 * y0[1], 0.5 * y0[1], n) if second is None else second
         names = ("theta", "theta_rate")
-    theta, second = np.asarray(theta, float), np.asarray(second, float)
+    theta, second = _grid("theta", theta), _grid(names[1], second)
     fates = ["cycle"] + [s.name for s in S.STATUSES if s.kind == "no-cycle"] + ["not-settled"]
     code = np.zeros((theta.size, second.size), np.int8)
     cycles = np.zeros_like(code, dtype=np.int16)
@@ -340,6 +349,7 @@ def gait_sensitivity_norm(
     [Pa] of one pulse, or (a walker) ``slope`` [rad] of one step, the default for
     Garcia's walker; the slope's sensitivities are central differences of the map
     (1e-5 rad)."""
+    terms = check_count("terms", terms, 1, 10**6)
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
     allowed = (() if cycle.pulse is None else tuple(_DISTURBANCES)) + (
@@ -414,6 +424,8 @@ def mean_first_passage(
     mesh of the states after heel strike that noisy walks visit (see
     ``_walker_first_passage``). ``noise`` defaults to ``delta_p`` for a joint and to
     ``slope`` for a walker."""
+    bins = check_count("bins", bins, 10, 20000)
+    nodes = check_count("nodes", nodes, 1, 40)
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
     if model.walker is not None:
