@@ -60,6 +60,12 @@ def test_a_point_has_a_step_budget():
     assert res[2] <= 12  # map evaluations before the budget ended the point
 
 
+def _walking():
+    from pamjoint import walking
+
+    return walking
+
+
 @pytest.mark.parametrize(
     "call, needle",
     [
@@ -90,6 +96,12 @@ def test_a_point_has_a_step_budget():
         (lambda: pj.gait_sensitivity_norm(PULSE, terms=0), "terms must be an integer from 1"),
         (lambda: pj.mean_first_passage(PULSE, 1e4, bins=1), "bins must be an integer from 10"),
         (lambda: pj.mean_first_passage(PULSE, 1e4, nodes=0), "nodes must be an integer from 1"),
+        (lambda: pj.simulate(PULSE, 1.0, controller=5), "controller must be an object with"),
+        (lambda: _walking().find_gait(rtol=0), "rtol must be >= 1e-14"),
+        (lambda: _walking().simulate_walk(pushes=[(1,)]), "pushes must be .step, rate. pairs"),
+        (lambda: _walking().simulate_walk(pushes=[("a", 0.1)]), "push step must be an integer"),
+        (lambda: _walking().simulate_walk(controller=5), "controller must be an object with"),
+        (lambda: _walking().simulate_walk(steps=2).animate("a.gif", fps=0), "fps must be > 0"),
     ],
 )
 def test_wrong_input_from_python_is_a_parameter_error(call, needle):

@@ -41,7 +41,15 @@ from ._numerics import layout as L
 from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one
 from .errors import ParameterError
-from .joint import FIELDS, PULSE_FIELDS, Joint, Pulse, check_number, format_value
+from .joint import (
+    FIELDS,
+    PULSE_FIELDS,
+    Joint,
+    Pulse,
+    check_number,
+    check_rtol,
+    format_value,
+)
 
 __all__ = ["Branch", "SpecialPoint", "continuation", "SPECIAL_KINDS"]
 
@@ -451,7 +459,7 @@ def continuation(
         With ``special_points`` located to 1e-8 relative and ``end`` naming why it ends
         (``reached stop``, ``run-away``, a status such as ``falls``, ``step too small``).
     """
-    rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
+    rtol = check_rtol(rtol)
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise ParameterError(f"max_points must be an integer >= 2, got {max_points!r}")
     notice_first_compile()

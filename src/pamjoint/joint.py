@@ -79,6 +79,24 @@ def check_number(
     return v
 
 
+RTOL_RANGE = (1e-14, 1e-3)  # the integrator's relative tolerance
+
+
+def check_rtol(rtol) -> float:
+    """The integrator's relative tolerance, inside RTOL_RANGE."""
+    return check_number("rtol", rtol, "", low=RTOL_RANGE[0], low_open=False, high=RTOL_RANGE[1])
+
+
+def check_controller(controller):
+    """None or an object with ``on_peak(theta) -> width``."""
+    if controller is not None and not callable(getattr(controller, "on_peak", None)):
+        raise ParameterError(
+            "controller must be an object with a method on_peak(theta) -> width, got "
+            f"{type(controller).__name__}"
+        )
+    return controller
+
+
 def check_count(name: str, value, low: int, high: int) -> int:
     """``value`` as an int if it is a whole number (not a bool) from ``low`` to ``high``,
     else a ParameterError naming ``name``, the range and the value."""

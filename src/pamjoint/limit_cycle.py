@@ -26,6 +26,7 @@ from .joint import (
     check_count,
     check_instance,
     check_number,
+    check_rtol,
 )
 from .valve import ISO_REFERENCE_DENSITY
 
@@ -346,7 +347,7 @@ def find_limit_cycle(
     """
     joint = _check_joint(joint)
     check_instance("pulse", pulse, Pulse).check_for(joint)
-    rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
+    rtol = check_rtol(rtol)
     xtol = check_number("xtol", xtol, "", low=0.0, high=1e-2)
     max_iter = check_count("max_iter", max_iter, 1, 1000)
     swing_budget = check_count("swing_budget", swing_budget, 0, 100000)

@@ -429,6 +429,7 @@ def animate_walk(traj, path, fps=25, overwrite=False):
     import warnings
 
     from .errors import ParameterError
+    from .joint import check_number
     from .outputs import check_output
 
     path = Path(path)
@@ -436,6 +437,7 @@ def animate_walk(traj, path, fps=25, overwrite=False):
     if ext not in (".gif", ".mp4"):
         raise ParameterError(f"animation must end in .gif or .mp4, got {str(path)!r}")
     check_output(path, "figure", overwrite=overwrite, option="animation")
+    fps = check_number("fps", fps, "1/s", high=1000.0)
     duration = float(traj.t[-1])
     times = np.arange(0.0, duration, 1.0 / fps)  # real time, if it fits
     if times.size > MAX_FRAMES:

@@ -23,7 +23,15 @@ from ._numerics import plants as _plants
 from ._numerics.joint_plant import X_OMEGA, X_P, X_THETA
 from ._numerics.pack import pack_one, pressure_time_constant
 from .errors import IntegrationError, ParameterError
-from .joint import Joint, Pulse, check_instance, check_number, format_value
+from .joint import (
+    Joint,
+    Pulse,
+    check_controller,
+    check_instance,
+    check_number,
+    check_rtol,
+    format_value,
+)
 
 __all__ = [
     "Impulse",
@@ -279,6 +287,7 @@ def simulate(
     """
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     check_instance("pulse", pulse, Pulse).check_for(joint)
+    check_controller(controller)
     duration = check_number("duration", duration, "s", high=1e7)
     theta0 = check_number("theta0", theta0, "rad", low=-math.pi, high=math.pi)
     omega0 = check_number("omega0", omega0, "rad/s", low=-1e3, high=1e3)
@@ -294,7 +303,7 @@ def simulate(
             f"{duration:g} s / {max_step:g} s = {duration / max_step:.3g}: use a larger "
             f"max_step or a shorter run"
         )
-    rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
+    rtol = check_rtol(rtol)
     if isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 2:
         raise ParameterError(f"max_samples must be an integer >= 2, got {max_samples!r}")
     if sample_rate is not None:

@@ -27,8 +27,8 @@ from .joint import (
     PULSE_FIELDS,
     Joint,
     check_instance,
-    check_number,
     check_path,
+    check_rtol,
     format_value,
 )
 from .limit_cycle import air_figures
@@ -373,7 +373,7 @@ def atlas(
     ):
         raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
     workers = int(workers or os.cpu_count() or 1)
-    rtol = check_number("rtol", rtol, "", low=1e-14, low_open=False, high=1e-3)
+    rtol = check_rtol(rtol)
     signature = _signature(grid, rtol)
     cstore = None
     if store is not None:

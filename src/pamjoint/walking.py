@@ -25,7 +25,16 @@ from ._numerics import plants as _plants
 from ._numerics import walkers as _w
 from ._numerics.pack import pack_compass, pack_simplest
 from .errors import NoGait, ParameterError, error_for_status
-from .joint import Joint, Pulse, check_instance, check_number, format_value
+from .joint import (
+    Joint,
+    Pulse,
+    check_controller,
+    check_count,
+    check_instance,
+    check_number,
+    check_rtol,
+    format_value,
+)
 from .limit_cycle import air_figures, multipliers_json, where
 
 __all__ = [
@@ -406,6 +415,7 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
         pulse = None
     else:
         _check_pulse(pulse, walker)
+    rtol = check_rtol(rtol)
     notice_first_compile()
     par = walker._par(pulse, rtol, mass_flows=True)
     m = int(par[L.P_NSEC])
@@ -570,7 +580,8 @@ def simulate_walk(
     state = np.asarray(state, float)
     if state.shape != (nd,) or not np.all(np.isfinite(state)):
         raise ParameterError(f"state must be {nd} finite numbers, got {state.tolist()}")
-    pushes = {int(k): float(v) for k, v in pushes}
+    pushes = _check_pushes(pushes)
+    check_controller(controller)
     nbase = int(par[L.P_NBASE])
     x = np.zeros(L.NFULL)
     x[:nd] = state
@@ -612,6 +623,21 @@ def simulate_walk(
         widths=np.array(widths[: len(strikes)]),
         status=status,
     )
+
+
+def _check_pushes(pushes):
+    """{step: change of the stance leg's rate} from (step, rate) pairs."""
+    out = {}
+    for item in pushes:
+        try:
+            k, rate = item
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"pushes must be (step, rate) pairs, got {format_value(item)}"
+            ) from None
+        k = check_count("push step", k, 0, 10**6)
+        out[k] = check_number("push rate", rate, "rad/s", low=-100.0, high=100.0)
+    return out
 
 
 def _step(x, par, mode, nbase, ws, rec, tally, width, ts, xs, t0):
