@@ -102,6 +102,7 @@ def _walking():
         (lambda: _walking().simulate_walk(pushes=[("a", 0.1)]), "push step must be an integer"),
         (lambda: _walking().simulate_walk(controller=5), "controller must be an object with"),
         (lambda: _walking().simulate_walk(steps=2).animate("a.gif", fps=0), "fps must be > 0"),
+        (lambda: pj.synthetic.free_swing(seed="x"), "seed must be an integer from 0"),
     ],
 )
 def test_wrong_input_from_python_is_a_parameter_error(call, needle):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .identify import Measurement, free_response
-from .joint import Joint, Pulse, check_number
+from .joint import Joint, Pulse, check_count, check_number
 
 __all__ = [
     "free_swing",
@@ -39,7 +39,7 @@ def free_swing(
     joint = Joint.paper() if joint is None else joint
     duration = check_number("duration", duration, "s")
     rate = check_number("rate", rate, "Hz")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_count("seed", seed, 0, 2**63 - 1))
     t = np.arange(0.0, duration, 1.0 / rate)
     th, om = free_response(p_nominal, t, theta0, 0.0, joint=joint)
     cols = {"time_s": t, "theta_rad": th + rng.normal(0.0, noise_theta, t.size)}
@@ -63,7 +63,7 @@ def stretch_test(
     from 0.02 to 0.25."""
     joint = Joint.paper() if joint is None else joint
     strains = np.linspace(0.02, 0.25, 12) if strains is None else strains
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_count("seed", seed, 0, 2**63 - 1))
     P, E = np.meshgrid(np.asarray(pressures, float), np.asarray(strains, float))
     L = joint.slack_length * (1.0 + E.ravel())
     F = joint.muscle_force(L, P.ravel())
@@ -88,7 +88,7 @@ def pulsed_run(
     from .simulate import simulate
 
     joint = Joint.paper() if joint is None else joint
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_count("seed", seed, 0, 2**63 - 1))
     traj = simulate(pulse, duration, theta0=theta0, joint=joint, sample_rate=rate)
     keep = traj.t < duration
     t = traj.t[keep]
