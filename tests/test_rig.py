@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
+from pamjoint.errors import ParameterError
 from pamjoint.rig import RigSession, RigSimulator, simulate_session
 from pamjoint.rig.firmware import protocol as P
 from pamjoint.rig.firmware.device import DEFAULTS, Device
@@ -312,3 +313,33 @@ def test_a_free_swing_session_feeds_fit_damping(tmp_path):
         sim.stop()
     fit = pj.fit_damping(log, PULSE.p_nominal)
     assert fit.beta == pytest.approx(pj.Joint.paper().beta, rel=0.02)
+
+
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        ({"sample_rate": 0}, "sample_rate must be > 10 Hz"),
+        ({"gyro_noise": -1}, "gyro_noise must be >= 0 rad/s"),
+        ({"encoder_bits": 2.5}, "encoder_bits must be an integer from 1 to 32"),
+        ({"latency": -0.1}, "latency must be >= 0 s"),
+        ({"jitter": 1.0}, "jitter must be >= 0 s and <= 0.016 s"),
+        ({"drop": 2}, "drop must be >= 0 and <= 1"),
+        ({"push_time": -1}, "push_time must be >= 0 s"),
+        ({"seed": "x"}, "seed must be an integer"),
+    ],
+)
+def test_simulator_settings_are_checked(kw, needle):
+    with pytest.raises(ParameterError, match=needle):
+        RigSimulator(PULSE, **kw)
+
+
+def test_session_arguments_are_checked_before_the_port_is_opened():
+    cycle = pj.find_limit_cycle(PULSE)
+    with pytest.raises(ParameterError, match="cycle must be a pamjoint.LimitCycle"):
+        RigSession("/dev/nonexistent", "x")
+    with pytest.raises(ParameterError, match="controller must be an object with"):
+        RigSession("/dev/nonexistent", cycle, 5)
+    with pytest.raises(ParameterError, match="baudrate must be an integer"):
+        RigSession("/dev/nonexistent", cycle, baudrate=-5)
+    with pytest.raises(ParameterError, match="duration must be > 0 s"):
+        simulate_session(PULSE, duration=-1)

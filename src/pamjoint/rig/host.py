@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import PamjointError
+from ..joint import check_controller, check_count, check_instance, check_number
 from ..limit_cycle import LimitCycle
 from .firmware import protocol as P
 
@@ -75,6 +76,11 @@ class RigSession:
     ):
         import serial
 
+        check_instance("cycle", cycle, LimitCycle)
+        check_controller(controller)
+        baudrate = check_count("baudrate", baudrate, 50, 10**8)
+        heartbeat = check_number("heartbeat", heartbeat, "s", high=60.0)
+        dead_time = check_number("dead_time", dead_time, "s", low_open=False, high=1.0)
         self.cycle, self.controller, self.status = cycle, controller, status
         self.heartbeat, self.predict, self.dead_time = heartbeat, predict, dead_time
         self.ser = serial.serial_for_url(port, baudrate=baudrate, timeout=0.02)
@@ -176,7 +182,7 @@ class RigSession:
     def run(self, duration):
         """Serve the rig for ``duration`` seconds (or until Ctrl-C: the valve is closed
         first)."""
-        end = time.monotonic() + duration
+        end = time.monotonic() + check_number("duration", duration, "s", high=1e7)
         try:
             while time.monotonic() < end:
                 for kind, f in self._lines():

@@ -25,7 +25,7 @@ from .._numerics import integrator as _int
 from .._numerics import layout as L
 from .._numerics import plants as _plants
 from .._numerics.pack import pack_one, pressure_time_constant
-from ..joint import Joint, Pulse
+from ..joint import Joint, Pulse, check_count, check_instance, check_number
 from .firmware.device import Device
 
 __all__ = ["RigSimulator", "SimulatedHAL"]
@@ -129,8 +129,20 @@ class RigSimulator:
     ):
         from ..limit_cycle import find_limit_cycle
 
-        self.joint = Joint.paper() if joint is None else joint
-        self.pulse = pulse
+        self.joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
+        self.pulse = check_instance("pulse", pulse, Pulse)
+        sample_rate = check_number("sample_rate", sample_rate, "Hz", low=10.0, high=1e5)
+        gyro_noise = check_number("gyro_noise", gyro_noise, "rad/s", low_open=False, high=100.0)
+        encoder_bits = check_count("encoder_bits", encoder_bits, 1, 32)
+        dead_time = check_number("dead_time", dead_time, "s", low_open=False, high=1.0)
+        latency = check_number("latency", latency, "s", low_open=False, high=10.0)
+        jitter = check_number("jitter", jitter, "s", low_open=False, high=latency)
+        drop = check_number("drop", drop, "", low_open=False, high=1.0)
+        corrupt = check_number("corrupt", corrupt, "", low_open=False, high=1.0)
+        push = check_number("push", push, "rad/s", low=-100.0, high=100.0)
+        if push_time != math.inf:
+            push_time = check_number("push_time", push_time, "s", low_open=False, high=1e6)
+        seed = check_count("seed", seed, 0, 2**63 - 1)
         self.cycle = find_limit_cycle(pulse, joint=self.joint)
         self.plant = _Plant(self.joint, pulse, self.cycle.amplitude_rad, self.cycle.p_activation)
         self.sample_us = int(round(1e6 / sample_rate))
