@@ -113,3 +113,31 @@ def test_reproduction_files_are_read_back(tmp_path):
         assert float(t1[name]["value"]) == getattr(pj.Joint(), name)
         assert t1[name]["description"] == pj.joint.FIELDS[name].description
     cli("reproduce", "-o", out)  # its own folder: written again without asking
+
+
+def test_python_writers_do_not_replace_a_users_file(tmp_path):
+    """to_csv, to_toml, the synthetic records and the rig's logs refuse a file pamjoint
+    did not write unless told, and rewrite their own."""
+    from pamjoint.errors import ParameterError
+    from pamjoint.rig import RigSession
+
+    mine = tmp_path / "notes.txt"
+    mine.write_text("a user's notes\n")
+    pulse = pj.Pulse(1.5e5, 4e4, 0.1)
+    traj = pj.simulate(pulse, 1.0)
+    writers = [
+        lambda **kw: traj.to_csv(mine, **kw),
+        lambda **kw: pj.Joint().to_toml(mine, **kw),
+        lambda **kw: pj.synthetic.free_swing(seed=1, path=mine, **kw),
+    ]
+    for write in writers:
+        with pytest.raises(ParameterError, match="exists and was not written by pamjoint"):
+            write()
+        assert mine.read_text() == "a user's notes\n"
+    with pytest.raises(ParameterError, match="log .* exists and was not written by pamjoint"):
+        RigSession("/dev/nonexistent", pj.find_limit_cycle(pulse), log=mine)
+    run = tmp_path / "run.csv"
+    traj.to_csv(run)
+    traj.to_csv(run)  # its own file: rewritten
+    traj.to_csv(mine, overwrite=True)
+    assert mine.read_text().startswith("time_s,")

@@ -506,7 +506,7 @@ def simulate(
             max_samples=max_samples,
         )
     if csv_path:
-        traj.to_csv(csv_path)
+        traj.to_csv(csv_path, overwrite=overwrite)
     if plot_path:
         traj.plot(save=plot_path, overwrite=overwrite)
     if as_json:
@@ -784,7 +784,9 @@ def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_js
         check_output(output, "toml", overwrite=overwrite, option="-o")
     fit = fit_damping(file, p_nominal, joint=joint)
     if output:
-        fit.joint.to_toml(output, comment=f"fitted by pamjoint fit-damping {file}")
+        fit.joint.to_toml(
+            output, comment=f"fitted by pamjoint fit-damping {file}", overwrite=overwrite
+        )
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})
         return
@@ -834,7 +836,9 @@ def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_j
     names = None if free is None else [f.strip() for f in free.split(",") if f.strip()]
     fit = fit_muscle(file, joint=joint, model=model, free=names)
     if output:
-        fit.joint.to_toml(output, comment=f"fitted by pamjoint fit-muscle {file}")
+        fit.joint.to_toml(
+            output, comment=f"fitted by pamjoint fit-muscle {file}", overwrite=overwrite
+        )
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})
         return
@@ -1532,8 +1536,9 @@ def rig_run(
     cyc = find_limit_cycle(Pulse(p_nominal, delta_p, width), joint=joint)
     ctl = controller_for(controller, cyc, joint=joint)
     session = RigSession(
-        port, cyc, ctl, log=log, cycles_log=cycles_log, status=_live(quiet), dead_time=dead_time
-    )
+        port, cyc, ctl, log=log, cycles_log=cycles_log, status=_live(quiet),
+        dead_time=dead_time, overwrite=overwrite,
+    )  # fmt: skip
     with session:
         session.configure()
         session.start()
@@ -1578,6 +1583,7 @@ def rig_simulate(
     out = simulate_session(
         Pulse(p_nominal, delta_p, width), controller=controller, duration=duration,
         joint=joint, log=log, cycles_log=cycles_log, status=_live(quiet or as_json),
+        overwrite=overwrite,
         sample_rate=sample_rate, gyro_noise=gyro_noise, dead_time=dead_time,
         latency=latency, jitter=jitter, drop=drop, corrupt=corrupt, push=push,
         push_time=0.5 * duration if push_time is None else push_time, seed=seed,

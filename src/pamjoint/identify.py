@@ -18,7 +18,6 @@ import dataclasses
 import difflib
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -87,13 +86,15 @@ class Measurement:
     def __len__(self):
         return len(next(iter(self.columns.values())))
 
-    def to_csv(self, path) -> None:
-        """Write in the file format :func:`load` reads."""
+    def to_csv(self, path, *, overwrite: bool = False) -> None:
+        """Write in the file format :func:`load` reads; an existing file pamjoint did not
+        write is replaced only with ``overwrite``."""
+        from .outputs import check_output
+
+        path = check_output(check_path("path", path), "csv", overwrite=overwrite, option="csv")
         names = list(self.columns)
         data = np.column_stack([self.columns[n] for n in names])
-        np.savetxt(
-            Path(path), data, delimiter=",", header=",".join(names), comments="", fmt="%.12g"
-        )
+        np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
 
 
 # column -> (lower bound, upper bound, lower bound open?): what a rig can measure

@@ -554,9 +554,13 @@ class Joint:
         except ParameterError as exc:
             raise ParameterError(f"{path}: {exc}") from None
 
-    def to_toml(self, path, comment: str = "") -> None:
+    def to_toml(self, path, comment: str = "", *, overwrite: bool = False) -> None:
         """Write every field as ``name = value  # [unit] meaning`` to a TOML file,
-        atomically (a failed write leaves no half-written file)."""
+        atomically (a failed write leaves no half-written file); an existing file pamjoint
+        did not write is replaced only with ``overwrite``."""
+        from .outputs import check_output
+
+        check_output(check_path("path", path), "toml", overwrite=overwrite, option="toml")
         lines = ["# pamjoint joint parameters, SI units"]
         lines += [f"# {c}" for c in comment.splitlines()]
         for name, spec in FIELDS.items():

@@ -11,7 +11,6 @@ import math
 import warnings
 from array import array
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -29,6 +28,7 @@ from .joint import (
     check_controller,
     check_instance,
     check_number,
+    check_path,
     check_rtol,
     format_value,
 )
@@ -139,14 +139,18 @@ class Trajectory:
     def peaks_deg(self) -> np.ndarray:
         return np.degrees(self.peaks)
 
-    def to_csv(self, path) -> None:
+    def to_csv(self, path, *, overwrite: bool = False) -> None:
         """Write time_s, theta_rad, omega_rad_s, p_activation_pa, p_supply_pa (the pulsed-run
-        format :func:`pamjoint.compare` reads). At a push, the state after it is written."""
+        format :func:`pamjoint.compare` reads). At a push, the state after it is written.
+        An existing file pamjoint did not write is replaced only with ``overwrite``."""
+        from .outputs import check_output
+
+        path = check_output(check_path("path", path), "csv", overwrite=overwrite, option="csv")
         keep = np.ones(self.t.size, dtype=bool)
         keep[:-1] = np.diff(self.t) > 0.0  # a push repeats a time: keep the later state
         data = np.column_stack([self.t, self.theta, self.omega, self.p_activation, self.p_supply])
         header = "time_s,theta_rad,omega_rad_s,p_activation_pa,p_supply_pa"
-        np.savetxt(Path(path), data[keep], delimiter=",", header=header, comments="", fmt="%.12g")
+        np.savetxt(path, data[keep], delimiter=",", header=header, comments="", fmt="%.12g")
 
     def plot(self, ax=None, save=None, overwrite=False):
         """theta, omega and P_AM against time with the pulses shaded; returns the axes.

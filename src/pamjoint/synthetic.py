@@ -1,5 +1,7 @@
 """Synthetic measurements with known parameters and seeded noise, in the file format of
-:mod:`pamjoint.identify` (for tests, examples and trying the fits before a rig exists)."""
+:mod:`pamjoint.identify` (for tests, examples and trying the fits before a rig exists).
+Each returns a Measurement and, with ``path``, writes it there too (an existing file
+pamjoint did not write is replaced only with ``overwrite``)."""
 
 from __future__ import annotations
 
@@ -15,9 +17,9 @@ __all__ = [
 ]
 
 
-def _finish(m: Measurement, path):
+def _finish(m: Measurement, path, overwrite):
     if path is not None:
-        m.to_csv(path)
+        m.to_csv(path, overwrite=overwrite)
     return m
 
 
@@ -32,6 +34,7 @@ def free_swing(
     noise_omega: float | None = None,
     seed: int = 0,
     path=None,
+    overwrite: bool = False,
 ) -> Measurement:
     """An unactuated swing released at rest from theta0, sampled at ``rate`` Hz, with
     Gaussian noise on theta [rad] (and on omega [rad/s] if ``noise_omega`` is given, which
@@ -45,7 +48,7 @@ def free_swing(
     cols = {"time_s": t, "theta_rad": th + rng.normal(0.0, noise_theta, t.size)}
     if noise_omega is not None:
         cols["omega_rad_s"] = om + rng.normal(0.0, noise_omega, t.size)
-    return _finish(Measurement("free_swing", cols, "<synthetic>"), path)
+    return _finish(Measurement("free_swing", cols, "<synthetic>"), path, overwrite)
 
 
 def stretch_test(
@@ -56,6 +59,7 @@ def stretch_test(
     noise_force: float = 0.02,
     seed: int = 0,
     path=None,
+    overwrite: bool = False,
 ) -> Measurement:
     """Quasi-static stretch tests: the force of the joint's muscle law at each pressure and
     absolute length L_s (1 + strain), L_s the length below which the muscle is slack (L_0
@@ -69,7 +73,7 @@ def stretch_test(
     F = joint.muscle_force(L, P.ravel())
     F = F * (1.0 + rng.normal(0.0, noise_force, F.size))
     cols = {"length_m": L, "pressure_pa": P.ravel(), "force_n": F}
-    return _finish(Measurement("stretch_test", cols, "<synthetic>"), path)
+    return _finish(Measurement("stretch_test", cols, "<synthetic>"), path, overwrite)
 
 
 def pulsed_run(
@@ -82,6 +86,7 @@ def pulsed_run(
     noise_theta: float = np.radians(0.2),
     seed: int = 0,
     path=None,
+    overwrite: bool = False,
 ) -> Measurement:
     """A run of the pulsed joint from rest at theta0, sampled at ``rate`` Hz with noise on
     theta; with the activation pressure (noise free) as ``p_activation_pa``."""
@@ -97,4 +102,4 @@ def pulsed_run(
         "theta_rad": traj.theta[keep] + rng.normal(0.0, noise_theta, t.size),
         "p_activation_pa": traj.p_activation[keep],
     }
-    return _finish(Measurement("pulsed_run", cols, "<synthetic>"), path)
+    return _finish(Measurement("pulsed_run", cols, "<synthetic>"), path, overwrite)

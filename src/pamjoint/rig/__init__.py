@@ -9,7 +9,7 @@ __all__ = ["CycleRecord", "RigError", "RigSession", "RigSimulator", "simulate_se
 
 def simulate_session(
     pulse, *, controller="deadbeat", duration=30.0, joint=None, log=None, cycles_log=None,
-    status=None, **rig,
+    status=None, overwrite=False, **rig,
 ):  # fmt: skip
     """Run the host (:class:`RigSession` with a controller of :mod:`pamjoint.control`)
     against the simulated rig over a pseudo-terminal for ``duration`` seconds; ``rig``
@@ -25,7 +25,7 @@ def simulate_session(
     try:
         session = RigSession(
             sim.port, sim.cycle, ctl, log=log, cycles_log=cycles_log, status=status,
-            dead_time=rig.get("dead_time", 0.005),
+            dead_time=rig.get("dead_time", 0.005), overwrite=overwrite,
         )  # fmt: skip
         with session:
             session.configure()

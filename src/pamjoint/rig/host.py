@@ -22,6 +22,7 @@ from pathlib import Path
 from ..errors import PamjointError
 from ..joint import check_controller, check_count, check_instance, check_number
 from ..limit_cycle import LimitCycle
+from ..outputs import check_output
 from .firmware import protocol as P
 
 __all__ = ["RigSession", "RigError", "CycleRecord"]
@@ -57,8 +58,9 @@ class RigSession:
     limit cycle ``cycle``, with ``controller`` (None: the nominal width every pulse).
 
     ``log``: the measurement CSV of the samples (time_s, theta_rad, omega_rad_s,
-    p_activation_pa); ``cycles_log``: one row per cycle. ``status(record)`` is called at
-    every peak (a live display)."""
+    p_activation_pa); ``cycles_log``: one row per cycle (an existing file pamjoint did not
+    write is replaced only with ``overwrite``). ``status(record)`` is called at every peak
+    (a live display)."""
 
     def __init__(
         self,
@@ -73,6 +75,7 @@ class RigSession:
         heartbeat=0.25,
         dead_time=0.005,
         predict=True,
+        overwrite=False,
     ):
         import serial
 
@@ -83,6 +86,9 @@ class RigSession:
         dead_time = check_number("dead_time", dead_time, "s", low_open=False, high=1.0)
         self.cycle, self.controller, self.status = cycle, controller, status
         self.heartbeat, self.predict, self.dead_time = heartbeat, predict, dead_time
+        for path, name in ((log, "log"), (cycles_log, "cycles_log")):  # before the port
+            if path is not None:
+                check_output(path, "csv", overwrite=overwrite, option=name)
         self.ser = serial.serial_for_url(port, baudrate=baudrate, timeout=0.02)
         self.records: list[CycleRecord] = []
         self.errors: list[str] = []
