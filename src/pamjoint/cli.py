@@ -938,7 +938,8 @@ def walk_cmd(
         d["walk"] = {"steps": traj.steps, "status": traj.status, "time": float(traj.t[-1])}
         if plot_path:
             traj.plot(save=plot_path, overwrite=overwrite)
-        if animate_path:
+        if animate_path:  # ~25 ms a frame: say so on stderr before the wait
+            click.echo(f"writing {animate_path} ({traj.t[-1]:.1f} s of walking) ...", err=True)
             d["walk"]["animation"] = str(traj.animate(animate_path, overwrite=overwrite))
     if as_json:
         _echo_json(d)
