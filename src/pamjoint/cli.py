@@ -924,9 +924,9 @@ def walk_cmd(
         raise ParameterError("the simplest walker has no pulse: drop --p-nominal/--delta-p/--width")
     _check_plot(plot_path, overwrite)
     if animate_path:
-        from .outputs import check_output
+        from .plotting import check_animation_path
 
-        check_output(animate_path, "figure", overwrite=overwrite, option="--animate")
+        check_animation_path(animate_path, overwrite=overwrite, option="animation")
     gait = w.find_gait(walker, pulse)
     d = gait.to_dict()
     traj = None

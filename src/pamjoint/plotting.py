@@ -421,6 +421,17 @@ def plot_walk(traj, ax=None, every=None):
 MAX_FRAMES = 1500  # an animation's frames (a minute at 25 fps); a longer walk plays faster
 
 
+def check_animation_path(path, *, overwrite=False, option="animation") -> Path:
+    """The path of an animation to write: .gif or .mp4, and a file that may be written."""
+    from .errors import ParameterError
+    from .outputs import check_output
+
+    path = Path(path)
+    if path.suffix.lower() not in (".gif", ".mp4"):
+        raise ParameterError(f"{option} must end in .gif or .mp4, got {str(path)!r}")
+    return check_output(path, "figure", overwrite=overwrite, option=option)
+
+
 def animate_walk(traj, path, fps=25, overwrite=False):
     """Write an animation of a walk: GIF (Pillow) or MP4 (ffmpeg, if installed); where no
     MP4 writer is available, a PNG strip of frames next to ``path``. Returns the path
@@ -428,15 +439,10 @@ def animate_walk(traj, path, fps=25, overwrite=False):
     title shows the walk's time)."""
     import warnings
 
-    from .errors import ParameterError
     from .joint import check_number
-    from .outputs import check_output
 
-    path = Path(path)
+    path = check_animation_path(path, overwrite=overwrite)
     ext = path.suffix.lower()
-    if ext not in (".gif", ".mp4"):
-        raise ParameterError(f"animation must end in .gif or .mp4, got {str(path)!r}")
-    check_output(path, "figure", overwrite=overwrite, option="animation")
     fps = check_number("fps", fps, "1/s", high=1000.0)
     duration = float(traj.t[-1])
     times = np.arange(0.0, duration, 1.0 / fps)  # real time, if it fits
