@@ -12,10 +12,14 @@
 3. Real pneumatics: the paper window with an ISO 6358 valve (its conductance matched to
    the hose's 10-90 % rise time) and the geometric muscle volume, best of 5, against the
    paper model's time, and what one period costs each model at its cycle: accepted and
-   rejected steps, and the flow law's changes of piece.
+   rejected steps, and the flow law's changes of piece; and, as a diagnosis, the same
+   atlas with the pulsed muscle's pressure left out of the step control (only theta and
+   omega control the steps): what an explicit method must spend to follow the swing
+   through the pressure's fast transients, whatever it does about the pressure itself.
 """
 
 import argparse
+import contextlib
 import os
 import time
 
@@ -24,9 +28,28 @@ from _common import best_of, reference_cycle, save
 
 import pamjoint as pj
 from pamjoint import status as S
+from pamjoint import sweep as _sweep
 from pamjoint._numerics import cycles as _cycles
 from pamjoint._numerics import layout as L
 from pamjoint._numerics.pack import pack_one
+
+
+@contextlib.contextmanager
+def pressure_out_of_step_control():
+    """Within: the atlas packs its settings with the pressure's error scale so large that
+    the pressure's error never limits a step (a diagnosis, never a result)."""
+    original = _sweep.pack_joint
+
+    def packed(*args, **kw):
+        par = np.array(original(*args, **kw))
+        par[:, L.P_SCALE + 2] = 1e300  # theta, omega, P_AM: the pressure's scale
+        return par
+
+    _sweep.pack_joint = packed
+    try:
+        yield
+    finally:
+        _sweep.pack_joint = original
 
 
 def per_valid_point(ds, wall):
@@ -123,6 +146,12 @@ def main():
     real_wall = best_of(lambda: pj.atlas(pn, dp, 0.1, joint=real, workers=args.workers), 5)
     print(f"ISO 6358 valve + geometric volume: {n} x {n}: {real_wall:.3f} s (best of 5)")
     print(f"  against the paper model: {real_wall / wall:.2f}x")
+    with pressure_out_of_step_control():
+        free_wall = best_of(lambda: pj.atlas(pn, dp, 0.1, joint=real, workers=args.workers), 5)
+    print(
+        f"  diagnosis, the pressure left out of the step control: {free_wall:.3f} s, "
+        f"{free_wall / wall:.2f}x the paper model"
+    )
     pulses = [pj.Pulse(a, b, 0.1) for a in (1.2e5, 2e5, 2.8e5) for b in (3e4, 6e4)]
     per_period = {}
     for name, model in (("paper model", joint), ("ISO 6358 + geometric", real)):
@@ -153,6 +182,7 @@ def main():
                 "wide_statuses": counts,
                 "pneumatics_wall_s": real_wall,
                 "pneumatics_over_paper": real_wall / wall,
+                "pneumatics_pressure_out_of_step_control_over_paper": free_wall / wall,
                 "steps_per_period": {
                     k: dict(zip(("accepted", "rejected", "switches"), map(float, v), strict=True))
                     for k, v in per_period.items()
