@@ -1219,24 +1219,40 @@ def atlas(
         if client is not None:
             client.close()
     wall = time.perf_counter() - t0
-    slice_note = None
-    if plot_path:
-        from .plotting import plot_atlas, save_figure
-
-        sel = _at(plot_at, ds)
-        drawn = ds.sel(sel, method="nearest") if sel else ds
-        extra = {d: 0 for d in drawn.dims if d not in ("p_nominal", "delta_p")}
-        drawn = drawn.isel(extra)
-        axs = plot_atlas(drawn)
-        save_figure(axs, plot_path, overwrite=overwrite)
-        sliced = [d for d in ds.dims if d not in ("p_nominal", "delta_p")]
-        if sliced:
-            at = ", ".join(f"{d} = {format_value(drawn[d].item())}" for d in sliced)
-            slice_note = f"the slice {at}; choose another with --plot-at"
+    slice_note = _plot_atlas_slice(ds, plot_path, plot_at, overwrite) if plot_path else None
     s = {**summary(ds), "wall_time_s": wall, "output": output, "plot": plot_path}
     if as_json:
         _echo_json(s)
         return
+    _echo_atlas_summary(ds, s, wall)
+    if output:
+        read = ds.encoding.get("pamjoint_store") == "read"
+        click.echo(
+            f"read the finished atlas back from {output}" if read else f"wrote atlas to {output}"
+        )
+    if plot_path:
+        click.echo(f"wrote plot to {plot_path}" + (f" ({slice_note})" if slice_note else ""))
+
+
+def _plot_atlas_slice(ds, plot_path, plot_at, overwrite):
+    """Draw Fig. 2 of the atlas (of its --plot-at slice when it has more dimensions) into
+    plot_path; returns a note naming the slice drawn, or None."""
+    from .plotting import plot_atlas, save_figure
+
+    sel = _at(plot_at, ds)
+    drawn = ds.sel(sel, method="nearest") if sel else ds
+    extra = {d: 0 for d in drawn.dims if d not in ("p_nominal", "delta_p")}
+    drawn = drawn.isel(extra)
+    save_figure(plot_atlas(drawn), plot_path, overwrite=overwrite)
+    sliced = [d for d in ds.dims if d not in ("p_nominal", "delta_p")]
+    if not sliced:
+        return None
+    at = ", ".join(f"{d} = {format_value(drawn[d].item())}" for d in sliced)
+    return f"the slice {at}; choose another with --plot-at"
+
+
+def _echo_atlas_summary(ds, s, wall):
+    """The atlas's grid, statuses and ranges in the working area, as text."""
     shape = " x ".join(f"{d} ({n})" for d, n in s["dims"].items()) or "one point"
     fixed = ", ".join(
         f"{k} = {format_value(v)} {ds[k].attrs.get('units', '')}".rstrip()
@@ -1255,13 +1271,6 @@ def atlas(
             ]
         )
     )
-    if output:
-        read = ds.encoding.get("pamjoint_store") == "read"
-        click.echo(
-            f"read the finished atlas back from {output}" if read else f"wrote atlas to {output}"
-        )
-    if plot_path:
-        click.echo(f"wrote plot to {plot_path}" + (f" ({slice_note})" if slice_note else ""))
 
 
 if __name__ == "__main__":  # pragma: no cover

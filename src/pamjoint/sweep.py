@@ -352,27 +352,17 @@ def atlas(
         Points without a valid cycle are NaN with their status.
     """
     if walker is not None:
-        from .walking import gait_atlas
-
         if joint is not None or store is not None or client is not None:
             raise ParameterError("a gait atlas takes no joint, store or client")
-        return gait_atlas(
-            walker,
-            p_nominal,
-            delta_p,
-            width,
-            axes=axes,
-            progress=progress if callable(progress) else None,
-        )
+        from .walking import gait_atlas
+
+        progress = progress if callable(progress) else None
+        return gait_atlas(walker, p_nominal, delta_p, width, axes=axes, progress=progress)
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     if axes is not None and not isinstance(axes, Mapping):
         raise ParameterError(f"axes must be a dict of Joint field -> values, got {axes!r}")
     grid = _build_grid(p_nominal, delta_p, width, joint, axes)
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
-    ):
-        raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
-    workers = int(workers or os.cpu_count() or 1)
+    workers = _check_workers(workers)
     rtol = check_rtol(rtol)
     signature = _signature(grid, rtol)
     cstore = None
@@ -424,6 +414,15 @@ def atlas(
     if cstore is not None:
         cstore.finish(ds)
     return ds
+
+
+def _check_workers(workers) -> int:
+    """The number of local threads: ``workers``, or every core when it is None."""
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
+    ):
+        raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
+    return int(workers or os.cpu_count() or 1)
 
 
 def _progress(progress, total):

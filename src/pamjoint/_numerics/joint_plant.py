@@ -30,18 +30,14 @@ from .layout import (
     J_INERTIA,
     J_INV_INERTIA,
     J_INV_TAU,
-    J_INV_XLAM,
     J_L0,
     J_MGL,
     J_PAPER,
-    J_PATM,
     J_RADIUS,
-    J_TH_BRAID,
     J_TH_SLACK,
     J_U0,
     J_VALVE,
     J_VCOEF,
-    J_XLAM,
     MODE_LAMINAR,
     MODE_TAUT1,
     MODE_TAUT2,
@@ -59,7 +55,14 @@ from .layout import (
     Q_WORK,
     VALVE_RC,
 )
-from .pneumatic import chamber, laminar_flow, muscle_area, volume_dlength
+from .pneumatic import (
+    chamber,
+    laminar_events,
+    laminar_flow,
+    muscle_area,
+    muscle_events,
+    volume_dlength,
+)
 
 ND = 3
 NEV = 10
@@ -146,18 +149,7 @@ def events(x, f, par, mode, g, gd):
     gd[0] = f[X_OMEGA]
     g[1] = -omega
     gd[1] = -f[X_OMEGA]
-    ts = par[J_TH_SLACK]  # muscle 1 taut above ts, muscle 2 taut below -ts
-    s1 = 1.0 if mode & MODE_TAUT1 else -1.0
-    g[2] = s1 * (theta - ts)
-    gd[2] = s1 * omega
-    s2 = 1.0 if mode & MODE_TAUT2 else -1.0
-    g[3] = s2 * (-ts - theta)
-    gd[3] = -s2 * omega
-    tb = par[J_TH_BRAID]
-    g[4] = tb - theta
-    gd[4] = -omega
-    g[5] = tb + theta
-    gd[5] = omega
+    muscle_events(theta, omega, par, mode, g, gd, 2)  # 2-5
     g[6] = math.pi - theta
     gd[6] = -omega
     g[7] = math.pi + theta
@@ -166,16 +158,8 @@ def events(x, f, par, mode, g, gd):
         g[8] = g[9] = 1.0
         gd[8] = gd[9] = 0.0
         return
-    # the ISO valve's laminar piece: ratio above x_lam, between the two surfaces
-    # b = x_lam a (the muscle below its line) and b = a / x_lam (above it)
-    pa = par[J_PATM]
-    a = par[P_PN] + (par[P_DP] if mode & MODE_VALVE else 0.0) + pa
-    b = x[X_P] + pa
-    s = 1.0 if mode & MODE_LAMINAR else -1.0
-    g[8] = s * (b - par[J_XLAM] * a)
-    gd[8] = s * f[X_P]
-    g[9] = s * (a * par[J_INV_XLAM] - b)
-    gd[9] = -s * f[X_P]
+    line = par[P_PN] + (par[P_DP] if mode & MODE_VALVE else 0.0)
+    laminar_events(line, x[X_P], f[X_P], par, (mode & MODE_LAMINAR) != 0, g, gd, 8)
 
 
 @kernel

@@ -16,6 +16,7 @@ from .layout import (
     J_INV_1MBC,
     J_INV_R,
     J_INV_TAU,
+    J_INV_XLAM,
     J_KAPPA,
     J_KLAM,
     J_L0,
@@ -24,6 +25,8 @@ from .layout import (
     J_PAPER,
     J_PATM,
     J_RT,
+    J_TH_BRAID,
+    J_TH_SLACK,
     J_TL_A,
     J_TL_C,
     J_TL_K,
@@ -35,6 +38,8 @@ from .layout import (
     J_VM,
     J_VOLUME,
     J_XLAM,
+    MODE_TAUT1,
+    MODE_TAUT2,
     MUSCLE_CHOU_HANNAFORD,
     VALVE_RC,
     VOLUME_CONSTANT,
@@ -136,3 +141,38 @@ def chamber(p_line, p, length, dlength, par, laminar):
         kv * rt * dm_line,
         mdot,
     )
+
+
+@kernel(inline="always")
+def muscle_events(angle, rate, par, mode, g, gd, k):
+    """Events k .. k+3 of a joint's two muscles at the joint's angle and its rate: muscle 1
+    taut <-> slack, muscle 2 taut <-> slack (oriented by the mode's taut bits), muscle 1
+    and muscle 2 at their thread length."""
+    ts = par[J_TH_SLACK]  # muscle 1 taut above ts, muscle 2 taut below -ts
+    s1 = 1.0 if mode & MODE_TAUT1 else -1.0
+    g[k] = s1 * (angle - ts)
+    gd[k] = s1 * rate
+    s2 = 1.0 if mode & MODE_TAUT2 else -1.0
+    g[k + 1] = s2 * (-ts - angle)
+    gd[k + 1] = -s2 * rate
+    tb = par[J_TH_BRAID]
+    g[k + 2] = tb - angle
+    gd[k + 2] = -rate
+    g[k + 3] = tb + angle
+    gd[k + 3] = rate
+
+
+@kernel(inline="always")
+def laminar_events(line, p, pdot, par, laminar, g, gd, k):
+    """Events k, k+1 of the ISO valve's laminar piece between a line and a muscle (gauge
+    pressures, pdot the muscle's dp/dt): the ratio is above x_lam between the surfaces
+    p_abs = x_lam a (the muscle below its line) and p_abs = a / x_lam (above it), a the
+    line's absolute pressure; oriented by ``laminar``."""
+    pa = par[J_PATM]
+    a = line + pa
+    b = p + pa
+    s = 1.0 if laminar else -1.0
+    g[k] = s * (b - par[J_XLAM] * a)
+    gd[k] = s * pdot
+    g[k + 1] = s * (a * par[J_INV_XLAM] - b)
+    gd[k + 1] = -s * pdot

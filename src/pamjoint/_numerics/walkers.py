@@ -48,15 +48,11 @@ from .layout import (
     ACT_LIMIT,
     ACT_SECTION,
     ACT_TOGGLE,
-    J_INV_XLAM,
     J_L0,
-    J_PATM,
     J_RADIUS,
-    J_TH_BRAID,
     J_TH_SLACK,
     J_U0,
     J_VALVE,
-    J_XLAM,
     MODE_ARMED,
     MODE_LAMINAR,
     MODE_LAMINAR2,
@@ -87,7 +83,7 @@ from .layout import (
     W_K,
     W_SLOPE,
 )
-from .pneumatic import chamber, laminar_flow, muscle_area
+from .pneumatic import chamber, laminar_events, laminar_flow, muscle_area, muscle_events
 from .variational import variational
 
 _CLOSED = np.int64(0)  # the valve closed (typed: a literal would compile again)
@@ -326,37 +322,15 @@ def compass_events(x, f, par, mode, g, gd):
     _leg_events(x, f, mode, g, gd)
     ph = x[X_PH]
     phd = f[X_PH]
-    ts = par[J_TH_SLACK]  # muscle 1 taut above ts, muscle 2 below -ts (in phi)
-    s1 = 1.0 if mode & MODE_TAUT1 else -1.0
-    g[3] = s1 * (ph - ts)
-    gd[3] = s1 * phd
-    s2 = 1.0 if mode & MODE_TAUT2 else -1.0
-    g[4] = s2 * (-ts - ph)
-    gd[4] = -s2 * phd
-    tb = par[J_TH_BRAID]
-    g[5] = tb - ph
-    gd[5] = -phd
-    g[6] = tb + ph
-    gd[6] = phd
+    muscle_events(ph, phd, par, mode, g, gd, 3)  # 3-6, in the hip angle phi
     if par[J_VALVE] == VALVE_RC:
         for k in range(7, 11):
             g[k] = 1.0
             gd[k] = 0.0
         return
     line1, line2 = _lines(par, mode)
-    pa = par[J_PATM]
-    for j in range(2):
-        line = line1 if j == 0 else line2
-        p = x[X_P1 + j] + pa
-        pd = f[X_P1 + j]
-        a = line + pa
-        bit = MODE_LAMINAR if j == 0 else MODE_LAMINAR2
-        s = 1.0 if mode & bit else -1.0
-        k = 7 + 2 * j
-        g[k] = s * (p - par[J_XLAM] * a)
-        gd[k] = s * pd
-        g[k + 1] = s * (a * par[J_INV_XLAM] - p)
-        gd[k + 1] = -s * pd
+    laminar_events(line1, x[X_P1], f[X_P1], par, (mode & MODE_LAMINAR) != 0, g, gd, 7)
+    laminar_events(line2, x[X_P2], f[X_P2], par, (mode & MODE_LAMINAR2) != 0, g, gd, 9)
 
 
 @kernel
