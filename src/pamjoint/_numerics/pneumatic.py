@@ -1,6 +1,7 @@
 """Compiled pneumatic parts shared by every plant with muscles: the muscle laws (compiled
-from :mod:`pamjoint.muscle`), the valve's mass flow (linear resistance or ISO 6358) and the
-chamber's pressure equation.
+from :mod:`pamjoint.muscle`), the valve's mass flow (linear resistance or ISO 6358), the
+chamber's pressure equation, and the events they bring: the muscles' slack and braid
+surfaces and the edges of the ISO law's laminar piece.
 
 Pressures in ``par`` and in the state are gauge; the flow laws work on absolute
 pressures ``p + p_atm``.
