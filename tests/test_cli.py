@@ -140,6 +140,22 @@ def test_simulate_outputs(tmp_path):
     assert run("simulate", *PAPER, "--duration", "1", "--csv", str(csv), "--plot", str(png))[0] == 0
 
 
+def test_simulate_animation(tmp_path):
+    """--animate writes the run's animation and names it (text and JSON); a file pamjoint
+    did not write is refused before the run."""
+    gif = tmp_path / "swing.gif"
+    code, out, err = run("simulate", *PAPER, "--duration", "1", "--animate", str(gif))
+    assert code == 0 and f"wrote animation to {gif}" in out and "writing" in err
+    assert gif.read_bytes().startswith(b"GIF")
+    code, out, _ = run("simulate", *PAPER, "--duration", "1", "--animate", str(gif), "--json")
+    assert code == 0 and json.loads(out)["animation"] == str(gif)
+    photo = tmp_path / "holiday.gif"
+    photo.write_bytes(b"GIF89a someone else's")
+    code, _, err = run("simulate", *PAPER, "--duration", "1", "--animate", str(photo))
+    assert code == 2 and "was not written by pamjoint" in err
+    assert photo.read_bytes() == b"GIF89a someone else's"
+
+
 def test_outputs_pamjoint_did_not_write_are_kept(tmp_path):
     mine = tmp_path / "notes.csv"
     mine.write_text("my data\n")
@@ -216,6 +232,7 @@ BAD = [
     (["simulate", *PAPER, "--push", "1:1e10"], "Impulse.delta_omega must be"),
     (["simulate", *PAPER, "--omega0", "1e10"], "omega0 must be"),
     (["simulate", *PAPER, "--plot", "x.xyz"], "--plot must end in one of .png"),
+    (["simulate", *PAPER, "--animate", "x.avi"], "--animate must end in .gif or .mp4"),
     (["control", *PAPER, "--push", "0.1", "--push-time", "1e300"], "push_time must be"),
     (["control", *PAPER, "--push", "0.1", "--seed", "-1"], "Invalid value for '--seed'"),
     (["control", *PAPER, "--push", "0.1", "--noise", "-1"], "noise must be >= 0 rad"),

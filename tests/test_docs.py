@@ -102,3 +102,9 @@ def test_documentation_examples_run(page, tmp_path, monkeypatch):
     namespace = {"__name__": "__main__"}
     for k, code in enumerate(blocks):
         exec(compile(code, f"{page}, example {k + 1}", "exec"), namespace)
+
+
+def test_files_page_states_the_animations_frame_budget():
+    from pamjoint import plotting
+
+    assert f"at most {plotting.MAX_FRAMES} frames" in FILES.replace("\n", " ")

@@ -223,3 +223,80 @@ def test_fixed_rate_samples_match_the_reference(joint):
     np.testing.assert_allclose(traj.theta, theta, atol=1e-9)
     np.testing.assert_allclose(traj.p_activation, p, rtol=1e-9)
     assert traj.trigger_times.size >= 4
+
+
+def test_animation_poses_the_run(tmp_path, joint):
+    """The animation's frames pose the run: the pendulum at theta, each muscle at its
+    length L_0 + U_0 +- r theta with the braid's diameter D = sqrt(b^2 - L^2)/(n pi) (its
+    threads, of length b, wind n turns round the muscle), a slack muscle's cable dashed;
+    25 frames a second, marked as pamjoint's (written again without --overwrite), a
+    foreign file refused."""
+    from PIL import Image
+
+    from pamjoint import plotting
+
+    traj = pj.simulate(PAPER_PULSE, 1.0, joint=joint)
+    times = traj.t[::7]  # sample times: no interpolation between them
+    fig, draw = plotting._joint_figure(traj, joint, times)
+    try:
+        for i in range(times.size):
+            m1, m2, c1, c2, rod, _, bob, *_ = draw(i)
+            th = traj.theta[7 * i]
+            np.testing.assert_allclose(
+                bob.get_data(),
+                [[joint.com_distance * np.sin(th)], [-joint.com_distance * np.cos(th)]],
+            )
+            for muscle, length in (
+                (m1, joint.mounted_length + joint.radius * th),
+                (m2, joint.mounted_length - joint.radius * th),
+            ):
+                d = np.sqrt(joint.thread_length**2 - length**2) / (joint.turns * np.pi)
+                assert muscle.get_height() == pytest.approx(length, rel=1e-12)
+                assert muscle.get_width() == pytest.approx(d, rel=1e-12)
+            assert c1.get_linestyle() == c2.get_linestyle() == "-"
+    finally:
+        plotting._pyplot().close(fig)
+    slack_run = pj.Trajectory(  # beyond the slack angle on either side
+        PAPER_PULSE,
+        np.array([0.0, 1.0]),
+        np.array([-0.7, 0.7]),
+        np.zeros(2),
+        np.full(2, 1.5e5),
+        np.array([0.0]),
+        np.array([0.1]),
+        np.array([0.1]),
+        joint=joint,
+    )
+    assert 0.7 > joint.slack_angle
+    fig, draw = plotting._joint_figure(slack_run, joint, np.array([0.0, 1.0]))
+    try:
+        styles = [tuple(c.get_linestyle() for c in draw(i)[2:4]) for i in range(2)]
+    finally:
+        plotting._pyplot().close(fig)
+    assert styles == [("--", "-"), ("-", "--")]  # muscle 1 slack at -0.7, muscle 2 at +0.7
+    path = tmp_path / "run.gif"
+    assert traj.animate(path) == path
+    with Image.open(path) as im:
+        assert im.n_frames == len(np.arange(0.0, traj.t[-1], 1 / 25)) and im.info["duration"] == 40
+    traj.animate(path)  # its own file: replaced
+    foreign = tmp_path / "mine.gif"
+    foreign.write_text("someone else's picture")
+    with pytest.raises(ParameterError, match="was not written by pamjoint"):
+        traj.animate(foreign)
+    with pytest.raises(ParameterError, match="animation must end in .gif or .mp4"):
+        traj.animate(tmp_path / "run.avi")
+
+
+def test_the_compile_notice_asks_the_kernel_the_call_enters_by():
+    """A run that only simulates must not announce a compilation each time because the
+    atlas's kernel is not cached: the notice asks about the kernel the call uses."""
+    from pamjoint._numerics import integrator, kernel, kernels_cached
+
+    pj.simulate(PAPER_PULSE, 0.1)
+    assert kernels_cached(integrator.segment)
+
+    @kernel
+    def never_compiled(x):
+        return x + 1.0
+
+    assert not kernels_cached(never_compiled)

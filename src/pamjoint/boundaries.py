@@ -218,7 +218,7 @@ def envelope(
     max_points = check_count("max_points", max_points, 2, 100000)
     pn_lo, pn_hi = _range("p_nominal", p_nominal)
     dp_lo, dp_hi = _range("delta_p", delta_p)
-    notice_first_compile()
+    notice_first_compile(_cycles.return_map)
     found = {k: [] for k in BOUNDARIES}
     for pn in np.linspace(pn_lo, pn_hi, seeds + 2)[1:-1]:
         try:

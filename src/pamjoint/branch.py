@@ -462,7 +462,7 @@ def continuation(
     rtol = check_rtol(rtol)
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise ParameterError(f"max_points must be an integer >= 2, got {max_points!r}")
-    notice_first_compile()
+    notice_first_compile(_cycles.return_map)
     cyc = _start(start, joint, guess, rtol)
     from .limit_cycle import LimitCycle
 

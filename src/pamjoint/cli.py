@@ -456,6 +456,14 @@ def _pushes(items):
 )
 @plot_option("theta, omega and P_AM against time")
 @click.option(
+    "--animate",
+    "animate_path",
+    default=None,
+    metavar="FILE",
+    help="Write the run as an animation to F.gif (or .mp4): the pendulum and its muscles "
+    "beside theta and P_AM.",
+)
+@click.option(
     "--max-samples",
     type=click.IntRange(2, 10_000_000),
     default=1_000_000,
@@ -476,6 +484,7 @@ def simulate(
     pushes,
     csv_path,
     plot_path,
+    animate_path,
     max_samples,
     overwrite,
     params_file,
@@ -485,6 +494,7 @@ def simulate(
     """Simulate the joint in time; a pulse starts at every positive peak. The run stops
     early (exit 1) where the model ends: a muscle at its thread length, over the top."""
     from .outputs import check_output
+    from .plotting import check_animation_path
     from .simulate import SimulationStopped
     from .simulate import simulate as run
     from .status import by_name
@@ -494,6 +504,8 @@ def simulate(
     if csv_path:
         check_output(csv_path, "csv", overwrite=overwrite, option="--csv")
     _check_plot(plot_path, overwrite)
+    if animate_path:
+        check_animation_path(animate_path, overwrite=overwrite, option="--animate")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SimulationStopped)  # said below, in one line
         traj = run(
@@ -509,20 +521,11 @@ def simulate(
         traj.to_csv(csv_path, overwrite=overwrite)
     if plot_path:
         traj.plot(save=plot_path, overwrite=overwrite)
+    if animate_path:  # ~30 ms a frame: say so on stderr before the wait
+        click.echo(f"writing {animate_path} ({traj.t[-1]:.1f} s of swinging) ...", err=True)
+        animate_path = str(traj.animate(animate_path, overwrite=overwrite))
     if as_json:
-        _echo_json(
-            {
-                **pulse.to_dict(),
-                "duration_s": duration,
-                "samples": int(traj.t.size),
-                "decimation": traj.decimation,
-                "trigger_times_s": traj.trigger_times.tolist(),
-                "peaks_deg": traj.peaks_deg.tolist(),
-                "pulse_widths_s": traj.pulse_widths.tolist(),
-                "final_theta_deg": math.degrees(traj.theta[-1]),
-                "status": traj.status,
-            }
-        )
+        _echo_json({**_run_dict(pulse, duration, traj), "animation": animate_path})
     else:
         click.echo(
             f"Simulated {traj.t[-1]:g} s: {traj.trigger_times.size} pulses, {traj.t.size} samples"
@@ -535,7 +538,7 @@ def simulate(
             rows = rows[:6] + [("...", "", "")] + rows[-5:]
         if rows:
             click.echo(_table(rows))
-        for path, what in ((csv_path, "samples"), (plot_path, "plot")):
+        for path, what in ((csv_path, "samples"), (plot_path, "plot"), (animate_path, "animation")):
             if path:
                 click.echo(f"wrote {what} to {path}")
     if traj.status != "ok":
@@ -544,6 +547,21 @@ def simulate(
             f"{by_name(traj.status).sentence} (status {traj.status})",
             traj.status,
         )
+
+
+def _run_dict(pulse, duration, traj):
+    """What `pamjoint simulate --json` prints of a run."""
+    return {
+        **pulse.to_dict(),
+        "duration_s": duration,
+        "samples": int(traj.t.size),
+        "decimation": traj.decimation,
+        "trigger_times_s": traj.trigger_times.tolist(),
+        "peaks_deg": traj.peaks_deg.tolist(),
+        "pulse_widths_s": traj.pulse_widths.tolist(),
+        "final_theta_deg": math.degrees(traj.theta[-1]),
+        "status": traj.status,
+    }
 
 
 @main.command(short_help="Settings for a wanted amplitude and period.")

@@ -293,7 +293,7 @@ def solve(
     par, guess, *, xtol=1e-10, max_iter=_cycles.NEWTON_ITER, swing_budget=_cycles.SWING_BUDGET
 ):
     """Run the compiled solver at one setting; returns the result vector (layout R_*)."""
-    notice_first_compile()
+    notice_first_compile(_cycles.solve_one)
     return _cycles.solve_one(par, guess, 3, xtol, max_iter, swing_budget)
 
 

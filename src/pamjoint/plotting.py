@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
 __all__ = [
+    "animate_joint",
     "animate_walk",
     "check_figure_path",
     "plot_amplitude_vs_width",
@@ -432,11 +434,12 @@ def check_animation_path(path, *, overwrite=False, option="animation") -> Path:
     return check_output(path, "figure", overwrite=overwrite, option=option)
 
 
-def animate_walk(traj, path, fps=25, overwrite=False):
-    """Write an animation of a walk: GIF (Pillow) or MP4 (ffmpeg, if installed); where no
-    MP4 writer is available, a PNG strip of frames next to ``path``. Returns the path
-    written. At most ``MAX_FRAMES`` frames: a longer walk plays faster than real time (the
-    title shows the walk's time)."""
+def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
+    """Write the frames of ``figure(times)`` (a figure and its ``draw(i)``) over
+    ``duration`` seconds: GIF (Pillow) or MP4 (ffmpeg, if installed); where no MP4 writer
+    is available, the figure ``strip()`` draws, as a PNG next to ``path``. Returns the path
+    written. Real time at ``fps`` while that takes at most ``MAX_FRAMES`` frames; a longer
+    run plays faster (the title shows its time)."""
     import warnings
 
     from .joint import check_number
@@ -444,14 +447,13 @@ def animate_walk(traj, path, fps=25, overwrite=False):
     path = check_animation_path(path, overwrite=overwrite)
     ext = path.suffix.lower()
     fps = check_number("fps", fps, "1/s", high=1000.0)
-    duration = float(traj.t[-1])
     times = np.arange(0.0, duration, 1.0 / fps)  # real time, if it fits
     if times.size > MAX_FRAMES:
         times = np.linspace(0.0, duration, MAX_FRAMES)
-    fig, draw = _walk_figure(traj, times)
+    fig, draw = figure(times)
     try:
         if ext == ".gif":
-            _write_gif(fig, draw, len(times), fps, path)
+            _write_gif(fig, draw, len(times), fps, path, blit=blit)
             return path
         import matplotlib.animation as animation
 
@@ -463,13 +465,134 @@ def animate_walk(traj, path, fps=25, overwrite=False):
             return path
     finally:
         _pyplot().close(fig)
-    strip = path.with_suffix(".png")
-    warnings.warn(
-        f"no MP4 writer (ffmpeg) installed: wrote a strip of frames to {strip}", stacklevel=2
+    png = path.with_suffix(".png")
+    warnings.warn(f"no MP4 writer (ffmpeg) installed: wrote {png} instead", stacklevel=4)
+    save_figure(strip(), png, overwrite=overwrite)
+    return png
+
+
+def animate_walk(traj, path, fps=25, overwrite=False):
+    """Write an animation of a walk (see :func:`_animate`; the fallback for MP4 is a strip
+    of frames). Returns the path written."""
+    return _animate(
+        path,
+        fps,
+        overwrite,
+        float(traj.t[-1]),
+        lambda times: _walk_figure(traj, times),
+        lambda: plot_walk(traj, every=12),
     )
-    ax = plot_walk(traj, every=12)
-    save_figure(ax, strip, overwrite=overwrite)
-    return strip
+
+
+def animate_joint(traj, path, joint=None, fps=25, overwrite=False):
+    """Write an animation of a simulated run of the joint: the pendulum, the cylinder and
+    the two muscles (their length and diameter from the braid's geometry, their colour
+    their pressure, a slack muscle's cable dashed) beside theta and P_AM against time (see
+    :func:`_animate`; the fallback for MP4 is the time plot). Returns the path written."""
+    from .joint import Joint
+
+    joint = traj.joint if joint is None else joint
+    joint = Joint.paper() if joint is None else joint
+    t0 = float(traj.t[0])
+    return _animate(
+        path,
+        fps,
+        overwrite,
+        float(traj.t[-1]) - t0,
+        lambda times: _joint_figure(traj, joint, t0 + times),
+        lambda: plot_trajectory(traj)[0],
+        blit=True,
+    )
+
+
+def _joint_pose(traj, joint, times):
+    """At each of ``times``: theta, P_AM, whether the valve feeds the high line, and each
+    muscle's drawn length and outer diameter [m] and whether it is slack (a slack muscle
+    keeps the length where it went slack; D from its volume, V = pi D^2 L/4)."""
+    from .muscle import volume
+
+    theta = np.interp(times, traj.t, traj.theta)
+    p = np.interp(times, traj.t, traj.p_activation)
+    on = traj.supply_at(times) > traj.pulse.p_nominal
+    stretch = joint.radius * theta
+    shortest = joint.rest_length + joint.slack_elongation
+    lengths = np.stack([joint.mounted_length + stretch, joint.mounted_length - stretch])
+    slack = lengths < shortest
+    lengths = np.clip(lengths, shortest, joint.thread_length)
+    v = volume(lengths, joint.thread_length, joint.volume_coefficient)
+    diameters = np.sqrt(4.0 * v / (np.pi * lengths))
+    return theta, p, on, lengths, diameters, slack
+
+
+def _joint_figure(traj, joint, times):
+    """The joint's mechanism and its time traces, and ``draw(i)``, which poses them at
+    ``times[i]``; laid out once."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Circle, Rectangle
+
+    plt = _pyplot()
+    theta, p, on, lengths, diam, slack = _joint_pose(traj, joint, times)
+    r, ell = joint.radius, joint.com_distance
+    top = r + 1.5 * joint.mounted_length  # the frame the muscles hang from
+    fig = plt.figure(figsize=(8.4, 4.2), constrained_layout=True)
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.5])
+    ax = fig.add_subplot(grid[:, 0])
+    at, ap = fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
+    ax.set_aspect("equal")
+    reach = ell * math.sin(min(float(np.max(np.abs(theta))), 0.5 * math.pi))
+    half = 1.15 * max(reach, 5.0 * r)
+    ax.set_xlim(-half, half)
+    ax.set_ylim(-1.1 * ell, top + 0.02 * ell)
+    ax.set_axis_off()
+    ax.plot([-4 * r, 4 * r], [top, top], color="0.3", lw=3)
+    ax.add_patch(Circle((0.0, 0.0), r, fc="0.85", ec="0.3"))
+    low = min(float(p.min()), traj.pulse.p_nominal)
+    norm = Normalize(low / 1e3, max(float(p.max()), low + 1.0) / 1e3)  # the run's range
+    colours = ScalarMappable(norm=norm, cmap="plasma")
+    label = "muscle pressure [kPa]"
+    fig.colorbar(colours, ax=ax, orientation="horizontal", shrink=0.8, label=label)
+    for k, side in enumerate((-1.0, 1.0)):
+        ax.text(side * r, top + 0.01 * ell, str(k + 1), ha="center", va="bottom", fontsize=8)
+    muscles = [ax.add_patch(Rectangle((0.0, 0.0), 0.0, 0.0, ec="k")) for _ in range(2)]
+    cables = [ax.plot([], [], "k-", lw=1)[0] for _ in range(2)]
+    (rod,) = ax.plot([], [], "-", color="0.2", lw=2.5)
+    (spoke,) = ax.plot([], [], "-", color="0.3", lw=1)
+    (bob,) = ax.plot([], [], "o", color="tab:blue", ms=14)
+    _theta_panel(at, traj)
+    ap.plot(traj.t, traj.p_activation / 1e3, lw=1.2, color="tab:purple")
+    ap.set_ylabel("P_AM [kPa]")
+    ap.set_xlabel("time [s]")
+    _shade_pulses(ap, traj)
+    cursors = [a.axvline(times[0], color="k", lw=0.8) for a in (at, ap)]
+    title = fig.suptitle("", fontsize=10)
+    pressures = np.stack([p, np.full_like(p, traj.pulse.p_nominal)])
+
+    def draw(i):
+        th = theta[i]
+        rod.set_data([0.0, ell * math.sin(th)], [0.0, -ell * math.cos(th)])
+        bob.set_data([ell * math.sin(th)], [-ell * math.cos(th)])
+        spoke.set_data([0.0, -r * math.cos(th)], [0.0, -r * math.sin(th)])
+        for k, side in enumerate((-1.0, 1.0)):  # muscle 1 left (stretched by theta > 0)
+            x = side * r
+            d, length = diam[k, i], lengths[k, i]
+            muscles[k].set_bounds(x - 0.5 * d, top - length, d, length)
+            muscles[k].set_facecolor(colours.to_rgba(pressures[k, i] / 1e3))
+            cables[k].set_data([x, x], [top - length, 0.0])
+            cables[k].set_linestyle("--" if slack[k, i] else "-")
+        for c in cursors:
+            c.set_xdata([times[i], times[i]])
+        valve = "pulse on" if on[i] else "no pulse"
+        title.set_text(
+            f"t = {times[i]:.2f} s, theta = {math.degrees(th):+.1f} deg, "
+            f"P_AM = {p[i] / 1e3:.0f} kPa ({valve})"
+        )
+        return (*muscles, *cables, rod, spoke, bob, *cursors, title)
+
+    draw(0)
+    fig.canvas.draw()
+    fig.set_layout_engine("none")
+    return fig, draw
 
 
 def _walk_figure(traj, times):
@@ -500,18 +623,32 @@ def _walk_figure(traj, times):
     return fig, draw
 
 
-def _write_gif(fig, draw, n, fps, path):
+def _write_gif(fig, draw, n, fps, path, blit=False):
     """The n frames as a GIF, each mapped onto the first frame's palette (the figure's
-    colours do not change), marked as pamjoint's."""
+    colours do not change), marked as pamjoint's. With ``blit`` only the artists ``draw``
+    returns are drawn again over the rest, drawn once (for a figure whose axes stay put)."""
     from PIL import Image
 
+    canvas = fig.canvas
+    background = None
+    if blit:
+        moving = draw(0)
+        for a in moving:
+            a.set_animated(True)
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)
     frames, palette = [], None
     for i in range(n):
-        draw(i)
-        fig.canvas.draw()
-        image = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+        if blit:
+            canvas.restore_region(background)
+            for a in draw(i):
+                (a.axes or fig).draw_artist(a)
+        else:
+            draw(i)
+            canvas.draw()
+        image = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
         if palette is None:
-            palette = image.quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+            palette = image.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
         frames.append(image.quantize(palette=palette, dither=Image.Dither.NONE))
     frames[0].save(
         path,

@@ -208,7 +208,7 @@ def largest_push(
     """
     rtol = check_number("rtol", rtol, "", low=1e-12, high=0.1)
     scan = check_count("scan", scan, 2, 10000)
-    notice_first_compile()
+    notice_first_compile(_cycles.return_map)
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
     if model.walker is None:
@@ -293,7 +293,7 @@ def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int 
     ``fate`` (names in ``attrs['fates']``), ``cycles`` and ``attrs['area_fraction']``.
     """
     n = check_count("n", n, 2, 400)
-    notice_first_compile()
+    notice_first_compile(_cycles.return_map)
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
     y0 = model.y

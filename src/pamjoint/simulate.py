@@ -112,6 +112,8 @@ class Trajectory:
     status : str
         ``"ok"`` when the run reached its end, else the limit that stopped it
         (``"overstretched"``, ``"over-top"``).
+    joint : Joint
+        The joint that was simulated.
     """
 
     pulse: Pulse
@@ -124,16 +126,31 @@ class Trajectory:
     pulse_widths: np.ndarray
     status: str = "ok"
     decimation: int = 1
+    joint: Joint | None = None
 
     @property
     def p_supply(self) -> np.ndarray:
         """Supply pressure P_S of muscle 1 at each sample [Pa] (P_N + dP inside a pulse)."""
-        on = np.zeros(self.t.shape, dtype=bool)
+        return self.supply_at(self.t)
+
+    def supply_at(self, times) -> np.ndarray:
+        """Supply pressure P_S of muscle 1 at ``times`` [Pa] (P_N + dP inside a pulse)."""
+        times = np.asarray(times, dtype=float)
+        on = np.zeros(times.shape, dtype=bool)
         ends = self.trigger_times + self.pulse_widths
-        k = np.searchsorted(self.trigger_times, self.t, side="right") - 1
+        k = np.searchsorted(self.trigger_times, times, side="right") - 1
         ok = k >= 0
-        on[ok] = self.t[ok] < ends[k[ok]]
+        on[ok] = times[ok] < ends[k[ok]]
         return self.pulse.p_nominal + self.pulse.delta_p * on
+
+    def animate(self, path, *, fps=25, overwrite=False):
+        """Write the run as an animation, ``.gif`` or ``.mp4``: the pendulum and its two
+        muscles (length, diameter and pressure) beside theta and P_AM against time. At
+        most ``plotting.MAX_FRAMES`` frames (a longer run plays faster than real time).
+        Returns the path written."""
+        from .plotting import animate_joint
+
+        return animate_joint(self, path, fps=fps, overwrite=overwrite)
 
     @property
     def peaks_deg(self) -> np.ndarray:
@@ -318,7 +335,7 @@ def simulate(
                 f"{duration * sample_rate:.3g}"
             )
     impulses, torques, noises = _split_disturbances(disturbances)
-    notice_first_compile()
+    notice_first_compile(_int.segment)
     par = pack_one(joint, pulse, rtol=rtol, max_step=max_step, t_max=np.inf)
     run = _Run(par, pulse, controller, noises, max_samples, sample_rate)
     run.start(theta0, omega0, p0, impulses, torques)
@@ -342,6 +359,7 @@ def simulate(
         pulse_widths=np.frombuffer(run.widths, dtype=float),
         status=run.status,
         decimation=run.recorder.stride,
+        joint=joint,
     )
 
 

@@ -416,7 +416,7 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
     else:
         _check_pulse(pulse, walker)
     rtol = check_rtol(rtol)
-    notice_first_compile()
+    notice_first_compile(_cycles.solve_one)
     par = walker._par(pulse, rtol, mass_flows=True)
     m = int(par[L.P_NSEC])
     g = np.zeros(L.MMAX)

@@ -67,24 +67,26 @@ class _UserWideLocator(_caching.UserWideCacheLocator):
 _noticed = False
 
 
-def kernels_cached() -> bool:
-    """True when the main kernel is in numba's cache for the current sources (unknown
-    counts as cached: then nothing is said)."""
+def kernels_cached(entry=None) -> bool:
+    """True when the kernel ``entry`` (a compiled function; the atlas's by default) is in
+    numba's cache for the current sources (unknown counts as cached: then nothing is
+    said)."""
     try:
-        from . import cycles
-
-        return bool(cycles.solve_path._cache._cache_file._load_index())
+        if entry is None:
+            from .cycles import solve_path as entry
+        return bool(entry._cache._cache_file._load_index())
     except Exception:  # noqa: BLE001 - numba's internals moved: stay quiet
         return True
 
 
-def notice_first_compile() -> None:
-    """Say on stderr, once, that the first use compiles the kernels (a pause of 15-20 s)."""
+def notice_first_compile(entry=None) -> None:
+    """Say on stderr, once, that the first use compiles the kernels (a pause of 15-20 s):
+    when the kernel the caller enters by, ``entry``, is not cached yet."""
     global _noticed
     if _noticed:
         return
     _noticed = True
-    if not kernels_cached():
+    if not kernels_cached(entry):
         import sys
 
         print(
