@@ -2,6 +2,7 @@
 
     python tools/figures.py
 
+docs/figures/joint.gif (two periods of the paper's cycle, animated),
 docs/figures/walk.png (a walk of the pneumatic walker, 12 steps from its level-ground
 gait) and docs/figures/walker_map.png (its gaits over the pulse's rise and width).
 The paper's figures (fig2, fig4, fig5) and pneumatics.png, envelope.png are copied from
@@ -23,6 +24,10 @@ FIGURES = Path(__file__).resolve().parent.parent / "docs" / "figures"
 
 
 def main() -> int:
+    pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)  # the paper's point, from its cycle's peak
+    cycle = pj.find_limit_cycle(pulse)
+    run = pj.simulate(pulse, 2 * cycle.period, theta0=cycle.amplitude_rad, p0=cycle.p_activation)
+    run.animate(FIGURES / "joint.gif", overwrite=True)
     walk = walking.simulate_walk(walking.PneumaticWalker(), 12)
     walk.plot(save=FIGURES / "walk.png", overwrite=True)
     ds = pj.atlas(
