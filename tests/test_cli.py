@@ -156,6 +156,16 @@ def test_simulate_animation(tmp_path):
     assert photo.read_bytes() == b"GIF89a someone else's"
 
 
+def test_control_animation(tmp_path):
+    gif = tmp_path / "push.gif"
+    args = ("control", *PAPER, "--push", "0.3", "--cycles", "3", "--animate", str(gif))
+    code, out, _ = run(*args, "--json")
+    assert code == 0 and json.loads(out)["animation"] == str(gif)
+    assert gif.read_bytes().startswith(b"GIF")
+    code, _, err = run(*args[:-1], str(tmp_path / "push.avi"))
+    assert code == 2 and "--animate must end in .gif or .mp4" in err
+
+
 def test_outputs_pamjoint_did_not_write_are_kept(tmp_path):
     mine = tmp_path / "notes.csv"
     mine.write_text("my data\n")

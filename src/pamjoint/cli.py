@@ -652,6 +652,13 @@ def inverse(amplitude, period, width, method, around, params_file, sets, as_json
     help="Cycles to follow after the push.",
 )
 @plot_option("the response without and with feedback (Fig. 4)")
+@click.option(
+    "--animate",
+    "animate_path",
+    default=None,
+    metavar="FILE",
+    help="Write the run with the chosen controller as an animation to F.gif (or .mp4).",
+)
 @overwrite_option
 @joint_options
 @json_option
@@ -667,6 +674,7 @@ def control(
     seed,
     cycles,
     plot_path,
+    animate_path,
     overwrite,
     params_file,
     sets,
@@ -674,12 +682,15 @@ def control(
 ):
     """A push on the limit cycle, rejected with or without feedback (the paper's Fig. 4)."""
     from .control import push_experiment
+    from .plotting import check_animation_path
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
     if gain is not None and controller != "deadbeat":
         raise ParameterError("--gain goes with --controller deadbeat")
     _check_plot(plot_path, overwrite)
+    if animate_path:
+        check_animation_path(animate_path, overwrite=overwrite, option="--animate")
     from .simulate import SimulationStopped
 
     with warnings.catch_warnings():
@@ -708,10 +719,22 @@ def control(
         click.echo(f"pamjoint: warning: {_one_line(w)}", err=True)
     if plot_path:
         exp.plot(save=plot_path, overwrite=overwrite)
+    if animate_path:
+        traj = exp.response.trajectory
+        click.echo(f"writing {animate_path} ({traj.t[-1]:.1f} s of swinging) ...", err=True)
+        animate_path = str(traj.animate(animate_path, overwrite=overwrite))
     d = exp.to_dict()
     if as_json:
-        _echo_json(d)
+        _echo_json({**d, "animation": animate_path})
         return
+    _echo_push(exp, d, push, push_time, controller)
+    for path, what in ((plot_path, "plot"), (animate_path, "animation")):
+        if path:
+            click.echo(f"wrote {what} to {path}")
+
+
+def _echo_push(exp, d, push, push_time, controller):
+    """The push experiment's gains, multipliers and deviations, as text."""
     click.echo(
         f"Push of {push:g} rad/s at t = {push_time:g} s on the cycle of "
         f"{d['amplitude_deg']:.4f} deg, {exp.cycle.period:.4f} s; controller: {controller}"
@@ -737,8 +760,6 @@ def control(
         f"Cycles to get back within {100 * d['recovery_band']:g} % of the amplitude: "
         f"{rec if rec is not None else 'not within the run'}"
     )
-    if plot_path:
-        click.echo(f"wrote plot to {plot_path}")
 
 
 @main.command(short_help="Every figure and number of the paper, beside the published values.")
