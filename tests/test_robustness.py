@@ -162,3 +162,16 @@ def test_scheduled_width_limit_never_exceeds_the_true_half_period():
         assert ctl.max_width == pytest.approx(true_half, abs=1e-10)  # Newton's tolerance
         for theta in (-1.0, 0.0, 0.5, 3.0):
             assert 0.0 <= ctl.on_peak(theta) <= true_half + 1e-10
+
+
+def test_maps_on_threads_are_the_maps_in_order():
+    """The chain's maps run on threads, each with its own workspaces: the same images, in
+    the order of the tasks, as one map after another."""
+    from pamjoint import robustness as R
+
+    model = R._Model(pj.find_limit_cycle(PULSE))
+    starts = [model.y * (1.0 + 0.002 * k) for k in range(-60, 60)]
+    threaded = model.steps([R._map_task(y, model.par) for y in starts])
+    for y, (st, y1) in zip(starts, threaded, strict=True):
+        st0, y0 = model.step(y)
+        assert st == st0 == 0 and np.array_equal(y1, y0)

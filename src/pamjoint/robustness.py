@@ -24,8 +24,12 @@ See ``docs/continuation.md``.
 
 from __future__ import annotations
 
+import copy
 import math
+import os
+import threading
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,6 +87,39 @@ class _Model:
         par = self.par if par is None else par
         st, y1, *_ = map_once(self.work, self.m, par, y, int(par[L.P_NBASE]))
         return st, y1
+
+    def steps(self, tasks):
+        """[(status, next coordinates)] of ``task(model)`` for each of ``tasks``, on local
+        threads (the kernels release the GIL), each with its own workspaces; Ctrl-C stops
+        them at their next map."""
+        workers = min(os.cpu_count() or 1, max(1, len(tasks) // 32))
+        if workers == 1:
+            return [task(self) for task in tasks]
+        stop = threading.Event()
+
+        def run(part):
+            local = copy.copy(self)
+            local.work = _cycles.new_workspaces()
+            out = []
+            for task in part:
+                if stop.is_set():
+                    return out
+                out.append(task(local))
+            return out
+
+        parts = [tasks[k::workers] for k in range(workers)]
+        pool = ThreadPoolExecutor(max_workers=workers)
+        try:
+            done = list(pool.map(run, parts))
+        except BaseException:
+            stop.set()
+            raise
+        finally:
+            pool.shutdown(wait=True)
+        results = [None] * len(tasks)
+        for k, part in enumerate(done):
+            results[k::workers] = part
+        return results
 
     def linear(self):
         """(A, B, the output of the map): the Jacobian and d y'/d(width) at the cycle."""
@@ -442,11 +479,16 @@ def mean_first_passage(
     z, wts = np.polynomial.hermite_e.hermegauss(nodes)
     wts = wts / wts.sum()
     q = np.zeros((bins, bins))
-    for zk, wk in zip(z, wts, strict=True):
+    pars = []
+    for zk in z:
         par = model.par.copy()
         par[index] = max(0.0, par[index] + std * zk)
-        for i, th in enumerate(centres):
-            st, y1 = model.step(np.array([th, p_of[i]]), par)
+        pars.append(par)
+    starts = [np.array([th, p_of[i]]) for i, th in enumerate(centres)]
+    images = model.steps([_map_task(y, par) for par in pars for y in starts])
+    for k, wk in enumerate(wts):
+        for i in range(bins):
+            st, y1 = images[k * bins + i]
             if st == 0 and 0.0 < y1[0] < limit:
                 q[i, min(int(y1[0] / limit * bins), bins - 1)] += wk
     i0 = min(int(cycle.amplitude_rad / limit * bins), bins - 1)
@@ -478,8 +520,9 @@ def _walker_first_passage(model, std, noise, nodes, cell=5e-4, walks=40, steps=2
     ``cell`` (scaled) cover it, and each cell's centre is mapped under the noise's
     quadrature nodes; an image outside the mesh goes to its nearest cell, a fall is the
     failure state."""
-    from scipy.sparse import identity, lil_matrix
+    from scipy.sparse import coo_matrix, identity
     from scipy.sparse.linalg import spsolve
+    from scipy.spatial import cKDTree
 
     if noise not in _WALKER_NOISES or (noise == "delta_p" and model.cycle.pulse is None):
         raise ParameterError(
@@ -488,13 +531,12 @@ def _walker_first_passage(model, std, noise, nodes, cell=5e-4, walks=40, steps=2
     std = check_number("std", std, _WALKER_NOISES[noise], high=1e6)
     base = model.walker.slope if noise == "slope" else model.cycle.pulse.delta_p
     scale = model.scale
-    rng = np.random.default_rng(seed)
-    cells = {}
 
     def key(y):
         return tuple(np.round(y / (cell * scale)).astype(int))
 
-    cells[key(model.y)] = None
+    rng = np.random.default_rng(seed)
+    cells = dict.fromkeys([key(model.y)])
     for _ in range(walks):  # the region the noisy walks visit
         y = model.y.copy()
         for _ in range(steps):
@@ -507,21 +549,36 @@ def _walker_first_passage(model, std, noise, nodes, cell=5e-4, walks=40, steps=2
     centres = np.array(keys, float) * cell * scale
     z, wts = np.polynomial.hermite_e.hermegauss(nodes)
     wts = wts / wts.sum()
-    q = lil_matrix((len(keys), len(keys)))
-    grid = centres / (cell * scale)
-    for zk, wk in zip(z, wts, strict=True):
-        par = _noisy_par(model, noise, base + std * zk)
-        for i, c in enumerate(centres):
-            st, y1 = model.step(c, par)
+    n = len(keys)
+    pars = [_noisy_par(model, noise, base + std * zk) for zk in z]
+    images = model.steps([_map_task(c, par) for par in pars for c in centres])
+    rows, cols, vals, outside = [], [], [], []
+    for k, wk in enumerate(wts):
+        for i in range(n):
+            st, y1 = images[k * n + i]
             if st != 0:
                 continue  # a fall: absorbed
             j = index.get(key(y1))
             if j is None:
-                j = int(np.argmin(np.abs(grid - y1 / (cell * scale)).max(axis=1)))
-            q[i, j] += wk
-    m = spsolve((identity(len(keys)) - q.tocsr()).tocsc(), np.ones(len(keys)))
+                outside.append((i, y1 / (cell * scale), wk))
+            else:
+                rows.append(i)
+                cols.append(j)
+                vals.append(wk)
+    if outside:  # an image off the mesh goes to its nearest cell (max-norm)
+        _, near = cKDTree(centres / (cell * scale)).query([o[1] for o in outside], p=np.inf)
+        rows += [o[0] for o in outside]
+        cols += [int(j) for j in near]
+        vals += [o[2] for o in outside]
+    q = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()  # repeated entries add up
+    m = spsolve((identity(n) - q).tocsc(), np.ones(n))
     v = float(m[index[key(model.y)]])
     return v if np.isfinite(v) and 0 < v < 1e300 else math.inf
+
+
+def _map_task(y, par):
+    """A task for ``_Model.steps``: the map once from y with par."""
+    return lambda model: model.step(y, par)
 
 
 def _slaved_pressure(model, thetas):
