@@ -48,6 +48,29 @@ def test_ctrl_c_stops_an_atlas_within_a_second(tmp_path):
     assert len(list(partial.glob("chunk_*.npy"))) >= 2
 
 
+def test_ctrl_c_stops_the_threaded_first_passage_within_a_second():
+    """The chain's maps run on threads: SIGINT still ends the call within a second."""
+    code = (
+        "import pamjoint as pj\n"
+        "from pamjoint import walking as w\n"
+        "g = w.find_gait(w.PneumaticWalker())\n"
+        "print('start', flush=True)\n"
+        "try:\n"
+        "    pj.mean_first_passage(g, 0.005)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True)\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stdout.readline() == "start\n"
+    time.sleep(2.0)  # inside the chain's maps (the walks take about a second)
+    t0 = time.time()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert time.time() - t0 < 1.0 and out == "interrupted\n", err
+
+
 def test_a_point_has_a_step_budget():
     """A setting that would need endless steps ends with a status instead (here: a pulse
     width of 1 ms with the step limited to 1 us makes one cycle cost 8e5 steps)."""
