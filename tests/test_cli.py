@@ -394,3 +394,12 @@ def test_a_push_that_ends_the_swing_is_an_outcome_not_an_error():
     code, _, err = run("control", *PAPER, "--push", "15.0", "--cycles", "2")
     assert code == 1 and "ends the swing" in err and "overstretched" in err
     assert "internal error" not in err
+
+
+def test_cycle_animation(tmp_path):
+    gif = tmp_path / "cycle.gif"
+    code, out, _ = run("cycle", *PAPER, "--animate", str(gif), "--json")
+    assert code == 0 and json.loads(out)["animation"] == str(gif)
+    assert gif.read_bytes().startswith(b"GIF")
+    code, _, err = run("cycle", *PAPER, "--animate", str(tmp_path / "c.avi"))
+    assert code == 2 and "--animate must end in .gif or .mp4" in err

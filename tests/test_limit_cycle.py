@@ -176,3 +176,23 @@ def test_to_dict_keys(paper_cycle):
     d = paper_cycle.to_dict()
     assert set(CYCLE_JSON_KEYS) <= set(d)
     assert d["amplitude_deg"] == pytest.approx(math.degrees(d["amplitude_rad"]))
+
+
+def test_a_run_from_the_cycle_stays_on_it(paper_cycle, tmp_path):
+    """LimitCycle.simulate starts at the cycle's peak (theta_F, P_AM there): simulate,
+    a different path through the kernels than the return map, meets a peak of Theta_F
+    every T_F. LimitCycle.animate writes those periods (checking the file first)."""
+    from PIL import Image
+
+    run = paper_cycle.simulate(3)
+    assert run.trigger_times.size == 4  # at 0, T_F, 2 T_F, 3 T_F
+    np.testing.assert_allclose(run.peaks, paper_cycle.amplitude_rad, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.diff(run.trigger_times), paper_cycle.period, rtol=0, atol=1e-9)
+    path = tmp_path / "cycle.gif"
+    assert paper_cycle.animate(path, periods=1) == path
+    with Image.open(path) as im:
+        assert im.n_frames == len(np.arange(0.0, paper_cycle.period, 1 / 25))
+    with pytest.raises(ParameterError, match="animation must end in .gif or .mp4"):
+        paper_cycle.animate(tmp_path / "cycle.avi")
+    with pytest.raises(ParameterError, match="periods must be > 0"):
+        paper_cycle.simulate(0)

@@ -24,10 +24,8 @@ FIGURES = Path(__file__).resolve().parent.parent / "docs" / "figures"
 
 
 def main() -> int:
-    pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)  # the paper's point, from its cycle's peak
-    cycle = pj.find_limit_cycle(pulse)
-    run = pj.simulate(pulse, 2 * cycle.period, theta0=cycle.amplitude_rad, p0=cycle.p_activation)
-    run.animate(FIGURES / "joint.gif", overwrite=True)
+    cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))  # the paper's point
+    cycle.animate(FIGURES / "joint.gif", periods=2, overwrite=True)
     walk = walking.simulate_walk(walking.PneumaticWalker(), 12)
     walk.plot(save=FIGURES / "walk.png", overwrite=True)
     ds = pj.atlas(

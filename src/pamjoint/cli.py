@@ -377,13 +377,24 @@ def _list_presets(as_json):
 @click.option(
     "--guess", type=ANGLE, default=None, help="Start of Newton: a peak angle [rad], e.g. 10deg."
 )
+@click.option(
+    "--animate",
+    "animate_path",
+    default=None,
+    metavar="FILE",
+    help="Write two periods of the cycle as an animation to F.gif (or .mp4).",
+)
+@overwrite_option
 @json_option
-def cycle(p_nominal, delta_p, width, params_file, sets, guess, as_json):
+def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, overwrite, as_json):
     """The limit cycle at one setting: amplitude, period, multipliers, power."""
     from .limit_cycle import find_limit_cycle
+    from .plotting import check_animation_path
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
+    if animate_path:
+        check_animation_path(animate_path, overwrite=overwrite, option="--animate")
     try:
         cyc = find_limit_cycle(pulse, joint=joint, guess=guess)
     except OutcomeError as exc:
@@ -391,6 +402,8 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, as_json):
             _echo_json({**pulse.to_dict(), "status": exc.status, "reason": str(exc)})
         raise
     d = cyc.to_dict()
+    if animate_path:
+        d["animation"] = str(cyc.animate(animate_path, overwrite=overwrite))
     if as_json:
         _echo_json(d)
         return
@@ -414,6 +427,8 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, as_json):
             ]
         )
     )
+    if animate_path:
+        click.echo(f"wrote animation to {d['animation']}")
 
 
 def _pushes(items):

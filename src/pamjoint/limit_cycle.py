@@ -217,6 +217,27 @@ class LimitCycle:
         )
         return {k: float(v) for k, v in figs.items()}
 
+    def simulate(self, periods=2.0):
+        """A run of ``periods`` periods from the cycle's peak (:func:`pamjoint.simulate`)."""
+        from .simulate import simulate
+
+        periods = check_number("periods", periods, "", high=1e4)
+        return simulate(
+            self.pulse,
+            periods * self.period,
+            theta0=self.amplitude_rad,
+            p0=self.p_activation,
+            joint=self.joint,
+        )
+
+    def animate(self, path, *, periods=2.0, fps=25, overwrite=False):
+        """Write ``periods`` periods of the cycle as an animation (``.gif`` or ``.mp4``; see
+        :meth:`Trajectory.animate`). Returns the path written."""
+        from .plotting import check_animation_path
+
+        check_animation_path(path, overwrite=overwrite)  # before the run
+        return self.simulate(periods).animate(path, fps=fps, overwrite=overwrite)
+
     def to_dict(self) -> dict:
         """The properties as plain Python types (the keys of ``pamjoint cycle --json``)."""
         mult = multipliers_json(self.multipliers)
