@@ -175,6 +175,16 @@ def plot_option(what):
     )
 
 
+def animate_option(what):
+    return click.option(
+        "--animate",
+        "animate_path",
+        default=None,
+        metavar="FILE",
+        help=f"Write {what} as an animation to this file (.gif, or .mp4 with ffmpeg).",
+    )
+
+
 def overwrite_option(f):
     return click.option(
         "--overwrite", is_flag=True, help="Replace output files pamjoint did not write."
@@ -377,13 +387,7 @@ def _list_presets(as_json):
 @click.option(
     "--guess", type=ANGLE, default=None, help="Start of Newton: a peak angle [rad], e.g. 10deg."
 )
-@click.option(
-    "--animate",
-    "animate_path",
-    default=None,
-    metavar="FILE",
-    help="Write two periods of the cycle as an animation to F.gif (or .mp4).",
-)
+@animate_option("two periods of the cycle")
 @overwrite_option
 @json_option
 def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, overwrite, as_json):
@@ -470,14 +474,7 @@ def _pushes(items):
     help="Write the samples to this CSV file.",
 )
 @plot_option("theta, omega and P_AM against time")
-@click.option(
-    "--animate",
-    "animate_path",
-    default=None,
-    metavar="FILE",
-    help="Write the run as an animation to F.gif (or .mp4): the pendulum and its muscles "
-    "beside theta and P_AM.",
-)
+@animate_option("the run (the pendulum and its muscles beside theta and P_AM)")
 @click.option(
     "--max-samples",
     type=click.IntRange(2, 10_000_000),
@@ -667,13 +664,7 @@ def inverse(amplitude, period, width, method, around, params_file, sets, as_json
     help="Cycles to follow after the push.",
 )
 @plot_option("the response without and with feedback (Fig. 4)")
-@click.option(
-    "--animate",
-    "animate_path",
-    default=None,
-    metavar="FILE",
-    help="Write the run with the chosen controller as an animation to F.gif (or .mp4).",
-)
+@animate_option("the run with the chosen controller")
 @overwrite_option
 @joint_options
 @json_option
@@ -937,7 +928,7 @@ def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_j
     metavar="STEP:RATE",
     help="Change the stance leg's rate [rad/s] just after heel strike STEP. Repeatable.",
 )
-@click.option("--animate", "animate_path", default=None, help="Write the walk to F.gif/.mp4.")
+@animate_option("the walk")
 @plot_option("a stick figure of the walk")
 @overwrite_option
 @joint_options
