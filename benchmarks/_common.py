@@ -14,7 +14,7 @@ if str(ROOT) not in sys.path:
 
 from tests.reference.joint_model import reference_cycle  # noqa: E402
 
-__all__ = ["ROOT", "best_of", "fresh_process", "reference_cycle", "save"]
+__all__ = ["ROOT", "best_of", "fresh_process", "machine", "reference_cycle", "save"]
 
 
 def best_of(fn, repeat):
@@ -37,13 +37,27 @@ def fresh_process(code: str, cache_dir: str) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
-def save(name: str, result: dict) -> None:
-    """Write a benchmark's result to benchmarks/results/NAME.json (the README's timings)."""
-    import datetime
+def machine() -> str:
+    """This machine as the timings name it: ``x86_64, 2 cores, Python 3.11.7``."""
     import platform
+
+    return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def save(name: str, result: dict) -> None:
+    """Write a benchmark's result to benchmarks/results/NAME.json (the README's timings),
+    with the machine, the date and the stamp of the kernels it measured (a test fails
+    when the kernels' sources have changed since)."""
+    import datetime
+
+    from pamjoint._numerics import kernel_stamp
 
     out = ROOT / "benchmarks" / "results"
     out.mkdir(exist_ok=True)
-    machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    result = {**result, "machine": machine, "date": datetime.date.today().isoformat()}
+    result = {
+        **result,
+        "machine": machine(),
+        "date": datetime.date.today().isoformat(),
+        "kernel_stamp": kernel_stamp(),
+    }
     (out / f"{name}.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -1,28 +1,58 @@
-"""What a user waits for the first time: numba compiling the kernels, path by path.
+"""What a user waits for the first time: numba compiling the kernels.
 
     python benchmarks/bench_compile.py [--save]
 
-Runs the README's paths (a limit cycle, a simulation, a controller, an atlas, a fit) in a
-fresh process with an empty cache (compiling), then in another fresh process with the cache
-that run wrote (loading), and prints the wall time of each step in both.
+1. Each entry kernel alone: a fresh process with an empty cache makes the one call that
+   enters by it (a limit cycle: ``solve_path``; a simulation: ``segment``; a damping fit:
+   ``free_run``) and the wall time of that call is what the first-compile notice states
+   (``--save`` writes ``src/pamjoint/first_compile.json`` with the kernels' stamp).
+2. The README's main paths one after another (a limit cycle, simulate with a push, a
+   dead-beat and an exact controller, a 10 x 10 atlas, a damping fit, one gait of each
+   walker), in a fresh process with an empty cache (compiling), then in another fresh
+   process with the cache that run wrote (loading): the wall time of each step in both.
 """
 
+import json
 import sys
 import tempfile
 
-from _common import fresh_process, save
+from _common import ROOT, fresh_process, machine, save
+
+_ENTRY = """
+import json, time
+import numpy as np, pamjoint as pj
+from numba.core import event
+first = []
+class L(event.Listener):
+    def on_start(self, e):
+        first.append(e.data["dispatcher"].py_func.__name__)
+    def on_end(self, e):
+        pass
+event.register("numba:compile", L())
+s = time.perf_counter()
+{call}
+print(json.dumps({{"seconds": time.perf_counter() - s, "entry": first[0]}}))
+"""
+
+ENTRIES = {  # the call that enters by each kernel first
+    "solve_path": "pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))",
+    "segment": "pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0)",
+    "free_run": "pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)",
+}
 
 _PATHS = """
 import json, time
 t = {}
 t0 = time.perf_counter()
 import numpy as np, pamjoint as pj
+from pamjoint import walking
 t["import"] = time.perf_counter() - t0
 pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
 def step(name, fn):
     s = time.perf_counter(); fn(); t[name] = time.perf_counter() - s
 step("limit cycle", lambda: pj.find_limit_cycle(pulse))
-step("simulate", lambda: pj.simulate(pulse, 3.0))
+step("simulate with a push", lambda: pj.simulate(
+    pulse, 3.0, disturbances=[pj.Impulse(time=1.0, delta_omega=0.3)]))
 step("dead-beat control", lambda: pj.simulate(
     pulse, 3.0, controller=pj.PulseWidthController.deadbeat(pulse)))
 step("exact control", lambda: pj.simulate(
@@ -30,21 +60,40 @@ step("exact control", lambda: pj.simulate(
 step("atlas 10 x 10", lambda: pj.atlas(
     np.linspace(1e5, 3e5, 10), np.linspace(2e4, 1e5, 10), 0.1))
 step("fit damping", lambda: pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5))
+step("gait of Garcia's walker", lambda: walking.find_gait(walking.SimplestWalker(0.009)))
+step("gait of the pneumatic walker", lambda: walking.find_gait(walking.PneumaticWalker()))
 t["total"] = time.perf_counter() - t0
 print(json.dumps(t))
 """
 
 
 def main():
+    entries = {}
+    for name, call in ENTRIES.items():
+        with tempfile.TemporaryDirectory() as cache:
+            r = fresh_process(_ENTRY.format(call=call), cache)
+        if r["entry"] != name:
+            raise SystemExit(f"{call} entered by {r['entry']}, not {name}")
+        entries[name] = r["seconds"]
+    print("each entry kernel alone, empty cache, fresh process:")
+    for name, s in entries.items():
+        print(f"  {name:<12} {s:>7.1f} s   ({ENTRIES[name]})")
     with tempfile.TemporaryDirectory() as cache:
         cold = fresh_process(_PATHS, cache)
         warm = fresh_process(_PATHS, cache)
-    print("first run (compiling, empty cache) and later runs (cache warm), fresh processes:")
-    print(f"  {'step':<20} {'first run':>10} {'later':>10}")
+    print("the README's paths in one process: first run (empty cache), later run (cache warm):")
+    print(f"  {'step':<30} {'first run':>10} {'later':>10}")
     for name in cold:
-        print(f"  {name:<20} {cold[name]:>9.2f}s {warm[name]:>9.2f}s")
+        print(f"  {name:<30} {cold[name]:>9.2f}s {warm[name]:>9.2f}s")
     if "--save" in sys.argv:
-        save("compile", {"cold": cold, "warm": warm})
+        save("compile", {"entries": entries, "cold": cold, "warm": warm})
+        sys.path.insert(0, str(ROOT / "src"))
+        from pamjoint._numerics import kernel_stamp
+
+        data = {"seconds": entries, "machine": machine(), "stamp": kernel_stamp()}
+        (ROOT / "src" / "pamjoint" / "first_compile.json").write_text(
+            json.dumps(data, indent=2) + "\n"
+        )
 
 
 if __name__ == "__main__":

@@ -230,3 +230,41 @@ def test_walker_mean_first_passage_by_monte_carlo():
 def test_largest_push_scan_is_checked(cycle, scan):
     with pytest.raises(ParameterError, match="scan must be an integer from 2 to 10000"):
         pj.largest_push(cycle, scan=scan)
+
+
+def test_absorption_time_keeps_its_accuracy_when_failure_is_rare():
+    """A ring of n states, each moving to the next, the last absorbed with chance eps and
+    back to the first otherwise: n/eps steps exactly (n a lap, 1/eps laps). The plain
+    solve of (I - Q) m = 1 loses every digit once eps nears the round-off of 1; state
+    reduction keeps them. A random chain agrees with the plain solve where both hold."""
+    from pamjoint.robustness import absorption_time
+
+    n = 50
+    for eps in (1e-3, 1e-12, 1e-20):
+        q = np.zeros((n, n))
+        q[np.arange(n - 1), np.arange(1, n)] = 1.0
+        q[n - 1, 0] = 1.0 - eps
+        absorbed = np.zeros(n)
+        absorbed[n - 1] = eps
+        assert absorption_time(q, absorbed, 0) == pytest.approx(n / eps, rel=1e-12)
+    rng = np.random.default_rng(3)
+    q = rng.random((80, 80)) * (rng.random((80, 80)) < 0.2) + np.eye(80) * 0.01
+    absorbed = rng.random(80) * (rng.random(80) < 0.3)
+    total = q.sum(1) + absorbed
+    q, absorbed = q / total[:, None], absorbed / total
+    plain = np.linalg.solve(np.eye(80) - q, np.ones(80))
+    for start in (0, 41, 79):
+        assert absorption_time(q, absorbed, start) == pytest.approx(plain[start], rel=1e-12)
+    assert absorption_time(np.eye(3), np.zeros(3), 1) == math.inf  # never absorbed
+
+
+def test_mean_first_passage_where_failure_is_rare():
+    """At the paper's point with 100 kPa of dP noise a failure is a ~1e-15 event per
+    cycle (the plain solve gave 5.74e14 or 5.8e14 depending on the BLAS): the answer
+    holds to a few % when the chain's cells are doubled; at 50 kPa it is finite (the
+    plain solve gave -1e16)."""
+    c = pj.find_limit_cycle(PULSE)
+    m = pj.mean_first_passage(c, 1e5)
+    assert 1e13 < m < 1e16
+    assert pj.mean_first_passage(c, 1e5, bins=1200) == pytest.approx(m, rel=0.05)
+    assert 1e40 < pj.mean_first_passage(c, 5e4) < math.inf

@@ -287,9 +287,9 @@ def test_animation_poses_the_run(tmp_path, joint):
         traj.animate(tmp_path / "run.avi")
 
 
-def test_the_compile_notice_asks_the_kernel_the_call_enters_by():
-    """A run that only simulates must not announce a compilation each time because the
-    atlas's kernel is not cached: the notice asks about the kernel the call uses."""
+def test_kernels_cached_asks_the_kernel_itself():
+    """A cached kernel reads cached, a never-compiled one does not, and a plain Python
+    function is refused rather than answered (it once read "cached" in silence)."""
     from pamjoint._numerics import integrator, kernel, kernels_cached
 
     pj.simulate(PAPER_PULSE, 0.1)
@@ -300,3 +300,5 @@ def test_the_compile_notice_asks_the_kernel_the_call_enters_by():
         return x + 1.0
 
     assert not kernels_cached(never_compiled)
+    with pytest.raises(TypeError, match="not a compiled kernel"):
+        kernels_cached(lambda x: x)

@@ -20,7 +20,6 @@ import numpy as np
 from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import layout as L
-from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one
 from .branch import (
     _MAX_TURN,
@@ -218,7 +217,6 @@ def envelope(
     max_points = check_count("max_points", max_points, 2, 100000)
     pn_lo, pn_hi = _range("p_nominal", p_nominal)
     dp_lo, dp_hi = _range("delta_p", delta_p)
-    notice_first_compile(_cycles.return_map)
     found = {k: [] for k in BOUNDARIES}
     for pn in np.linspace(pn_lo, pn_hi, seeds + 2)[1:-1]:
         try:

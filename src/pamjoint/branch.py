@@ -38,7 +38,6 @@ from scipy.optimize import brentq
 from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import layout as L
-from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one
 from .errors import ParameterError
 from .joint import (
@@ -462,7 +461,6 @@ def continuation(
     rtol = check_rtol(rtol)
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise ParameterError(f"max_points must be an integer >= 2, got {max_points!r}")
-    notice_first_compile(_cycles.return_map)
     cyc = _start(start, joint, guess, rtol)
     from .limit_cycle import LimitCycle
 

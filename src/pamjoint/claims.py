@@ -159,8 +159,7 @@ CLAIMS = (
         0.05,
         expected=False,
         note="the amplitude contours fan out and are unevenly spaced, so one tangent plane "
-        "holds near its point only (the share of the working area where it holds to 0.5 deg "
-        "and 5 ms is in the README)",
+        "holds near its point only",
     ),
     Claim(
         "plane-period",

@@ -16,7 +16,6 @@ import numpy as np
 from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import layout as L
-from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one
 from ._repr import html_table
 from .errors import ParameterError, error_for_status
@@ -314,7 +313,6 @@ def solve(
     par, guess, *, xtol=1e-10, max_iter=_cycles.NEWTON_ITER, swing_budget=_cycles.SWING_BUDGET
 ):
     """Run the compiled solver at one setting; returns the result vector (layout R_*)."""
-    notice_first_compile(_cycles.solve_one)
     return _cycles.solve_one(par, guess, 3, xtol, max_iter, swing_budget)
 
 

@@ -261,7 +261,9 @@ def plot_response(
         if push_time is not None:
             ax.axvline(push_time, color="tab:red", lw=1.2, label="push")
         ax.grid(alpha=0.3)
-        ax.legend(loc="lower right", fontsize=8)
+    for ax in axes[:2]:  # above the swing, right of the title: over no curve
+        ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=3, fontsize=8, frameon=False)
+    axes[2].legend(loc="upper right", fontsize=8)  # the decay has fallen by then
     return axes
 
 

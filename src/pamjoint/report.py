@@ -193,9 +193,17 @@ def reproduce(
     (out / REPORT_MARKER).write_text("written by pamjoint reproduce\n")
     t_start = time.perf_counter()
     plt = _pyplot()
+    echo(f"reproducing the paper into {out}/ in {_STEPS} steps, each said with its duration")
+    running = []  # (k, text, start) of the step under way
 
-    def step(k, text):
-        echo(f"[{k}/{_STEPS}] {text} ({time.perf_counter() - t_start:.1f} s)")
+    def step(k=None, text=""):
+        """Close the step under way (its line with its own duration), open step k."""
+        now = time.perf_counter()
+        if running:
+            k0, text0, t0 = running.pop()
+            echo(f"[{k0}/{_STEPS}] {text0} ({now - t0:.1f} s)")
+        if k is not None:
+            running.append((k, text, now))
 
     step(1, "Table I -> table1.csv")
     _write_table1(joint, out)
@@ -224,6 +232,7 @@ def reproduce(
     plt.close(axs[0].figure)
     step(_STEPS, "report.html")
     (out / "report.html").write_text(_html(joint, res, out, __version__, command))
+    step()
     n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
     n_exp = sum(r["expected_to_agree"] for r in rows)
     echo(

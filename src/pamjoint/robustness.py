@@ -38,7 +38,6 @@ import xarray as xr
 from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import layout as L
-from ._numerics import notice_first_compile
 from ._numerics.pack import pack_one, pack_simplest
 from .branch import map_once
 from .errors import NoLimitCycle, ParameterError
@@ -245,7 +244,6 @@ def largest_push(
     """
     rtol = check_number("rtol", rtol, "", low=1e-12, high=0.1)
     scan = check_count("scan", scan, 2, 10000)
-    notice_first_compile(_cycles.return_map)
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
     if model.walker is None:
@@ -330,7 +328,6 @@ def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int 
     ``fate`` (names in ``attrs['fates']``), ``cycles`` and ``attrs['area_fraction']``.
     """
     n = check_count("n", n, 2, 400)
-    notice_first_compile(_cycles.return_map)
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
     y0 = model.y
@@ -479,6 +476,7 @@ def mean_first_passage(
     z, wts = np.polynomial.hermite_e.hermegauss(nodes)
     wts = wts / wts.sum()
     q = np.zeros((bins, bins))
+    absorbed = np.zeros(bins)  # each cell's chance to fail in one cycle, summed, never 1 - sum
     pars = []
     for zk in z:
         par = model.par.copy()
@@ -491,12 +489,60 @@ def mean_first_passage(
             st, y1 = images[k * bins + i]
             if st == 0 and 0.0 < y1[0] < limit:
                 q[i, min(int(y1[0] / limit * bins), bins - 1)] += wk
+            else:
+                absorbed[i] += wk
     i0 = min(int(cycle.amplitude_rad / limit * bins), bins - 1)
-    try:
-        m = np.linalg.solve(np.eye(bins) - q, np.ones(bins))
-    except np.linalg.LinAlgError:
+    return absorption_time(q, absorbed, i0)
+
+
+_DENSE_CELLS = 1000  # a chain larger than this is tried by sparse LU first
+_SPARSE_TRUSTED = 1e8  # steps: below, LU's relative error (~ m * 1e-16 * growth) is < 1e-6
+
+
+def absorption_time(q, absorbed, start: int) -> float:
+    """Mean number of steps before absorption from state ``start`` of a chain with
+    transition matrix ``q`` among its states (dense or scipy sparse) and chance
+    ``absorbed[i]`` of absorption from state i, by state reduction (Grassmann, Taksar
+    and Heyman): the states other than ``start`` are censored out one by one, each
+    one's exit chance taken as the sum of its outflows (never as 1 - q_ii), so no step
+    subtracts and the answer keeps its relative accuracy however rare absorption is
+    (``solve(I - Q, 1)`` loses it once absorption per step nears the round-off of 1).
+    ``inf`` when absorption is never reached from ``start``.
+
+    A large sparse chain (a walker's mesh: thousands of cells) is solved by sparse LU
+    first: its relative error is about the answer times the round-off (cond(I - Q) grows
+    with the passage time), so an answer under ``_SPARSE_TRUSTED`` steps is kept and a
+    longer one is reduced densely."""
+    n = q.shape[0]
+    if hasattr(q, "tocsc") and n > _DENSE_CELLS:
+        from scipy.sparse import identity
+        from scipy.sparse.linalg import spsolve
+
+        m = float(spsolve((identity(n) - q).tocsc(), np.ones(n))[start])
+        if math.isfinite(m) and 0.0 < m < _SPARSE_TRUSTED:
+            return m
+    q = q.toarray() if hasattr(q, "toarray") else np.array(q, dtype=float)
+    order = [start] + [i for i in range(n) if i != start]  # ``start`` is censored last
+    q = q[np.ix_(order, order)]
+    a = np.asarray(absorbed, dtype=float)[order].copy()
+    r = np.ones(n)  # steps spent, accumulated onto the states left
+    for k in range(n - 1, 0, -1):
+        into = q[:k, k].copy()
+        out = a[k] + q[k, :k].sum()  # 1 - q_kk, as a sum of outflows
+        hit = into > 0.0
+        if out == 0.0:  # a trap that never fails: whoever enters it never fails either
+            r[:k][hit] = math.inf
+            continue
+        if not hit.any():
+            continue
+        w = into[hit] / out
+        q[np.ix_(hit, np.arange(k))] += np.outer(w, q[k, :k])
+        a[:k][hit] += w * a[k]
+        r[:k][hit] += w * r[k]
+    if a[0] == 0.0 or not math.isfinite(r[0]):
         return math.inf
-    return float(m[i0]) if np.isfinite(m[i0]) and 0 < m[i0] < 1e300 else math.inf
+    m = r[0] / a[0]
+    return float(m) if math.isfinite(m) else math.inf
 
 
 _WALKER_NOISES = {"slope": "rad", "delta_p": "Pa"}
@@ -520,8 +566,7 @@ def _walker_first_passage(model, std, noise, nodes, cell=5e-4, walks=40, steps=2
     ``cell`` (scaled) cover it, and each cell's centre is mapped under the noise's
     quadrature nodes; an image outside the mesh goes to its nearest cell, a fall is the
     failure state."""
-    from scipy.sparse import coo_matrix, identity
-    from scipy.sparse.linalg import spsolve
+    from scipy.sparse import coo_matrix
     from scipy.spatial import cKDTree
 
     if noise not in _WALKER_NOISES or (noise == "delta_p" and model.cycle.pulse is None):
@@ -571,9 +616,12 @@ def _walker_first_passage(model, std, noise, nodes, cell=5e-4, walks=40, steps=2
         cols += [int(j) for j in near]
         vals += [o[2] for o in outside]
     q = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()  # repeated entries add up
-    m = spsolve((identity(n) - q).tocsc(), np.ones(n))
-    v = float(m[index[key(model.y)]])
-    return v if np.isfinite(v) and 0 < v < 1e300 else math.inf
+    absorbed = np.zeros(n)
+    for k, wk in enumerate(wts):  # a fall's chance, summed
+        for i in range(n):
+            if images[k * n + i][0] != 0:
+                absorbed[i] += wk
+    return absorption_time(q, absorbed, index[key(model.y)])
 
 
 def _map_task(y, par):

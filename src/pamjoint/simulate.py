@@ -17,7 +17,6 @@ import numpy as np
 from . import status as S
 from ._numerics import integrator as _int
 from ._numerics import layout as L
-from ._numerics import notice_first_compile
 from ._numerics import plants as _plants
 from ._numerics.joint_plant import X_OMEGA, X_P, X_THETA
 from ._numerics.pack import pack_one, pressure_time_constant
@@ -335,7 +334,6 @@ def simulate(
                 f"{duration * sample_rate:.3g}"
             )
     impulses, torques, noises = _split_disturbances(disturbances)
-    notice_first_compile(_int.segment)
     par = pack_one(joint, pulse, rtol=rtol, max_step=max_step, t_max=np.inf)
     run = _Run(par, pulse, controller, noises, max_samples, sample_rate)
     run.start(theta0, omega0, p0, impulses, torques)

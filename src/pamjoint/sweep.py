@@ -17,7 +17,6 @@ import numpy as np
 from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import layout as L
-from ._numerics import notice_first_compile
 from ._numerics.pack import pack_joint
 from .errors import ParameterError
 from .joint import (
@@ -391,8 +390,6 @@ def atlas(
         else:
             pending.append(k)
 
-    if pending:
-        notice_first_compile()
     report = _progress(progress, len(chunks))
     report(len(chunks) - len(pending))
 

@@ -20,7 +20,6 @@ from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import integrator as _int
 from ._numerics import layout as L
-from ._numerics import notice_first_compile
 from ._numerics import plants as _plants
 from ._numerics import walkers as _w
 from ._numerics.pack import pack_compass, pack_simplest
@@ -416,7 +415,6 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
     else:
         _check_pulse(pulse, walker)
     rtol = check_rtol(rtol)
-    notice_first_compile(_cycles.solve_one)
     par = walker._par(pulse, rtol, mass_flows=True)
     m = int(par[L.P_NSEC])
     g = np.zeros(L.MMAX)

@@ -8,9 +8,13 @@ under one stamp: the hash of all the sources the kernels are built from.
 
 import functools
 import hashlib
+import json
+import sys
+import threading
 from pathlib import Path
 
 from numba.core import caching as _caching
+from numba.core import event as _event
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 _KERNEL_SOURCES = ("_numerics/*.py", "muscle.py", "valve.py", "status.py")
@@ -64,37 +68,67 @@ class _UserWideLocator(_caching.UserWideCacheLocator):
         return super().from_function(py_func, py_file) if _ours(py_file) else None
 
 
-_noticed = False
+_TIMES = _PACKAGE / "first_compile.json"  # written by benchmarks/bench_compile.py --save
+_noticed = threading.Event()
 
 
-def kernels_cached(entry=None) -> bool:
-    """True when the kernel ``entry`` (a compiled function; the atlas's by default) is in
-    numba's cache for the current sources (unknown counts as cached: then nothing is
-    said)."""
+def kernels_cached(entry) -> bool:
+    """True when the compiled function ``entry`` is in numba's cache for the current
+    sources. A plain Python function is refused (it has no cache to ask)."""
+    cache = getattr(entry, "_cache", None)
+    if cache is None:
+        raise TypeError(f"{entry!r} is not a compiled kernel")
     try:
-        if entry is None:
-            from .cycles import solve_path as entry
-        return bool(entry._cache._cache_file._load_index())
-    except Exception:  # noqa: BLE001 - numba's internals moved: stay quiet
+        return bool(cache._cache_file._load_index())
+    except AttributeError:  # numba's internals moved: say nothing rather than guess
         return True
 
 
-def notice_first_compile(entry=None) -> None:
-    """Say on stderr, once, that the first use compiles the kernels (a pause of 15-20 s):
-    when the kernel the caller enters by, ``entry``, is not cached yet."""
-    global _noticed
-    if _noticed:
-        return
-    _noticed = True
-    if not kernels_cached(entry):
-        import sys
+@functools.lru_cache(maxsize=1)
+def first_compile_times() -> dict | None:
+    """What ``benchmarks/bench_compile.py --save`` measured for the current kernels:
+    ``{"seconds": {entry kernel: s}, "machine": ..., "date": ..., "stamp": ...}``, the
+    first call of each entry kernel in a fresh process with an empty cache; None when
+    it was measured for other sources."""
+    try:
+        data = json.loads(_TIMES.read_text())
+    except (OSError, ValueError):
+        return None
+    return data if data.get("stamp") == kernel_stamp() else None
 
-        print(
-            "pamjoint: compiling the numerical kernels (once: they are cached for later "
-            "runs); this takes 15-20 s",
-            file=sys.stderr,
-            flush=True,
-        )
+
+def compile_notice(entry: str) -> str:
+    """The line said before the first compilation of a process, which enters by the
+    kernel named ``entry``."""
+    data = first_compile_times()
+    if data is None:
+        how_long = "this takes a while (not measured for this version)"
+    else:
+        seconds = data["seconds"].get(entry, max(data["seconds"].values()))
+        how_long = f"about {seconds:.0f} s (measured on {data['machine']})"
+    return (
+        "pamjoint: compiling the numerical kernels (once: later runs load them from the "
+        f"cache); {how_long}"
+    )
+
+
+class _CompileNotice(_event.Listener):
+    """numba announces each compilation it cannot load from the cache: the first one of
+    one of pamjoint's kernels in a process (the entry the call goes in by; the kernels
+    it calls compile inside it) is said on stderr before the wait."""
+
+    def on_start(self, event):
+        fn = getattr(event.data.get("dispatcher"), "py_func", None)
+        if fn is None or _noticed.is_set() or not _ours(fn.__code__.co_filename):
+            return
+        _noticed.set()
+        print(compile_notice(fn.__name__), file=sys.stderr, flush=True)
+
+    def on_end(self, event):
+        pass
+
+
+_event.register("numba:compile", _CompileNotice())
 
 
 def kernel(fn=None, **extra):
