@@ -212,13 +212,27 @@ BAD = [
     (["cycle", "--p-nominal", "nan", "--delta-p", "4e4", "--width", "0.1"], "got nan"),
     (
         ["cycle", "--p-nominal", "1_0", "--delta-p", "4e4", "--width", "0.1"],
-        "p_nominal must be a number in Pa or with a unit",
+        "--p-nominal must be a number in Pa or with a unit",
     ),
     (["cycle", "--p-nominal", "1.5x", "--delta-p", "4e4", "--width", "0.1"], "unknown unit 'x'"),
     (
         ["cycle", "--p-nominal", "3s", "--delta-p", "4e4", "--width", "0.1"],
-        "p_nominal must be in Pa or a unit of the same kind",
+        "--p-nominal must be in Pa or a unit of the same kind",
     ),
+    (
+        ["cycle", "--p-nominal", "1.5", "--delta-p", "4e4", "--width", "0.1"],
+        "--p-nominal: 1.5 alone is 1.5 Pa; did you mean 1.5bar or 1.5kPa? A pressure "
+        "without a unit must be >= 1000 Pa (write 1.5Pa to mean pascals), got '1.5'",
+    ),
+    (["cycle", *PAPER[:4], "--width", "10kPa"], "--width must be in s or a unit of the same"),
+    (["cycle", *PAPER, "--set", "p_max=6"], "--set p_max: 6 alone is 6 Pa; did you mean 6bar"),
+    (
+        ["continue", *PAPER, "--parameter", "delta_p", "--to", "250ms"],
+        "--to must be in Pa or a unit of the same kind, got '250ms'",
+    ),
+    (["rig", "simulate", *PAPER, "--sample-rate", "1kPa"], "--sample-rate must be in Hz"),
+    (["rig", "simulate", *PAPER, "--gyro-noise", "3bar"], "--gyro-noise must be in rad/s"),
+    (["control", *PAPER, "--push", "0.1", "--gain", "2deg"], "--gain must be in s/rad"),
     (
         ["cycle", "--p-nominal", "3e5", "--delta-p", "1e5", "--width", "0.1"],
         "p_nominal + delta_p must be <= p_max = 350000 Pa, got 400000 Pa",

@@ -48,9 +48,7 @@ def test_the_first_compile_times_are_measured_for_these_kernels():
     )
     assert set(data["seconds"]) >= {"solve_path", "segment", "free_run"}
     seconds = data["seconds"]["solve_path"]
-    assert f"about {seconds:.0f} s (measured on {data['machine']})" in compile_notice(
-        "solve_path"
-    )
+    assert f"about {seconds:.0f} s (measured on {data['machine']})" in compile_notice("solve_path")
 
 
 @pytest.mark.parametrize("name", KERNEL_BENCHMARKS)

@@ -38,13 +38,16 @@ class _Quantity(click.ParamType):
     def convert(self, value, param, ctx):
         if isinstance(value, float):
             return value
-        return parse_quantity(value, self.unit, param.name if param else "value")
+        name = max(param.opts, key=len) if param is not None and param.opts else "value"
+        return parse_quantity(value, self.unit, name)
 
 
 PRESSURE = _Quantity("Pa", "pressure")
 TIME = _Quantity("s", "time")
 ANGLE = _Quantity("rad", "angle")
 RATE = _Quantity("rad/s", "rate")
+FREQUENCY = _Quantity("Hz", "frequency")
+GAIN = _Quantity("s/rad", "gain")
 
 
 def _one_line(message: str) -> str:
@@ -277,10 +280,17 @@ def _check_plot(plot_path, overwrite=False):
 def main():
     """pamjoint: joints that oscillate by phasic activation of McKibben muscles.
 
-    Quantities take units (150kPa, 1.5bar, 100ms, 10deg, 20mm, 30deg/s); plain numbers are
-    in SI units (Pa, s, rad, m, rad/s). Every command takes --params FILE.toml,
-    --set NAME=VALUE and --json. Exit codes: 0 done, 1 no answer (no limit cycle, no
-    convergence, a target out of reach, a run stopped at the model's limit), 2 bad input.
+    Quantities take units (150kPa, 1.5bar, 100ms, 10deg, 20mm, 30deg/s, 1kHz); plain
+    numbers are in SI units (Pa, s, rad, m, rad/s, Hz), and a plain pressure must be at
+    least 1000 Pa (1.5 alone is refused: write 1.5bar, or 1.5Pa if you mean it).
+
+    Every command that builds a joint takes --preset NAME (real parts; `pamjoint params
+    --presets` lists them), --params FILE.toml and --set NAME=VALUE (applied in that
+    order), and --json for machine-readable output; commands that write files take
+    --overwrite to replace a file pamjoint did not write.
+
+    Exit codes: 0 done, 1 no answer (no limit cycle, no convergence, a target out of
+    reach, a run stopped at the model's limit), 2 bad input.
     """
 
 
@@ -641,7 +651,9 @@ def inverse(amplitude, period, width, method, around, params_file, sets, as_json
     help="Feedback on the pulse width: none, eq. (16), gain-scheduled from an atlas, or the "
     "exact one-step solve.",
 )
-@click.option("--gain", type=float, default=None, help="Use this gain G [s/rad] (deadbeat only).")
+@click.option(
+    "--gain", type=GAIN, default=None, help="Use this gain G [s/rad] (deadbeat only), e.g. -3.4."
+)
 @click.option(
     "--noise",
     type=ANGLE,
@@ -1330,8 +1342,13 @@ if __name__ == "__main__":  # pragma: no cover
     required=True,
     help="What to vary: p_nominal, delta_p, width or a joint field (beta, mass, ...).",
 )
-@click.option("--to", "stop", type=float, required=True, help="Where to stop (SI units).")
-@click.option("--step", type=float, default=None, help="First step (SI units); 1/50 of the way.")
+@click.option(
+    "--to",
+    "stop",
+    required=True,
+    help="Where to stop, in the parameter's unit (SI unless given), e.g. 250kPa or 0.03.",
+)
+@click.option("--step", default=None, help="First step, in the parameter's unit; 1/50 of the way.")
 @click.option(
     "--max-points",
     type=click.IntRange(2, 100000),
@@ -1363,6 +1380,9 @@ def continue_cmd(
     from .branch import continuation
 
     joint = load_joint(params_file, sets)
+    unit = _parameter_unit(parameter)
+    stop = parse_quantity(stop, unit, "--to")
+    step = None if step is None else parse_quantity(step, unit, "--step")
     _check_plot(plot_path, overwrite)
     branch = continuation(
         Pulse(p_nominal, delta_p, width),
@@ -1388,6 +1408,15 @@ def continue_cmd(
     click.echo(_table(rows))
     if plot_path:
         click.echo(f"wrote {plot_path}")
+
+
+def _parameter_unit(parameter) -> str:
+    """The SI unit of a continuation parameter: a pulse setting or a Joint field."""
+    units = {"p_nominal": "Pa", "delta_p": "Pa", "width": "s"}
+    if parameter in units:
+        return units[parameter]
+    spec = FIELDS.get(parameter)
+    return "" if spec is None or spec.is_choice else spec.unit  # the branch names a bad one
 
 
 def _pressure_range(flag, name, default, symbol):
@@ -1456,8 +1485,20 @@ def envelope_cmd(
     show_default=True,
     help="Standard deviation of dP noise [Pa] for the mean first passage time.",
 )
-@click.option("--basin", "basin_path", default=None, help="Draw the basin into this image file.")
-@click.option("--basin-cells", type=click.IntRange(2, 400), default=40, show_default=True)
+@click.option(
+    "--basin",
+    "basin_path",
+    default=None,
+    metavar="FILE",
+    help="Draw the basin of attraction over (theta, P_AM) into this image file (.png, ...).",
+)
+@click.option(
+    "--basin-cells",
+    type=click.IntRange(2, 400),
+    default=40,
+    show_default=True,
+    help="Cells of the basin's grid along each axis (with --basin).",
+)
 @overwrite_option
 @joint_options
 @json_option
@@ -1538,8 +1579,18 @@ def _rig_controller_option(f):
 
 
 def _rig_logs(f):
-    f = click.option("--log", default=None, help="Write the samples to this measurement CSV.")(f)
-    return click.option("--cycles-log", default=None, help="Write one row per cycle here.")(f)
+    f = click.option(
+        "--log",
+        default=None,
+        metavar="FILE.csv",
+        help="Write the samples to this measurement CSV (the format `pamjoint compare` reads).",
+    )(f)
+    return click.option(
+        "--cycles-log",
+        default=None,
+        metavar="FILE.csv",
+        help="Write one row per cycle (peak, widths fired and sent) to this CSV.",
+    )(f)
 
 
 def _live(quiet):
@@ -1568,8 +1619,10 @@ def _check_logs(log, cycles_log, overwrite):
 @rig.command("run", short_help="Serve a rig on a serial port, one width per swing.")
 @pulse_options
 @click.option("--port", required=True, help="The device's serial port, e.g. /dev/ttyACM0.")
-@click.option("--duration", type=TIME, default=3600.0, show_default=True, help="Run length.")
-@click.option("--dead-time", type=TIME, default=0.005, show_default=True, help="Valve dead time.")
+@click.option("--duration", type=TIME, default=3600.0, show_default=True, help="Run length [s].")
+@click.option(
+    "--dead-time", type=TIME, default=0.005, show_default=True, help="Valve dead time [s]."
+)
 @_rig_controller_option
 @_rig_logs
 @click.option("--quiet", "-q", is_flag=True, help="No live status.")
@@ -1608,17 +1661,45 @@ def rig_run(
 @rig.command("simulate", short_help="The host and the firmware against a simulated rig.")
 @pulse_options
 @_rig_controller_option
-@click.option("--sample-rate", type=float, default=1000.0, show_default=True, help="[Hz]")
-@click.option("--gyro-noise", type=float, default=0.01, show_default=True, help="[rad/s]")
-@click.option("--dead-time", type=TIME, default=0.005, show_default=True, help="Valve [s].")
-@click.option("--latency", type=TIME, default=0.016, show_default=True, help="Each way [s].")
-@click.option("--jitter", type=TIME, default=0.005, show_default=True, help="Each way [s].")
-@click.option("--drop", type=click.FloatRange(0, 1), default=0.0, help="Share of lines lost.")
-@click.option("--corrupt", type=click.FloatRange(0, 1), default=0.0, help="Share damaged.")
+@click.option(
+    "--sample-rate",
+    type=FREQUENCY,
+    default=1000.0,
+    show_default=True,
+    help="The device's sampling rate [Hz], e.g. 1kHz.",
+)
+@click.option(
+    "--gyro-noise",
+    type=RATE,
+    default=0.01,
+    show_default=True,
+    help="Standard deviation of the rate sensor's noise [rad/s], e.g. 0.5deg/s.",
+)
+@click.option(
+    "--dead-time", type=TIME, default=0.005, show_default=True, help="Valve dead time [s]."
+)
+@click.option(
+    "--latency", type=TIME, default=0.016, show_default=True, help="Link latency each way [s]."
+)
+@click.option(
+    "--jitter", type=TIME, default=0.005, show_default=True, help="Latency jitter each way [s]."
+)
+@click.option(
+    "--drop", type=click.FloatRange(0, 1), default=0.0, help="Share of lines lost (0 to 1)."
+)
+@click.option(
+    "--corrupt", type=click.FloatRange(0, 1), default=0.0, help="Share of lines damaged (0 to 1)."
+)
 @click.option("--push", type=RATE, default=0.0, help="A push [rad/s] at --push-time.")
 @click.option("--push-time", type=TIME, default=None, help="When [s]; half-way by default.")
 @click.option("--duration", type=TIME, default=30.0, show_default=True, help="Real time [s].")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option(
+    "--seed",
+    type=click.IntRange(0, 2**63 - 1),
+    default=0,
+    show_default=True,
+    help="Seed of the sensor noise and the link's faults (the same seed, the same run).",
+)
 @_rig_logs
 @click.option("--quiet", "-q", is_flag=True, help="No live status.")
 @overwrite_option

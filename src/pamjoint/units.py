@@ -1,5 +1,8 @@
 """Quantities with units at the command line's edge (inside, everything is SI).
 
+A plain number for a pressure must be at least 1000 Pa: ``1.5`` is refused with a hint
+(``1.5bar``? ``1.5kPa``?), ``1.5Pa`` written out is taken.
+
 ``"150kPa"``, ``"1.5 bar"``, ``"100ms"``, ``"10deg"``, ``"20mm"``, ``"0.3rad/s"`` are read with
 pint and converted to the SI unit the option or field expects; a plain number is taken in
 that unit. The number itself must be written plainly (no ``1_0``, no ``0x10``).
@@ -15,6 +18,8 @@ from .errors import ParameterError
 
 __all__ = ["parse_quantity", "parse_range", "parse_choices"]
 
+BARE_PRESSURE_MIN = 1000.0  # Pa: a plain number below this is surely meant in bar or kPa
+
 # a plain number, then (optionally) a unit that starts with a letter, degree, % or micro
 _NUMBER = re.compile(
     r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?inf(?:inity)?|nan)"
@@ -28,6 +33,8 @@ _EXAMPLES = {
     "rad": "10deg",
     "rad/s": "30deg/s",
     "m": "20mm",
+    "Hz": "1kHz",
+    "s/rad": "-3.4s/rad",
     "N m": "0.5N*m",
 }
 
@@ -55,6 +62,13 @@ def parse_quantity(text, unit: str, name: str = "value") -> float:
         raise ParameterError(f"{name} must be a number in {_label(unit)}{hint}, got {str(text)!r}")
     value, unit_text = float(m.group(1)), m.group(2) or ""
     if not unit_text:
+        if unit == "Pa" and 0.0 < abs(value) < BARE_PRESSURE_MIN:
+            t = m.group(1)
+            raise ParameterError(
+                f"{name}: {t} alone is {value:g} Pa; did you mean {t}bar or {t}kPa? A pressure "
+                f"without a unit must be >= {BARE_PRESSURE_MIN:g} Pa (write {t}Pa to mean "
+                f"pascals), got {str(text)!r}"
+            )
         return value
     if not unit:
         raise ParameterError(f"{name} is a plain number (no unit), got {str(text)!r}")
