@@ -421,9 +421,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
     if as_json:
         _echo_json(d)
         return
-    mult = ", ".join(
-        f"{m:.6g}" if isinstance(m, float) else f"{m[0]:.6g}{m[1]:+.6g}j" for m in d["multipliers"]
-    )
+    mult = ", ".join(_multiplier_text(m) for m in d["multipliers"])
     click.echo(f"Limit cycle at P_N = {p_nominal:g} Pa, dP = {delta_p:g} Pa, dt = {width:g} s")
     click.echo(
         _table(
@@ -431,18 +429,33 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
                 ("amplitude Theta_F", d["amplitude_deg"], "deg"),
                 ("period T_F", d["period_s"], "s"),
                 ("multipliers", mult, ""),
-                ("dominant multiplier", d["multiplier"], ""),
+                ("dominant multiplier", _multiplier_text(d["multiplier"]), ""),
                 ("power Q", d["power_mW"], "mW"),
                 ("dTheta_{n+1}/d(dt)", d["dmap_dwidth"], "rad/s"),
                 ("dead-beat gain G", d["deadbeat_gain"], "s/rad"),
                 ("air per cycle", d["air_mg_per_cycle"], "mg"),
-                ("in working area", str(d["in_working_area"]), ""),
+                ("free air", d["free_air_nl_min"], "NL/min"),
+                ("pneumatic power", d["pneumatic_power_mW"], "mW"),
+                ("in working area", "yes" if d["in_working_area"] else "no", ""),
                 ("status", d["status"], ""),
             ]
         )
     )
     if animate_path:
         click.echo(f"wrote animation to {d['animation']}")
+
+
+NOISE_FLOOR = 1e-12  # a multiplier below this is the integration's round-off, not a number
+
+
+def _multiplier_text(m) -> str:
+    """A multiplier (a float or [re, im]) at the precision it holds: below 1e-12 it is
+    round-off (the second multiplier of the paper's map is ~1e-8; 1e-322 is noise)."""
+    if isinstance(m, list | tuple):
+        if math.hypot(*m) < NOISE_FLOOR:
+            return f"< {NOISE_FLOOR:g}"
+        return f"{m[0]:.6g}{m[1]:+.6g}j"
+    return f"< {NOISE_FLOOR:g}" if abs(m) < NOISE_FLOOR else f"{m:.6g}"
 
 
 def _pushes(items):
@@ -929,8 +942,9 @@ def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_j
     "walker_sets",
     multiple=True,
     metavar="NAME=VALUE",
-    help="Change a walker field (leg_length, leg_mass, leg_com, leg_inertia, hip_mass, "
-    "hip_damping, gravity), SI units unless given. Repeatable.",
+    help="Change a field of the pneumatic walker (leg_length, leg_mass, leg_com, leg_inertia, "
+    "hip_mass, hip_damping, slope, gravity), SI units unless given; Garcia's walker is "
+    "dimensionless and has only slope. Repeatable.",
 )
 @click.option("--steps", type=click.IntRange(0, 100000), default=0, help="Walk this many steps.")
 @click.option(
@@ -1003,13 +1017,14 @@ def walk_cmd(
     else:
         click.echo(
             f"Gait of the {kind} walker on slope {walker.slope:g} rad"
-            + (f", {_pulse_text(pulse)}" if pulse else "")
+            + (f", {_pulse_text(pulse)}" if pulse else _DIMENSIONLESS)
         )
+        length, time_, speed = _WALK_UNITS[kind]
         rows = [
             ("stance angle after heel strike", gait.state[0], "rad"),
-            ("step length", gait.step_length, "m" if kind == "pneumatic" else "l"),
-            ("step period", gait.step_period, "s" if kind == "pneumatic" else "sqrt(l/g)"),
-            ("speed", gait.speed, "m/s" if kind == "pneumatic" else "sqrt(g l)"),
+            ("step length", gait.step_length, length),
+            ("step period", gait.step_period, time_),
+            ("speed", gait.speed, speed),
             ("largest |multiplier|", gait.multiplier, ""),
             ("cost of transport", gait.cost_of_transport, ""),
             ("status", gait.status, ""),
@@ -1022,7 +1037,7 @@ def walk_cmd(
             ]
         click.echo(_table(rows))
         if traj is not None:
-            click.echo(f"walked {traj.steps} steps in {traj.t[-1]:.4g}: {traj.status}")
+            click.echo(f"walked {traj.steps} steps in {traj.t[-1]:.4g} {time_}: {traj.status}")
             for path in (plot_path, d.get("walk", {}).get("animation")):
                 if path:
                     click.echo(f"wrote {path}")
@@ -1030,6 +1045,13 @@ def walk_cmd(
         raise OutcomeError(
             f"the walker stopped after {traj.steps} steps: {traj.status}", traj.status
         )
+
+
+_DIMENSIONLESS = " (dimensionless: lengths in leg lengths l, time in sqrt(l/g))"
+_WALK_UNITS = {  # length, time, speed as each walker reports them
+    "pneumatic": ("m", "s", "m/s"),
+    "simplest": ("l", "sqrt(l/g)", "sqrt(g l)"),
+}
 
 
 def _pulse_text(p):
@@ -1057,8 +1079,13 @@ def _walker_from(kind, slope, walker_sets, params_file, sets):
     for item in walker_sets:
         name, sep, value = item.partition("=")
         name = name.strip()
-        if not sep or name not in _PNEUMATIC_BOUNDS or kind == "simplest":
-            allowed = "slope" if kind == "simplest" else ", ".join(_PNEUMATIC_BOUNDS)
+        simplest = kind == "simplest" and name != "slope"
+        if not sep or name not in _PNEUMATIC_BOUNDS or simplest:
+            allowed = (
+                "slope (Garcia's walker is dimensionless: legs of length 1, time in sqrt(l/g))"
+                if kind == "simplest"
+                else ", ".join(_PNEUMATIC_BOUNDS)
+            )
             raise ParameterError(
                 f"--walker-set takes NAME=VALUE with NAME one of {allowed}, got {item!r}"
             )
@@ -1469,7 +1496,11 @@ def envelope_cmd(
         )
     for pn, vals in at.items():
         for kind, v in vals.items():
-            rows.append((f"{kind} at P_N = {pn} Pa: dP", f"{v:.10g}", "Pa"))
+            label = f"{kind} at P_N = {pn} Pa: dP"
+            if math.isfinite(v):
+                rows.append((label, f"{v:.10g}", "Pa"))
+            else:
+                rows.append((label, "none (the curve does not reach this P_N)", ""))
     click.echo(_table(rows))
     if plot_path:
         click.echo(f"wrote {plot_path}")
@@ -1655,7 +1686,12 @@ def rig_run(
     if as_json:
         _echo_json(d)
     else:
-        click.echo(_table([(k, str(v), "") for k, v in d.items()]))
+        rows = [
+            ("cycles served", d["cycles"], ""),
+            ("lines the host rejected", d["rejected_lines"], ""),
+            ("device errors", ", ".join(map(str, d["errors"])) or "none", ""),
+        ]
+        click.echo(_table(rows))
 
 
 @rig.command("simulate", short_help="The host and the firmware against a simulated rig.")
@@ -1728,7 +1764,35 @@ def rig_simulate(
     if as_json:
         _echo_json(out)
     else:
-        click.echo(_table([(k, v if isinstance(v, float) else str(v), "") for k, v in out.items()]))
+        click.echo(_rig_report_text(out))
+
+
+def _rig_report_text(r) -> str:
+    """The simulator's report in words, with units."""
+    steady = r["steady_error_deg"]
+    if r["push_time"] is None:
+        recover = "no push"
+    elif r["cycles_to_recover"] is None:
+        recover = "never (within the run)"
+    else:
+        recover = f"{r['cycles_to_recover']} cycles after the push at {r['push_time']:.3g} s"
+    rows = [
+        ("the model's cycle Theta_F", r["theta_f_deg"], "deg"),
+        (
+            "steady error of the peaks",
+            "not settled in the run" if not math.isfinite(steady) else f"{steady:.3g}",
+            "" if not math.isfinite(steady) else "deg",
+        ),
+        ("back within 0.05 deg", recover, ""),
+        ("peaks", r["peaks"], ""),
+        ("peaks the firmware missed", r["peaks_missed"], ""),
+        ("pulses at the nominal width (no answer in time)", r["stale_widths"], ""),
+        ("pulses longer than T_F/2", r["widths_out_of_range"], ""),
+        ("lines the firmware rejected", r["rejected_lines"], ""),
+        ("lines lost / damaged on the link", f"{r['lines_dropped']} / {r['lines_corrupted']}", ""),
+        ("status", r["status"], ""),
+    ]
+    return _table(rows)
 
 
 @rig.command("firmware", short_help="Write the device firmware (MicroPython) to a folder.")
