@@ -167,3 +167,28 @@ def test_cli_unreachable_target_exits_1():
     """A target out of reach is no answer (exit 1), not bad input, and names the nearest."""
     code, out, err = run("inverse", "--amplitude", "40deg", "--period", "0.75", "--width", "0.1")
     assert code == 1 and "nearest reachable" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("width", [0.01, 0.07, 0.2, 0.295])
+def test_the_inverse_finds_its_own_way_on_real_parts(width):
+    """DMSP-10 muscles behind an MHA2 valve: from 70 ms on the paper's point has no cycle
+    there (a muscle is overstretched), so the inverse starts from a coarse map; the cycle at the
+    settings it returns has the wanted swing (checked by a fresh solve from a cold start)."""
+    rig = pj.Joint.preset("festo-dmsp-10", "festo-mha2")
+    if width >= 0.07:
+        with pytest.raises(pj.errors.NoLimitCycle):
+            pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, width), joint=rig)
+    cyc = pj.settings_for(10.0, 0.8, width, joint=rig)
+    check = pj.find_limit_cycle(cyc.pulse, joint=rig)
+    assert abs(check.amplitude_deg - 10.0) < 1e-4 and abs(check.period - 0.8) < 1e-6
+    assert check.in_working_area
+
+
+def test_the_inverse_from_a_start_without_a_cycle():
+    cyc = pj.settings_for(12.0, 0.8, 0.1, guess=(1e5, 2.1e5))  # overstretched there
+    assert abs(pj.find_limit_cycle(cyc.pulse).amplitude_deg - 12.0) < 1e-4
+
+
+def test_unreachable_names_the_boundary_and_the_start():
+    with pytest.raises(Unreachable, match="where a muscle is about to go slack.*searched from"):
+        pj.settings_for(40.0, 0.75, 0.1)

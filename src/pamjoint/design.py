@@ -117,8 +117,25 @@ def settings_for(
     """The settings (P_N, dP) whose limit cycle has the wanted amplitude and period.
 
     Newton on the true model with the Jacobian from the fixed point's sensitivities,
-    started from the linear map (eq. 12) at ``guess`` (default: the paper's point).
-    Steps are kept inside P_N + dP <= p_max.
+    kept inside P_N + dP <= p_max. It starts from the cycle at ``guess`` when that
+    setting has one in the working area, else from the point of a coarse map (16 x 16,
+    geometric over the allowed settings at this width) nearest the target; where Newton alone
+    does not get there, the target is moved there from the start's in steps
+    (continuation in the target), each solved from the last.
+
+    Parameters
+    ----------
+    amplitude_deg, period : float
+        The wanted Theta_F [deg] and T_F [s].
+    width : float
+        The pulse width dt [s], held fixed.
+    joint : Joint, optional
+        The joint (the paper's Table I by default).
+    guess : (float, float), optional
+        (P_N, dP) [Pa] to start from (the paper's point by default); any setting, with
+        or without a cycle.
+    amplitude_tol, period_tol : float
+        Tolerances on the amplitude [deg] and the period [s].
 
     Returns
     -------
@@ -129,51 +146,139 @@ def settings_for(
     ------
     Unreachable
         When the target lies outside the working area; the message names the nearest
-        reachable amplitude and period.
+        reachable amplitude and period, its settings and the boundary in the way.
     """
     joint = Joint.paper() if joint is None else joint
     amplitude_deg = check_number("amplitude_deg", amplitude_deg, "deg")
     period = check_number("period", period, "s")
     width = check_number("width", width, "s")
     target = np.array([math.radians(amplitude_deg), period])
-    start = Pulse(*(guess if guess is not None else (1.5e5, 0.4e5)), width)
-    lin = linearize(start, joint=joint)
-    pn, dp = lin.settings_for(amplitude_deg, period)
-    best = None  # (scaled residual, cycle) of the closest valid point seen
-    cycle = lin.cycle
-    x = _clip(joint, pn, dp)
-    for _ in range(40):
-        try:
-            cycle = find_limit_cycle(
-                Pulse(x[0], x[1], width),
-                joint=joint,
-                guess=(cycle.amplitude_rad, cycle.p_activation),
-            )
-        except (NoLimitCycle, ConvergenceError, ParameterError):
-            x = 0.5 * (x + np.array([cycle.pulse.p_nominal, cycle.pulse.delta_p]))
-            continue
-        r = np.array([cycle.amplitude_rad, cycle.period]) - target
-        scaled = math.hypot(r[0] / _AMP_SCALE, r[1] / _PER_SCALE)
-        if cycle.in_working_area and (best is None or scaled < best[0]):
-            best = (scaled, cycle)
-        if abs(math.degrees(r[0])) < amplitude_tol and abs(r[1]) < period_tol:
-            if not cycle.in_working_area:
-                break
-            return cycle
-        step = np.linalg.solve(_gradient(cycle), -r)
-        new = _clip(joint, *(x + step))
-        if np.allclose(new, x, rtol=0, atol=1e-6):  # pinned at a bound
-            break
-        x = new
-    nearest = _nearest(joint, width, target, best[1] if best is not None else lin.cycle)
+    tol = np.array([math.radians(amplitude_tol), period_tol])
+    start = _start(joint, width, target, _PAPER_SETTINGS if guess is None else guess)
+    cycle, best = _newton(joint, width, target, start, tol)
+    if cycle is None:  # move the target from the start's to the wanted one
+        cycle, best = _target_homotopy(joint, width, target, start, tol, best)
+    if cycle is not None:
+        return cycle
+    nearest = _nearest(joint, width, target, best[1])
     raise Unreachable(
         f"amplitude {amplitude_deg:g} deg with period {period:g} s at width {width:g} s is "
         f"outside the working area; nearest reachable: {nearest.amplitude_deg:.4g} deg, "
         f"{nearest.period:.4g} s (p_nominal={nearest.pulse.p_nominal:.4g} Pa, "
-        f"delta_p={nearest.pulse.delta_p:.4g} Pa)",
+        f"delta_p={nearest.pulse.delta_p:.4g} Pa), where {_boundary(nearest)}; searched "
+        f"from p_nominal={start.pulse.p_nominal:.4g} Pa, delta_p={start.pulse.delta_p:.4g} Pa",
         nearest=(nearest.amplitude_deg, nearest.period),
         settings=(nearest.pulse.p_nominal, nearest.pulse.delta_p),
     )
+
+
+_NO_ANSWER = (NoLimitCycle, ConvergenceError, ParameterError)
+_PAPER_SETTINGS = (1.5e5, 0.4e5)  # Pa: the first start tried (the paper's point)
+_MAP_POINTS = 16  # a side of the coarse map that finds a start
+
+
+def _scaled(cycle: LimitCycle, target) -> float:
+    """The distance of a cycle's (Theta_F, T_F) from the target in units of 1 deg, 10 ms."""
+    r = np.array([cycle.amplitude_rad, cycle.period]) - target
+    return math.hypot(r[0] / _AMP_SCALE, r[1] / _PER_SCALE)
+
+
+def _start(joint: Joint, width: float, target, guess) -> LimitCycle:
+    """A cycle in the working area to start from: at ``guess`` if it has one there, else
+    the coarse map's point nearest the target."""
+    if guess is not None:
+        try:
+            cycle = find_limit_cycle(Pulse(*_clip(joint, *guess), width), joint=joint)
+            if cycle.in_working_area:
+                return cycle
+        except _NO_ANSWER:
+            pass
+    from .sweep import atlas
+
+    pmax = joint.p_max
+    pn = np.geomspace(0.01, 0.9, _MAP_POINTS) * pmax  # geometric: small dP matter as much
+    dp = np.geomspace(1e-3, 0.6, _MAP_POINTS) * pmax
+    ds = atlas(pn, dp, width, joint=joint, workers=1, progress=False)
+    ok = (ds["status"] == 0).values
+    if not ok.any():
+        raise Unreachable(
+            f"no setting at width {width:g} s has a cycle in the working area on this joint "
+            f"(a {_MAP_POINTS} x {_MAP_POINTS} map over P_N + dP <= p_max = {pmax:g} Pa): "
+            "try another width",
+        )
+    dist = np.hypot(
+        (np.radians(ds["amplitude_deg"].values) - target[0]) / _AMP_SCALE,
+        (ds["period"].values - target[1]) / _PER_SCALE,
+    )
+    i, j = np.unravel_index(np.argmin(np.where(ok, dist, np.inf)), dist.shape)
+    return find_limit_cycle(Pulse(float(pn[i]), float(dp[j]), width), joint=joint)
+
+
+def _newton(joint, width, target, cycle, tol, iterations=40):
+    """Newton on (P_N, dP) from ``cycle`` towards ``target``: (the cycle reached, or None;
+    (scaled residual, cycle) of the closest working-area point seen)."""
+    best = (_scaled(cycle, target), cycle)
+    x = np.array([cycle.pulse.p_nominal, cycle.pulse.delta_p])
+    for _ in range(iterations):
+        r = np.array([cycle.amplitude_rad, cycle.period]) - target
+        if np.all(np.abs(r) < tol):
+            return (cycle if cycle.in_working_area else None), best
+        step = np.linalg.solve(_gradient(cycle), -r)
+        new = _clip(joint, *(x + step))
+        for _ in range(8):  # halve the step until the setting has a cycle
+            try:
+                trial = find_limit_cycle(
+                    Pulse(new[0], new[1], width),
+                    joint=joint,
+                    guess=(cycle.amplitude_rad, cycle.p_activation),
+                )
+                break
+            except _NO_ANSWER:
+                new = 0.5 * (new + x)
+        else:
+            return None, best
+        if np.allclose(new, x, rtol=0, atol=1e-6):  # pinned at a bound
+            return None, best
+        x, cycle = new, trial
+        if cycle.in_working_area and _scaled(cycle, target) < best[0]:
+            best = (_scaled(cycle, target), cycle)
+    return None, best
+
+
+def _target_homotopy(joint, width, target, start, tol, best, min_step=1.0 / 64):
+    """Targets on the line from the start's (Theta_F, T_F) to ``target``, each solved by
+    Newton from the last: a step that fails is halved (down to ``min_step``), one that
+    succeeds is doubled. (cycle at the target or None, best seen)."""
+    origin = np.array([start.amplitude_rad, start.period])
+    s, ds, cycle = 0.0, 0.25, start
+    while s < 1.0:
+        trial_s = min(1.0, s + ds)
+        reached, seen = _newton(joint, width, origin + trial_s * (target - origin), cycle, tol)
+        if seen[1].in_working_area and _scaled(seen[1], target) < best[0]:
+            best = (_scaled(seen[1], target), seen[1])
+        if reached is None:
+            ds *= 0.5
+            if ds < min_step:
+                return None, best
+            continue
+        s, cycle, ds = trial_s, reached, min(2.0 * ds, 1.0)
+    return cycle, best
+
+
+def _boundary(cycle: LimitCycle) -> str:
+    """Which edge of the working area the nearest reachable cycle is pressed against."""
+    j = cycle.joint
+    swing = max(cycle.theta_max, -cycle.theta_min)
+    edges = [
+        (swing / j.slack_angle, "a muscle is about to go slack (the swing nears the slack angle)"),
+        (cycle.pulse.width / (0.5 * cycle.period), "the pulse nears half the period"),
+        (
+            (cycle.pulse.p_nominal + cycle.pulse.delta_p) / j.p_max,
+            f"P_N + dP nears p_max = {j.p_max:g} Pa",
+        ),
+    ]
+    share, text = max(edges)
+    return text if share > 0.95 else "the cycle's amplitude and period cannot move further"
 
 
 def _nearest(joint: Joint, width: float, target, start: LimitCycle) -> LimitCycle:
