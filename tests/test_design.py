@@ -176,7 +176,7 @@ def test_the_inverse_finds_its_own_way_on_real_parts(width):
     settings it returns has the wanted swing (checked by a fresh solve from a cold start)."""
     rig = pj.Joint.preset("festo-dmsp-10", "festo-mha2")
     if width >= 0.07:
-        with pytest.raises(pj.errors.NoLimitCycle):
+        with pytest.raises((pj.errors.NoLimitCycle, ParameterError)):  # or dt > T/2 there
             pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, width), joint=rig)
     cyc = pj.settings_for(10.0, 0.8, width, joint=rig)
     check = pj.find_limit_cycle(cyc.pulse, joint=rig)
