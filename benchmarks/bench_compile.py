@@ -2,10 +2,10 @@
 
     python benchmarks/bench_compile.py [--save]
 
-1. Each entry kernel alone: a fresh process with an empty cache makes the one call that
-   enters by it (a limit cycle: ``solve_path``; a simulation: ``segment``; a damping fit:
-   ``free_run``) and the wall time of that call is what the first-compile notice states
-   (``--save`` writes ``src/pamjoint/first_compile.json`` with the kernels' stamp).
+1. Each way in alone: a fresh process with an empty cache makes one call (a limit cycle,
+   a simulation, a damping fit); the kernel numba compiles first names the way in, and the
+   call's wall time is what the first-compile notice states when a call goes in by that
+   kernel (``--save`` writes ``src/pamjoint/first_compile.json`` with the kernels' stamp).
 2. The README's main paths one after another (a limit cycle, simulate with a push, a
    dead-beat and an exact controller, a 10 x 10 atlas, a damping fit, one gait of each
    walker), in a fresh process with an empty cache (compiling), then in another fresh
@@ -34,10 +34,10 @@ s = time.perf_counter()
 print(json.dumps({{"seconds": time.perf_counter() - s, "entry": first[0]}}))
 """
 
-ENTRIES = {  # the call that enters by each kernel first
-    "solve_path": "pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))",
-    "segment": "pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0)",
-    "free_run": "pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)",
+ENTRIES = {  # a first call of each way into the kernels
+    "limit cycle": "pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))",
+    "simulate": "pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0)",
+    "damping fit": "pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)",
 }
 
 _PATHS = """
@@ -72,12 +72,10 @@ def main():
     for name, call in ENTRIES.items():
         with tempfile.TemporaryDirectory() as cache:
             r = fresh_process(_ENTRY.format(call=call), cache)
-        if r["entry"] != name:
-            raise SystemExit(f"{call} entered by {r['entry']}, not {name}")
-        entries[name] = r["seconds"]
-    print("each entry kernel alone, empty cache, fresh process:")
-    for name, s in entries.items():
-        print(f"  {name:<12} {s:>7.1f} s   ({ENTRIES[name]})")
+        entries[name] = {"kernel": r["entry"], "seconds": r["seconds"]}
+    print("each way in alone, empty cache, fresh process (the kernel compiled first):")
+    for name, e in entries.items():
+        print(f"  {name:<12} {e['seconds']:>7.1f} s  by {e['kernel']:<14} {ENTRIES[name]}")
     with tempfile.TemporaryDirectory() as cache:
         cold = fresh_process(_PATHS, cache)
         warm = fresh_process(_PATHS, cache)
@@ -90,7 +88,8 @@ def main():
         sys.path.insert(0, str(ROOT / "src"))
         from pamjoint._numerics import kernel_stamp
 
-        data = {"seconds": entries, "machine": machine(), "stamp": kernel_stamp()}
+        seconds = {e["kernel"]: e["seconds"] for e in entries.values()}
+        data = {"seconds": seconds, "machine": machine(), "stamp": kernel_stamp()}
         (ROOT / "src" / "pamjoint" / "first_compile.json").write_text(
             json.dumps(data, indent=2) + "\n"
         )

@@ -2,7 +2,10 @@
 tables are exactly what this version computes (``python tools/readme.py`` rewrites them)."""
 
 import importlib.util
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -34,3 +37,26 @@ def test_readme_quick_start_is_two_commands():
     assert blocks[1].endswith('pip install ".[test]" && python -m pytest')
     ci = (ROOT / ".ci" / "run").read_text()
     assert blocks[1] in ci  # CI runs the README's test command
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    shutil.which("pamjoint") is None, reason="the pamjoint command is not installed"
+)
+def test_readme_numbers_hold_on_one_thread():
+    """Every number the README prints survives another thread count: its generator rerun
+    with one thread for pamjoint's maps, numba and the BLAS finds the same text."""
+    one = {
+        "PAMJOINT_THREADS": "1",
+        "NUMBA_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+    }
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "readme.py"), "--check"],
+        env={**os.environ, **one},
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, "on one thread the README reads:\n" + res.stdout[-4000:]

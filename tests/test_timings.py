@@ -46,7 +46,7 @@ def test_the_first_compile_times_are_measured_for_these_kernels():
         "src/pamjoint/first_compile.json is missing or was measured for other kernel "
         "sources: run `python benchmarks/bench_compile.py --save` on a 2-core machine"
     )
-    assert set(data["seconds"]) >= {"solve_path", "segment", "free_run"}
+    assert "solve_path" in data["seconds"]  # the way in of a limit cycle, an atlas, a gait
     seconds = data["seconds"]["solve_path"]
     assert f"about {seconds:.0f} s (measured on {data['machine']})" in compile_notice("solve_path")
 

@@ -125,21 +125,24 @@ def table_timings() -> str:
         "|---|---|---|---|---|",
     ]
     comp = _result("compile")
+    if comp:
+        cold, warm = comp["cold"], comp["warm"]
+        lines.append(f"| import pamjoint | {cold['import']:.1f} s | {warm['import']:.1f} s | | |")
+        lines.append(
+            f"| first limit cycle of a process (compiles the kernels, or loads them) | "
+            f"{comp['entries']['limit cycle']['seconds']:.0f} s | {warm['limit cycle']:.2f} s | | |"
+        )
+        lines.append(
+            f"| first simulation of a process (`pj.simulate`, no cycle before it) | "
+            f"{comp['entries']['simulate']['seconds']:.0f} s | | | |"
+        )
+        steps = [k for k in cold if k not in ("import", "total")]
+        lines.append(
+            f"| in one process: import, then {', '.join(steps)} | {cold['total']:.0f} s | "
+            f"{warm['total']:.1f} s | | |"
+        )
     cyc = _result("cycle")
     atl = _result("atlas")
-    if comp:
-        lines.append(
-            f"| import pamjoint | {comp['cold']['import']:.2f} s | "
-            f"{comp['warm']['import']:.2f} s | | |"
-        )
-        lines.append(
-            f"| first limit cycle of a process (compiles or loads the kernels) | "
-            f"{comp['cold']['limit cycle']:.1f} s | {comp['warm']['limit cycle']:.2f} s | | |"
-        )
-        lines.append(
-            f"| every path of this README | {comp['cold']['total']:.1f} s | "
-            f"{comp['warm']['total']:.1f} s | | |"
-        )
     if cyc:
         lines.append(
             f"| one limit cycle, kernels loaded | | {cyc['cold_ms']:.2f} ms "
@@ -186,12 +189,19 @@ def table_timings() -> str:
     mem = _result("memory")
     if mem:
         for k, v in mem.items():
-            if k not in ("machine", "date"):
+            if k not in ("machine", "date", "kernel_stamp"):
                 lines.append(f"| {k}: peak resident memory | | {v:.0f} MB | | |")
-    machines = {r["machine"] for r in (comp, cyc, atl, env, wal, mem) if r}
+    runs = [r for r in (comp, cyc, atl, env, wal, mem) if r]
+    machines = sorted({r["machine"] for r in runs})
+    dates = sorted({r["date"] for r in runs})
+    stamps = sorted({r.get("kernel_stamp", "?")[:12] for r in runs})
     lines.append("")
     lines.append(
-        f"Measured on {', '.join(sorted(machines))}; `python benchmarks/bench_*.py --save`."
+        f"Measured on {', '.join(machines)}, {dates[0]}"
+        + (f" to {dates[-1]}" if len(dates) > 1 else "")
+        + f", kernels {', '.join(stamps)} (the stamp of their sources; a test fails when the "
+        "kernels change until they are measured again); wall times, a first run in a fresh "
+        "process with an empty numba cache; `python benchmarks/bench_*.py --save`."
     )
     return "\n".join(lines)
 
@@ -288,7 +298,10 @@ def table_robustness() -> str:
         ("cycles to recover from it (to 1e-6 rad)", f"{push.cycles_to_recover}"),
         ("a larger push ends", push.fate_beyond),
         ("gait sensitivity norm (pulse-width error)", f"{pj.gait_sensitivity_norm(cyc):.3f}"),
-        (f"mean first passage, dP noise of {noise / 1e3:g} kPa", f"{mfpt:.2g} cycles"),
+        (
+            f"mean first passage, dP noise of {noise / 1e3:g} kPa",
+            pj.robustness.passage_text(mfpt, "cycles"),
+        ),
         ("simplest walker: period doubling", f"slope {pd:.6f} rad"),
         ("pneumatic walker uphill: fold (no gait beyond)", f"slope {fold:.6f} rad"),
     ]

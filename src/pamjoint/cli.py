@@ -1578,10 +1578,8 @@ def robustness_cmd(
         ("gait sensitivity norm (width)", d["gait_sensitivity_norm"], ""),
         (
             f"mean first passage (dP noise {dp_std:g} Pa)",
-            d["mean_first_passage"]
-            if math.isfinite(d["mean_first_passage"])
-            else "beyond 1e300 (no failure the chain can resolve)",
-            "cycles",
+            R.passage_text(d["mean_first_passage"], "cycles"),
+            "",
         ),
     ]
     if basin_path:

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -44,6 +43,7 @@ from .errors import NoLimitCycle, ParameterError
 from .joint import Joint, Pulse, check_count, check_number
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .simulate import Impulse, SimulationStopped, simulate
+from .sweep import default_workers
 
 __all__ = [
     "Push",
@@ -91,7 +91,7 @@ class _Model:
         """[(status, next coordinates)] of ``task(model)`` for each of ``tasks``, on local
         threads (the kernels release the GIL), each with its own workspaces; Ctrl-C stops
         them at their next map."""
-        workers = min(os.cpu_count() or 1, max(1, len(tasks) // 32))
+        workers = min(default_workers(), max(1, len(tasks) // 32))
         if workers == 1:
             return [task(self) for task in tasks]
         stop = threading.Event()
@@ -497,6 +497,21 @@ def mean_first_passage(
 
 _DENSE_CELLS = 1000  # a chain larger than this is tried by sparse LU first
 _SPARSE_TRUSTED = 1e8  # steps: below, LU's relative error (~ m * 1e-16 * growth) is < 1e-6
+
+
+def passage_text(m: float, unit: str = "cycles") -> str:
+    """A mean first passage time as a reader should take it: an order of magnitude (the
+    chain's cells and quadrature decide the second digit), or in words when the chain
+    has no failure to resolve."""
+    if not math.isfinite(m):
+        return (
+            f"no failure the chain resolves (the widest noise of its quadrature never ends "
+            f"the {'walk' if unit == 'steps' else 'swing'})"
+        )
+    if m < 1000.0:
+        return f"about {m:.2g} {unit}"
+    mantissa, exponent = f"{m:.0e}".split("e")
+    return f"about {mantissa}e{int(exponent)} {unit} (an order of magnitude)"
 
 
 def absorption_time(q, absorbed, start: int) -> float:

@@ -413,13 +413,26 @@ def atlas(
     return ds
 
 
+THREADS_VARIABLE = "PAMJOINT_THREADS"
+
+
+def default_workers() -> int:
+    """Local threads when none are asked for: ``$PAMJOINT_THREADS``, else every core."""
+    text = os.environ.get(THREADS_VARIABLE, "").strip()
+    if not text:
+        return os.cpu_count() or 1
+    if not text.isdigit() or int(text) < 1:
+        raise ParameterError(f"{THREADS_VARIABLE} must be an integer >= 1, got {text!r}")
+    return int(text)
+
+
 def _check_workers(workers) -> int:
-    """The number of local threads: ``workers``, or every core when it is None."""
+    """The number of local threads: ``workers``, or ``default_workers()`` when None."""
     if workers is not None and (
         isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
     ):
         raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
-    return int(workers or os.cpu_count() or 1)
+    return int(workers or default_workers())
 
 
 def _progress(progress, total):
