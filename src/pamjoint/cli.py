@@ -261,7 +261,9 @@ def _table(rows):
     w = max(len(r[0]) for r in rows)
     lines = []
     for label, value, unit in rows:
-        if isinstance(value, float):
+        if value is None or (isinstance(value, float) and not math.isfinite(value)):
+            value, unit = "–", ""  # no value: never a bare None or nan
+        elif isinstance(value, float):
             value = f"{value:.6g}"
         lines.append(f"  {label:<{w}}  {value} {unit}".rstrip())
     return "\n".join(lines)

@@ -62,7 +62,7 @@ def parse_quantity(text, unit: str, name: str = "value") -> float:
         raise ParameterError(f"{name} must be a number in {_label(unit)}{hint}, got {str(text)!r}")
     value, unit_text = float(m.group(1)), m.group(2) or ""
     if not unit_text:
-        if unit == "Pa" and 0.0 < abs(value) < BARE_PRESSURE_MIN:
+        if unit == "Pa" and 0.0 < value < BARE_PRESSURE_MIN:  # a negative one: its range says
             t = m.group(1)
             raise ParameterError(
                 f"{name}: {t} alone is {value:g} Pa; did you mean {t}bar or {t}kPa? A pressure "
