@@ -204,7 +204,11 @@ def test_killed_cli_run_resumes(tmp_path):
     with xr.open_dataset(store, engine="h5netcdf") as ds:
         ds = ds.load()
     direct = pj.atlas(np.linspace(1e5, 3e5, 60), np.linspace(2e4, 1e5, 60), 0.1)
+    from pamjoint.store import data_digest
+
+    assert ds.attrs.pop("data_sha256") == data_digest(direct)  # the file's checksum
     xr.testing.assert_identical(ds, direct)
+    assert not (tmp_path / "k.nc.lock").exists()  # the killed writer's lock was taken over
 
 
 @pytest.mark.parametrize(

@@ -89,6 +89,7 @@ def test_atlas_store_feeds_the_scheduled_controller_and_plots(tmp_path):
     )
     with xr.open_dataset(nc, engine="h5netcdf") as ds:
         table = ds.load()
+    assert len(table.attrs.pop("data_sha256")) == 64  # the file's checksum of its data
     ctl = pj.ScheduledPulseWidthController(table, 1.5e5, 4e4)
     assert ctl.gain == pytest.approx(pj.find_limit_cycle(PULSE).deadbeat_gain, rel=0.02)
     again = pj.atlas(np.linspace(1.2e5, 2e5, 5), np.linspace(3e4, 6e4, 4), 0.1, store=nc)

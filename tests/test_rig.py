@@ -9,9 +9,9 @@ import pytest
 
 import pamjoint as pj
 from pamjoint.errors import ParameterError
-from pamjoint.rig import RigSession, RigSimulator, simulate_session
+from pamjoint.rig import RigError, RigSession, RigSimulator, simulate_session
 from pamjoint.rig.firmware import protocol as P
-from pamjoint.rig.firmware.device import DEFAULTS, Device
+from pamjoint.rig.firmware.device import DEFAULTS, RANGES, Device
 
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 
@@ -33,6 +33,44 @@ def test_protocol_round_trip_and_malformed_lines():
     for b in bad:
         with pytest.raises(P.Malformed):
             P.decode(b)
+
+
+def test_crc16_check_value():
+    """CRC-16/CCITT-FALSE's published check value: 0x29B1 for the digits 1 to 9."""
+    assert P.crc16("123456789") == 0x29B1
+
+
+def _valid_w_lines():
+    return [P.encode(P.WIDTH, seq, w) for seq in (0, 1, 2, 17, 123) for w in (0, 100000, 300020)]
+
+
+def test_no_flipped_bit_or_swapped_pair_passes_for_a_width():
+    """Every single-bit flip and every swap of two neighbouring characters of valid W
+    lines is refused (version 1's XOR let ``$W,1,010000*67`` fire 10 ms for 100 ms)."""
+    for line in _valid_w_lines():
+        for i in range(len(line)):
+            for bit in range(8):
+                damaged = line[:i] + chr(ord(line[i]) ^ (1 << bit)) + line[i + 1 :]
+                with pytest.raises(P.Malformed):
+                    P.decode(damaged)
+            if i + 1 < len(line) and line[i] != line[i + 1]:
+                swapped = line[:i] + line[i + 1] + line[i] + line[i + 2 :]
+                with pytest.raises(P.Malformed):
+                    P.decode(swapped)
+
+
+def test_a_version_1_line_is_known_as_such():
+    v1 = "$HELLO,1,pamjoint-rig*" + f"{_xor('HELLO,1,pamjoint-rig'):02X}" + "\n"
+    with pytest.raises(P.Malformed):
+        P.decode(v1)
+    assert P.version_1_line(v1) and not P.version_1_line(P.encode(P.HELLO, 2, "x"))
+
+
+def _xor(body):
+    c = 0
+    for ch in body:
+        c ^= ord(ch)
+    return c
 
 
 # --- the firmware on a scripted HAL ------------------------------------------------------
@@ -267,7 +305,14 @@ def test_cli_rig_firmware(tmp_path):
         env={"PYTHONPATH": ""},
         check=False,
     )
-    assert r.returncode == 0 and r.stdout.strip() == "1", r.stderr
+    assert r.returncode == 0 and r.stdout.strip() == str(P.VERSION), r.stderr
+    # a user's main.py in the folder: refused before any file is written
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "main.py").write_text("# my own board program\n")
+    res = CliRunner().invoke(main, ["rig", "firmware", str(other)])
+    assert res.exit_code == 2 and "main.py" in res.stderr
+    assert sorted(p.name for p in other.iterdir()) == ["main.py"]
 
 
 def test_cli_rig_run_against_the_simulator(tmp_path):
@@ -343,3 +388,99 @@ def test_session_arguments_are_checked_before_the_port_is_opened():
         RigSession("/dev/nonexistent", cycle, baudrate=-5)
     with pytest.raises(ParameterError, match="duration must be > 0 s"):
         simulate_session(PULSE, duration=-1)
+
+
+# --- safety under faults (issue: a rig that never fires a wrong width) ---------------------
+def test_the_loop_closes_the_valve_when_it_raises_inside_a_pulse():
+    hal, dev = _started()
+    _run(dev, hal, 2_000_000, host_every_us=100_000, answer=100_000)
+    while not hal.is_open:
+        hal.t += 1000
+        dev.tick(hal.t)
+
+    def broken():
+        raise OSError("I2C bus error")
+
+    hal.read = broken
+    hal.sleep_until = lambda t: None
+    with pytest.raises(OSError):
+        dev.run()
+    assert not hal.is_open and not dev.valve_on and dev.state == "fault"
+
+
+def test_echoed_device_lines_never_feed_the_watchdog():
+    """A tty with echo on sends the device its own lines back: they are counted, never
+    answered (no loop of replies) and never taken for the host: the watchdog halts."""
+    hal, dev = _started()
+    _run(dev, hal, 1_000_000, host_every_us=100_000, answer=100_000)
+    silent_from = hal.t
+    end = silent_from + 3 * 1000 * DEFAULTS["watchdog_ms"]
+    while hal.t < end:
+        hal.t += 1000
+        echo = [P.encode(k, *f) for _, (k, f) in hal.out[-3:]]
+        hal.inbox.extend(echo)
+        sent = len(hal.out)
+        dev.tick(hal.t)
+        assert not any(k == P.ERROR and f[0] == "rejected" for _, (k, f) in hal.out[sent:])
+    assert dev.state == "halted" and not hal.is_open
+
+
+@pytest.mark.parametrize("key", sorted(RANGES))
+def test_every_setting_out_of_its_range_is_refused_with_the_range(key):
+    low, high = RANGES[key]
+    for value in (low - 1, high + 1, "1.5", "+5", "07"):
+        if value == "07" and low > 7:
+            continue
+        hal = ScriptedHAL()
+        dev = Device(hal)
+        before = dict(dev.cfg)
+        dev.receive(P.encode(P.CONFIG, key, value), 0)
+        assert dev.cfg == before and dev.rejected == 1, (key, value)
+        kind, f = hal.out[-1][1]
+        assert kind == P.ERROR and f == ["rejected", f"CFG {key} {low}..{high}"]
+    dev.receive(P.encode(P.CONFIG, key, high), 0)
+    assert dev.cfg[key] == high
+
+
+def test_a_width_arriving_once_its_pulse_has_started_is_never_fired():
+    """The answer to peak k comes after the pulse of peak k + 1 opened (in the dead-time
+    window, before peak k + 1 is reported): refused, not kept for peak k + 2."""
+    hal, dev = _started()
+    _run(dev, hal, 2_000_000, host_every_us=100_000, answer=100_000)
+    while not hal.is_open:  # the pulse of the next peak opens with what it had
+        hal.t += 1000
+        dev.tick(hal.t)
+    seq = dev.seq
+    before = dev.rejected
+    dev.receive(P.encode(P.WIDTH, seq, 250_000), hal.t)
+    assert dev.rejected == before + 1 and dev.next_width is None
+    assert hal.out[-1][1] == (P.ERROR, ["rejected", f"W {seq} 250000 too late"])
+    _run(dev, hal, hal.t + 1_500_000, host_every_us=100_000)
+    assert 250_000 not in [f[3] for _, f in _peaks(hal)]
+
+
+def test_the_host_refuses_a_version_1_device_and_a_silent_one(tmp_path):
+    import os
+    import threading
+    import tty
+
+    c = pj.find_limit_cycle(PULSE)
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    port = os.ttyname(slave)
+    v1 = "$HELLO,1,pamjoint-rig*" + f"{_xor('HELLO,1,pamjoint-rig'):02X}" + "\n"
+    with RigSession(port, c) as session:
+        with pytest.raises(RigError, match="silent|no answer to STATUS after 5 tries") as e:
+            session.configure()
+        assert e.value.status == "link-failed"
+
+        def old_device():
+            time.sleep(0.2)
+            os.write(master, v1.encode())
+
+        threading.Thread(target=old_device, daemon=True).start()
+        with pytest.raises(RigError, match="speaks protocol version 1") as e:
+            session.configure()
+        assert e.value.status == "wrong-protocol"
+    os.close(master)
+    os.close(slave)

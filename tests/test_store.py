@@ -13,7 +13,7 @@ import pamjoint as pj
 from pamjoint import sweep as A
 from pamjoint.cli import main
 from pamjoint.errors import ParameterError
-from pamjoint.store import StoreWarning
+from pamjoint.store import StoreBusy, StoreWarning, data_digest
 
 PN = np.linspace(1e5, 3e5, 6)
 DP = np.linspace(2e4, 1e5, 5)
@@ -140,3 +140,77 @@ def test_cli_refuses_and_overwrites(tmp_path):
     assert res.exit_code == 0 and "wrote atlas" in res.stdout
     res = CliRunner().invoke(main, args)
     assert res.exit_code == 0 and "read the finished atlas back" in res.stdout
+
+
+# --- one writer, a checksum (issue: stores no second writer can spoil) ---------------------
+_ATLAS_ARGS = ["--p-nominal", "1e5:3e5:50", "--delta-p", "2e4:1e5:50", "--width", "0.1"]
+
+
+@pytest.mark.slow
+def test_two_writers_never_publish_a_wrong_store(tmp_path):
+    """Two processes on one store path, ten times: each ends refused (exit 2, naming the
+    other writer) or with the one right atlas (written, or read back after the other)."""
+    import subprocess
+    import sys
+
+    direct = pj.atlas(np.linspace(1e5, 3e5, 50), np.linspace(2e4, 1e5, 50), 0.1)
+    cmd = [sys.executable, "-m", "pamjoint", "atlas", *_ATLAS_ARGS, "--quiet", "--workers", "1"]
+    for trial in range(10):
+        store = tmp_path / f"t{trial}.nc"
+        procs = [
+            subprocess.Popen([*cmd, "-o", str(store)], stderr=subprocess.PIPE, text=True)
+            for _ in range(2)
+        ]
+        results = [(p.wait(), p.stderr.read()) for p in procs]
+        for p in procs:
+            p.stderr.close()
+        assert sorted(rc for rc, _ in results)[0] == 0, results
+        for rc, err in results:
+            assert rc in (0, 2), err
+            if rc == 2:
+                assert "is being written by process" in err and len(err.splitlines()) == 1
+        with xr.open_dataset(store, engine="h5netcdf") as ds:
+            ds = ds.load()
+        assert ds.attrs.pop("data_sha256") == data_digest(direct)
+        xr.testing.assert_identical(ds, direct)
+        assert not list(tmp_path.glob(f".t{trial}.nc.*.tmp"))
+        assert not (tmp_path / f"t{trial}.nc.lock").exists()
+
+
+def test_a_second_writer_is_refused_or_waits(tmp_path):
+    import json as _json
+    import subprocess
+    import sys
+    import threading
+    import time
+
+    store = tmp_path / "busy.nc"
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:  # a live process holds the store
+        (tmp_path / "busy.nc.lock").write_text(
+            _json.dumps({"pid": sleeper.pid, "host": __import__("socket").gethostname()})
+        )
+        with pytest.raises(StoreBusy, match=f"being written by process {sleeper.pid}"):
+            pj.atlas(PN, DP, 0.1, store=store)
+        threading.Timer(1.0, sleeper.kill).start()  # it dies: the lock is stale
+        t0 = time.monotonic()
+        ds = pj.atlas(PN, DP, 0.1, store=store, wait=True)
+        assert time.monotonic() - t0 >= 0.9 and ds.sizes == {"p_nominal": 6, "delta_p": 5}
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    assert not (tmp_path / "busy.nc.lock").exists()
+
+
+def test_a_flipped_bit_in_a_finished_store_is_refused(tmp_path):
+    store = tmp_path / "f.nc"
+    ds = pj.atlas(PN, DP, 0.1, store=store)
+    raw = bytearray(store.read_bytes())
+    i = bytes(raw).find(ds["amplitude_deg"].values.tobytes()[8:16])
+    assert i > 0
+    raw[i + 3] ^= 0x10  # one bit of one amplitude
+    store.write_bytes(bytes(raw))
+    with pytest.raises(ParameterError, match="a damaged copy of this atlas.*--overwrite"):
+        pj.atlas(PN, DP, 0.1, store=store)
+    again = pj.atlas(PN, DP, 0.1, store=store, overwrite=True)
+    xr.testing.assert_identical(again, ds)

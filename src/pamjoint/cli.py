@@ -50,6 +50,9 @@ FREQUENCY = _Quantity("Hz", "frequency")
 GAIN = _Quantity("s/rad", "gain")
 
 
+_KEPT_ON_INTERRUPT = ["nothing was kept"]  # what Ctrl-C leaves: a command with a store says
+
+
 def _one_line(message: str) -> str:
     return " ".join(str(message).split())
 
@@ -84,7 +87,7 @@ class _Group(click.Group):
                 click.echo(f"pamjoint: error: {_one_line(exc)}", err=True)
                 code = EXIT_BAD_INPUT
             except (click.Abort, KeyboardInterrupt):
-                click.echo("pamjoint: interrupted (finished work is kept)", err=True)
+                click.echo(f"pamjoint: interrupted ({_KEPT_ON_INTERRUPT[0]})", err=True)
                 code = 130
             except BrokenPipeError:  # the reader went away (| head): stop quietly
                 _silence_stdout()
@@ -1253,6 +1256,12 @@ def _at(items, ds):
 @click.option(
     "--overwrite", is_flag=True, help="Replace what -o (or --plot) holds instead of refusing."
 )
+@click.option(
+    "--wait",
+    is_flag=True,
+    help="When another process is writing -o, wait for it (then read its atlas back) "
+    "instead of refusing.",
+)
 @joint_options
 @json_option
 def atlas(
@@ -1268,6 +1277,7 @@ def atlas(
     connect_timeout,
     quiet,
     overwrite,
+    wait,
     params_file,
     sets,
     as_json,
@@ -1287,6 +1297,10 @@ def atlas(
     grid_points(pn, dp, w, axes)  # refuses a grid too big to hold, before any work
     _check_plot(plot_path, overwrite)
     client = _connect(scheduler, connect_timeout) if scheduler else None
+    if output:
+        _KEPT_ON_INTERRUPT[0] = (
+            f"the finished chunks are kept in {output}.partial/: the same command resumes"
+        )
     t0 = time.perf_counter()
     try:
         ds = run(
@@ -1300,6 +1314,7 @@ def atlas(
             store=output,
             workers=workers,
             overwrite=overwrite,
+            wait=wait,
         )
     finally:
         if client is not None:
@@ -1809,7 +1824,10 @@ def rig_firmware(folder, overwrite):
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     src = resources.files("pamjoint.rig.firmware")
-    for name in ("protocol.py", "device.py", "hal_board.py", "main.py"):
-        target = check_output(out / name, "firmware", overwrite=overwrite, option="folder")
+    names = ("protocol.py", "device.py", "hal_board.py", "main.py")
+    targets = [  # every file checked before any is written
+        check_output(out / name, "firmware", overwrite=overwrite, option="folder") for name in names
+    ]
+    for name, target in zip(names, targets, strict=True):
         target.write_text(src.joinpath(name).read_text())
         click.echo(f"wrote {target}")

@@ -11,6 +11,13 @@ Before any computing the target is checked: a finished atlas of the same grid, j
 tolerances and version is read back; anything else that is there (another atlas, a file
 that is not an atlas, a folder) is refused unless ``overwrite`` is given; the folder must
 exist and be writable.
+
+One writer at a time: ``<store>.lock`` holds the writer's process id and host while it
+works; a second writer is refused in one line (or, with ``wait``, waits for the first and
+then reads back what it wrote); the lock of a process that died is taken over. Temporary
+files are named per process. A finished store's file carries the SHA-256 of its data
+(``attrs["data_sha256"]``), checked when it is read back (and left out of the dataset
+returned, which is the one computed): a damaged store is refused.
 """
 
 from __future__ import annotations
@@ -21,7 +28,10 @@ import io
 import json
 import os
 import shutil
+import socket
+import sys
 import tempfile
+import time
 import warnings
 from pathlib import Path
 
@@ -29,13 +39,102 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["AtlasStore", "StoreWarning"]
+__all__ = ["AtlasStore", "StoreBusy", "StoreWarning", "data_digest"]
 
 _SUFFIXES = (".nc", ".zarr")
 
 
 class StoreWarning(UserWarning):
     """A stored chunk did not verify and is computed again."""
+
+
+class StoreBusy(ParameterError):
+    """Another process is writing this store."""
+
+
+def data_digest(ds) -> str:
+    """SHA-256 over every variable's name, dtype, shape and values (NaNs made canonical,
+    text as text): what a finished store's checksum covers."""
+    h = hashlib.sha256()
+    for name in sorted(ds.variables, key=str):
+        v = np.asarray(ds.variables[name].values)
+        h.update(f"{name}|{v.dtype.kind}|{v.shape}".encode())
+        if v.dtype.kind in "OUS":
+            h.update("\x00".join(map(str, v.ravel())).encode())
+        else:
+            if v.dtype.kind == "f":
+                v = np.where(np.isnan(v), np.nan, v)
+            h.update(np.ascontiguousarray(v).tobytes())
+    return h.hexdigest()
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, dead but not yet reaped, does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    with contextlib.suppress(OSError, IndexError):
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    return True
+
+
+class _Lock:
+    """``<store>.lock``: created exclusively, holding the owner's pid and host."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.held = False
+
+    def _owner(self):
+        try:
+            return json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return None
+
+    def acquire(self, store: Path, wait: bool) -> None:
+        said = False
+        while True:
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                owner = self._owner()
+                if owner is None:  # being written this instant, or unreadable: look again
+                    time.sleep(0.05)
+                    owner = self._owner()
+                mine = owner and owner.get("host") == socket.gethostname()
+                if owner is None or (mine and not _alive(int(owner.get("pid", -1)))):
+                    with contextlib.suppress(OSError):  # a dead writer's lock: taken over
+                        self.path.unlink()
+                    continue
+                if not wait:
+                    raise StoreBusy(
+                        f"store {str(store)!r} is being written by process {owner['pid']} on "
+                        f"{owner['host']} (since {owner.get('since', '?')}); wait for it "
+                        f"(--wait, wait=True) or choose another output"
+                    ) from None
+                if not said:
+                    print(
+                        f"pamjoint: waiting for process {owner['pid']} to finish {store}",
+                        file=sys.stderr,
+                        flush=True,
+                    )
+                    said = True
+                time.sleep(0.5)
+                continue
+            since = time.strftime("%Y-%m-%d %H:%M:%S")
+            with os.fdopen(fd, "w") as fh:
+                json.dump({"pid": os.getpid(), "host": socket.gethostname(), "since": since}, fh)
+            self.held = True
+            return
+
+    def release(self) -> None:
+        if self.held:
+            self.held = False
+            with contextlib.suppress(OSError):
+                self.path.unlink()
 
 
 def _fsync_dir(path: Path) -> None:
@@ -47,8 +146,13 @@ def _fsync_dir(path: Path) -> None:
             os.close(fd)
 
 
+def _tmp(path: Path) -> Path:
+    """A temporary name beside ``path`` that no other process uses."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
 def _write_atomically(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
+    tmp = _tmp(path)
     with open(tmp, "wb") as fh:
         fh.write(data)
         fh.flush()
@@ -68,13 +172,17 @@ class AtlasStore:
         What the atlas holds (grid, joint, tolerances, version): a hash.
     overwrite : bool
         Replace whatever is at ``path`` (and an unfinished store of another atlas).
+    wait : bool
+        When another process is writing this store, wait for it instead of refusing.
     """
 
-    def __init__(self, path, signature: str, *, overwrite: bool = False):
+    def __init__(self, path, signature: str, *, overwrite: bool = False, wait: bool = False):
         self.path = Path(path)
         self.signature = signature
         self.overwrite = bool(overwrite)
+        self.wait = bool(wait)
         self.partial = Path(str(self.path) + ".partial")
+        self._lock = _Lock(Path(str(self.path) + ".lock"))
         if self.path.suffix not in _SUFFIXES:
             raise ParameterError(f"store must end in .nc or .zarr, got {str(self.path)!r}")
         if self.path.suffix == ".zarr":
@@ -101,17 +209,27 @@ class AtlasStore:
             raise ParameterError(
                 f"store {str(self.path)!r}: cannot write in {str(folder)!r} ({exc.strerror})"
             ) from None
-        if self.path.exists() or self.path.is_symlink():
-            ds, what = self._inspect()
-            if ds is not None:
-                return ds
-            if not self.overwrite:
-                raise ParameterError(
-                    f"store {str(self.path)!r} already holds {what}; use --overwrite "
-                    f"(overwrite=True) to replace it, or choose another output"
-                )
-        self._open_partial()
+        self._lock.acquire(self.path, self.wait)
+        try:
+            if self.path.exists() or self.path.is_symlink():
+                ds, what = self._inspect()
+                if ds is not None:
+                    self.close()
+                    return ds
+                if not self.overwrite:
+                    raise ParameterError(
+                        f"store {str(self.path)!r} already holds {what}; use --overwrite "
+                        f"(overwrite=True) to replace it, or choose another output"
+                    )
+            self._open_partial()
+        except BaseException:
+            self.close()
+            raise
         return None
+
+    def close(self) -> None:
+        """Let go of the store (its lock): after ``finish``, or when the work stops."""
+        self._lock.release()
 
     def _inspect(self):
         """(the dataset, if it is this atlas; else a description of what is there)."""
@@ -124,7 +242,9 @@ class AtlasStore:
             size = p.stat().st_size if p.is_file() else 0
             return None, f"a file that is not a pamjoint atlas ({size} bytes)"
         if ds.attrs.get("signature") == self.signature:
-            ds.encoding["pamjoint_store"] = "read"
+            if ds.attrs.pop("data_sha256", None) != data_digest(ds):
+                return None, "a damaged copy of this atlas (its data do not match its checksum)"
+            ds.encoding["pamjoint_store"] = "read"  # the same dataset as computed
             return ds, ""
         sizes = " x ".join(f"{d} ({n})" for d, n in ds.sizes.items()) or "one point"
         version = ds.attrs.get("pamjoint_version", "unknown")
@@ -199,17 +319,19 @@ class AtlasStore:
             return ds.load()
 
     def finish(self, ds) -> None:
-        """Write the dataset (atomically) and remove the chunks."""
-        tmp = self.path.with_name(f".{self.path.name}.tmp")
+        """Write the dataset (atomically, with the checksum of its data), remove the
+        chunks and let go of the store."""
+        stored = ds.assign_attrs(data_sha256=data_digest(ds))  # the file's checksum
+        tmp = _tmp(self.path)
         if self.path.suffix == ".zarr":
             shutil.rmtree(tmp, ignore_errors=True)
-            ds.to_zarr(tmp, mode="w")
+            stored.to_zarr(tmp, mode="w")
             if self.path.is_dir():
                 shutil.rmtree(self.path)
             elif self.path.exists():
                 self.path.unlink()
         else:
-            ds.to_netcdf(tmp, engine="h5netcdf")
+            stored.to_netcdf(tmp, engine="h5netcdf")
             with open(tmp, "rb") as fh:
                 os.fsync(fh.fileno())
             if self.path.is_dir():
@@ -218,3 +340,4 @@ class AtlasStore:
         _fsync_dir(self.path.parent)
         shutil.rmtree(self.partial, ignore_errors=True)
         ds.encoding["pamjoint_store"] = "written"
+        self.close()

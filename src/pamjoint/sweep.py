@@ -311,6 +311,7 @@ def atlas(
     rtol: float = 1e-10,
     overwrite: bool = False,
     walker=None,
+    wait: bool = False,
 ):
     """Limit-cycle properties over a grid of settings, as an ``xarray.Dataset``.
 
@@ -342,6 +343,9 @@ def atlas(
         Relative tolerance of the integrator.
     overwrite : bool
         Replace what ``store`` holds (another atlas, another file).
+    wait : bool
+        When another process is writing ``store``, wait for it (and then read back what
+        it wrote) instead of refusing.
 
     Returns
     -------
@@ -366,11 +370,19 @@ def atlas(
     signature = _signature(grid, rtol)
     cstore = None
     if store is not None:
-        cstore = AtlasStore(check_path("store", store), signature, overwrite=overwrite)
+        cstore = AtlasStore(check_path("store", store), signature, overwrite=overwrite, wait=wait)
         done = cstore.open()
         if done is not None:
             return done
+    try:
+        return _compute(grid, signature, rtol, workers, client, progress, cstore)
+    finally:
+        if cstore is not None:
+            cstore.close()
 
+
+def _compute(grid, signature, rtol, workers, client, progress, cstore):
+    """The atlas's chunks (those the store has not kept), on threads or Dask."""
     chunks = grid.chunks()
     out = {name: np.full(grid.size, np.nan) for name in _VARIABLES}
     status = np.full(grid.size, INVALID, dtype=np.int8)

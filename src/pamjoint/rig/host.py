@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import PamjointError
+from ..errors import OutcomeError
 from ..joint import check_controller, check_count, check_instance, check_number
 from ..limit_cycle import LimitCycle
 from ..outputs import check_output
@@ -28,8 +28,15 @@ from .firmware import protocol as P
 __all__ = ["RigSession", "RigError", "CycleRecord"]
 
 
-class RigError(PamjointError):
-    """The device did not answer, or answered with something else."""
+class RigError(OutcomeError):
+    """The session could not go on: the device did not answer (``link-failed``), speaks
+    another protocol version (``wrong-protocol``), refused a setting (``refused``), or
+    stopped firing on its own (``halted`` by its watchdog, ``fault`` at a limit). The
+    command line exits 1 with the reason."""
+
+
+TRIES = 5  # sends of a command before the link is called failed
+SILENCE_S = 2.0  # s without a line from a running device: the link has failed
 
 
 @dataclass
@@ -96,7 +103,7 @@ class RigSession:
         self._log = _Log()
         self._open_logs(log, cycles_log)
         self._hb = 0
-        self._t_hb = 0.0
+        self._t_hb = self._t_heard = 0.0
         self._buf = b""
 
     def _open_logs(self, log, cycles_log):
@@ -118,22 +125,52 @@ class RigSession:
         self.ser.write(P.encode(kind, *fields).encode())
 
     def _lines(self):
-        """Complete lines received so far (decoded; malformed ones counted)."""
+        """Complete lines received so far (decoded; malformed ones counted; a device of
+        another protocol version refused by name)."""
         self._buf += self.ser.read(self.ser.in_waiting or 1)
         while b"\n" in self._buf:
             raw, self._buf = self._buf.split(b"\n", 1)
+            text = raw.decode(errors="replace")
             try:
-                yield P.decode(raw.decode(errors="replace"))
+                kind, f = P.decode(text)
             except P.Malformed:
+                if P.version_1_line(text):
+                    raise RigError(
+                        f"the device speaks protocol version 1; this host speaks version "
+                        f"{P.VERSION}: write this version's firmware (pamjoint rig firmware "
+                        f"DIR) to the board",
+                        "wrong-protocol",
+                    ) from None
                 self.rejected += 1
+                continue
+            self._t_heard = time.monotonic()
+            if kind == P.HELLO and f[:1] != [str(P.VERSION)]:
+                raise RigError(
+                    f"the device speaks protocol version {','.join(f[:1])}; this host "
+                    f"speaks version {P.VERSION}",
+                    "wrong-protocol",
+                )
+            yield kind, f
 
-    def _wait_for(self, kind, timeout=2.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            for k, f in self._lines():
-                if k == kind:
-                    return f
-        raise RigError(f"the device did not answer (no {kind} line within {timeout:g} s)")
+    def _ask(self, kind, fields, want, timeout=1.0):
+        """Send a command and wait for its answer ``want`` (an ER line that refuses it
+        ends the session), sending it again up to TRIES times over a lossy link."""
+        for _ in range(TRIES):
+            self.send(kind, *fields)
+            end = time.monotonic() + timeout
+            while time.monotonic() < end:
+                for k, f in self._lines():
+                    if k == want:
+                        return f
+                    if k == P.ERROR and f[:1] == ["rejected"] and kind == P.CONFIG:
+                        raise RigError(
+                            f"the device refused {kind} {fields[0]}={fields[1]}: {' '.join(f[1:])}",
+                            "refused",
+                        )
+        raise RigError(
+            f"the link failed: no answer to {kind} after {TRIES} tries of {timeout:g} s",
+            "link-failed",
+        )
 
     # --- a session ----------------------------------------------------------------
     def configure(self, **settings):
@@ -147,14 +184,22 @@ class RigSession:
             "dead_time_us": round(1e6 * self.dead_time),
         }
         items = {**base, **settings}
-        for key, value in items.items():
-            self.send(P.CONFIG, key, int(value))
-        for _ in items:  # each setting is answered by a status line
-            self._wait_for(P.STATUS)
+        self._ask(P.ASK, (), P.STATUS)  # the device is there (its HELLO may be long gone)
+        for key, value in items.items():  # each setting is answered by a status line
+            self._ask(P.CONFIG, (key, int(value)), P.STATUS)
 
     def start(self):
-        self.send(P.START)
-        self._t_hb = time.monotonic()
+        """START, until the device's status says it runs."""
+        for _ in range(TRIES):
+            self.send(P.START)
+            st = self._ask(P.ASK, (), P.STATUS)
+            if st[:1] == ["running"]:
+                self._t_hb = self._t_heard = time.monotonic()
+                return
+        raise RigError(
+            f"the device did not start (status {','.join(st)} after {TRIES} STARTs)",
+            "link-failed",
+        )
 
     def stop(self):
         """Close the valve (the device stops firing) and stop."""
@@ -194,6 +239,11 @@ class RigSession:
                 for kind, f in self._lines():
                     self._handle(kind, f)
                 now = time.monotonic()
+                if now - self._t_heard > SILENCE_S:
+                    raise RigError(
+                        f"the link failed: no line from the device for {SILENCE_S:g} s",
+                        "link-failed",
+                    )
                 if now - self._t_hb > self.heartbeat:
                     self._hb += 1
                     self.send(P.HEARTBEAT, self._hb)
@@ -221,6 +271,12 @@ class RigSession:
             self._log.samples.writerow([t_us * 1e-6, th * 1e-6, om * 1e-6, p])
         elif kind == P.ERROR:
             self.errors.append(",".join(f))
+            if f[:1] in (["watchdog"], ["limit"]):
+                what = "its watchdog (the host was silent)" if f[0] == "watchdog" else "a limit"
+                raise RigError(
+                    f"the device stopped firing: halted by {what} at peak {','.join(f[1:])}",
+                    "halted" if f[0] == "watchdog" else "fault",
+                )
 
     def __enter__(self):
         return self

@@ -16,6 +16,7 @@ import os
 import select
 import threading
 import time
+import tty
 from collections import deque
 
 import numpy as np
@@ -159,6 +160,7 @@ class RigSimulator:
         self.reported_peak_times = []
         self.started_at = None  # when the host's START reached the device
         self.master, slave = os.openpty()
+        tty.setraw(slave)  # no echo before the host opens it (an echo is a device's line)
         self.port = os.ttyname(slave)
         self._slave = slave
         self.hal = SimulatedHAL(self)

@@ -18,10 +18,13 @@ nearest their times, so that neither the pulse's start nor its width is biased b
 sampling.
 
 Safety, on the device itself: the valve closes and stays closed (until START) when the
-host has been silent for ``watchdog_ms`` or an angle or pressure limit is passed; a
-malformed line cuts the pulse under way and is counted, never acted on; a width outside
-[min_width_us, max_width_us] or answering another peak than the last one reported is
-rejected and counted, never fired.
+host has been silent for ``watchdog_ms`` (only a valid line of a host's kind counts: the
+device's own lines echoed back never feed the watchdog) or an angle or pressure limit is
+passed; a malformed line cuts the pulse under way and is counted, never acted on; a width
+outside [min_width_us, max_width_us], answering another peak than the last one reported,
+or arriving once the pulse it is for has started, is rejected and counted, never fired;
+every setting has its range (``RANGES``: a value outside it is refused, with the range);
+and the loop closes the valve on any exception before it ends.
 """
 
 try:
@@ -42,6 +45,19 @@ DEFAULTS = {
     "log_every": 10,
     "sample_us": 1000,
 }
+RANGES = {  # the allowed [low, high] of each setting
+    "nominal_width_us": (0, 2000000),
+    "min_width_us": (0, 2000000),
+    "max_width_us": (0, 2000000),
+    "dead_time_us": (0, 200000),
+    "watchdog_ms": (50, 10000),
+    "min_interval_ms": (10, 10000),
+    "hysteresis_urad_s": (0, 10000000),
+    "angle_limit_urad": (1000, 3141593),
+    "pressure_limit_pa": (0, 2000000),
+    "log_every": (1, 100000),
+    "sample_us": (100, 100000),
+}
 SLOPE_SAMPLES = 32  # samples of omega for its slope (noise in the slope falls as n^-1.5)
 ANGLE_SAMPLES = 40  # samples of the angle for the peak's parabola
 
@@ -60,6 +76,7 @@ class Device:
         self.valve_on = False
         self.pulse_end = 0
         self.fired = False  # this half-swing's pulse was fired
+        self.opened_for = 0  # the peak the last pulse opened was for
         self.width_fired = 0
         self.armed = False
         self.peak_angle = -1e9
@@ -83,16 +100,12 @@ class Device:
             self._close()  # cut the pulse under way
             self.send(P.ERROR, "malformed", str(exc))
             return
+        if kind not in P.HOST_KINDS:  # a device's line (an echo): never an answer, no reply
+            self.rejected += 1
+            return
         self.last_host = t
         if kind == P.WIDTH:
-            seq, width = f
-            if seq != self.seq or not (
-                self.cfg["min_width_us"] <= width <= self.cfg["max_width_us"]
-            ):
-                self.rejected += 1
-                self.send(P.ERROR, "rejected", "W " + str(seq) + " " + str(width))
-            else:
-                self.next_width = width
+            self._width(f)
         elif kind == P.CONFIG:
             self._configure(f)
         elif kind == P.START:
@@ -102,18 +115,38 @@ class Device:
             self.state = "idle"
         elif kind == P.ASK:
             self.send(P.STATUS, self.state, self.seq, self.rejected, self.faults)
-        elif kind != P.HEARTBEAT:
+
+    def _width(self, f):
+        """W,seq,width: the width of the pulse at peak seq + 1, taken only while that
+        pulse has not started (a late answer is never fired at a later peak)."""
+        seq, width = f
+        why = None
+        if seq != self.seq:
+            why = "not the last peak"
+        elif self.opened_for == seq + 1:
+            why = "too late"
+        elif not self.cfg["min_width_us"] <= width <= self.cfg["max_width_us"]:
+            why = "out of range"
+        if why is None:
+            self.next_width = width
+        else:
             self.rejected += 1
-            self.send(P.ERROR, "rejected", kind)
+            self.send(P.ERROR, "rejected", "W " + str(seq) + " " + str(width) + " " + why)
 
     def _configure(self, f):
-        try:
-            key, value = f[0], int(f[1])
-        except (IndexError, ValueError):
-            key, value = None, None
-        if key not in self.cfg or value is None or value < 0:
+        if len(f) != 2 or f[0] not in RANGES:
             self.rejected += 1
-            self.send(P.ERROR, "rejected", "CFG")
+            self.send(P.ERROR, "rejected", "CFG unknown key")
+            return
+        key = f[0]
+        low, high = RANGES[key]
+        try:
+            value = int(f[1])
+        except ValueError:
+            value = None
+        if value is None or not low <= value <= high or str(value) != f[1]:
+            self.rejected += 1
+            self.send(P.ERROR, "rejected", "CFG " + key + " " + str(low) + ".." + str(high))
             return
         self.cfg[key] = value
         self.send(P.STATUS, self.state, self.seq, self.rejected, self.faults)
@@ -158,6 +191,7 @@ class Device:
             self.stale += 1
         self.next_width = None
         self.fired = True
+        self.opened_for = self.seq + 1
         self.width_fired = width
         if width > 0:
             self.valve_on = True
@@ -246,9 +280,14 @@ class Device:
 
     # --- on the board ------------------------------------------------------------------
     def run(self):
-        """Sample forever at the configured period (the board's main loop)."""
-        t_next = self.hal.ticks_us()
-        while True:
-            self.tick(self.hal.ticks_us())
-            t_next += self.cfg["sample_us"]
-            self.hal.sleep_until(t_next)
+        """Sample forever at the configured period (the board's main loop). Whatever
+        ends it (an exception, Ctrl-C on the REPL), the valve is closed first."""
+        try:
+            t_next = self.hal.ticks_us()
+            while True:
+                self.tick(self.hal.ticks_us())
+                t_next += self.cfg["sample_us"]
+                self.hal.sleep_until(t_next)
+        finally:
+            self._close()
+            self.state = "fault"

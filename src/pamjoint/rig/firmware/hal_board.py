@@ -21,6 +21,7 @@ import machine
 AS5600, MPU6050 = 0x36, 0x68
 P_FULL = 1.0e6  # Pa at 4.5 V
 TWO_PI = 6.283185307179586
+VALVE_PIN = 15  # the GPIO of the valve's MOSFET
 
 
 class BoardHAL:
@@ -29,7 +30,7 @@ class BoardHAL:
         self.i2c.writeto_mem(MPU6050, 0x6B, b"\x00")  # wake up
         self.i2c.writeto_mem(MPU6050, 0x1B, b"\x00")  # +-250 deg/s
         self.adc = machine.ADC(26)
-        self.pin = machine.Pin(15, machine.Pin.OUT, value=0)
+        self.pin = machine.Pin(VALVE_PIN, machine.Pin.OUT, value=0)
         self.poll = select.poll()
         self.poll.register(sys.stdin, select.POLLIN)
         self.buf = ""

@@ -1,13 +1,17 @@
-"""The pamjoint rig line protocol, version 1 (docs/rig.md), shared by the device firmware
-and the host. Plain ASCII lines ``$KIND,field,...*CS\\n``: CS is the XOR of every byte
-between ``$`` and ``*`` as two upper-case hex digits. Integers only (microseconds,
+"""The pamjoint rig line protocol, version 2 (docs/rig.md), shared by the device firmware
+and the host. Plain ASCII lines ``$KIND,field,...*CRC\\n``: CRC is the CRC-16/CCITT-FALSE
+(polynomial 0x1021, start 0xFFFF) of every byte between ``$`` and ``*`` as four upper-case
+hex digits. It catches every error of one, two or three bits and every burst of up to 16
+bits (so every swap of two neighbouring characters), which version 1's XOR did not
+(``$W,1,010000*67`` passed for ``$W,1,100000*67``). Integers only (microseconds,
 microradians, micro-rad/s, pascals), so that a microcontroller never formats a float.
 
 Written for MicroPython and CPython alike: no imports, no f-strings.
 """
 
-VERSION = 1
+VERSION = 2
 MAX_LINE = 96  # bytes: a longer line is malformed
+_HEX = "0123456789ABCDEF"
 
 # device -> host
 HELLO = "HELLO"  # HELLO,version,name
@@ -36,12 +40,17 @@ FIELDS = {  # kind: number of integer fields (None: text fields)
     HEARTBEAT: 1,
     WIDTH: 2,
 }
+HOST_KINDS = (CONFIG, START, STOP, ASK, HEARTBEAT, WIDTH)  # what only a host sends
+DEVICE_KINDS = (HELLO, PEAK, SAMPLE, STATUS, ERROR)
 
 
-def checksum(body):
-    c = 0
+def crc16(body):
+    """CRC-16/CCITT-FALSE of a text's bytes (its check value for "123456789" is 0x29B1)."""
+    c = 0xFFFF
     for ch in body:
-        c ^= ord(ch)
+        c ^= (ord(ch) & 0xFF) << 8
+        for _ in range(8):
+            c = ((c << 1) ^ 0x1021) & 0xFFFF if c & 0x8000 else (c << 1) & 0xFFFF
     return c
 
 
@@ -50,27 +59,36 @@ def encode(kind, *fields):
     body = kind
     for f in fields:
         body += "," + str(f)
-    return "$" + body + "*" + ("%02X" % checksum(body)) + "\n"
+    return "$" + body + "*" + ("%04X" % crc16(body)) + "\n"
 
 
 class Malformed(Exception):
     """A line that is not a valid message: never acted on."""
 
 
+def _strip_newline(line):
+    if line.endswith("\n"):
+        line = line[:-1]
+    if line.endswith("\r"):
+        line = line[:-1]
+    return line
+
+
 def decode(line):
-    """(kind, fields) of a line; fields are ints where the kind says so. Raises Malformed."""
-    line = line.strip()
-    if len(line) > MAX_LINE or len(line) < 4 or line[0] != "$":
+    """(kind, fields) of a line (its newline, or CR LF, may end it; nothing else is
+    stripped); fields are ints where the kind says so. Raises Malformed."""
+    line = _strip_newline(line)
+    if len(line) > MAX_LINE or len(line) < 7 or line[0] != "$":
         raise Malformed("framing")
-    star = line.rfind("*")
-    if star < 0 or len(line) - star != 3:
+    star = len(line) - 5
+    if line[star] != "*":
         raise Malformed("framing")
     body = line[1:star]
-    try:
-        cs = int(line[star + 1 :], 16)
-    except ValueError:
-        raise Malformed("checksum")
-    if cs != checksum(body):
+    crc = line[star + 1 :]
+    for ch in crc:
+        if ch not in _HEX:
+            raise Malformed("checksum")
+    if int(crc, 16) != crc16(body):
         raise Malformed("checksum")
     parts = body.split(",")
     kind = parts[0]
@@ -81,7 +99,22 @@ def decode(line):
         return kind, parts[1:]
     if len(parts) - 1 != n:
         raise Malformed("fields")
-    try:
-        return kind, [int(p) for p in parts[1:]]
-    except ValueError:
-        raise Malformed("fields")
+    values = []
+    for p in parts[1:]:
+        digits = p[1:] if p[:1] == "-" else p
+        if not digits or not digits.isdigit() or (len(digits) > 1 and digits[0] == "0"):
+            raise Malformed("fields")  # plain integers only: no "+5", " 5", "05", "1_0"
+        values.append(int(p))
+    return kind, values
+
+
+def version_1_line(line):
+    """True for a valid line of protocol version 1 (``*`` and the XOR of the body as two
+    hex digits): a peer that speaks the old protocol, to be refused by name."""
+    line = _strip_newline(line)
+    if len(line) < 4 or line[0] != "$" or line[-3] != "*":
+        return False
+    x = 0
+    for ch in line[1:-3]:
+        x ^= ord(ch)
+    return line[-2:] == "%02X" % x
