@@ -134,7 +134,7 @@ def test_simulate_outputs(tmp_path):
     d = json.loads(out)
     assert d["peaks_deg"][0] == pytest.approx(8.0)
     assert len(d["trigger_times_s"]) == 4
-    assert csv.read_text().startswith("time_s,theta_rad")
+    assert csv.read_text().splitlines()[1].startswith("time_s,theta_rad")
     assert png.stat().st_size > 10_000
     # written by pamjoint: a rerun may replace both
     assert run("simulate", *PAPER, "--duration", "1", "--csv", str(csv), "--plot", str(png))[0] == 0

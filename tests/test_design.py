@@ -102,7 +102,7 @@ def test_unreachable_names_nearest(target):
 
 
 def test_inverse_bad_input():
-    with pytest.raises(ParameterError, match="period must be > 0 s, got -0.5"):
+    with pytest.raises(ParameterError, match="period must be > 0 s and <= 1000 s, got -0.5"):
         pj.settings_for(10.0, -0.5, 0.1)
     with pytest.raises(ParameterError, match="amplitude_deg must be > 0 deg"):
         pj.settings_for(float("nan"), 0.8, 0.1)

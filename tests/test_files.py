@@ -141,4 +141,13 @@ def test_python_writers_do_not_replace_a_users_file(tmp_path):
     traj.to_csv(run)
     traj.to_csv(run)  # its own file: rewritten
     traj.to_csv(mine, overwrite=True)
-    assert mine.read_text().startswith("time_s,")
+    assert mine.read_text().splitlines()[1].startswith("time_s,")
+    # a user's record in the documented format (the same header) is the user's: refused
+    record = tmp_path / "myrecord.csv"
+    record.write_text("time_s,theta_rad\n0,0.1\n0.01,0.09\n")
+    with pytest.raises(ParameterError, match="myrecord.csv' exists and was not written"):
+        traj.to_csv(record)
+    res = CliRunner().invoke(main, ["simulate", *PULSE_ARGS, "--duration", "1", "--csv",
+                                    str(record)])  # fmt: skip
+    assert res.exit_code == 2 and "was not written by pamjoint" in res.stderr
+    assert record.read_text().startswith("time_s,theta_rad\n0,0.1")

@@ -222,7 +222,8 @@ def test_a_session_log_round_trips_through_compare(session_run):
     cmp = pj.compare(d / "log.csv", PULSE)
     assert len(cmp.measured_peaks) >= 5
     lines = (d / "cycles.csv").read_text().splitlines()
-    assert lines[0].startswith("cycle,time_s,peak_rad") and len(lines) > 10
+    assert lines[0].startswith("# written by pamjoint") and len(lines) > 10
+    assert lines[1].startswith("cycle,time_s,peak_rad")
 
 
 _HOST = """
@@ -334,7 +335,7 @@ def test_cli_rig_run_against_the_simulator(tmp_path):
         assert "cycle" in res.stderr and "peak" in res.stderr  # the live status
         time.sleep(0.1)  # the STOP line crosses the link
         assert sim.device.state == "idle" and not sim.plant.on  # stopped: the valve closed
-        assert log.read_text().startswith("time_s,theta_rad,omega_rad_s")
+        assert log.read_text().splitlines()[1].startswith("time_s,theta_rad,omega_rad_s")
     finally:
         sim.stop()
 

@@ -44,8 +44,10 @@ def test_ctrl_c_stops_an_atlas_within_a_second(tmp_path):
     took = time.time() - t0
     assert proc.returncode == 130, err
     assert took < 1.0, took
-    assert "interrupted" in err and "Traceback" not in err
+    assert "Traceback" not in err
+    assert f"interrupted (the finished chunks are kept in {tmp_path / 'big.nc'}.partial/" in err
     assert len(list(partial.glob("chunk_*.npy"))) >= 2
+    assert not (tmp_path / "big.nc.lock").exists()  # the store let go of
 
 
 def test_ctrl_c_stops_the_threaded_first_passage_within_a_second():

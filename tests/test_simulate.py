@@ -146,7 +146,8 @@ def test_csv_round_trip_and_plot(tmp_path):
     traj = pj.simulate(PAPER_PULSE, 2.0, theta0=0.13, disturbances=[pj.Impulse(1.0, 0.2)])
     path = tmp_path / "run.csv"
     traj.to_csv(path)
-    data = np.genfromtxt(path, delimiter=",", names=True)
+    assert path.read_text().startswith("# written by pamjoint")
+    data = np.genfromtxt(path, delimiter=",", names=True, skip_header=1)
     assert data.dtype.names == (
         "time_s",
         "theta_rad",

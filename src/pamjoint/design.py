@@ -149,8 +149,8 @@ def settings_for(
         reachable amplitude and period, its settings and the boundary in the way.
     """
     joint = Joint.paper() if joint is None else joint
-    amplitude_deg = check_number("amplitude_deg", amplitude_deg, "deg")
-    period = check_number("period", period, "s")
+    amplitude_deg = check_number("amplitude_deg", amplitude_deg, "deg", high=180.0)
+    period = check_number("period", period, "s", high=_LONGEST_PERIOD)
     width = check_number("width", width, "s")
     target = np.array([math.radians(amplitude_deg), period])
     tol = np.array([math.radians(amplitude_tol), period_tol])
@@ -173,6 +173,7 @@ def settings_for(
 
 
 _NO_ANSWER = (NoLimitCycle, ConvergenceError, ParameterError)
+_LONGEST_PERIOD = 1000.0  # s: a wanted period beyond is no swing of a joint
 _PAPER_SETTINGS = (1.5e5, 0.4e5)  # Pa: the first start tried (the paper's point)
 _MAP_POINTS = 16  # a side of the coarse map that finds a start
 

@@ -89,12 +89,13 @@ class Measurement:
     def to_csv(self, path, *, overwrite: bool = False) -> None:
         """Write in the file format :func:`load` reads; an existing file pamjoint did not
         write is replaced only with ``overwrite``."""
-        from .outputs import check_output
+        from .outputs import check_output, csv_header
 
         path = check_output(check_path("path", path), "csv", overwrite=overwrite, option="csv")
         names = list(self.columns)
         data = np.column_stack([self.columns[n] for n in names])
-        np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
+        header = csv_header(names, f"a {self.kind} measurement")
+        np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.12g")
 
 
 # column -> (lower bound, upper bound, lower bound open?): what a rig can measure
@@ -170,9 +171,9 @@ def load(path, kind: str) -> Measurement:
     except OSError as exc:
         raise MeasurementError(f"{name}: cannot be read: {exc.strerror}") from None
     with fh:
-        reader = csv.reader(fh)
+        reader = csv.reader(_past_comments(fh))
         try:
-            header = [h.strip() for h in next(reader, [])]
+            header = [h.strip() for h in next((r for r in reader if r), [])]
             if not header:
                 raise MeasurementError(f"{name}: empty file (expected a header line)")
             _check_header(name, header, kind, spec)
@@ -205,6 +206,17 @@ def load(path, kind: str) -> Measurement:
     if n < spec["min_rows"]:
         raise MeasurementError(f"{name}: {n} samples, a {kind} needs at least {spec['min_rows']}")
     return Measurement(kind, columns, name)
+
+
+def _past_comments(fh):
+    """The file's lines from the first that is no ``#`` comment (pamjoint's mark, a
+    logger's notes) on; line numbers stay the file's."""
+    for line in fh:
+        if not line.startswith("#"):
+            yield line
+            break
+        yield "\n"  # an empty row keeps csv's line count; the reader skips it
+    yield from fh
 
 
 def _as_measurement(data, kind) -> Measurement:

@@ -1,9 +1,13 @@
 """Output files: checked before any work is done, and nothing a user wrote is replaced
 unasked.
 
-A file that pamjoint recognisably wrote (its joint TOML, its CSV formats, its figures, its
+A file that pamjoint recognisably wrote (its joint TOML, its CSV files, its figures, its
 report folder) may be written again; anything else at the path is refused unless
-``overwrite``. Atlas stores have their own, stricter check (:mod:`pamjoint.store`).
+``overwrite``. What marks a file is what a user's own file does not carry by accident: the
+TOML's first line, a CSV's first line ``# written by pamjoint ...`` (a comment that the
+readers skip; the column header alone is the documented input format, so a user's
+record with it is not pamjoint's), a figure's metadata. Atlas stores have their own,
+stricter check (:mod:`pamjoint.store`).
 """
 
 from __future__ import annotations
@@ -12,12 +16,20 @@ from pathlib import Path
 
 from .errors import ParameterError
 
-__all__ = ["TOML_HEADER", "check_output", "FIGURE_METADATA"]
+__all__ = ["CSV_MARK", "TOML_HEADER", "check_output", "csv_header", "FIGURE_METADATA"]
 
 TOML_HEADER = "# pamjoint joint parameters"
 FIGURE_METADATA = {"Software": "pamjoint"}
 REPORT_MARKER = ".pamjoint-reproduction"
-_CSV_HEADERS = ("time_s,", "length_m,", "cycle,time_s,")
+CSV_MARK = "# written by pamjoint"
+
+
+def csv_header(columns, what: str) -> str:
+    """The first lines of a CSV pamjoint writes: its mark (with the version and what the
+    file holds), then the column names."""
+    from . import __version__
+
+    return f"{CSV_MARK} {__version__}: {what}\n{','.join(columns)}"
 
 
 def _written_by_pamjoint(path: Path, kind: str) -> bool:
@@ -29,7 +41,7 @@ def _written_by_pamjoint(path: Path, kind: str) -> bool:
     if kind == "toml":
         return head.startswith(TOML_HEADER.encode())
     if kind == "csv":
-        return head.startswith(tuple(h.encode() for h in _CSV_HEADERS))
+        return head.startswith(CSV_MARK.encode())
     if kind in ("figure", "firmware"):
         return b"pamjoint" in head
     return False

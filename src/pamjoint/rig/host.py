@@ -22,7 +22,7 @@ from pathlib import Path
 from ..errors import OutcomeError
 from ..joint import check_controller, check_count, check_instance, check_number
 from ..limit_cycle import LimitCycle
-from ..outputs import check_output
+from ..outputs import check_output, csv_header
 from .firmware import protocol as P
 
 __all__ = ["RigSession", "RigError", "CycleRecord"]
@@ -110,15 +110,15 @@ class RigSession:
         if log is not None:
             f = open(Path(log), "w", newline="")
             self._log.files.append(f)
+            columns = ["time_s", "theta_rad", "omega_rad_s", "p_activation_pa"]
+            f.write(csv_header(columns, "a rig session's samples") + "\n")
             self._log.samples = csv.writer(f)
-            self._log.samples.writerow(["time_s", "theta_rad", "omega_rad_s", "p_activation_pa"])
         if cycles_log is not None:
             f = open(Path(cycles_log), "w", newline="")
             self._log.files.append(f)
+            columns = ["cycle", "time_s", "peak_rad", "width_fired_s", "next_width_s", "saturated"]
+            f.write(csv_header(columns, "a rig session's cycles") + "\n")
             self._log.cycles = csv.writer(f)
-            self._log.cycles.writerow(
-                ["cycle", "time_s", "peak_rad", "width_fired_s", "next_width_s", "saturated"]
-            )
 
     # --- lines --------------------------------------------------------------------
     def send(self, kind, *fields):
