@@ -230,3 +230,39 @@ def test_bad_stretch_file(tmp_path):
         identify.load(path, "stretch_test")
     with pytest.raises(MeasurementError, match="does not exist"):
         identify.load(tmp_path / "missing.csv", "stretch_test")
+
+
+def _rescaled(m, path, **factors):
+    """The measurement ``m`` written with some columns multiplied (a record in another
+    unit than its header says)."""
+    cols = {k: v * factors.get(k, 1.0) for k, v in m.columns.items()}
+    header = ",".join(cols)
+    rows = np.column_stack(list(cols.values()))
+    path.write_text(header + "\n" + "\n".join(",".join(f"{x:.12g}" for x in r) for r in rows))
+    return path
+
+
+def test_records_in_another_unit_are_refused_naming_the_column(tmp_path):
+    """Time in ms, pressures in bar, lengths in mm, angles in degrees: each refused with
+    the column and the likely unit, not fitted in silence (time in ms once gave a damping
+    ratio of 0.0116 without a word)."""
+    swing = synthetic.free_swing(seed=1)
+    with pytest.raises(MeasurementError, match=r"column time_s: .* is the time in ms"):
+        pj.fit_damping(_rescaled(swing, tmp_path / "ms.csv", time_s=1e3), p_nominal=1.5e5)
+    stretch = synthetic.stretch_test(seed=1)
+    with pytest.raises(MeasurementError, match=r"column pressure_pa: .* in bar or kPa"):
+        pj.fit_muscle(_rescaled(stretch, tmp_path / "bar.csv", pressure_pa=1e-5))
+    with pytest.raises(MeasurementError, match=r"column length_m: .*\(in mm"):
+        pj.fit_muscle(_rescaled(stretch, tmp_path / "mm.csv", length_m=1e3))
+    run = synthetic.pulsed_run(pj.Pulse(1.5e5, 4e4, 0.1), seed=1)
+    with pytest.raises(MeasurementError, match=r"column time_s: .* is the time in ms"):
+        pj.compare(_rescaled(run, tmp_path / "run_ms.csv", time_s=1e3), pj.Pulse(1.5e5, 4e4, 0.1))
+    with pytest.raises(MeasurementError, match=r"column theta_rad: .*\(in deg"):
+        identify.load(_rescaled(run, tmp_path / "deg.csv", theta_rad=180 / np.pi), "pulsed_run")
+    p = tmp_path / "neg.csv"
+    p.write_text("time_s,theta_rad,p_activation_pa\n" + "".join(
+        f"{0.01 * k},{0.1 * np.cos(0.07 * k)},-5\n" for k in range(30)))  # fmt: skip
+    with pytest.raises(MeasurementError, match="column p_activation_pa: the largest pressure is 5"):
+        identify.load(p, "pulsed_run")
+    with pytest.raises(MeasurementError, match=r"column length_m: .* is it in mm"):
+        pj.fit_muscle(_rescaled(stretch, tmp_path / "cm.csv", length_m=50.0))  # 3.3 m

@@ -111,6 +111,48 @@ COLUMNS = {
 }
 
 
+# a column whose values say it is in another unit: (test, what it looks like)
+_PLAUSIBLE_SAMPLE_INTERVAL = 0.5  # s: a joint that swings in about a second is sampled faster
+_PLAUSIBLE_LENGTH = 2.0  # m: no McKibben muscle of a joint is longer
+_PLAUSIBLE_PRESSURE = 1000.0  # Pa: a pressure column whose largest value is below is not Pa
+_UNIT_HINTS = {  # column -> a unit its values may be in, and how to convert
+    "theta_rad": "deg (multiply by pi/180)",
+    "omega_rad_s": "deg/s (multiply by pi/180)",
+    "time_s": "ms (divide by 1000)",
+    "length_m": "mm (divide by 1000)",
+}
+
+
+def _check_units(name, columns):
+    """Refuse a record whose values say they are in another unit than the column's name,
+    naming the column and the likely unit (each check a bound no real record of a joint
+    crosses)."""
+    t = columns.get("time_s")
+    if t is not None and t.size > 1:
+        dt = float(np.median(np.diff(t)))
+        if dt > _PLAUSIBLE_SAMPLE_INTERVAL:
+            raise MeasurementError(
+                f"{name}, column time_s: the samples are {format_value(dt)} s apart (a joint "
+                f"is sampled at least every {_PLAUSIBLE_SAMPLE_INTERVAL:g} s): is the time in "
+                f"ms? time_s holds seconds (divide by 1000)"
+            )
+    for col in ("pressure_pa", "p_activation_pa", "p_supply_pa"):
+        p = columns.get(col)
+        if p is not None and p.size and 0.0 < np.max(np.abs(p)) < _PLAUSIBLE_PRESSURE:
+            raise MeasurementError(
+                f"{name}, column {col}: the largest pressure is {format_value(np.max(np.abs(p)))}"
+                f" Pa (a muscle works at 1e4-1e6 Pa): is it in bar or kPa? {col} holds pascals "
+                f"(1 bar = 1e5 Pa)"
+            )
+    length = columns.get("length_m")
+    if length is not None and np.max(length) > _PLAUSIBLE_LENGTH:
+        raise MeasurementError(
+            f"{name}, column length_m: a muscle {format_value(float(np.max(length)))} m long "
+            f"(no joint's muscle is over {_PLAUSIBLE_LENGTH:g} m): is it in mm? length_m holds "
+            f"metres (divide by 1000)"
+        )
+
+
 def _check_header(name, header, kind, spec):
     known = (*spec["required"], *spec["one_of"], *spec["optional"])
     for h in header:
@@ -146,7 +188,10 @@ def _value(name, lineno, col, cell):
     lo, hi, lo_open = COLUMNS[col]
     if not math.isfinite(v) or v > hi or (v <= lo if lo_open else v < lo):
         rng = f"{'>' if lo_open else '>='} {lo:g} and <= {hi:g}"
-        raise MeasurementError(f"{name}, line {lineno}, column {col}: must be {rng}, got {text}")
+        hint = f" (in {_UNIT_HINTS[col]}?)" if col in _UNIT_HINTS and math.isfinite(v) else ""
+        raise MeasurementError(
+            f"{name}, line {lineno}, column {col}: must be {rng}, got {text}{hint}"
+        )
     return v
 
 
@@ -205,6 +250,7 @@ def load(path, kind: str) -> Measurement:
     n = len(lines)
     if n < spec["min_rows"]:
         raise MeasurementError(f"{name}: {n} samples, a {kind} needs at least {spec['min_rows']}")
+    _check_units(name, columns)
     return Measurement(kind, columns, name)
 
 
