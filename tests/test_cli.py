@@ -286,6 +286,11 @@ BAD = [
         "strictly increasing",
     ),
     (["nonsense"], "No such command"),
+    (
+        ["envelope", "--width", "0.1", "--at", "nan"],
+        "--at must be > 0 Pa and <= 350000 Pa, got nan",
+    ),
+    (["walk", "--steps", "5", "--push", "1000:0.01"], "push step must be an integer from 0 to 4"),
 ]
 
 

@@ -160,6 +160,7 @@ class Envelope:
         interpolated): NaN where it does not."""
         if kind not in BOUNDARIES:
             raise ParameterError(f"kind must be one of {', '.join(BOUNDARIES)}, got {kind!r}")
+        p_nominal = check_number("p_nominal", p_nominal, "Pa", high=self.joint.p_max)
         problem = _BoundaryProblem(self.joint, self.width, kind, 1e-10, _INSIDE_SOLVED)
         for piece, ys in zip(self.curves[kind], self.states[kind], strict=True):
             s = piece[:, 0] - p_nominal

@@ -1494,6 +1494,8 @@ def envelope_cmd(
 
     joint = load_joint(params_file, sets)
     _check_plot(plot_path, overwrite)
+    for pn in at_pn:  # before the work
+        check_number("--at", pn, "Pa", high=joint.p_max)
     env = envelope(width, joint=joint, p_nominal=pn_range, delta_p=dp_range)
     at = {f"{pn:g}": {k: env.delta_p_at(k, pn) for k in BOUNDARIES} for pn in at_pn}
     if plot_path:

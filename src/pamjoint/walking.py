@@ -578,7 +578,7 @@ def simulate_walk(
     state = np.asarray(state, float)
     if state.shape != (nd,) or not np.all(np.isfinite(state)):
         raise ParameterError(f"state must be {nd} finite numbers, got {state.tolist()}")
-    pushes = _check_pushes(pushes)
+    pushes = _check_pushes(pushes, steps)
     check_controller(controller)
     nbase = int(par[L.P_NBASE])
     x = np.zeros(L.NFULL)
@@ -623,8 +623,9 @@ def simulate_walk(
     )
 
 
-def _check_pushes(pushes):
-    """{step: change of the stance leg's rate} from (step, rate) pairs."""
+def _check_pushes(pushes, steps):
+    """{step: change of the stance leg's rate} from (step, rate) pairs, each step one of
+    the walk's (a push after its end would never happen)."""
     out = {}
     for item in pushes:
         try:
@@ -633,7 +634,7 @@ def _check_pushes(pushes):
             raise ParameterError(
                 f"pushes must be (step, rate) pairs, got {format_value(item)}"
             ) from None
-        k = check_count("push step", k, 0, 10**6)
+        k = check_count("push step", k, 0, max(steps - 1, 0))
         out[k] = check_number("push rate", rate, "rad/s", low=-100.0, high=100.0)
     return out
 
