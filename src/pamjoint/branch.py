@@ -30,9 +30,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 from scipy.optimize import brentq
 
 from . import status as S
@@ -49,6 +49,9 @@ from .joint import (
     check_rtol,
     format_value,
 )
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["Branch", "SpecialPoint", "continuation", "SPECIAL_KINDS"]
 
@@ -683,6 +686,8 @@ def _branch(problem, points, special, end):
         data["theta_min_deg"] = ("point", np.degrees(res[:, L.R_VALLEY]))
         data["p_activation"] = ("point", res[:, L.R_Y + 1])
         data["power_mW"] = ("point", 1e3 * res[:, L.R_QUAD + L.Q_WORK] / res[:, L.R_PERIOD])
+    import xarray as xr  # on use: importing it costs ~50 MB and 0.4 s
+
     ds = xr.Dataset(data, coords={"arclength": ("point", arclength)})
     ds.attrs.update(
         parameter=name,

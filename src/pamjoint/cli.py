@@ -450,6 +450,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
         click.echo(f"wrote animation to {d['animation']}")
 
 
+SAMPLES_DRAWN = 100_000  # what a run only drawn keeps (the figure shows 8000 a line)
 NOISE_FLOOR = 1e-12  # a multiplier below this is the integration's round-off, not a number
 
 
@@ -506,10 +507,10 @@ def _pushes(items):
 @click.option(
     "--max-samples",
     type=click.IntRange(2, 10_000_000),
-    default=1_000_000,
-    show_default=True,
+    default=None,
     help="Keep at most this many samples: a longer run is thinned evenly (every 2nd, "
-    "4th, ... step); the peaks and pulses are always kept whole.",
+    "4th, ... step); the peaks and pulses are always kept whole. [default: 1000000, or "
+    "100000 when the samples are only drawn (no --csv, --json)]",
 )
 @overwrite_option
 @joint_options
@@ -546,6 +547,8 @@ def simulate(
     _check_plot(plot_path, overwrite)
     if animate_path:
         check_animation_path(animate_path, overwrite=overwrite, option="--animate")
+    if max_samples is None:  # a figure draws a few thousand points a line
+        max_samples = 1_000_000 if csv_path or as_json else SAMPLES_DRAWN
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SimulationStopped)  # said below, in one line
         traj = run(
@@ -875,6 +878,12 @@ def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_js
                 ("omega_B of the model", fit.natural_frequency, "rad/s"),
                 ("damped frequency of the record", fit.measured_frequency, "rad/s"),
                 ("RMS residual", fit.residual_rms, "rad"),
+                (
+                    "samples fitted",
+                    f"{fit.samples_fitted} of {fit.samples}"
+                    + (" (evenly thinned)" if fit.samples_fitted < fit.samples else ""),
+                    "",
+                ),
             ]
         )
     )
@@ -1010,7 +1019,10 @@ def walk_cmd(
         push = [_push_item(item) for item in pushes]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", w.WalkerFell)
-            traj = w.simulate_walk(walker, steps or 10, pulse, state=gait.state, pushes=push)
+            traj = w.simulate_walk(  # its samples are only drawn: a figure's worth
+                walker, steps or 10, pulse, state=gait.state, pushes=push,
+                max_samples=SAMPLES_DRAWN,
+            )  # fmt: skip
         d["walk"] = {"steps": traj.steps, "status": traj.status, "time": float(traj.t[-1])}
         if plot_path:
             traj.plot(save=plot_path, overwrite=overwrite)

@@ -363,6 +363,8 @@ class DampingFit:
     theta0: float
     omega0: float
     joint: Joint = field(repr=False)
+    samples_fitted: int = 0  # the record's samples the least squares used (evenly thinned)
+    samples: int = 0  # the record's samples
 
     def __repr__(self) -> str:
         return (
@@ -381,7 +383,12 @@ class DampingFit:
             "log_decrement_beta": self.log_decrement_beta,
             "theta0": self.theta0,
             "omega0": self.omega0,
+            "samples": self.samples,
+            "samples_fitted": self.samples_fitted,
         }
+
+
+FIT_SAMPLES = 20_000  # the most samples a least-squares fit uses: a longer record is thinned
 
 
 def _ci(fit, k, scale=1.0):
@@ -398,6 +405,9 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> Dampin
     matches the record, by least squares started from the logarithmic decrement.
 
     Angle and rate residuals are each weighted by their own scatter when both are given.
+    A record of more than FIT_SAMPLES samples is thinned evenly for the least squares
+    (the logarithmic decrement reads all of it): time and memory stay bounded, and the
+    interval is that of the samples fitted (``samples_fitted`` of ``samples``).
     """
     from scipy.optimize import least_squares
 
@@ -416,6 +426,12 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> Dampin
     window = 0.25 * math.pi / joint.natural_frequency(p_nominal)  # an eighth of a period
     th0 = initial_state(t, th, window)[0] if has_th else float(_angle_from_rate(t, om)[0])
     om0 = float(om[0]) if has_om else initial_state(t, th, window)[1]
+    n = t.size
+    stride = -(-n // FIT_SAMPLES)
+    if stride > 1:  # evenly thinned, from the first sample (where the state is fitted)
+        t = np.ascontiguousarray(t[::stride])  # contiguous: the kernels' own array type
+        th = np.ascontiguousarray(th[::stride]) if has_th else None
+        om = np.ascontiguousarray(om[::stride]) if has_om else None
 
     def unpack(z):
         return joint.replace(beta=float(z[0])), z[1], z[2]
@@ -456,6 +472,8 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> Dampin
         theta0=float(fit.x[1]),
         omega0=float(fit.x[2]),
         joint=fitted,
+        samples_fitted=int(t.size),
+        samples=int(n),
     )
 
 

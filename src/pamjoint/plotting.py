@@ -68,17 +68,71 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+DRAWN_POINTS = 8000  # most points of a drawn line: past it, each bin's extremes
+
+
+def decimate(t, y, max_points: int = DRAWN_POINTS):
+    """(t, y) for drawing: the samples themselves when there are at most ``max_points``,
+    else each of max_points/2 bins by its lowest and highest sample (in time order), so
+    the line's envelope is what the eye sees of every sample. Memory: O(max_points)."""
+    t, y = np.asarray(t), np.asarray(y)
+    n = t.size
+    if n <= max_points:
+        return t, y
+    bins = max_points // 2
+    edges = np.linspace(0, n, bins + 1).astype(np.int64)
+    ilo = np.empty(bins, np.int64)
+    ihi = np.empty(bins, np.int64)
+    for k in range(bins):  # where in each bin its extremes lie
+        seg = y[edges[k] : edges[k + 1]]
+        ilo[k] = edges[k] + int(np.argmin(seg))
+        ihi[k] = edges[k] + int(np.argmax(seg))
+    idx = np.sort(np.concatenate([ilo, ihi]))
+    return t[idx], y[idx]
+
+
+BAND_BINS = 2000  # a series too long to draw as a line is drawn as its band over these
+
+
+def _draw_series(ax, t, y, *, color, label=None, lw=1.2):
+    """A sampled quantity against time: a line while it has at most DRAWN_POINTS samples,
+    else the band between its lowest and highest sample in each of BAND_BINS bins (what a
+    line of that many samples shows, rendered in constant memory: Agg's rasteriser took
+    ~50 MB for a dense line of 8000 points)."""
+    t, y = np.asarray(t), np.asarray(y)
+    if t.size <= DRAWN_POINTS:
+        return ax.plot(t, y, lw=lw, color=color, label=label)
+    edges = np.linspace(0, t.size, BAND_BINS + 1).astype(np.int64)[:-1]
+    lo, hi = np.minimum.reduceat(y, edges), np.maximum.reduceat(y, edges)
+    return ax.fill_between(t[edges], lo, hi, color=color, lw=0, label=label)
+
+
+def _merged_spans(starts, widths, resolution):
+    """(start, width) bands, those closer than ``resolution`` merged into one: a long run's
+    tens of thousands of pulses become the few bands a figure can show."""
+    out = []
+    for a, w in zip(starts, widths, strict=True):
+        if out and a - (out[-1][0] + out[-1][1]) < resolution:
+            out[-1][1] = max(out[-1][1], a + w - out[-1][0])
+        else:
+            out.append([a, w])
+    return np.array(out).reshape(-1, 2)
+
+
 def _shade_pulses(ax, traj):
-    for t0, w in zip(traj.trigger_times, traj.pulse_widths, strict=True):
-        ax.axvspan(t0, t0 + w, color="tab:orange", alpha=0.18, lw=0)
+    """The pulses as bands, one collection (pulses closer than a 2000th of the run merged)."""
+    if traj.trigger_times.size:
+        resolution = (traj.t[-1] - traj.t[0]) / 2000.0
+        spans = _merged_spans(traj.trigger_times, traj.pulse_widths, resolution)
+        ax.broken_barh(spans, (0, 1), transform=ax.get_xaxis_transform(),
+                       color="tab:orange", alpha=0.18, lw=0)  # fmt: skip
 
 
 def _theta_panel(ax, traj):
     """theta [deg] against time with the triggers (peaks) marked and the pulses shaded."""
-    ax.plot(traj.t, np.degrees(traj.theta), lw=1.2)
+    _draw_series(ax, traj.t, np.degrees(traj.theta), color="tab:blue")
     ax.plot(
-        traj.trigger_times,
-        np.degrees(traj.peaks),
+        *decimate(traj.trigger_times, np.degrees(traj.peaks)),
         "v",
         ms=4,
         color="tab:red",
@@ -102,12 +156,14 @@ def plot_trajectory(traj, ax=None):
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 6.5), constrained_layout=True)
     _theta_panel(axes[0], traj)
     axes[0].legend(loc="upper right", fontsize=8)
-    axes[1].plot(traj.t, traj.omega, lw=1.2, color="tab:green")
+    _draw_series(axes[1], traj.t, traj.omega, color="tab:green")
     axes[1].set_ylabel("omega [rad/s]")
-    axes[2].plot(traj.t, traj.p_activation / 1e3, lw=1.2, color="tab:purple", label="P_AM")
-    axes[2].step(
-        traj.t, traj.p_supply / 1e3, where="post", lw=0.8, color="0.4", label="P_S (supply)"
-    )
+    _draw_series(axes[2], traj.t, traj.p_activation / 1e3, color="tab:purple", label="P_AM")
+    if traj.t.size <= DRAWN_POINTS:
+        axes[2].step(traj.t, traj.p_supply / 1e3, where="post", lw=0.8, color="0.4",
+                     label="P_S (supply)")  # fmt: skip
+    else:
+        _draw_series(axes[2], traj.t, traj.p_supply / 1e3, color="0.4", label="P_S (supply)")
     axes[2].set_ylabel("pressure [kPa]")
     axes[2].set_xlabel("time [s]")
     axes[2].legend(loc="upper right", fontsize=8)

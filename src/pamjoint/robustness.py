@@ -32,7 +32,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
-import xarray as xr
 
 from . import status as S
 from ._numerics import cycles as _cycles
@@ -356,6 +355,8 @@ def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int 
             if f not in fates:
                 fates.append(f)
             code[i, k], cycles[i, k] = fates.index(f), c
+    import xarray as xr  # on use: importing it costs ~50 MB and 0.4 s
+
     ds = xr.Dataset(
         {"fate": ((names[0], names[1]), code), "cycles": ((names[0], names[1]), cycles)},
         coords={names[0]: theta, names[1]: second},
@@ -682,6 +683,8 @@ def robustness_map(
             out["gait_sensitivity_norm"][i, k] = gait_sensitivity_norm(cyc)
             if delta_p_std is not None:
                 out["mean_first_passage"][i, k] = mean_first_passage(cyc, delta_p_std)
+    import xarray as xr  # on use: importing it costs ~50 MB and 0.4 s
+
     ds = xr.Dataset(
         {k: (("p_nominal", "delta_p"), v) for k, v in out.items()},
         coords={"p_nominal": pn, "delta_p": dp, "width": width},

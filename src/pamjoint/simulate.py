@@ -214,12 +214,16 @@ def _is_real(v):
     return isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool)
 
 
+_KEPT = 1 + 3  # the columns a trajectory keeps of a kernel's record: t, theta, omega, P_AM
+
+
 class _Recorder:
     """Samples from the kernel's chunks in one buffer; past ``max_samples`` every second
     sample is dropped (and from then on, every second offered one), so that the kept
-    samples stay evenly spread. Memory: at most ``max_samples`` rows."""
+    samples stay evenly spread. Memory: at most ``max_samples`` rows of t, theta, omega
+    and P_AM."""
 
-    def __init__(self, max_samples, cols=L.REC_COLS):
+    def __init__(self, max_samples, cols=_KEPT):
         self.max = max_samples
         self.buf = np.empty((min(max_samples, 4096), cols))
         self.n = 0
@@ -230,13 +234,14 @@ class _Recorder:
         k = rows.shape[0]
         if k == 0:
             return
+        rows = rows[:, : self.buf.shape[1]]
         start = self.seen  # the buffer holds the samples whose index is a multiple of stride
         self.seen += k
         kept = rows[(-start) % self.stride :: self.stride]
         while self.n + kept.shape[0] > self.max:
-            half = self.buf[: self.n : 2].copy()
-            self.n = half.shape[0]
-            self.buf[: self.n] = half
+            half = (self.n + 1) // 2
+            self.buf[:half] = self.buf[: self.n : 2]  # every second row to the front
+            self.n = half
             self.stride *= 2
             kept = rows[(-start) % self.stride :: self.stride]
         m = kept.shape[0]
@@ -339,7 +344,8 @@ def simulate(
     run = _Run(par, pulse, controller, noises, max_samples, sample_rate)
     run.start(theta0, omega0, p0, impulses, torques)
     run.go(duration, impulses, torques, 0.25 * pressure_time_constant(joint))
-    rec = run.recorder.array()
+    cols = np.ascontiguousarray(run.recorder.array().T)  # one row a quantity
+    stride, run.recorder = run.recorder.stride, None
     if run.status != "ok":
         warnings.warn(
             f"the simulation stopped at t = {run.t:.6g} s: {S.by_name(run.status).sentence} "
@@ -349,15 +355,15 @@ def simulate(
         )
     return Trajectory(
         pulse=pulse,
-        t=rec[:, 0].copy(),
-        theta=rec[:, 1 + X_THETA].copy(),
-        omega=rec[:, 1 + X_OMEGA].copy(),
-        p_activation=rec[:, 1 + X_P].copy(),
+        t=cols[0],
+        theta=cols[1 + X_THETA],
+        omega=cols[1 + X_OMEGA],
+        p_activation=cols[1 + X_P],
         trigger_times=np.frombuffer(run.triggers, dtype=float),
         peaks=np.frombuffer(run.peaks, dtype=float),
         pulse_widths=np.frombuffer(run.widths, dtype=float),
         status=run.status,
-        decimation=run.recorder.stride,
+        decimation=stride,
         joint=joint,
     )
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from array import array
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -35,6 +36,7 @@ from .joint import (
     format_value,
 )
 from .limit_cycle import air_figures, multipliers_json, where
+from .simulate import _Recorder
 
 __all__ = [
     "Gait",
@@ -558,13 +560,15 @@ def simulate_walk(
     pushes=(),
     rtol=1e-10,
     samples_per_step=60,
+    max_samples=1_000_000,
 ):
     """Walk ``steps`` steps from ``state`` (the state just after a heel strike; the gait's
     by default, so pass one to perturb it). ``pushes``: (step, delta_theta_rate) pairs, a
     change of the stance leg's rate just after that heel strike. ``controller``: any
     object with ``on_peak(theta) -> width`` (called with theta just after each heel strike)
     chooses each pulse's width. Stops early, with a :class:`WalkerFell` warning, where the
-    walker falls or a muscle reaches its thread length."""
+    walker falls or a muscle reaches its thread length. At most ``max_samples`` samples of
+    the motion are kept (a longer walk is thinned evenly; every heel strike is kept)."""
     walker = SimplestWalker() if walker is None else _check_walker(walker)
     if isinstance(walker, PneumaticWalker) and pulse is None:
         pulse = LEVEL_GROUND_PULSE
@@ -585,8 +589,11 @@ def simulate_walk(
     x[:nd] = state
     ws, out, y, res, tally, rec0, nw = _cycles.new_workspaces()
     rec = np.zeros((4096, L.REC_COLS))
-    ts, xs = [np.zeros(1)], [state[None, :].copy()]
-    strikes, strike_states, widths = [], [], []
+    if isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 2:
+        raise ParameterError(f"max_samples must be an integer >= 2, got {max_samples!r}")
+    samples = _Recorder(max_samples, cols=1 + nd)  # a long walk thinned evenly: bounded
+    samples.add(np.concatenate([[0.0], state])[None, :])
+    strikes, strike_states, widths = array("d"), array("d"), array("d")  # compact
     t0 = 0.0
     status = "ok"
     for k in range(steps):
@@ -599,14 +606,14 @@ def simulate_walk(
         widths.append(width)
         par[L.P_WIDTH] = width
         mode = int(_plants.initial_mode(x, par))
-        code, t, mode = _step(x, par, mode, nbase, ws, rec, tally, width, ts, xs, t0)
+        code, t, mode = _step(x, par, mode, nbase, ws, rec, tally, width, samples, t0)
         if code != L.SEG_SECTION:
             status = S.by_code(code).name if code < 100 else "falls"
             break
         _plants.reset(x, par, 0)
         t0 = t
         strikes.append(t)
-        strike_states.append(x[:nd].copy())
+        strike_states.extend(x[:nd])
     if status != "ok":
         warnings.warn(
             f"the walker stopped after {len(strikes)} steps: {status}", WalkerFell, stacklevel=2
@@ -614,11 +621,11 @@ def simulate_walk(
     return WalkTrajectory(
         walker=walker,
         pulse=pulse,
-        t=np.concatenate(ts),
-        state=np.concatenate(xs)[:, :nd],
-        strike_times=np.array(strikes),
-        strike_states=np.array(strike_states).reshape(-1, nd),
-        widths=np.array(widths[: len(strikes)]),
+        t=samples.array()[:, 0].copy(),
+        state=samples.array()[:, 1:].copy(),
+        strike_times=np.frombuffer(strikes, dtype=float).copy(),
+        strike_states=np.frombuffer(strike_states, dtype=float).reshape(-1, nd).copy(),
+        widths=np.frombuffer(widths, dtype=float)[: len(strikes)].copy(),
         status=status,
     )
 
@@ -639,7 +646,7 @@ def _check_pushes(pushes, steps):
     return out
 
 
-def _step(x, par, mode, nbase, ws, rec, tally, width, ts, xs, t0):
+def _step(x, par, mode, nbase, ws, rec, tally, width, samples, t0):
     """One step from t0: the pulse, then on to heel strike, recording the samples."""
     nd = int(par[L.P_ND])
     h = min(par[L.P_HMAX], par[L.P_H0])
@@ -654,8 +661,7 @@ def _step(x, par, mode, nbase, ws, rec, tally, width, ts, xs, t0):
         while True:
             tally[L.T_STEPS] = 0.0
             st, t, h, nrec, mode = _int.segment(x, t, t_end, h, par, mode, nbase, ws, rec, 0, tally)
-            ts.append(rec[:nrec, 0].copy())
-            xs.append(rec[:nrec, 1 : 1 + nd].copy())
+            samples.add(rec[:nrec, : 1 + nd])
             if st != L.SEG_FULL:
                 break
         if st == L.SEG_SECTION:  # heel strike (during the pulse too: the step ends there)
