@@ -559,6 +559,7 @@ def simulate(
             joint=joint,
             disturbances=_pushes(pushes),
             max_samples=max_samples,
+            progress=True,
         )
     if csv_path:
         traj.to_csv(csv_path, overwrite=overwrite)
@@ -744,6 +745,7 @@ def control(
             seed=seed,
             cycles=cycles,
             joint=joint,
+            progress=True,
         )
     status = exp.response.trajectory.status
     if status != "ok":  # the push drove the swing out of the model
@@ -1021,7 +1023,7 @@ def walk_cmd(
             warnings.simplefilter("ignore", w.WalkerFell)
             traj = w.simulate_walk(  # its samples are only drawn: a figure's worth
                 walker, steps or 10, pulse, state=gait.state, pushes=push,
-                max_samples=SAMPLES_DRAWN,
+                max_samples=SAMPLES_DRAWN, progress=True,
             )  # fmt: skip
         d["walk"] = {"steps": traj.steps, "status": traj.status, "time": float(traj.t[-1])}
         if plot_path:

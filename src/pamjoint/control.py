@@ -314,6 +314,7 @@ def push_response(
     band: float = 0.01,
     noise=None,
     max_samples: int = 1_000_000,
+    progress=None,
 ) -> PushResponse:
     """Start on the limit cycle, push (change omega by ``push`` rad/s at ``push_time``),
     and follow the peaks with or without a controller (the paper's Fig. 4).
@@ -338,6 +339,7 @@ def push_response(
         disturbances=disturbances,
         controller=controller,
         max_samples=max_samples,
+        progress=progress,
     )
     after = traj.trigger_times > push_time
     dev = np.degrees(traj.peaks[after] - cycle.amplitude_rad)
@@ -446,12 +448,13 @@ def push_experiment(
     cycles: int = 12,
     joint: Joint | None = None,
     max_samples: int = 20_000,
+    progress=None,
 ) -> PushExperiment:
     """Push the limit cycle by ``push`` rad/s at ``push_time`` and follow ``cycles`` cycles
     with a controller (``"none"``, ``"deadbeat"`` (eq. 16, or ``gain``), ``"scheduled"``
     (from a small atlas) or ``"exact"``) and without one; ``noise`` [rad] on the measured
     peaks. Each run keeps at most ``max_samples`` samples of the motion (for a plot); the
-    peaks and pulses are kept whole."""
+    peaks and pulses are kept whole. ``progress`` as for :func:`pamjoint.simulate`."""
     from .simulate import PeakNoise
 
     if controller not in CONTROLLERS:
@@ -465,7 +468,7 @@ def push_experiment(
     noise = check_number("noise", noise, "rad", low=0.0, low_open=False, high=1.0)
     peak_noise = PeakNoise(noise, seed) if noise > 0 else None
     duration = push_time + cycles * cyc.period
-    kw = {"joint": joint, "duration": duration, "max_samples": max_samples}
+    kw = {"joint": joint, "duration": duration, "max_samples": max_samples, "progress": progress}
     resp = push_response(pulse, push, push_time, ctl, noise=peak_noise, **kw)
     warned = [str(w.message) for w in caught]
     return PushExperiment(

@@ -31,6 +31,7 @@ from .joint import (
     check_rtol,
     format_value,
 )
+from .progress import Progress
 
 __all__ = [
     "Impulse",
@@ -271,6 +272,7 @@ def simulate(
     rtol: float = 1e-10,
     max_samples: int = 1_000_000,
     sample_rate: float | None = None,
+    progress=None,
 ) -> Trajectory:
     """Simulate the joint in time.
 
@@ -306,6 +308,9 @@ def simulate(
     sample_rate : float, optional
         Record the state exactly at multiples of 1/sample_rate [Hz] (as a data logger
         would) instead of at the integrator's steps.
+    progress : bool or callable(done_s, total_s), optional
+        True: a line on stderr at each tenth of a run that takes over 2 s; a callable is
+        told the simulated time as the run goes.
 
     Returns
     -------
@@ -343,7 +348,10 @@ def simulate(
     par = pack_one(joint, pulse, rtol=rtol, max_step=max_step, t_max=np.inf)
     run = _Run(par, pulse, controller, noises, max_samples, sample_rate)
     run.start(theta0, omega0, p0, impulses, torques)
-    run.go(duration, impulses, torques, 0.25 * pressure_time_constant(joint))
+    run.go(
+        duration, impulses, torques, 0.25 * pressure_time_constant(joint),
+        Progress("simulate", duration, "s", progress),
+    )  # fmt: skip
     cols = np.ascontiguousarray(run.recorder.array().T)  # one row a quantity
     stride, run.recorder = run.recorder.stride, None
     if run.status != "ok":
@@ -434,7 +442,7 @@ class _Run:
         if x[X_OMEGA] == 0.0 and f[X_OMEGA] < 0.0:
             self.trigger()
 
-    def go(self, duration, impulses, torques, h0):
+    def go(self, duration, impulses, torques, h0, report=lambda done: None):
         breaks = {d.time for d in impulses} | {d.time for d in torques}
         breaks |= {d.time + d.duration for d in torques}
         breaks = sorted(b for b in breaks if 0.0 < b < duration)
@@ -459,6 +467,7 @@ class _Run:
                 x, self.t, stop, h, par, mode, self.nbase, ws, self.rec, 0, tally
             )
             self.mode = mode
+            report(self.t)
             if self.rate is None:
                 self.recorder.add(self.rec[:nrec])
             elif self.t == self.k_next / self.rate:

@@ -36,6 +36,7 @@ from .joint import (
     format_value,
 )
 from .limit_cycle import air_figures, multipliers_json, where
+from .progress import Progress
 from .simulate import _Recorder
 
 __all__ = [
@@ -561,6 +562,7 @@ def simulate_walk(
     rtol=1e-10,
     samples_per_step=60,
     max_samples=1_000_000,
+    progress=None,
 ):
     """Walk ``steps`` steps from ``state`` (the state just after a heel strike; the gait's
     by default, so pass one to perturb it). ``pushes``: (step, delta_theta_rate) pairs, a
@@ -568,7 +570,9 @@ def simulate_walk(
     object with ``on_peak(theta) -> width`` (called with theta just after each heel strike)
     chooses each pulse's width. Stops early, with a :class:`WalkerFell` warning, where the
     walker falls or a muscle reaches its thread length. At most ``max_samples`` samples of
-    the motion are kept (a longer walk is thinned evenly; every heel strike is kept)."""
+    the motion are kept (a longer walk is thinned evenly; every heel strike is kept).
+    ``progress``: True for a line on stderr at each tenth of a walk that takes over 2 s,
+    or a callable(steps done, steps)."""
     walker = SimplestWalker() if walker is None else _check_walker(walker)
     if isinstance(walker, PneumaticWalker) and pulse is None:
         pulse = LEVEL_GROUND_PULSE
@@ -596,7 +600,9 @@ def simulate_walk(
     strikes, strike_states, widths = array("d"), array("d"), array("d")  # compact
     t0 = 0.0
     status = "ok"
+    report = Progress("walk", steps, "steps", progress)
     for k in range(steps):
+        report(k)
         if k in pushes:
             x[_w.X_THD] += pushes[k]
         width = pulse.width if pulse is not None else 0.0
