@@ -485,3 +485,22 @@ def test_the_host_refuses_a_version_1_device_and_a_silent_one(tmp_path):
         assert e.value.status == "wrong-protocol"
     os.close(master)
     os.close(slave)
+
+
+def test_a_watchdog_halt_ends_the_session_with_its_reason():
+    """The host falls silent longer than the watchdog (here: it does not serve the link
+    for a while): the device halts and says so, and the session ends with RigError
+    ``halted``, never a run that looks fine."""
+    sim = RigSimulator(PULSE).start()
+    try:
+        with RigSession(sim.port, sim.cycle) as session:
+            session.configure(watchdog_ms=300)
+            session.start()
+            time.sleep(0.8)  # no heartbeat
+            with pytest.raises(RigError, match="halted by its watchdog") as e:
+                session.run(3.0)
+            assert e.value.status == "halted"
+        time.sleep(0.1)  # the STOP line crosses the link
+        assert sim.device.state == "idle" and not sim.plant.on
+    finally:
+        sim.stop()

@@ -323,7 +323,8 @@ def table_rig() -> str:
     for r in res["rows"]:
         lines.append(
             f"| {1e3 * r['latency_s']:.0f} ms | {r['steady_error_deg']:.3f}° | "
-            f"{r['cycles_to_recover']} | {r['peaks_missed']} | {r['rejected_lines']} | "
+            f"{'never' if r['cycles_to_recover'] is None else r['cycles_to_recover']} | "
+            f"{r['peaks_missed']} | {r['rejected_lines']} | "
             f"{r['widths_out_of_range']} | {'yes' if r['holds'] else 'no'} |"
         )
     in_time = [r["latency_s"] for r in res["rows"] if r["stale_widths"] <= 2]
