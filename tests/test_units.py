@@ -58,3 +58,31 @@ def test_every_option_has_help_and_no_quantity_is_a_bare_float():
             )
         if isinstance(p.type, _Quantity) and p.help:
             assert f"[{p.type.unit}]" in p.help, f"{command} {p.opts[0]} does not name its unit"
+
+
+def test_units_parse_whatever_pint_caches_elsewhere(tmp_path):
+    """pint's ``:auto:`` disk cache is shared by every environment and names the files it
+    was built from: once a cache built by another installation of pint that has since been
+    removed is there, pint's cached registry fails; pamjoint's registry reads no disk cache
+    and parses on."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    import pint
+
+    other = tmp_path / "other-venv"
+    shutil.copytree(os.path.dirname(pint.__file__), other / "pint")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache"), "HOME": str(tmp_path)}
+    build = "import pint; pint.UnitRegistry(cache_folder=':auto:')"
+    subprocess.run([sys.executable, "-c", build], env={**env, "PYTHONPATH": str(other)}, check=True)
+    shutil.rmtree(other)  # that environment is gone, its cache stays
+    cached = subprocess.run([sys.executable, "-c", build], env=env, capture_output=True)
+    ours = subprocess.run(
+        [sys.executable, "-c", "from pamjoint.units import parse_quantity as p; "
+         "print(p('1.5bar', 'Pa'))"],
+        env=env, capture_output=True, text=True,
+    )  # fmt: skip
+    assert ours.returncode == 0 and ours.stdout.strip() == "150000.0", ours.stderr
+    print("pint's own cached registry after the other environment went:", cached.returncode)

@@ -41,9 +41,13 @@ _EXAMPLES = {
 
 @functools.lru_cache(maxsize=1)
 def _registry():
+    """pint's registry, built from its definition files (0.15 s). No disk cache: pint's
+    ``:auto:`` cache in ~/.cache/pint is shared by every environment and names the files
+    it was built from, so removing one virtual environment broke unit parsing in all the
+    others ("No such file or directory: .../pint/default_en.txt/constants_en.txt")."""
     import pint
 
-    return pint.UnitRegistry(cache_folder=":auto:")
+    return pint.UnitRegistry(cache_folder=None)
 
 
 def _label(unit: str) -> str:
