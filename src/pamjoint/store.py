@@ -113,7 +113,8 @@ class _Lock:
                     raise StoreBusy(
                         f"store {str(store)!r} is being written by process {owner['pid']} on "
                         f"{owner['host']} (since {owner.get('since', '?')}); wait for it "
-                        f"(--wait, wait=True) or choose another output"
+                        f"(--wait, wait=True) or choose another output (if no such process "
+                        f"runs there, remove {str(self.path)!r})"
                     ) from None
                 if not said:
                     print(
