@@ -31,8 +31,9 @@ from .branch import (
     map_once,
 )
 from .errors import NoLimitCycle, ParameterError
-from .joint import Joint, Pulse, check_count, check_instance, check_number
+from .joint import Joint, Pulse
 from .limit_cycle import find_limit_cycle
+from .validate import check_count, check_instance, check_number
 
 __all__ = ["Envelope", "envelope", "BOUNDARIES"]
 

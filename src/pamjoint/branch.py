@@ -40,15 +40,8 @@ from ._numerics import cycles as _cycles
 from ._numerics import layout as L
 from ._numerics.pack import pack_one
 from .errors import ParameterError
-from .joint import (
-    FIELDS,
-    PULSE_FIELDS,
-    Joint,
-    Pulse,
-    check_number,
-    check_rtol,
-    format_value,
-)
+from .joint import FIELDS, PULSE_FIELDS, Joint, Pulse
+from .validate import check_number, check_rtol, format_value
 
 if TYPE_CHECKING:
     import xarray as xr

@@ -18,8 +18,9 @@ import click
 import numpy as np
 
 from .errors import OutcomeError, PamjointError, ParameterError
-from .joint import FIELDS, Joint, Pulse, check_number, format_value
+from .joint import FIELDS, Joint, Pulse
 from .units import parse_choices, parse_quantity, parse_range
+from .validate import check_number, format_value
 
 __all__ = ["main"]
 

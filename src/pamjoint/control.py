@@ -20,8 +20,9 @@ from ._numerics import cycles as _cycles
 from ._numerics import layout as L
 from ._numerics.pack import pack_one
 from .errors import ParameterError
-from .joint import Joint, Pulse, check_number
+from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
+from .validate import check_number
 
 __all__ = [
     "CONTROLLERS",

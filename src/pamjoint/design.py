@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ConvergenceError, NoLimitCycle, ParameterError, Unreachable
-from .joint import Joint, Pulse, check_number
+from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
+from .validate import check_number
 
 __all__ = [
     "LinearMap",

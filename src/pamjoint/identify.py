@@ -25,7 +25,8 @@ from ._numerics import cycles as _cycles
 from ._numerics import integrator as _int
 from ._numerics.pack import pack_one
 from .errors import ParameterError
-from .joint import FIELDS, Joint, Pulse, check_instance, check_number, check_path, format_value
+from .joint import FIELDS, Joint, Pulse
+from .validate import check_instance, check_number, check_path, format_value
 
 __all__ = [
     "COLUMNS",

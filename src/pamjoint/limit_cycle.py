@@ -19,14 +19,8 @@ from ._numerics import layout as L
 from ._numerics.pack import pack_one
 from ._repr import html_table
 from .errors import ParameterError, error_for_status
-from .joint import (
-    Joint,
-    Pulse,
-    check_count,
-    check_instance,
-    check_number,
-    check_rtol,
-)
+from .joint import Joint, Pulse
+from .validate import check_count, check_instance, check_number, check_rtol
 from .valve import ISO_REFERENCE_DENSITY
 
 __all__ = ["LimitCycle", "find_limit_cycle", "air_figures", "multipliers_json", "where"]

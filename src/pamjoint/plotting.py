@@ -500,7 +500,7 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
     run plays faster (the title shows its time)."""
     import warnings
 
-    from .joint import check_number
+    from .validate import check_number
 
     path = check_animation_path(path, overwrite=overwrite)
     ext = path.suffix.lower()

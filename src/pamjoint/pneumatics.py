@@ -16,7 +16,8 @@ import math
 from . import muscle as _m
 from . import valve as _v
 from .errors import ParameterError
-from .joint import Joint, Pulse, check_instance, check_number
+from .joint import Joint, Pulse
+from .validate import check_instance, check_number
 
 __all__ = [
     "chamber_volume_at_rest",

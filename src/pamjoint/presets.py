@@ -26,7 +26,8 @@ import math
 from dataclasses import dataclass, field
 
 from .errors import ParameterError
-from .joint import Joint, check_instance
+from .joint import Joint
+from .validate import check_instance
 from .valve import sonic_conductance_from_nominal_flow
 
 __all__ = [

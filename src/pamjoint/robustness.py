@@ -39,10 +39,11 @@ from ._numerics import layout as L
 from ._numerics.pack import pack_one, pack_simplest
 from .branch import map_once
 from .errors import NoLimitCycle, ParameterError
-from .joint import Joint, Pulse, check_count, check_number
+from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .simulate import Impulse, SimulationStopped, simulate
 from .sweep import default_workers
+from .validate import check_count, check_number
 
 __all__ = [
     "Push",

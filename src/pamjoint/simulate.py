@@ -21,9 +21,9 @@ from ._numerics import plants as _plants
 from ._numerics.joint_plant import X_OMEGA, X_P, X_THETA
 from ._numerics.pack import pack_one, pressure_time_constant
 from .errors import IntegrationError, ParameterError
-from .joint import (
-    Joint,
-    Pulse,
+from .joint import Joint, Pulse
+from .progress import Progress
+from .validate import (
     check_controller,
     check_instance,
     check_number,
@@ -31,7 +31,6 @@ from .joint import (
     check_rtol,
     format_value,
 )
-from .progress import Progress
 
 __all__ = [
     "Impulse",

@@ -19,19 +19,10 @@ from ._numerics import cycles as _cycles
 from ._numerics import layout as L
 from ._numerics.pack import pack_joint
 from .errors import ParameterError
-from .joint import (
-    FIELDS,
-    JOINT_FIELDS,
-    JOINT_UNITS,
-    PULSE_FIELDS,
-    Joint,
-    check_instance,
-    check_path,
-    check_rtol,
-    format_value,
-)
+from .joint import FIELDS, JOINT_FIELDS, JOINT_UNITS, PULSE_FIELDS, Joint
 from .limit_cycle import air_figures
 from .store import AtlasStore
+from .validate import check_instance, check_path, check_rtol, format_value
 
 __all__ = [
     "MAX_POINTS",

@@ -8,7 +8,8 @@ from __future__ import annotations
 import numpy as np
 
 from .identify import Measurement, free_response
-from .joint import Joint, Pulse, check_count, check_number
+from .joint import Joint, Pulse
+from .validate import check_count, check_number
 
 __all__ = [
     "free_swing",

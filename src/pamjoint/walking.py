@@ -25,9 +25,11 @@ from ._numerics import plants as _plants
 from ._numerics import walkers as _w
 from ._numerics.pack import pack_compass, pack_simplest
 from .errors import NoGait, ParameterError, error_for_status
-from .joint import (
-    Joint,
-    Pulse,
+from .joint import Joint, Pulse
+from .limit_cycle import air_figures, multipliers_json, where
+from .progress import Progress
+from .simulate import _Recorder
+from .validate import (
     check_controller,
     check_count,
     check_instance,
@@ -35,9 +37,6 @@ from .joint import (
     check_rtol,
     format_value,
 )
-from .limit_cycle import air_figures, multipliers_json, where
-from .progress import Progress
-from .simulate import _Recorder
 
 __all__ = [
     "Gait",

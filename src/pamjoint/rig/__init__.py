@@ -16,7 +16,7 @@ def simulate_session(
     are :class:`RigSimulator`'s settings. Returns the simulator's report (with the
     session's records)."""
     from ..control import controller_for
-    from ..joint import check_number
+    from ..validate import check_number
 
     duration = check_number("duration", duration, "s", high=1e5)
     sim = RigSimulator(pulse, joint=joint, **rig)

@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import OutcomeError
-from ..joint import check_controller, check_count, check_instance, check_number
 from ..limit_cycle import LimitCycle
 from ..outputs import check_output, csv_header
+from ..validate import check_controller, check_count, check_instance, check_number
 from .firmware import protocol as P
 
 __all__ = ["RigSession", "RigError", "CycleRecord"]

@@ -26,7 +26,8 @@ from .._numerics import integrator as _int
 from .._numerics import layout as L
 from .._numerics import plants as _plants
 from .._numerics.pack import pack_one, pressure_time_constant
-from ..joint import Joint, Pulse, check_count, check_instance, check_number
+from ..joint import Joint, Pulse
+from ..validate import check_count, check_instance, check_number
 from .firmware.device import Device
 
 __all__ = ["RigSimulator", "SimulatedHAL"]
