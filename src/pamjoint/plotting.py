@@ -419,7 +419,7 @@ def _pulse_text(p) -> str:
     )
 
 
-def _walker_pose(traj, t):
+def walker_pose(traj, t):
     """(stance foot x, hip (x, y), swing foot (x, y)) at times t, interpolated (slope
     frame: x along the ground, y normal to it)."""
     ell = traj.walker.leg_length
@@ -445,7 +445,7 @@ def plot_walk(traj, ax=None, every=None):
     t_end = float(traj.t[-1])
     n = max(int(every or 0), 0) or 40
     times = np.linspace(0.0, t_end, n)
-    foot, hip, swing = _walker_pose(traj, times)
+    foot, hip, swing = walker_pose(traj, times)
     for i in range(times.size):
         ax.plot(
             [foot[i], hip[i, 0], swing[i, 0]],
@@ -455,7 +455,7 @@ def plot_walk(traj, ax=None, every=None):
             zorder=1,
         )
     if traj.strike_times.size:
-        sf, sh, ss = _walker_pose(traj, traj.strike_times - 1e-9)
+        sf, sh, ss = walker_pose(traj, traj.strike_times - 1e-9)
         for i in range(sf.size):
             ax.plot(
                 [sf[i], sh[i, 0], ss[i, 0]], [0.0, sh[i, 1], ss[i, 1]], color="k", lw=1.6, zorder=2
@@ -563,7 +563,7 @@ def animate_joint(traj, path, joint=None, fps=25, overwrite=False):
     )
 
 
-def _joint_pose(traj, joint, times):
+def joint_pose(traj, joint, times):
     """At each of ``times``: theta, P_AM, whether the valve feeds the high line, and each
     muscle's drawn length and outer diameter [m] and whether it is slack (a slack muscle
     keeps the length where it went slack; D from its volume, V = pi D^2 L/4)."""
@@ -590,7 +590,7 @@ def _joint_figure(traj, joint, times):
     from matplotlib.patches import Circle, Rectangle
 
     plt = _pyplot()
-    theta, p, on, lengths, diam, slack = _joint_pose(traj, joint, times)
+    theta, p, on, lengths, diam, slack = joint_pose(traj, joint, times)
     r, ell = joint.radius, joint.com_distance
     top = r + 1.5 * joint.mounted_length  # the frame the muscles hang from
     fig = plt.figure(figsize=(8.4, 4.2), constrained_layout=True)
@@ -657,7 +657,7 @@ def _walk_figure(traj, times):
     """The stick figure's axes and ``draw(i)``, which poses it at ``times[i]``; laid out
     once (a layout engine run on every frame would cost most of the time)."""
     plt = _pyplot()
-    foot, hip, swing = _walker_pose(traj, times)
+    foot, hip, swing = walker_pose(traj, times)
     fig, ax = plt.subplots(figsize=(6, 3), constrained_layout=True)
     ell = traj.walker.leg_length
     ax.axhline(0.0, color="0.3")

@@ -1,0 +1,86 @@
+"""The explorer's server: Bokeh's, on 127.0.0.1 only, one page per model."""
+
+from __future__ import annotations
+
+import errno
+import socket
+import sys
+
+from ..errors import ParameterError
+from ..joint import Joint, Pulse
+
+DEFAULT_PORT = 5006
+DEFAULT_PULSE = Pulse(1.5e5, 0.4e5, 0.1)
+ADDRESS = "127.0.0.1"
+SESSION_LIFETIME_MS = 3000  # a closed tab's session (its state and threads) is freed after
+
+
+def check_port(port) -> int:
+    """The port, if it is one a server may listen on here and nothing else holds it."""
+    if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
+        raise ParameterError(f"--port must be an integer in 1 .. 65535, got {port!r}")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((ADDRESS, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise ParameterError(
+                    f"--port {port} is in use on {ADDRESS} (another server?); choose another "
+                    "with --port N"
+                ) from None
+            if exc.errno == errno.EACCES:
+                raise ParameterError(
+                    f"--port {port} needs more rights than this user has (ports below 1024 "
+                    "are reserved); choose one in 1024 .. 65535"
+                ) from None
+            raise ParameterError(f"--port {port} cannot be used: {exc.strerror}") from None
+    return port
+
+
+def make_server(port: int = DEFAULT_PORT, joint: Joint | None = None, **kw):
+    """A Bokeh server (not started) with the joint page at ``/`` and the walker's at
+    ``/walker``, listening on 127.0.0.1:port only."""
+    import xarray  # noqa: F401 - imported here, not first inside a page's thread
+    from bokeh.application import Application
+    from bokeh.application.handlers import FunctionHandler
+    from bokeh.server.server import Server
+
+    from . import joint_page, walker_page
+
+    joint = Joint.paper() if joint is None else joint
+    apps = {
+        "/": Application(FunctionHandler(joint_page.make_document(joint, DEFAULT_PULSE))),
+        "/walker": Application(FunctionHandler(walker_page.make_document())),
+    }
+    origins = [f"{ADDRESS}:{port}", f"localhost:{port}"]
+    return Server(
+        apps,
+        address=ADDRESS,
+        port=port,
+        allow_websocket_origin=origins,
+        unused_session_lifetime_milliseconds=SESSION_LIFETIME_MS,
+        check_unused_sessions_milliseconds=1000,
+        **kw,
+    )
+
+
+def serve(port: int = DEFAULT_PORT, *, browser: bool = True, joint: Joint | None = None, say=None):
+    """Serve the explorer until Ctrl-C; ``browser`` opens it in the default browser."""
+    say = say or (lambda line: print(line, file=sys.stderr, flush=True))
+    port = check_port(port)
+    server = make_server(port, joint)
+    server.start()
+    url = f"http://{ADDRESS}:{port}/"
+    say(f"pamjoint explore: serving {url} (the walker at {url}walker); Ctrl-C stops it")
+    if browser:
+        server.io_loop.add_callback(server.show, "/")
+    try:
+        server.io_loop.start()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        from .widgets import close_all
+
+        server.stop()
+        close_all()
+        say("pamjoint explore: stopped")

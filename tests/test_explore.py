@@ -1,0 +1,369 @@
+"""`pamjoint explore`: what its pages compute, its server's port checks, and the pages in a
+real browser (Debian's chromium driven by Selenium through chromedriver; required in CI,
+which installs both)."""
+
+import asyncio
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import pamjoint as pj
+from pamjoint import walking
+from pamjoint.errors import ParameterError
+from pamjoint.explore import compute as C
+from pamjoint.explore.server import check_port, make_server
+
+# three settings inside the working area, one without a cycle, one a joint refuses
+SETTINGS = [(2.0e5, 0.6e5, 0.08), (1.2e5, 0.3e5, 0.15), (2.6e5, 0.5e5, 0.05)]
+OVER_TOP = (1.5e5, 2.0e5, 0.35)
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _outside_address():
+    """This machine's address on a network interface, or None without one."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("192.0.2.1", 9))  # no packet is sent: only picks the route
+            address = s.getsockname()[0]
+        except OSError:
+            return None
+    return None if address.startswith("127.") else address
+
+
+# --- what the pages compute ------------------------------------------------------------
+def test_joint_view_shows_the_cycle_of_find_limit_cycle():
+    for pn, dp, dt in SETTINGS:
+        pulse = pj.Pulse(pn, dp, dt)
+        view = C.joint_view(pj.Joint.paper(), pulse, 0.3)
+        cycle = pj.find_limit_cycle(pulse)
+        assert view["status"] == cycle.status == "ok"
+        assert abs(float(view["numbers"]["amplitude"]) - cycle.amplitude_deg) < 1e-4
+        assert abs(float(view["numbers"]["period"]) - cycle.period) < 1e-4
+        assert float(view["numbers"]["free_air"]) == pytest.approx(
+            cycle.air["free_air_nl_min"], rel=1e-3
+        )
+        # two periods traced, from the peak
+        t = view["trace"]
+        assert t["t"][-1] == pytest.approx(2 * cycle.period, rel=1e-6)
+        assert t["theta_deg"].max() == pytest.approx(cycle.amplitude_deg, abs=1e-3)
+        # the push (a quarter period after the peak at T) throws the next peak (2T) off
+        # by degrees; two peaks later the dead-beat run is back on the cycle, the one
+        # without feedback is still off (its multiplier is 0.86)
+        r = view["response"]
+        T = cycle.period
+        off = {}
+        for run in ("open", "deadbeat"):
+            tt, th = r[run]["t"], r[run]["theta_deg"]
+            near = (tt > 3.5 * T) & (tt < 4.5 * T)
+            off[run] = abs(th[near].max() - cycle.amplitude_deg)
+        assert off["open"] > 1.0 and off["deadbeat"] < 0.05 * off["open"]
+
+
+def test_joint_view_warm_start_gives_the_same_cycle():
+    pulse = pj.Pulse(*SETTINGS[0])
+    cold = C.joint_view(pj.Joint.paper(), pulse, 0.0)
+    other = C.joint_view(pj.Joint.paper(), pj.Pulse(*SETTINGS[1]), 0.0)
+    warm = C.joint_view(pj.Joint.paper(), pulse, 0.0, guess=other["guess"])
+    assert warm["numbers"]["amplitude"] == cold["numbers"]["amplitude"]
+
+
+def test_joint_view_without_a_cycle_says_why():
+    view = C.joint_view(pj.Joint.paper(), pj.Pulse(*OVER_TOP), 0.3)
+    assert view["status"] in ("over-top", "overstretched", "pulse-too-long", "bad-input")
+    assert view["message"] and "numbers" not in view
+    refused = C.joint_view(pj.Joint.paper(), pj.Pulse(3e5, 2e5, 0.1), 0.3)  # over P_max
+    assert refused["status"] == "bad-input" and "p_max" in refused["message"]
+
+
+def test_map_view_is_the_atlas_with_the_envelope():
+    view = C.map_view(pj.Joint.paper(), 0.1)
+    amp = view["amplitude_deg"]
+    assert amp.shape == (C.MAP_POINTS, C.MAP_POINTS)
+    i = np.argmin(abs(view["p_nominal_kpa"] - 150.0))
+    j = np.argmin(abs(view["delta_p_kpa"] - 40.0))
+    pulse = pj.Pulse(view["p_nominal_kpa"][i] * 1e3, view["delta_p_kpa"][j] * 1e3, 0.1)
+    assert amp[i, j] == pytest.approx(pj.find_limit_cycle(pulse).amplitude_deg, abs=1e-6)
+    assert np.isnan(amp).any() and np.isfinite(amp).sum() > 100
+    assert view["curves"]["grazing"] and view["curves"]["run-away"]
+
+
+def test_walker_view_and_gait_map():
+    walker = walking.PneumaticWalker()
+    pulse = walking.LEVEL_GROUND_PULSE
+    view = C.walker_view(walker, pulse)
+    gait = walking.find_gait(walker, pulse)
+    assert float(view["numbers"]["speed"]) == pytest.approx(gait.speed, abs=1e-5)
+    assert view["frames"]["xs"].shape[1] == 3  # stance foot, hip, swing foot
+    warm = C.walker_view(walker, pulse, guess=view["guess"])
+    assert warm["numbers"]["speed"] == view["numbers"]["speed"]
+    m = C.gait_map(walker, pulse.p_nominal)
+    assert m["speed"].shape == (C.GAIT_MAP_POINTS, C.GAIT_MAP_POINTS)
+    assert np.nanmax(m["speed"]) > gait.speed > np.nanmin(m["speed"])
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "value"),
+    [("p_nominal", "150kPa", 1.5e5), ("p_nominal", "150000", 1.5e5), ("width", "80 ms", 0.08)],
+)
+def test_parse_setting_takes_units(name, text, value):
+    assert C.parse_setting(name, text) == pytest.approx(value)
+
+
+@pytest.mark.parametrize("text", ["abc", "-3", "1.5", "", "nan"])
+def test_parse_setting_refuses_bad_text_naming_the_setting(text):
+    with pytest.raises(ParameterError, match="p_nominal"):
+        C.parse_setting("p_nominal", text)
+
+
+def test_parse_field_checks_the_joint_bounds():
+    assert C.parse_field("radius", "20mm") == pytest.approx(0.02)
+    with pytest.raises(ParameterError, match="radius"):
+        C.parse_field("radius", "3 m")
+
+
+# --- the port ---------------------------------------------------------------------------
+def test_port_in_use_or_out_of_range_is_refused():
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        with pytest.raises(ParameterError, match=f"--port {port} is in use"):
+            check_port(port)
+        run = subprocess.run(
+            [sys.executable, "-m", "pamjoint", "explore", "--port", str(port), "--no-browser"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert run.returncode == 2
+    assert run.stderr.strip().count("\n") == 0 and "in use" in run.stderr
+    for bad in (0, 70000, -1, True, 5006.5):
+        with pytest.raises(ParameterError, match="--port must be an integer in 1 .. 65535"):
+            check_port(bad)
+
+
+def test_explore_serves_on_localhost_and_stops_on_ctrl_c():
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pamjoint", "explore", "--port", str(port), "--no-browser"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = proc.stderr.readline()
+        assert f"http://127.0.0.1:{port}/" in line
+        with socket.create_connection(("127.0.0.1", port), timeout=5):
+            pass
+        outside = _outside_address()
+        if outside is not None:  # 127.0.0.1 only: not reachable from another interface
+            with pytest.raises(OSError):
+                socket.create_connection((outside, port), timeout=2).close()
+        proc.send_signal(2)  # SIGINT, as Ctrl-C
+        rest = proc.communicate(timeout=30)[1]
+    finally:
+        proc.kill()
+    assert proc.returncode == 0
+    assert "stopped" in rest and "Traceback" not in rest
+
+
+# --- in a real browser -------------------------------------------------------------------
+def _browser():
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+    except ImportError:
+        webdriver = None
+    driver = shutil.which("chromedriver")
+    if webdriver is None or driver is None or not shutil.which("chromium"):
+        if os.environ.get("CI"):
+            pytest.fail("chromium, chromium-driver and selenium are required in CI")
+        pytest.skip("needs chromium, chromium-driver (apt) and selenium (pip)")
+    options = webdriver.ChromeOptions()
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1500,1300"):
+        options.add_argument(flag)
+    return webdriver.Chrome(service=Service(driver), options=options)
+
+
+class _Server:
+    """The explorer's Bokeh server on a thread of its own."""
+
+    def __init__(self):
+        self.port = _free_port()
+        ready = threading.Event()
+
+        def run():
+            asyncio.set_event_loop(asyncio.new_event_loop())
+            self.server = make_server(self.port)
+            self.server.start()
+            ready.set()
+            self.server.io_loop.start()
+
+        self.thread = threading.Thread(target=run, daemon=True)
+        self.thread.start()
+        assert ready.wait(60)
+        self.url = f"http://127.0.0.1:{self.port}"
+
+    def sessions(self, path):
+        return len(self.server.get_sessions(path))
+
+    def stop(self):
+        from pamjoint.explore.widgets import close_all
+
+        loop = self.server.io_loop
+        loop.add_callback(self.server.stop)
+        loop.add_callback(loop.stop)
+        self.thread.join(30)
+        close_all()
+
+
+@pytest.fixture(scope="module")
+def served():
+    server = _Server()
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    driver = _browser()
+    driver.set_script_timeout(30)
+    yield driver
+    driver.quit()
+
+
+_TEXT = """
+function text(n) {
+  let s = "";
+  if (n.shadowRoot) s += text(n.shadowRoot);
+  for (const c of n.childNodes) {
+    if (c.nodeType === 3) s += c.textContent;
+    else if (c.nodeType === 1 && c.tagName !== "STYLE" && c.tagName !== "SCRIPT") s += text(c);
+  }
+  return s;
+}
+function input(n) {
+  if (n.tagName === "INPUT") return n;
+  for (const c of [n.shadowRoot, ...n.children]) {
+    if (c) { const r = input(c); if (r) return r; }
+  }
+  return null;
+}
+"""
+# type a value into the input of #name and press Enter; wait until #watch shows something
+# else: [ms from the change to the new text, the text]
+_ENTER = (
+    _TEXT
+    + """
+const [name, value, watch, done] = arguments;
+const shown = document.getElementById(watch), before = text(shown).trim();
+const box = input(document.getElementById(name));
+const t0 = performance.now();
+box.value = value;
+box.dispatchEvent(new Event("change"));
+(function poll() {
+  const now = text(shown).trim();
+  if (now !== before) done([performance.now() - t0, now]);
+  else if (performance.now() - t0 > 10000) done([-1, now]);
+  else setTimeout(poll, 2);
+})();
+"""
+)
+
+
+def _text(browser, name):
+    return browser.execute_script(
+        _TEXT + "const e = document.getElementById(arguments[0]); return e && text(e).trim();",
+        name,
+    )
+
+
+def _wait_for(browser, name, until, timeout=60.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = _text(browser, name)
+        if value and until(value):
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"#{name} never showed what was expected (last: {value!r})")
+
+
+def _enter(browser, name, value, watch):
+    return browser.execute_async_script(_ENTER, name, value, watch)
+
+
+def test_joint_page_in_chromium(served, browser, tmp_path, report):
+    """Three settings typed into the page show find_limit_cycle's amplitude to 1e-3 deg,
+    each within 500 ms of the input; a setting without a cycle shows its status; bad text
+    is shown beside its field; no traceback anywhere."""
+    browser.get(served.url + "/")
+    first = _wait_for(browser, "amplitude", lambda s: s not in ("–", ""))
+    assert abs(float(first) - pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1)).amplitude_deg) < 1e-3
+    times = []
+    for pn, dp, dt in SETTINGS:
+        for name, value in (("p_nominal", f"{pn / 1e3:g}kPa"), ("delta_p", f"{dp:g}")):
+            _enter(browser, name, value, "amplitude")
+        ms, shown = _enter(browser, "width", f"{dt * 1e3:g}ms", "amplitude")
+        expected = pj.find_limit_cycle(pj.Pulse(pn, dp, dt)).amplitude_deg
+        _wait_for(browser, "amplitude", lambda s, e=expected: abs(float(s) - e) < 1e-3)
+        assert 0 <= ms <= 500, f"the page took {ms:.0f} ms"
+        times.append(ms)
+    report(f"explorer: amplitude shown {', '.join(f'{t:.0f}' for t in times)} ms after input")
+    # a setting without a cycle: its status in words, the numbers blank
+    for name, value in zip(("p_nominal", "delta_p", "width"), OVER_TOP, strict=True):
+        _enter(browser, name, f"{value:g}", "status")
+    status = _wait_for(browser, "status", lambda s: "last setting with a cycle" in s)
+    assert any(word in status for word in ("over the top", "thread length", "half"))
+    assert _text(browser, "amplitude") == "–"
+    # bad input: beside the field, nothing else changes
+    _enter(browser, "delta_p", "forty", "delta_p")
+    assert "delta_p must be a number in Pa" in _text(browser, "delta_p")
+    page = browser.execute_script(_TEXT + "return text(document.body);")
+    assert "Traceback" not in page and "internal error" not in page
+    shot = tmp_path / "joint.png"
+    browser.save_screenshot(str(shot))
+    assert shot.stat().st_size > 50_000  # a drawn page, not a blank one
+
+
+def test_walker_page_in_chromium(served, browser):
+    browser.get(served.url + "/walker")
+    gait = walking.find_gait(walking.PneumaticWalker(), walking.LEVEL_GROUND_PULSE)
+    shown = _wait_for(browser, "speed", lambda s: s not in ("–", ""))
+    assert abs(float(shown) - gait.speed) < 1e-5
+    pulse = pj.Pulse(2.0e5, 1.2e5, 0.09)
+    ms, shown = _enter(browser, "delta_p", "120kPa", "speed")
+    _enter(browser, "width", "90ms", "speed")
+    expected = walking.find_gait(walking.PneumaticWalker(), pulse).speed
+    _wait_for(browser, "speed", lambda s: abs(float(s) - expected) < 1e-5)
+    assert 0 <= ms <= 500
+
+
+def test_a_closed_tab_frees_its_session(served, browser):
+    """The session of a closed tab is discarded and its page's runner closed."""
+    from pamjoint.explore.widgets import _RUNNERS
+
+    first = browser.current_window_handle
+    browser.switch_to.new_window("tab")
+    browser.get(served.url + "/walker")
+    _wait_for(browser, "speed", lambda s: s not in ("–", ""))
+    opened = served.sessions("/walker")
+    running = sum(not r.closed for r in _RUNNERS)
+    assert opened >= 1 and running >= 1
+    browser.close()
+    browser.switch_to.window(first)
+    end = time.monotonic() + 30
+    while served.sessions("/walker") == opened and time.monotonic() < end:
+        time.sleep(0.2)
+    assert served.sessions("/walker") == opened - 1
+    assert sum(not r.closed for r in _RUNNERS) == running - 1
