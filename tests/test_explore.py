@@ -2,13 +2,11 @@
 real browser (Debian's chromium driven by Selenium through chromedriver; required in CI,
 which installs both)."""
 
-import asyncio
 import os
 import shutil
 import socket
 import subprocess
 import sys
-import threading
 import time
 
 import numpy as np
@@ -18,7 +16,7 @@ import pamjoint as pj
 from pamjoint import walking
 from pamjoint.errors import ParameterError
 from pamjoint.explore import compute as C
-from pamjoint.explore.server import check_port, make_server
+from pamjoint.explore.server import Background, check_port
 
 # three settings inside the working area, one without a cycle, one a joint refuses
 SETTINGS = [(2.0e5, 0.6e5, 0.08), (1.2e5, 0.3e5, 0.15), (2.6e5, 0.5e5, 0.05)]
@@ -196,41 +194,10 @@ def _browser():
     return webdriver.Chrome(service=Service(driver), options=options)
 
 
-class _Server:
-    """The explorer's Bokeh server on a thread of its own."""
-
-    def __init__(self):
-        self.port = _free_port()
-        ready = threading.Event()
-
-        def run():
-            asyncio.set_event_loop(asyncio.new_event_loop())
-            self.server = make_server(self.port)
-            self.server.start()
-            ready.set()
-            self.server.io_loop.start()
-
-        self.thread = threading.Thread(target=run, daemon=True)
-        self.thread.start()
-        assert ready.wait(60)
-        self.url = f"http://127.0.0.1:{self.port}"
-
-    def sessions(self, path):
-        return len(self.server.get_sessions(path))
-
-    def stop(self):
-        from pamjoint.explore.widgets import close_all
-
-        loop = self.server.io_loop
-        loop.add_callback(self.server.stop)
-        loop.add_callback(loop.stop)
-        self.thread.join(30)
-        close_all()
-
-
 @pytest.fixture(scope="module")
 def served():
-    server = _Server()
+    server = Background()
+    server.start()
     yield server
     server.stop()
 
@@ -307,7 +274,7 @@ def test_joint_page_in_chromium(served, browser, tmp_path, report):
     """Three settings typed into the page show find_limit_cycle's amplitude to 1e-3 deg,
     each within 500 ms of the input; a setting without a cycle shows its status; bad text
     is shown beside its field; no traceback anywhere."""
-    browser.get(served.url + "/")
+    browser.get(served.url)
     first = _wait_for(browser, "amplitude", lambda s: s not in ("–", ""))
     assert abs(float(first) - pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1)).amplitude_deg) < 1e-3
     times = []
@@ -337,7 +304,7 @@ def test_joint_page_in_chromium(served, browser, tmp_path, report):
 
 
 def test_walker_page_in_chromium(served, browser):
-    browser.get(served.url + "/walker")
+    browser.get(served.url + "walker")
     gait = walking.find_gait(walking.PneumaticWalker(), walking.LEVEL_GROUND_PULSE)
     shown = _wait_for(browser, "speed", lambda s: s not in ("–", ""))
     assert abs(float(shown) - gait.speed) < 1e-5
@@ -355,7 +322,7 @@ def test_a_closed_tab_frees_its_session(served, browser):
 
     first = browser.current_window_handle
     browser.switch_to.new_window("tab")
-    browser.get(served.url + "/walker")
+    browser.get(served.url + "walker")
     _wait_for(browser, "speed", lambda s: s not in ("–", ""))
     opened = served.sessions("/walker")
     running = sum(not r.closed for r in _RUNNERS)

@@ -1,8 +1,9 @@
 """Regenerate the figures of README.md and docs/ that are not made by `pamjoint reproduce`:
 
-    python tools/figures.py
+    python tools/figures.py [explorer]
 
-docs/figures/joint.gif (two periods of the paper's cycle, animated),
+docs/figures/explorer.png (the joint page of `pamjoint explore` in headless chromium, at the
+paper's setting; `explorer` alone makes only this one), docs/figures/joint.gif (two periods of the paper's cycle, animated),
 docs/figures/walk.png (a walk of the pneumatic walker, 12 steps from its level-ground
 gait) and docs/figures/walker_map.png (its gaits over the pulse's rise and width).
 The paper's figures (fig2, fig4, fig5) and pneumatics.png, envelope.png are copied from
@@ -23,7 +24,33 @@ from pamjoint.report import reproduce
 FIGURES = Path(__file__).resolve().parent.parent / "docs" / "figures"
 
 
-def main() -> int:
+def explorer(path=FIGURES / "explorer.png") -> None:
+    """The joint page at the paper's setting, once its figures and map are drawn."""
+    import time
+
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    from pamjoint.explore.server import Background
+
+    options = webdriver.ChromeOptions()
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1500,1280"):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    try:
+        with Background() as url:
+            driver.get(url)
+            time.sleep(15)  # the map (atlas and envelope) and a few animation frames
+            driver.save_screenshot(str(path))
+    finally:
+        driver.quit()
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    explorer()
+    if argv == ["explorer"]:
+        return 0
     cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))  # the paper's point
     cycle.animate(FIGURES / "joint.gif", periods=2, overwrite=True)
     walk = walking.simulate_walk(walking.PneumaticWalker(), 12)

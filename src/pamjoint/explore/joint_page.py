@@ -260,8 +260,7 @@ class JointPage:
         colours.append("black")
         self.src_curves.data = {"xs": xs, "ys": ys, "colour": colours}
         self.fig_map.title.text = (
-            f"Θ_F [deg] at Δt = {1e3 * view['width']:g} ms (blank: no cycle in the working "
-            "area); slack onset blue, run-away purple"
+            f"Θ_F [deg] at Δt = {1e3 * view['width']:g} ms; blue: slack onset, purple: run-away"
         )
 
     def _mark_point(self):
@@ -356,7 +355,7 @@ class JointPage:
     def _pendulum(self):
         reach = 1.15 * self.joint.com_distance
         self.fig_pendulum = figure(
-            title="the joint (muscle colour: pressure)",
+            title="muscle colour: pressure, 0 .. 400 kPa",
             height=380,
             width=300,
             match_aspect=True,

@@ -84,3 +84,76 @@ def serve(port: int = DEFAULT_PORT, *, browser: bool = True, joint: Joint | None
         server.stop()
         close_all()
         say("pamjoint explore: stopped")
+
+
+class Background:
+    """The explorer served from a thread of this process (a notebook, a test, a script
+    that takes a screenshot); ``with Background() as url: ...`` stops it on leaving.
+
+    Examples
+    --------
+    >>> import urllib.request
+    >>> with Background() as url:
+    ...     page = urllib.request.urlopen(url + "walker").read().decode()
+    >>> "pneumatic walker" in page
+    True
+    """
+
+    def __init__(self, port: int | None = None, joint: Joint | None = None):
+        self.port = _free_port() if port is None else check_port(port)
+        self.joint = joint
+        self.server = None
+        self.url = f"http://{ADDRESS}:{self.port}/"
+        self._thread = None
+
+    def start(self) -> str:
+        import asyncio
+        import threading
+
+        ready = threading.Event()
+        failed = []
+
+        def run():
+            asyncio.set_event_loop(asyncio.new_event_loop())
+            try:
+                self.server = make_server(self.port, self.joint)
+                self.server.start()
+            except Exception as exc:  # noqa: BLE001 - raised again in the caller's thread
+                failed.append(exc)
+                ready.set()
+                return
+            ready.set()
+            self.server.io_loop.start()
+
+        self._thread = threading.Thread(target=run, name="pamjoint-explore", daemon=True)
+        self._thread.start()
+        ready.wait(120)
+        if failed:
+            raise failed[0]
+        return self.url
+
+    def sessions(self, path: str = "/") -> int:
+        """How many sessions (open tabs, or closed ones not yet freed) the page has."""
+        return len(self.server.get_sessions(path))
+
+    def stop(self):
+        from .widgets import close_all
+
+        if self.server is not None:
+            loop = self.server.io_loop
+            loop.add_callback(self.server.stop)
+            loop.add_callback(loop.stop)
+            self._thread.join(30)
+        close_all()
+
+    def __enter__(self) -> str:
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((ADDRESS, 0))
+        return s.getsockname()[1]
