@@ -7,6 +7,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -129,6 +130,51 @@ def test_parse_field_checks_the_joint_bounds():
     assert C.parse_field("radius", "20mm") == pytest.approx(0.02)
     with pytest.raises(ParameterError, match="radius"):
         C.parse_field("radius", "3 m")
+
+
+class _Doc:
+    """What a runner needs of a Bokeh document: callbacks for the page's thread."""
+
+    def __init__(self):
+        self.callbacks = []
+
+    def add_next_tick_callback(self, fn):
+        self.callbacks.append(fn)
+
+
+def test_runner_shows_only_the_newest_answer():
+    """Inputs arriving while a job runs: the waiting ones are dropped, the running one's
+    answer is not applied, the newest is; a closed runner applies nothing."""
+    from pamjoint.explore.widgets import Latest
+
+    doc, shown, started = _Doc(), [], []
+    gate = threading.Event()
+    runner = Latest(doc)
+
+    def job(k):
+        def run():
+            started.append(k)
+            if k == 0:
+                gate.wait(10)
+            return k
+
+        return run
+
+    for k in range(5):
+        runner.submit("fast", job(k), shown.append)
+    gate.set()
+    end = time.monotonic() + 10
+    while len(doc.callbacks) < 1 and time.monotonic() < end:
+        time.sleep(0.01)
+    time.sleep(0.1)
+    for fn in doc.callbacks:
+        fn()
+    assert started == [0, 4] and shown == [4]
+    runner.submit("fast", job(5), shown.append)
+    runner.close(wait=True)
+    for fn in doc.callbacks:
+        fn()
+    assert shown == [4]
 
 
 # --- the port ---------------------------------------------------------------------------

@@ -73,7 +73,7 @@ def serve(port: int = DEFAULT_PORT, *, browser: bool = True, joint: Joint | None
     url = f"http://{ADDRESS}:{port}/"
     say(f"pamjoint explore: serving {url} (the walker at {url}walker); Ctrl-C stops it")
     if browser:
-        server.io_loop.add_callback(server.show, "/")
+        server.io_loop.add_callback(_open_browser, url, say)
     try:
         server.io_loop.start()
     except KeyboardInterrupt:
@@ -84,6 +84,17 @@ def serve(port: int = DEFAULT_PORT, *, browser: bool = True, joint: Joint | None
         server.stop()
         close_all()
         say("pamjoint explore: stopped")
+
+
+def _open_browser(url: str, say) -> None:
+    import webbrowser
+
+    try:
+        opened = webbrowser.open(url)
+    except webbrowser.Error:
+        opened = False
+    if not opened:
+        say(f"pamjoint explore: no browser found here; open {url} in one")
 
 
 class Background:
