@@ -380,7 +380,8 @@ class JointPage:
             line_color="black",
             fill_color={"field": "p", "transform": colours},
         )
-        f.multi_line("xs", "ys", source=self.src_cables, color="black", line_dash="dash")
+        dash = {"field": "dash"}  # each cable's: solid taut, dashed slack
+        f.multi_line("xs", "ys", source=self.src_cables, color="black", line_dash=dash)
         f.line("x", "y", source=self.src_rod, color="#333333", width=3)
         f.scatter("x", "y", source=self.src_bob, size=16, color="#1f77b4")
         f.scatter([0.0], [0.0], size=10, color="#bbbbbb", line_color="#555555")
