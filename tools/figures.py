@@ -2,12 +2,12 @@
 
     python tools/figures.py [explorer]
 
-docs/figures/explorer.png (the joint page of `pamjoint explore` in headless chromium, at the
-paper's setting; `explorer` alone makes only this one), docs/figures/joint.gif (two periods of the paper's cycle, animated),
-docs/figures/walk.png (a walk of the pneumatic walker, 12 steps from its level-ground
-gait) and docs/figures/walker_map.png (its gaits over the pulse's rise and width).
-The paper's figures (fig2, fig4, fig5) and pneumatics.png, envelope.png are copied from
-a `pamjoint reproduce` run.
+docs/figures/explorer.png (the joint page of `pamjoint explore` in headless chromium at
+the paper's setting; `explorer` alone makes only this one), docs/figures/joint.gif (two
+periods of the paper's cycle, animated), docs/figures/walk.png (a walk of the pneumatic
+walker, 12 steps from its level-ground gait) and docs/figures/walker_map.png (its gaits
+over the pulse's rise and width). The paper's figures (fig2, fig4, fig5) and
+pneumatics.png, envelope.png are copied from a `pamjoint reproduce` run.
 """
 
 import shutil

@@ -275,7 +275,7 @@ def _table(rows):
 
 def _check_plot(plot_path, overwrite=False):
     if plot_path:
-        from .plotting import check_figure_path
+        from .outputs import check_figure_path
 
         check_figure_path(plot_path, overwrite=overwrite, option="--plot")
 
@@ -409,7 +409,7 @@ def _list_presets(as_json):
 def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, overwrite, as_json):
     """The limit cycle at one setting: amplitude, period, multipliers, power."""
     from .limit_cycle import find_limit_cycle
-    from .plotting import check_animation_path
+    from .outputs import check_animation_path
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
@@ -535,8 +535,7 @@ def simulate(
 ):
     """Simulate the joint in time; a pulse starts at every positive peak. The run stops
     early (exit 1) where the model ends: a muscle at its thread length, over the top."""
-    from .outputs import check_output
-    from .plotting import check_animation_path
+    from .outputs import check_animation_path, check_output
     from .simulate import SimulationStopped
     from .simulate import simulate as run
     from .status import by_name
@@ -723,7 +722,7 @@ def control(
 ):
     """A push on the limit cycle, rejected with or without feedback (the paper's Fig. 4)."""
     from .control import push_experiment
-    from .plotting import check_animation_path
+    from .outputs import check_animation_path
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
@@ -1012,7 +1011,7 @@ def walk_cmd(
         raise ParameterError("the simplest walker has no pulse: drop --p-nominal/--delta-p/--width")
     _check_plot(plot_path, overwrite)
     if animate_path:
-        from .plotting import check_animation_path
+        from .outputs import check_animation_path
 
         check_animation_path(animate_path, overwrite=overwrite, option="animation")
     gait = w.find_gait(walker, pulse)

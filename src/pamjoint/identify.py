@@ -652,49 +652,10 @@ class Comparison:
     def plot(self, ax=None, save=None, overwrite=False):
         """theta of model and measurement against time, peaks marked; returns the axes
         (``save``: also write the figure to that image file)."""
-        from .plotting import _pyplot
+        from .plotting import plot_comparison, save_figure
 
-        plt = _pyplot()
-        if ax is None:
-            _, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
-        m = self.measurement
-        t0 = m["time_s"][0]
-        if "theta_rad" in m:
-            ax.plot(
-                m["time_s"] - t0,
-                np.degrees(m["theta_rad"]),
-                ".",
-                ms=2,
-                color="0.4",
-                label="measured",
-            )
-        ax.plot(self.trajectory.t, np.degrees(self.trajectory.theta), lw=1.2, label="model")
-        ax.plot(
-            self.measured_peak_times,
-            np.degrees(self.measured_peaks),
-            "v",
-            ms=5,
-            color="0.2",
-            label="measured peaks",
-        )
-        ax.plot(
-            self.model_peak_times,
-            np.degrees(self.model_peaks),
-            "^",
-            ms=5,
-            color="tab:red",
-            label="model peaks",
-        )
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("theta [deg]")
-        ax.set_title(
-            f"model against measurement: RMS {math.degrees(self.rms_theta):.3f} deg", fontsize=10
-        )
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        ax = plot_comparison(self, ax=ax)
         if save is not None:
-            from .plotting import save_figure
-
             save_figure(ax, save, overwrite=overwrite)
         return ax
 

@@ -226,7 +226,7 @@ class LimitCycle:
     def animate(self, path, *, periods=2.0, fps=25, overwrite=False):
         """Write ``periods`` periods of the cycle as an animation (``.gif`` or ``.mp4``; see
         :meth:`Trajectory.animate`). Returns the path written."""
-        from .plotting import check_animation_path
+        from .outputs import check_animation_path
 
         check_animation_path(path, overwrite=overwrite)  # before the run
         return self.simulate(periods).animate(path, fps=fps, overwrite=overwrite)

@@ -16,7 +16,15 @@ from pathlib import Path
 
 from .errors import ParameterError
 
-__all__ = ["CSV_MARK", "TOML_HEADER", "check_output", "csv_header", "FIGURE_METADATA"]
+__all__ = [
+    "CSV_MARK",
+    "TOML_HEADER",
+    "check_animation_path",
+    "check_figure_path",
+    "check_output",
+    "csv_header",
+    "FIGURE_METADATA",
+]
 
 TOML_HEADER = "# pamjoint joint parameters"
 FIGURE_METADATA = {"Software": "pamjoint"}
@@ -74,3 +82,27 @@ def check_output(path, kind: str, *, overwrite: bool = False, option: str = "out
             f"to replace it, or choose another file"
         )
     return path
+
+
+_IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "ps", "tif", "tiff", "webp")
+
+
+def check_figure_path(path, *, overwrite: bool = False, option: str = "plot file") -> Path:
+    """The path of an image file to write, checked before any work is done: a known image
+    format, a folder that exists, nothing there that pamjoint did not write."""
+    path = Path(path)
+    ext = path.suffix.lower().lstrip(".")
+    if ext not in _IMAGE_FORMATS:
+        raise ParameterError(
+            f"{option} must end in one of {', '.join('.' + e for e in _IMAGE_FORMATS)}, "
+            f"got {str(path)!r}"
+        )
+    return check_output(path, "figure", overwrite=overwrite, option=option)
+
+
+def check_animation_path(path, *, overwrite=False, option="animation") -> Path:
+    """The path of an animation to write: .gif or .mp4, and a file that may be written."""
+    path = Path(path)
+    if path.suffix.lower() not in (".gif", ".mp4"):
+        raise ParameterError(f"{option} must end in .gif or .mp4, got {str(path)!r}")
+    return check_output(path, "figure", overwrite=overwrite, option=option)

@@ -10,9 +10,9 @@ import numpy as np
 __all__ = [
     "animate_joint",
     "animate_walk",
-    "check_figure_path",
     "plot_amplitude_vs_width",
     "plot_atlas",
+    "plot_comparison",
     "plot_gait_map",
     "plot_pneumatics",
     "plot_response",
@@ -32,28 +32,11 @@ def _pyplot():
     return plt
 
 
-_IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "ps", "tif", "tiff", "webp")
-
-
-def check_figure_path(path, *, overwrite: bool = False, option: str = "plot file") -> Path:
-    """The path of an image file to write, checked before any work is done: a known image
-    format, a folder that exists, nothing there that pamjoint did not write."""
-    from .errors import ParameterError
-    from .outputs import check_output
-
-    path = Path(path)
-    ext = path.suffix.lower().lstrip(".")
-    if ext not in _IMAGE_FORMATS:
-        raise ParameterError(
-            f"{option} must end in one of {', '.join('.' + e for e in _IMAGE_FORMATS)}, "
-            f"got {str(path)!r}"
-        )
-    return check_output(path, "figure", overwrite=overwrite, option=option)
-
-
 def save_figure(axes, path, dpi=120, *, overwrite: bool = False) -> Path:
     """Save the figure that holds ``axes`` (one Axes or an array of them) to an image file
     (marked as pamjoint's, so a later run may replace it) and close it."""
+    from .outputs import check_figure_path
+
     path = check_figure_path(path, overwrite=overwrite)
     fig = np.ravel(axes)[0].figure
     key = {"png": "Software", "pdf": "Creator", "svg": "Creator"}.get(path.suffix.lower()[1:])
@@ -219,7 +202,7 @@ def plot_atlas(ds, axes=None, levels=10, envelope=None):
     choose another); the title names the slice drawn. Returns the 2 x 2 array of axes.
     """
     from .errors import ParameterError
-    from .sweep import OK
+    from .status import OK
 
     if "p_nominal" not in ds.dims or "delta_p" not in ds.dims:
         raise ParameterError("plot_atlas needs p_nominal and delta_p as dimensions of the atlas")
@@ -268,6 +251,50 @@ def plot_atlas(ds, axes=None, levels=10, envelope=None):
         "Limit cycles of the phasic joint" + (f" ({fixed})" if fixed else "")
     )
     return axes
+
+
+def plot_comparison(comparison, ax=None):
+    """theta of a :class:`pamjoint.identify.Comparison`'s model and measurement against
+    time, the peaks marked. Returns the axes."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
+    m = comparison.measurement
+    t0 = m["time_s"][0]
+    if "theta_rad" in m:
+        ax.plot(
+            m["time_s"] - t0,
+            np.degrees(m["theta_rad"]),
+            ".",
+            ms=2,
+            color="0.4",
+            label="measured",
+        )
+    ax.plot(comparison.trajectory.t, np.degrees(comparison.trajectory.theta), lw=1.2, label="model")
+    ax.plot(
+        comparison.measured_peak_times,
+        np.degrees(comparison.measured_peaks),
+        "v",
+        ms=5,
+        color="0.2",
+        label="measured peaks",
+    )
+    ax.plot(
+        comparison.model_peak_times,
+        np.degrees(comparison.model_peaks),
+        "^",
+        ms=5,
+        color="tab:red",
+        label="model peaks",
+    )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("theta [deg]")
+    ax.set_title(
+        f"model against measurement: RMS {math.degrees(comparison.rms_theta):.3f} deg", fontsize=10
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax
 
 
 def plot_response(
@@ -327,7 +354,7 @@ def plot_amplitude_vs_width(ds, ax=None):
     """The paper's Fig. 5: Theta_F against dt, one line per P_N, from an atlas over
     ``width`` and ``p_nominal`` (at one dP). Invalid points are left out."""
     from .errors import ParameterError
-    from .sweep import OK
+    from .status import OK
 
     if "width" not in ds.dims or "p_nominal" not in ds.dims:
         raise ParameterError("plot_amplitude_vs_width needs width and p_nominal as dimensions")
@@ -357,13 +384,11 @@ def plot_amplitude_vs_width(ds, ax=None):
 
 def plot_pneumatics(study, ds=None, axes=None):
     """Real pneumatics at a glance: (a) the pulsed muscle's pressure over one cycle for
-    each model of :func:`pamjoint.pneumatics.model_study` (from its own fixed point), and
+    each model of :func:`pamjoint.pneumatics.model_study` (its rows' ``one_cycle``), and
     (b), from an atlas ``ds``, the pneumatic power each working-area cycle draws against
     the mechanical power Q it dissipates, with lines of constant efficiency. Returns the
     axes."""
-    from .limit_cycle import find_limit_cycle
-    from .simulate import simulate
-    from .sweep import OK
+    from .status import OK
 
     plt = _pyplot()
     if axes is None:
@@ -372,17 +397,7 @@ def plot_pneumatics(study, ds=None, axes=None):
     axes = np.atleast_1d(axes)
     ax = axes[0]
     for row in study:
-        joint = row["joint"]
-        pulse = row["pulse"]
-        cyc = find_limit_cycle(pulse, joint=joint)
-        run = simulate(
-            pulse,
-            cyc.period * 0.999,
-            theta0=cyc.amplitude_rad,
-            p0=cyc.p_activation,
-            joint=joint,
-            sample_rate=2000.0,
-        )
+        run = row["one_cycle"]
         ax.plot(run.t, run.p_activation / 1e3, lw=1.3, label=row["model"])
     ax.set_xlabel("time after the peak [s]")
     ax.set_ylabel("$P_{AM}$ [kPa]")
@@ -481,17 +496,6 @@ def plot_walk(traj, ax=None, every=None):
 MAX_FRAMES = 1500  # an animation's frames (a minute at 25 fps); a longer walk plays faster
 
 
-def check_animation_path(path, *, overwrite=False, option="animation") -> Path:
-    """The path of an animation to write: .gif or .mp4, and a file that may be written."""
-    from .errors import ParameterError
-    from .outputs import check_output
-
-    path = Path(path)
-    if path.suffix.lower() not in (".gif", ".mp4"):
-        raise ParameterError(f"{option} must end in .gif or .mp4, got {str(path)!r}")
-    return check_output(path, "figure", overwrite=overwrite, option=option)
-
-
 def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
     """Write the frames of ``figure(times)`` (a figure and its ``draw(i)``) over
     ``duration`` seconds: GIF (Pillow) or MP4 (ffmpeg, if installed); where no MP4 writer
@@ -500,6 +504,7 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
     run plays faster (the title shows its time)."""
     import warnings
 
+    from .outputs import check_animation_path
     from .validate import check_number
 
     path = check_animation_path(path, overwrite=overwrite)

@@ -114,8 +114,10 @@ def model_study(pulse: Pulse | None = None, *, joint: Joint | None = None) -> li
     """The limit cycle at ``pulse`` (the paper's point by default) for each step of
     :data:`STUDY_STEPS`: the ISO valve's conductance matched to the joint's own 10-90 %
     rise time at the pulse's step. One dict per step: label, the joint, the cycle's
-    numbers and their change against the first step."""
+    numbers, their change against the first step, and ``one_cycle``, the run over one
+    period from the cycle's peak (a :class:`~pamjoint.Trajectory` sampled at 2 kHz)."""
     from .limit_cycle import find_limit_cycle
+    from .simulate import simulate
 
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     pulse = Pulse(1.5e5, 0.4e5, 0.1) if pulse is None else check_instance("pulse", pulse, Pulse)
@@ -139,6 +141,14 @@ def model_study(pulse: Pulse | None = None, *, joint: Joint | None = None) -> li
             "multiplier": cyc.multiplier,
             "power_mW": cyc.power_mW,
             **cyc.air,
+            "one_cycle": simulate(
+                pulse,
+                cyc.period * 0.999,
+                theta0=cyc.amplitude_rad,
+                p0=cyc.p_activation,
+                joint=j,
+                sample_rate=2000.0,
+            ),
         }
         rows.append(row)
     base = rows[0]
