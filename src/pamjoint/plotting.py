@@ -271,22 +271,11 @@ def plot_comparison(comparison, ax=None):
             label="measured",
         )
     ax.plot(comparison.trajectory.t, np.degrees(comparison.trajectory.theta), lw=1.2, label="model")
-    ax.plot(
-        comparison.measured_peak_times,
-        np.degrees(comparison.measured_peaks),
-        "v",
-        ms=5,
-        color="0.2",
-        label="measured peaks",
-    )
-    ax.plot(
-        comparison.model_peak_times,
-        np.degrees(comparison.model_peaks),
-        "^",
-        ms=5,
-        color="tab:red",
-        label="model peaks",
-    )
+    for times, peaks, marker, colour, label in (
+        (comparison.measured_peak_times, comparison.measured_peaks, "v", "0.2", "measured"),
+        (comparison.model_peak_times, comparison.model_peaks, "^", "tab:red", "model"),
+    ):
+        ax.plot(times, np.degrees(peaks), marker, ms=5, color=colour, label=f"{label} peaks")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("theta [deg]")
     ax.set_title(

@@ -5,34 +5,18 @@ the envelope's boundaries and the response to a push with and without dead-beat 
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
-from bokeh.models import (
-    Button,
-    Column,
-    ColumnDataSource,
-    Div,
-    GridBox,
-    LinearColorMapper,
-    Select,
-)
+from bokeh.models import Column, ColumnDataSource, Div, GridBox, LinearColorMapper, Select
 from bokeh.plotting import figure
 
 from ..errors import PamjointError, ParameterError
 from ..joint import FIELDS, Joint, Pulse
 from ..presets import PRESETS, joint_preset
 from . import compute as C
-from .widgets import (
-    GREY,
-    Entry,
-    Latest,
-    add_roots,
-    escape,
-    image_data,
-    number,
-    numbers_table,
-    safely,
-    template,
-)
+from .page import NAV, PulsePage
+from .widgets import GREY, Entry, add_roots, numbers_table, template
 
 _NUMBERS = (  # label, root (the id), unit
     ("Θ_F, amplitude", "amplitude", "deg"),
@@ -53,39 +37,40 @@ _NONE = "none (the paper's)"
 _CURVE_COLOURS = {"grazing": "#1f77b4", "working-area-edge": "#d62728", "run-away": "#9467bd"}
 
 
-class JointPage:
+class JointPage(PulsePage):
     """One browser tab's joint page: its own joint, settings, runner and figures."""
 
+    NUMBERS = _NUMBERS
+    SLIDERS = _SLIDERS
+    MAP_NAME = "Fig. 2 map"
+    KEPT = "the figures show the last setting with a cycle"
+
     def __init__(self, doc, joint: Joint, pulse: Pulse, push: float = 0.3):
-        self.doc = doc
+        super().__init__(doc, pulse)
         self.base = joint
         self.joint = joint
-        self.pulse = pulse
         self.push = push
-        self.guess = None
-        self.map_key = None
-        self.runner = Latest(doc)
-        self.frame = 0
-        self.frames = None
-        self._build()
-        doc.add_periodic_callback(self._tick, int(1000 / C.FPS))
-        doc.on_session_destroyed(lambda ctx: self.runner.close())
-        self.request()
+        self.push_entry = Entry("push Δω [rad/s]", push, _parse_push, self._pushed, width=160)
+        self._parts()
+        self._figures()
+        roots = self.roots() | {"push": self.push_entry.root}
+        roots |= {f"{k}_preset": s for k, s in self.presets.items()}
+        roots |= {"joint_fields": self.parts}
+        roots |= {
+            "traces": Column(self.fig_theta, self.fig_p),
+            "phase": self.fig_phase,
+            "pendulum": self.fig_pendulum,
+            "map": self.fig_map,
+            "response": self.fig_response,
+        }
+        add_roots(doc, roots)
+        doc.title = "pamjoint explore: the joint"
+        doc.template = template("pamjoint explore: the phasic joint", NAV, _LAYOUT)
+        self.start()
 
     # --- inputs -------------------------------------------------------------------------
-    def _build(self):
-        p = self.pulse
-        self.settings = {
-            name: Entry(
-                C.label(name, getattr(p, name)),
-                getattr(p, name),
-                lambda text, n=name: C.parse_setting(n, text),
-                lambda v, n=name: self._setting(n, v),
-                slider=_SLIDERS[name],
-            )
-            for name in C.SETTINGS
-        }
-        self.push_entry = Entry("push Δω [rad/s]", self.push, _parse_push, self._pushed, width=160)
+    def _parts(self):
+        """The presets and every field of the joint, with the error of the last change."""
         kinds = {"muscle": [], "valve": []}
         for name, preset in PRESETS.items():
             kinds.setdefault(preset.kind, []).append(name)
@@ -104,45 +89,17 @@ class JointPage:
                 w.on_change("value", lambda attr, old, new, n=name: self._field(n, new))
                 self.fields[name] = w
             else:
-                e = Entry(
+                self.fields[name] = Entry(
                     f"{name}{unit}",
                     getattr(self.joint, name),
                     lambda text, n=name: C.parse_field(n, text),
                     lambda v, n=name: self._field(n, v),
                     width=170,
                 )
-                self.fields[name] = e
         self.field_error = Div(text="", styles={"color": "#b00020"})
         boxes = [f.root if isinstance(f, Entry) else f for f in self.fields.values()]
         grid = GridBox(children=[(b, i // 4, i % 4) for i, b in enumerate(boxes)])
-        self.status = Div(text="", styles={"font-size": "14px"})
-        self.numbers = {name: number() for _, name, _ in _NUMBERS}
-        self.play = Button(label="pause", width=80)
-        self.play.on_click(self._toggle)
-        self._figures()
-        roots = {name: e.root for name, e in self.settings.items()}
-        roots |= {"push": self.push_entry.root, "status": self.status, "play": self.play}
-        roots |= {f"{k}_preset": s for k, s in self.presets.items()}
-        roots |= {"joint_fields": Column(grid, self.field_error)}
-        roots |= self.numbers
-        roots |= {
-            "traces": Column(self.fig_theta, self.fig_p),
-            "phase": self.fig_phase,
-            "pendulum": self.fig_pendulum,
-            "map": self.fig_map,
-            "response": self.fig_response,
-        }
-        add_roots(self.doc, roots)
-        self.doc.title = "pamjoint explore: the joint"
-        self.doc.template = template(
-            "pamjoint explore: the phasic joint",
-            '<a href="/">the joint</a><a href="/walker">the pneumatic walker</a>',
-            _LAYOUT,
-        )
-
-    def _setting(self, name, value):
-        self.settings[name].input.title = C.label(name, value)
-        self.request()
+        self.parts = Column(grid, self.field_error)
 
     def _pushed(self, value):
         self.push = value
@@ -171,47 +128,22 @@ class JointPage:
         self.request()
 
     # --- computing ----------------------------------------------------------------------
-    def request(self):
-        """Compute the page for the current inputs (the newest input wins)."""
-        s = {name: e.value for name, e in self.settings.items()}
-        try:
-            pulse = Pulse(s["p_nominal"], s["delta_p"], s["width"])
-        except ParameterError as exc:
-            self._show_failure(C.failure(exc))
-            return
-        self.pulse = pulse
-        joint, push, guess = self.joint, self.push, self.guess
-        self.runner.submit(
-            "fast", lambda: safely(C.joint_view, joint, pulse, push, guess), self._show
-        )
-        key = (joint, pulse.width)
-        if key != self.map_key:
-            self.map_key = key
-            self.fig_map.title.text = "Fig. 2 map: computing ..."
-            self.runner.submit(
-                "slow", lambda: safely(C.map_view, joint, pulse.width), self._show_map
-            )
-        self._mark_point()
+    def view(self, pulse):
+        return partial(C.joint_view, self.joint, pulse, self.push, self.guess)
 
-    def _show(self, view):
-        """The numbers at once, the figures on the next ticks: each tick's changes reach
-        the browser as one message, so the numbers are not held back by the figures."""
-        if "numbers" not in view:
-            self._show_failure(view)
-            return
-        self.guess = view["guess"]
-        for name, div in self.numbers.items():
-            div.text = view["numbers"][name]
-        words = view["numbers"]["sentence"]
-        self.status.text = f"<b>{view['status']}</b>: {words}"
-        self.doc.add_next_tick_callback(lambda: self._show_figures(view))
+    def map_key(self, pulse):
+        return (self.joint, pulse.width)
 
-    def _show_figures(self, view):
+    def map_view(self, pulse):
+        return partial(C.map_view, self.joint, pulse.width)
+
+    def point(self, pulse):
+        return pulse.delta_p / 1e3, pulse.p_nominal / 1e3
+
+    def show_figures(self, view):
         t = view["trace"]
         self.src_trace.data = {k: t[k] for k in ("t", "theta_deg", "p_kpa", "supply_kpa")}
         self.src_phase.data = {"theta": t["theta_deg"], "omega": t["omega_deg_s"]}
-        self.frames = view["frames"]
-        self.frame = 0
         r = view["response"]
         self.src_open.data = {"t": r["open"]["t"], "theta": r["open"]["theta_deg"]}
         self.src_deadbeat.data = {"t": r["deadbeat"]["t"], "theta": r["deadbeat"]["theta_deg"]}
@@ -220,34 +152,15 @@ class JointPage:
             f"a push of {self.push:g} rad/s: without feedback ({r['open']['status']}), "
             f"dead-beat ({r['deadbeat']['status']})"
         )
-        self._grey(False)
-        self._tick()
 
-    def _show_failure(self, view):
-        sentence = f" ({view['sentence']})" if view.get("sentence") else ""
-        self.status.text = (
-            f"<b style='color:#b00020'>{view['status']}</b>{sentence}: "
-            f"{escape(view['message'])}<br><i>the figures show the last setting with a cycle</i>"
-        )
-        for div in self.numbers.values():
-            div.text = "–"
-        self._grey(True)
-
-    def _grey(self, grey: bool):
+    def grey(self, grey: bool):
         for renderer, colour in self.coloured:
             renderer.glyph.line_color = GREY if grey else colour
             renderer.glyph.line_alpha = 0.5 if grey else 1.0
 
-    def _show_map(self, view):
-        if "amplitude_deg" not in view:
-            self.fig_map.title.text = f"Fig. 2 map: {view['message']}"
-            return
-        amp = view["amplitude_deg"]
+    def show_map(self, view):
         x, y = view["delta_p_kpa"], view["p_nominal_kpa"]
-        finite = amp[np.isfinite(amp)]
-        if finite.size:
-            self.map_colours.low, self.map_colours.high = float(finite.min()), float(finite.max())
-        self.src_map.data = image_data(amp, x, y)
+        self.show_image(view["amplitude_deg"], x, y)
         xs, ys, colours = [], [], []
         for kind, pieces in view["curves"].items():
             for cx, cy in pieces:
@@ -263,22 +176,8 @@ class JointPage:
             f"Θ_F [deg] at Δt = {1e3 * view['width']:g} ms; blue: slack onset, purple: run-away"
         )
 
-    def _mark_point(self):
-        self.src_point.data = {
-            "x": [self.pulse.delta_p / 1e3],
-            "y": [self.pulse.p_nominal / 1e3],
-        }
-
     # --- the animation ------------------------------------------------------------------
-    def _toggle(self):
-        self.play.label = "play" if self.play.label == "pause" else "pause"
-
-    def _tick(self):
-        f = self.frames
-        if f is None or (self.play.label == "play" and self.frame > 0):
-            return
-        i = self.frame % len(f["t"])
-        self.frame = i + 1
+    def draw_frame(self, f, i):
         x, y, top = f["x"][i], f["y"][i], f["top"]
         r = f["radius"]
         self.src_rod.data = {"x": [0.0, x], "y": [0.0, y]}
@@ -332,21 +231,14 @@ class JointPage:
             width=640,
             toolbar_location=None,
         )
-        op = self.fig_response.line(
-            "t",
-            "theta",
-            source=self.src_open,
-            color="#e76f51",
-            width=1.5,
-            legend_label="no feedback",
-        )
-        db = self.fig_response.line(
-            "t",
-            "theta",
-            source=self.src_deadbeat,
-            color="#264653",
-            width=1.5,
-            legend_label="dead-beat",
+        op, db = (
+            self.fig_response.line(
+                "t", "theta", source=src, color=colour, width=1.5, legend_label=label
+            )
+            for src, colour, label in (
+                (self.src_open, "#e76f51", "no feedback"),
+                (self.src_deadbeat, "#264653", "dead-beat"),
+            )
         )
         self.fig_response.legend.location = "bottom_left"
         self.push_marker = _vline(self.fig_response, dash="dashed")
@@ -387,8 +279,7 @@ class JointPage:
         f.scatter([0.0], [0.0], size=10, color="#bbbbbb", line_color="#555555")
 
     def _map(self):
-        self.map_colours = LinearColorMapper(palette="Viridis256", nan_color=(0, 0, 0, 0))
-        self.fig_map = figure(
+        self.map_figure(
             title="Fig. 2 map",
             x_axis_label="ΔP [kPa]",
             y_axis_label="P_N [kPa]",
@@ -396,31 +287,11 @@ class JointPage:
             y_range=(C.MAP_P_NOMINAL[0] / 1e3, C.MAP_P_NOMINAL[1] / 1e3),
             height=380,
             width=470,
-            toolbar_location=None,
         )
         self.fig_map.title.text_font_size = "10px"
-        self.src_map = ColumnDataSource({"image": [], "x": [], "y": [], "dw": [], "dh": []})
-        self.fig_map.image(
-            "image",
-            x="x",
-            y="y",
-            dw="dw",
-            dh="dh",
-            source=self.src_map,
-            color_mapper=self.map_colours,
-        )
         self.src_curves = ColumnDataSource({"xs": [], "ys": [], "colour": []})
         self.fig_map.multi_line("xs", "ys", source=self.src_curves, color="colour", width=2)
-        self.src_point = ColumnDataSource({"x": [], "y": []})
-        self.fig_map.scatter(
-            "x",
-            "y",
-            source=self.src_point,
-            marker="cross",
-            size=16,
-            color="#e63946",
-            line_width=3,
-        )
+        self.mark_point()
 
 
 def _vline(fig, dash="solid"):
