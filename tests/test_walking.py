@@ -41,7 +41,7 @@ def test_simplest_walker_against_the_reference(slope, report):
     y, eig, period = reference_simplest_gait(slope, g.state[[0, 2]])
     report(
         f"simplest walker, slope {slope}: theta* {g.state[0]:.9f} (ref diff "
-        f"{abs(g.state[0] - y[0]):.1e}), |lambda| {g.multiplier:.6f} (ref "
+        f"{abs(g.state[0] - y[0]):.1e}), |lambda| {g.multiplier_modulus:.6f} (ref "
         f"{np.abs(eig).max():.6f})"
     )
     assert np.abs(g.state[[0, 2]] - y).max() < 1e-9
@@ -61,15 +61,15 @@ def _same_multipliers(a, b, atol):
 def test_the_unstable_short_period_gait():
     g = w.find_gait(w.SimplestWalker(0.009), guess=(0.1939, -0.2039), swing_budget=0)
     assert abs(g.state[0] - GARCIA_UNSTABLE_THETA) < 1e-8
-    assert g.status == "unstable" and abs(g.multiplier - 4.0) < 0.01
+    assert g.status == "unstable" and abs(g.multiplier_modulus - 4.0) < 0.01
     y, eig, _ = reference_simplest_gait(0.009, g.state[[0, 2]])
     assert np.abs(g.state[[0, 2]] - y).max() < 1e-9
-    assert abs(np.abs(eig).max() - g.multiplier) < 1e-5
+    assert abs(np.abs(eig).max() - g.multiplier_modulus) < 1e-5
 
 
 def _largest_multiplier(slope, guess):
     g = w.find_gait(w.SimplestWalker(slope), guess=guess, swing_budget=0)
-    return g.multiplier
+    return g.multiplier_modulus
 
 
 def test_period_doubling_located_and_the_period_two_gait(report):
@@ -122,7 +122,8 @@ def test_pneumatic_walker_against_the_reference(setting, report):
     y, eig, d = reference_compass_gait(walker, pulse, _y(g))
     scale = np.array([1, 1, 1, walker.joint.p_max, walker.joint.p_max])
     report(
-        f"pneumatic walker at {setting}: speed {g.speed:.4f} m/s, |lambda| {g.multiplier:.4f}, "
+        f"pneumatic walker at {setting}: speed {g.speed:.4f} m/s, "
+        f"|lambda| {g.multiplier_modulus:.4f}, "
         f"state diff {np.abs((_y(g) - y) / scale).max():.1e}"
     )
     assert np.abs((_y(g) - y) / scale).max() < 1e-9
@@ -177,7 +178,7 @@ def test_per_step_control_of_the_walker(level):
     assert np.abs(level.closed_loop_multipliers(level.deadbeat_gain)).max() > 1.0
     best = level.best_gain()
     rho = float(np.abs(level.closed_loop_multipliers(best)).max())
-    assert rho < level.multiplier
+    assert rho < level.multiplier_modulus
     push = [(3, 0.02)]
     free = w.simulate_walk(walker, 40, state=level.state, pushes=push)
     held = w.simulate_walk(
@@ -187,7 +188,7 @@ def test_per_step_control_of_the_walker(level):
     e_held = np.abs(held.strike_states[:, 0] - level.state[0])
     assert e_held[20:].max() < 0.5 * e_free[20:].max()
     # the decay per step late in the walk is the predicted one
-    assert e_free[35] / e_free[34] == pytest.approx(level.multiplier, rel=1e-3)
+    assert e_free[35] / e_free[34] == pytest.approx(level.multiplier_modulus, rel=1e-3)
     ratio = (e_held[39] / e_held[29]) ** 0.1
     assert ratio == pytest.approx(rho, rel=0.02)
 

@@ -257,7 +257,7 @@ def table_walking() -> str:
     lines.append(
         f"| simplest walker (Garcia), legs of {ell:g} m | 0.009 rad | "
         f"{simplest.speed * math.sqrt(g * ell):.3f} m/s | {simplest.step_length * ell:.3f} m | "
-        f"{simplest.step_period / rate:.3f} s | {simplest.multiplier:.3f} | "
+        f"{simplest.step_period / rate:.3f} s | {simplest.multiplier_modulus:.3f} | "
         f"{simplest.cost_of_transport:.4f} | – |"
     )
     for slope in (0.0, 0.02):
@@ -266,7 +266,8 @@ def table_walking() -> str:
         lines.append(
             f"| pneumatic walker (P_N {p.p_nominal / 1e5:g} bar, dP {p.delta_p / 1e5:g} bar, "
             f"dt {p.width:g} s) | {slope:g} rad | {gait.speed:.3f} m/s | "
-            f"{gait.step_length:.3f} m | {gait.step_period:.3f} s | {gait.multiplier:.3f} | "
+            f"{gait.step_length:.3f} m | {gait.step_period:.3f} s | "
+            f"{gait.multiplier_modulus:.3f} | "
             f"{gait.cost_of_transport:.4f} | {gait.air['free_air_nl_min']:.2f} NL/min |"
         )
     return "\n".join(lines)

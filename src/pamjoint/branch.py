@@ -670,7 +670,7 @@ def _branch(problem, points, special, end):
         "period": ("point", res[:, L.R_PERIOD]),
         "multiplier_re": (("point", "k"), res[:, L.R_MRE : L.R_MRE + m]),
         "multiplier_im": (("point", "k"), res[:, L.R_MIM : L.R_MIM + m]),
-        "multiplier": ("point", np.hypot(res[:, L.R_MRE], res[:, L.R_MIM])),
+        "multiplier_modulus": ("point", np.hypot(res[:, L.R_MRE], res[:, L.R_MIM])),
         "stable": ("point", res[:, L.R_STABLE] == 1.0),
         "status": ("point", res[:, L.R_STATUS].astype(np.int8)),
     }

@@ -1044,7 +1044,7 @@ def walk_cmd(
             ("step length", gait.step_length, length),
             ("step period", gait.step_period, time_),
             ("speed", gait.speed, speed),
-            ("largest |multiplier|", gait.multiplier, ""),
+            ("largest |multiplier|", gait.multiplier_modulus, ""),
             ("cost of transport", gait.cost_of_transport, ""),
             ("status", gait.status, ""),
         ]

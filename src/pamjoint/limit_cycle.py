@@ -20,8 +20,8 @@ from ._numerics.pack import pack_one
 from ._repr import html_table
 from .errors import ParameterError, error_for_status
 from .joint import Joint, Pulse
+from .periodic import PeriodicOrbit, air_figures, multipliers_json
 from .validate import check_count, check_instance, check_number, check_rtol
-from .valve import ISO_REFERENCE_DENSITY
 
 __all__ = ["LimitCycle", "find_limit_cycle", "air_figures", "multipliers_json", "where"]
 
@@ -34,51 +34,8 @@ def where(pulse: Pulse) -> str:
     )
 
 
-def air_figures(
-    p_nominal,
-    delta_p,
-    mass_high,
-    period,
-    power_w,
-    *,
-    gas_constant,
-    gas_temperature,
-    ambient_pressure,
-):
-    """Air consumption and pneumatic power of cycles (numbers or arrays).
-
-    Returns a dict: ``air_mg_per_cycle`` (the mass taken from the high line),
-    ``free_air_nl_min`` (normal litres per minute at the ISO 8778 reference density),
-    ``pneumatic_power_mW`` (the isothermal exergy of moving that air from the high line
-    to the low one, m/T_F R_gas T ln(p_high/p_low) on absolute pressures) and
-    ``efficiency`` (the mechanical power Q over the pneumatic power).
-    """
-    mass_high = np.asarray(mass_high, float)
-    period = np.asarray(period, float)
-    pn = np.asarray(p_nominal, float)
-    ratio = (pn + np.asarray(delta_p, float) + ambient_pressure) / (pn + ambient_pressure)
-    rate = mass_high / period
-    pneumatic = rate * np.asarray(gas_constant) * np.asarray(gas_temperature) * np.log(ratio)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        eff = np.asarray(power_w, float) / pneumatic
-    return {
-        "air_mg_per_cycle": 1e6 * mass_high,
-        "free_air_nl_min": rate / ISO_REFERENCE_DENSITY * 1e3 * 60.0,
-        "pneumatic_power_mW": 1e3 * pneumatic,
-        "efficiency": eff,
-    }
-
-
-def multipliers_json(multipliers) -> list:
-    """Multipliers as JSON: numbers, or [re, im] pairs where any is complex."""
-    m = np.asarray(multipliers)
-    if np.iscomplexobj(m) and np.any(m.imag != 0.0):
-        return [[float(z.real), float(z.imag)] for z in m]
-    return [float(z.real) for z in m]
-
-
 @dataclass(frozen=True)
-class LimitCycle:
+class LimitCycle(PeriodicOrbit):
     """A limit cycle of the pulsed joint: the fixed point of the return map and its
     properties. Build it with :func:`find_limit_cycle`.
 
@@ -175,16 +132,6 @@ class LimitCycle:
         return self.amplitude_rad
 
     @property
-    def multiplier(self) -> float:
-        """The dominant multiplier (the paper's grad P^F): its real part."""
-        return float(np.real(self.multipliers[0]))
-
-    @property
-    def stable(self) -> bool:
-        """True when every multiplier lies inside the unit circle."""
-        return bool(np.all(np.abs(self.multipliers) < 1.0))
-
-    @property
     def in_working_area(self) -> bool:
         """A stable cycle with 0 < dt <= T_F/2 and no slack muscle (pressures are checked
         on input)."""
@@ -196,19 +143,8 @@ class LimitCycle:
 
     @property
     def air(self) -> dict:
-        """Air consumption and pneumatic power (see :func:`air_figures`)."""
-        j = self.joint
-        figs = air_figures(
-            self.pulse.p_nominal,
-            self.pulse.delta_p,
-            self.air_mass_high,
-            self.period,
-            1e-3 * self.power_mW,
-            gas_constant=j.gas_constant,
-            gas_temperature=j.gas_temperature,
-            ambient_pressure=j.ambient_pressure,
-        )
-        return {k: float(v) for k, v in figs.items()}
+        """Air consumption and pneumatic power per cycle (see :func:`air_figures`)."""
+        return self._air_of(self.joint, self.period, 1e-3 * self.power_mW)
 
     def simulate(self, periods=2.0):
         """A run of ``periods`` periods from the cycle's peak (:func:`pamjoint.simulate`)."""
@@ -243,6 +179,7 @@ class LimitCycle:
             "period_s": self.period,
             "multipliers": mult,
             "multiplier": self.multiplier,
+            "multiplier_modulus": self.multiplier_modulus,
             "power_mW": self.power_mW,
             "dissipation_mW": self.dissipation_mW,
             "dmap_dwidth": self.dmap_dwidth,

@@ -728,7 +728,7 @@ def plot_gait_map(ds, ax=None):
     speed = np.ma.masked_invalid(sub["speed"].values)
     pcm = ax.pcolormesh(x, y, speed, shading="nearest", cmap="viridis")
     plt.colorbar(pcm, ax=ax, label="speed [m/s]")
-    mult = sub["multiplier"].values
+    mult = sub["multiplier_modulus"].values
     if np.isfinite(mult).sum() >= 4:
         cs = ax.contour(
             x,

@@ -20,7 +20,7 @@ from ._numerics import layout as L
 from ._numerics.pack import pack_joint
 from .errors import ParameterError
 from .joint import FIELDS, JOINT_FIELDS, JOINT_UNITS, PULSE_FIELDS, Joint
-from .limit_cycle import air_figures
+from .periodic import air_figures
 from .store import AtlasStore
 from .validate import check_instance, check_path, check_rtol, format_value
 

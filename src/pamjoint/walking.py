@@ -26,7 +26,8 @@ from ._numerics import walkers as _w
 from ._numerics.pack import pack_compass, pack_simplest
 from .errors import NoGait, ParameterError, error_for_status
 from .joint import Joint, Pulse
-from .limit_cycle import air_figures, multipliers_json, where
+from .limit_cycle import where
+from .periodic import PeriodicOrbit, multipliers_json
 from .progress import Progress
 from .simulate import _Recorder
 from .validate import (
@@ -249,7 +250,7 @@ def _check_walker(walker):
 
 # --- gaits ------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class Gait:
+class Gait(PeriodicOrbit):
     """A period-one gait: the fixed point of the step map and what it means.
 
     ``state`` is the state just after heel strike: for the simplest walker (theta, phi,
@@ -279,15 +280,6 @@ class Gait:
         return self.step_length / self.step_period
 
     @property
-    def multiplier(self) -> float:
-        """The multiplier of largest modulus (its modulus)."""
-        return float(np.abs(self.multipliers[0]))
-
-    @property
-    def stable(self) -> bool:
-        return self.multiplier < 1.0
-
-    @property
     def cost_of_transport(self) -> float:
         """Mechanical cost of transport: the work that drives a step over m_total g times
         the step length (the muscles' net work; on a slope, gravity's for the passive
@@ -302,18 +294,10 @@ class Gait:
         """Air per step and pneumatic power (the pneumatic walker), as for a limit cycle."""
         if self.pulse is None:
             return {}
-        j = self.walker.joint
-        figs = air_figures(
-            self.pulse.p_nominal,
-            self.pulse.delta_p,
-            self.air_mass_high,
-            self.step_period,
-            self.muscle_work / self.step_period,
-            gas_constant=j.gas_constant,
-            gas_temperature=j.gas_temperature,
-            ambient_pressure=j.ambient_pressure,
+        figs = self._air_of(
+            self.walker.joint, self.step_period, self.muscle_work / self.step_period
         )
-        return {k.replace("per_cycle", "per_step"): float(v) for k, v in figs.items()}
+        return {k.replace("per_cycle", "per_step"): v for k, v in figs.items()}
 
     def closed_loop_multipliers(self, gain: float) -> np.ndarray:
         """The step map's multipliers with the width set each step by ``dt_N + gain
@@ -382,6 +366,7 @@ class Gait:
             "speed": self.speed,
             "multipliers": multipliers_json(self.multipliers),
             "multiplier": self.multiplier,
+            "multiplier_modulus": self.multiplier_modulus,
             "stable": self.stable,
             "cost_of_transport": self.cost_of_transport,
             "muscle_work": self.muscle_work,
@@ -396,7 +381,7 @@ class Gait:
         return (
             f"Gait({self.walker.kind}, slope {self.walker.slope:g}: theta {self.state[0]:.6g}"
             f" rad, step {self.step_length:.4g}, period {self.step_period:.4g}, speed "
-            f"{self.speed:.4g}, |multiplier| {self.multiplier:.4g}, status={self.status})"
+            f"{self.speed:.4g}, |multiplier| {self.multiplier_modulus:.4g}, status={self.status})"
         )
 
 
@@ -744,7 +729,7 @@ _GAIT_VARIABLES = {
     "speed": ("m/s", "walking speed (leg lengths per sqrt(l/g) for the simplest walker)"),
     "step_length": ("m", "step length"),
     "step_period": ("s", "step time"),
-    "multiplier": ("1", "modulus of the step map's dominant multiplier"),
+    "multiplier_modulus": ("1", "modulus of the step map's dominant multiplier"),
     "cost_of_transport": ("1", "mechanical cost of transport"),
     "air_mg_per_step": ("mg", "air taken from the high line per step"),
     "free_air_nl_min": ("NL/min", "free air consumption"),
@@ -756,7 +741,7 @@ def gait_atlas(walker=None, p_nominal=None, delta_p=None, width=None, *, axes=No
     """Gaits over a grid: the pulse settings (the pneumatic walker) and any walker fields
     given in ``axes`` (e.g. ``{"slope": [...]}``, ``{"hip_mass": [...]}``). Each point is
     warm-started from the last gait found. Returns an ``xarray.Dataset`` with speed,
-    step_length, step_period, multiplier, stable, cost_of_transport, air and status."""
+    step_length, step_period, multiplier_modulus, stable, cost_of_transport, air and status."""
     import xarray as xr
 
     walker = SimplestWalker() if walker is None else _check_walker(walker)
@@ -814,7 +799,7 @@ def gait_atlas(walker=None, p_nominal=None, delta_p=None, width=None, *, axes=No
         out["speed"][flat] = g.speed
         out["step_length"][flat] = g.step_length
         out["step_period"][flat] = g.step_period
-        out["multiplier"][flat] = g.multiplier
+        out["multiplier_modulus"][flat] = g.multiplier_modulus
         out["cost_of_transport"][flat] = g.cost_of_transport
         air = g.air
         out["air_mg_per_step"][flat] = air.get("air_mg_per_step", np.nan)

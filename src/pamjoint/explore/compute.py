@@ -239,7 +239,7 @@ def walker_view(walker, pulse: Pulse, guess=None) -> dict:
         "speed": f"{gait.speed:.5f}",
         "step_length": f"{gait.step_length:.5f}",
         "step_period": f"{gait.step_period:.5f}",
-        "multiplier_modulus": f"{gait.multiplier:.5f}",
+        "multiplier_modulus": f"{gait.multiplier_modulus:.5f}",
         "cost_of_transport": _fmt(gait.cost_of_transport, ".4g"),
         "free_air": _fmt(air.get("free_air_nl_min"), ".4g"),
         "status": gait.status,

@@ -1,0 +1,100 @@
+"""What a limit cycle of the joint and a gait of a walker share: the multipliers of their
+return map (largest modulus first) and what each name means, and the air a pulsed orbit
+takes and the pneumatic power it draws.
+
+One meaning per name, on cycles and gaits alike: ``multiplier`` is the dominant
+multiplier's real part (the paper's grad P^F, the number eq. (16) works with; its sign
+says whether the map overshoots), ``multiplier_modulus`` its modulus (how fast a
+disturbance dies out), ``dominant_multiplier`` the complex number itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .valve import ISO_REFERENCE_DENSITY
+
+__all__ = ["PeriodicOrbit", "air_figures", "multipliers_json"]
+
+
+class PeriodicOrbit:
+    """The properties a periodic orbit's ``multipliers`` (largest modulus first) give."""
+
+    multipliers: np.ndarray
+
+    @property
+    def dominant_multiplier(self) -> complex:
+        """The multiplier of largest modulus."""
+        return complex(self.multipliers[0])
+
+    @property
+    def multiplier(self) -> float:
+        """The dominant multiplier's real part (the paper's grad P^F where it is real)."""
+        return float(np.real(self.multipliers[0]))
+
+    @property
+    def multiplier_modulus(self) -> float:
+        """The dominant multiplier's modulus: a disturbance shrinks by this each period."""
+        return float(np.abs(self.multipliers[0]))
+
+    @property
+    def stable(self) -> bool:
+        """True when every multiplier lies inside the unit circle."""
+        return bool(np.all(np.abs(self.multipliers) < 1.0))
+
+    def _air_of(self, joint, period, power_w) -> dict:
+        """:func:`air_figures` of one period of this orbit, as plain floats."""
+        figs = air_figures(
+            self.pulse.p_nominal,
+            self.pulse.delta_p,
+            self.air_mass_high,
+            period,
+            power_w,
+            gas_constant=joint.gas_constant,
+            gas_temperature=joint.gas_temperature,
+            ambient_pressure=joint.ambient_pressure,
+        )
+        return {k: float(v) for k, v in figs.items()}
+
+
+def air_figures(
+    p_nominal,
+    delta_p,
+    mass_high,
+    period,
+    power_w,
+    *,
+    gas_constant,
+    gas_temperature,
+    ambient_pressure,
+):
+    """Air consumption and pneumatic power of cycles (numbers or arrays).
+
+    Returns a dict: ``air_mg_per_cycle`` (the mass taken from the high line),
+    ``free_air_nl_min`` (normal litres per minute at the ISO 8778 reference density),
+    ``pneumatic_power_mW`` (the isothermal exergy of moving that air from the high line
+    to the low one, m/T_F R_gas T ln(p_high/p_low) on absolute pressures) and
+    ``efficiency`` (the mechanical power Q over the pneumatic power).
+    """
+    mass_high = np.asarray(mass_high, float)
+    period = np.asarray(period, float)
+    pn = np.asarray(p_nominal, float)
+    ratio = (pn + np.asarray(delta_p, float) + ambient_pressure) / (pn + ambient_pressure)
+    rate = mass_high / period
+    pneumatic = rate * np.asarray(gas_constant) * np.asarray(gas_temperature) * np.log(ratio)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eff = np.asarray(power_w, float) / pneumatic
+    return {
+        "air_mg_per_cycle": 1e6 * mass_high,
+        "free_air_nl_min": rate / ISO_REFERENCE_DENSITY * 1e3 * 60.0,
+        "pneumatic_power_mW": 1e3 * pneumatic,
+        "efficiency": eff,
+    }
+
+
+def multipliers_json(multipliers) -> list:
+    """Multipliers as JSON: numbers, or [re, im] pairs where any is complex."""
+    m = np.asarray(multipliers)
+    if np.iscomplexobj(m) and np.any(m.imag != 0.0):
+        return [[float(z.real), float(z.imag)] for z in m]
+    return [float(z.real) for z in m]
