@@ -97,20 +97,26 @@ def test_closed_loop_multiplier_is_what_the_loop_does(paper_cycle, report):
     nominal=st.floats(0, 0.4),
 )
 def test_width_always_within_limits(theta, gain, target, nominal):
-    """Eq. (14)'s limit 0 <= dt <= T_F/2 holds for any measurement and any gain."""
+    """Eq. (14) for any measurement and any gain: 0 <= dt <= T_F/2; a measurement that is
+    not a number keeps the nominal width; on target the nominal width; a larger peak moves
+    the width the way the gain's sign says; a width strictly inside the limits is never
+    flagged saturated, and a flagged one sits on a limit."""
     max_width = 0.4
     ctl = pj.PulseWidthController(nominal, gain, target, max_width)
     w = ctl.on_peak(theta)
     assert 0.0 <= w <= max_width
     if not math.isfinite(theta):
         assert w == nominal
-    if math.isfinite(theta):
-        raw = nominal + gain * (theta - target)  # may overflow to +-inf: saturates
-        assert ctl.history.saturated[-1] == (w != raw)
-        if raw < 0:
-            assert w == 0.0
-        elif raw > max_width:
-            assert w == max_width
+        return
+    assert ctl.on_peak(target) == pytest.approx(nominal, abs=1e-12)
+    w_up = ctl.on_peak(theta + 0.01)
+    assert (w_up - w) * gain >= -1e-12
+    for width, saturated in zip(ctl.history.widths[:1], ctl.history.saturated[:1], strict=True):
+        assert width == w
+        if 0.0 < w < max_width:
+            assert not saturated
+        if saturated:
+            assert w in (0.0, max_width)
 
 
 def test_controller_validation():

@@ -19,12 +19,21 @@ def linmap():
     return pj.linearize(PAPER_PULSE)
 
 
-def test_linear_map_passes_through_operating_point(linmap, paper_cycle):
-    amp, per = linmap.predict(1.5e5, 0.4e5)
-    assert amp == pytest.approx(paper_cycle.amplitude_deg, abs=1e-10)
-    assert per == pytest.approx(paper_cycle.period, abs=1e-12)
-    pn, dp = linmap.settings_for(paper_cycle.amplitude_deg, paper_cycle.period)
-    assert pn == pytest.approx(1.5e5, rel=1e-9) and dp == pytest.approx(0.4e5, rel=1e-9)
+def test_linear_map_is_tangent_to_the_true_cycles(linmap):
+    """Eq. (11) is the tangent plane: its error against separate solves at settings
+    moved by h shrinks as h^2 (a wrong gradient leaves an error linear in h), and eq. (12)
+    inverts it to the settings of a nearby computed cycle to second order too."""
+    errors = []
+    for h in (4e3, 2e3):
+        pulse = pj.Pulse(1.5e5 + h, 0.4e5 - 0.5 * h, 0.1)
+        cyc = pj.find_limit_cycle(pulse)
+        amp, per = linmap.predict(pulse.p_nominal, pulse.delta_p)
+        errors.append((abs(amp - cyc.amplitude_deg), abs(per - cyc.period)))
+        pn, dp = linmap.settings_for(cyc.amplitude_deg, cyc.period)
+        errors[-1] += (abs(pn - pulse.p_nominal), abs(dp - pulse.delta_p))
+    for k in range(4):  # halving h divides each error by about four
+        assert 3.0 < errors[0][k] / errors[1][k] < 5.0
+    assert max(errors[1][2:]) < 1e-5 * 2e3**2  # Pa: 11 Pa of 150 kPa at h = 2 kPa
 
 
 def test_linear_map_gradient_against_finite_differences(linmap):
@@ -39,7 +48,7 @@ def test_linear_map_gradient_against_finite_differences(linmap):
 
 def test_linear_map_error_over_the_atlas(linmap, report):
     """LinearMap.error is prediction minus the computed cycle wherever the atlas is ok
-    (checked against independent solves); its size over the paper's domain is reported."""
+    (checked against separate solves of the same kernels); its size over the paper's domain is reported."""
     ds = pj.atlas(np.linspace(1e5, 3e5, 21), np.linspace(2e4, 1e5, 17), 0.1)
     err = linmap.error(ds)
     ok = ds.status == 0
@@ -82,7 +91,8 @@ def test_linear_map_error_is_second_order(linmap):
 )
 def test_exact_inverse(target):
     """The cycle at the returned settings has the amplitude within 1e-4 deg and the period
-    within 1e-6 s, checked by an independent solve."""
+    within 1e-6 s, checked by solving the returned settings again (the same kernels: the
+    kernels themselves are checked against the scipy model in test_engine)."""
     cyc = pj.settings_for(*target, 0.1)
     check = pj.find_limit_cycle(cyc.pulse)
     assert abs(check.amplitude_deg - target[0]) < 1e-4
