@@ -48,7 +48,8 @@ def test_linear_map_gradient_against_finite_differences(linmap):
 
 def test_linear_map_error_over_the_atlas(linmap, report):
     """LinearMap.error is prediction minus the computed cycle wherever the atlas is ok
-    (checked against separate solves of the same kernels); its size over the paper's domain is reported."""
+    (checked against separate solves of the same kernels); its size over the paper's
+    domain is reported."""
     ds = pj.atlas(np.linspace(1e5, 3e5, 21), np.linspace(2e4, 1e5, 17), 0.1)
     err = linmap.error(ds)
     ok = ds.status == 0

@@ -36,3 +36,11 @@ def test_path_checks_are_output_checks():
     assert not hasattr(plotting, "check_figure_path")
     assert not hasattr(plotting, "check_animation_path")
     assert callable(outputs.check_figure_path) and callable(outputs.check_animation_path)
+
+
+def test_the_command_line_is_a_package_of_short_modules():
+    modules = sorted((SRC / "cli").glob("*.py"))
+    assert len(modules) >= 5 and not (SRC / "cli.py").exists()
+    for path in modules:
+        n = len(path.read_text().splitlines())
+        assert n <= 500, f"{path.name} has {n} lines"

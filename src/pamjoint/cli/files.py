@@ -1,0 +1,194 @@
+"""Commands over files: the reproduction, fits to a rig's records, a model beside a record."""
+
+from __future__ import annotations
+
+import click
+
+from ..joint import FIELDS, Pulse
+from ._base import (
+    PRESSURE,
+    _check_plot,
+    _echo_json,
+    _table,
+    joint_options,
+    json_option,
+    load_joint,
+    main,
+    overwrite_option,
+    plot_option,
+    pulse_options,
+)
+
+
+@main.command(short_help="Every figure and number of the paper, beside the published values.")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(file_okay=False),
+    default="pamjoint-reproduction",
+    show_default=True,
+    help="Folder for the figures, tables and report.",
+)
+@overwrite_option
+@joint_options
+@json_option
+def reproduce(output, overwrite, params_file, sets, as_json):
+    """Every figure and number of the paper, beside the published values (report.html)."""
+    from ..report import reproduce as run
+
+    joint = load_joint(params_file, sets)
+    command = "pamjoint reproduce" + (f" -o {output}" if output != "pamjoint-reproduction" else "")
+    rows = run(
+        output,
+        joint=joint,
+        echo=(lambda m: click.echo(m, err=True)) if as_json else click.echo,
+        command=command,
+        overwrite=overwrite,
+    )
+    if as_json:
+        _echo_json({"output": output, "comparison": rows})
+
+
+def _toml_output(f):
+    return click.option(
+        "-o",
+        "--output",
+        type=click.Path(dir_okay=False),
+        default=None,
+        help="Write the joint with the fitted values to this TOML file.",
+    )(f)
+
+
+@main.command("fit-damping", short_help="Fit the damping ratio to a free swing.")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option(
+    "--p-nominal",
+    type=PRESSURE,
+    required=True,
+    help="Nominal pressure of both muscles during the free swing [Pa].",
+)
+@_toml_output
+@overwrite_option
+@joint_options
+@json_option
+def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_json):
+    """Fit the damping ratio beta to a free swing (time_s, theta_rad and/or omega_rad_s)."""
+    from ..identify import fit_damping
+    from ..outputs import check_output
+
+    joint = load_joint(params_file, sets)
+    if output:
+        check_output(output, "toml", overwrite=overwrite, option="-o")
+    fit = fit_damping(file, p_nominal, joint=joint)
+    if output:
+        fit.joint.to_toml(
+            output, comment=f"fitted by pamjoint fit-damping {file}", overwrite=overwrite
+        )
+    if as_json:
+        _echo_json({**fit.to_dict(), "output": output})
+        return
+    click.echo(f"Damping fitted to {file} at P_N = {p_nominal:g} Pa:")
+    click.echo(
+        _table(
+            [
+                ("beta", fit.beta, ""),
+                ("95 % interval", f"{fit.ci95[0]:.5g} .. {fit.ci95[1]:.5g}", ""),
+                ("start (log decrement)", fit.log_decrement_beta, ""),
+                ("omega_B of the model", fit.natural_frequency, "rad/s"),
+                ("damped frequency of the record", fit.measured_frequency, "rad/s"),
+                ("RMS residual", fit.residual_rms, "rad"),
+                (
+                    "samples fitted",
+                    f"{fit.samples_fitted} of {fit.samples}"
+                    + (" (evenly thinned)" if fit.samples_fitted < fit.samples else ""),
+                    "",
+                ),
+            ]
+        )
+    )
+    if output:
+        click.echo(f"wrote {output}")
+
+
+@main.command("fit-muscle", short_help="Fit the muscle law to a stretch test.")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option(
+    "--model",
+    type=click.Choice(["chou-hannaford", "tondu-lopez"]),
+    default=None,
+    help="The muscle law to fit [default: the joint's]: chou-hannaford fits thread_length "
+    "and turns, tondu-lopez also end_effect.",
+)
+@click.option(
+    "--free",
+    default=None,
+    help="The parameters to fit, comma separated [default: all the law has].",
+)
+@_toml_output
+@overwrite_option
+@joint_options
+@json_option
+def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_json):
+    """Fit a muscle law to a stretch test (length_m, pressure_pa, force_n)."""
+    from ..identify import fit_muscle
+    from ..outputs import check_output
+
+    joint = load_joint(params_file, sets)
+    if output:
+        check_output(output, "toml", overwrite=overwrite, option="-o")
+    names = None if free is None else [f.strip() for f in free.split(",") if f.strip()]
+    fit = fit_muscle(file, joint=joint, model=model, free=names)
+    if output:
+        fit.joint.to_toml(
+            output, comment=f"fitted by pamjoint fit-muscle {file}", overwrite=overwrite
+        )
+    if as_json:
+        _echo_json({**fit.to_dict(), "output": output})
+        return
+    click.echo(f"Muscle parameters ({fit.model}) fitted to {file}:")
+    rows = [(k, v, FIELDS[k].unit) for k, v in fit.values.items()]
+    rows += [
+        (f"{k} 95 % interval", f"{lo:.5g} .. {hi:.5g}", FIELDS[k].unit)
+        for k, (lo, hi) in fit.ci95.items()
+    ]
+    rows.append(("mean relative force error", f"{100 * fit.mean_relative_error:.2f} %", ""))
+    click.echo(_table(rows))
+    if output:
+        click.echo(f"wrote {output}")
+
+
+@main.command("compare", short_help="The model beside a measured pulsed run.")
+@click.argument("file", type=click.Path(dir_okay=False))
+@pulse_options
+@plot_option("model and measurement")
+@overwrite_option
+@joint_options
+@json_option
+def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_file, sets, as_json):
+    """The model beside a measured pulsed run (time_s, theta_rad and/or omega_rad_s)."""
+    from ..identify import compare
+
+    joint = load_joint(params_file, sets)
+    _check_plot(plot_path, overwrite)
+    cmp = compare(file, Pulse(p_nominal, delta_p, width), joint=joint)
+    if plot_path:
+        cmp.plot(save=plot_path, overwrite=overwrite)
+    d = cmp.to_dict()
+    if as_json:
+        _echo_json(d)
+        return
+    worst = d["worst_peak_error_deg"]
+    click.echo(
+        f"Model against {file}: RMS error of theta {d['rms_theta_deg']:.4f} deg, "
+        f"worst peak error {worst:.4f} deg"
+        if worst is not None
+        else f"Model against {file}:"
+    )
+    rows = [
+        (f"peak {k + 1}", f"measured {a:8.4f}", f"model {b:8.4f} deg")
+        for k, (a, b) in enumerate(zip(d["peaks_measured_deg"], d["peaks_model_deg"], strict=True))
+    ]
+    if rows:
+        click.echo(_table(rows))
+    if plot_path:
+        click.echo(f"wrote plot to {plot_path}")

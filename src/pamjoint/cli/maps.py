@@ -1,0 +1,499 @@
+"""Maps over settings: atlases, branches, the envelope and robustness."""
+
+from __future__ import annotations
+
+import math
+
+import click
+import numpy as np
+
+from ..errors import ParameterError
+from ..joint import FIELDS, Pulse
+from ..units import parse_choices, parse_quantity, parse_range
+from ..validate import check_number, format_value
+from ._base import (
+    _KEPT_ON_INTERRUPT,
+    PRESSURE,
+    TIME,
+    _check_plot,
+    _echo_json,
+    _one_line,
+    _pulse_text,
+    _table,
+    joint_options,
+    json_option,
+    load_joint,
+    main,
+    overwrite_option,
+    plot_option,
+    pulse_options,
+)
+
+
+def _connect(scheduler, timeout):
+    from distributed import Client
+
+    timeout = check_number("connect-timeout", timeout, "s", high=3600.0)
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ParameterError(
+            f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {_one_line(exc)}"
+        ) from None
+
+
+def _axes(items):
+    axes = {}
+    for item in items:
+        name, sep, rng = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise ParameterError(f"--axis takes NAME=START:STOP:COUNT or NAME=V1,V2, got {item!r}")
+        if name in axes:
+            raise ParameterError(f"--axis {name} is given twice; give each axis once")
+        spec = FIELDS.get(name)
+        if spec is not None and spec.is_choice:
+            axes[name] = list(np.atleast_1d(parse_choices(rng, spec.options, name)))
+        else:
+            axes[name] = parse_range(rng, spec.unit if spec else "", name)
+    return axes
+
+
+def _at(items, ds):
+    """--plot-at NAME=VALUE: the slice of a higher-dimensional atlas to draw."""
+    sel = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or name not in ds.dims:
+            raise ParameterError(
+                f"--plot-at takes NAME=VALUE for a dimension of the atlas "
+                f"({', '.join(ds.dims)}), got {item!r}"
+            )
+        spec = FIELDS.get(name)
+        sel[name] = (
+            value
+            if spec is not None and spec.is_choice
+            else parse_quantity(value, spec.unit if spec else "", name)
+        )
+    return sel
+
+
+@main.command(short_help="Limit cycles over a grid of settings (Fig. 2).")
+@click.option(
+    "--p-nominal",
+    required=True,
+    metavar="P|START:STOP:COUNT",
+    help="Nominal pressure P_N [Pa]: a value, V1,V2,..., or a range, e.g. 1e5:3e5:41.",
+)
+@click.option(
+    "--delta-p",
+    required=True,
+    metavar="P|START:STOP:COUNT",
+    help="Pressure rise dP [Pa]: a value, a list or a range, e.g. 20kPa:100kPa:41.",
+)
+@click.option(
+    "--width",
+    required=True,
+    metavar="T|START:STOP:COUNT",
+    help="Pulse width dt [s]: a value, a list or a range.",
+)
+@click.option(
+    "--axis",
+    "axis_items",
+    multiple=True,
+    metavar="NAME=START:STOP:COUNT",
+    help="A further dimension over a Joint field, e.g. beta=0.02:0.04:5 or valve=rc,iso6358.",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=True),
+    default=None,
+    help="Write the atlas to F.nc (or F.zarr); a rerun resumes an interrupted one, and reads a "
+    "finished one back.",
+)
+@plot_option("the four panels of Fig. 2")
+@click.option(
+    "--plot-at",
+    "plot_at",
+    multiple=True,
+    metavar="NAME=VALUE",
+    help="For an atlas with more dimensions: the slice to draw (default: the first value).",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(1, 1024),
+    default=None,
+    help="Local threads [default: all cores].",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run on this Dask scheduler (e.g. tcp://10.0.0.5:8786).",
+)
+@click.option(
+    "--connect-timeout",
+    type=TIME,
+    default="5s",
+    show_default=True,
+    help="How long to try reaching --scheduler [s].",
+)
+@click.option("--quiet", "-q", is_flag=True, help="No progress.")
+@click.option(
+    "--overwrite", is_flag=True, help="Replace what -o (or --plot) holds instead of refusing."
+)
+@click.option(
+    "--wait",
+    is_flag=True,
+    help="When another process is writing -o, wait for it (then read its atlas back) "
+    "instead of refusing.",
+)
+@joint_options
+@json_option
+def atlas(
+    p_nominal,
+    delta_p,
+    width,
+    axis_items,
+    output,
+    plot_path,
+    plot_at,
+    workers,
+    scheduler,
+    connect_timeout,
+    quiet,
+    overwrite,
+    wait,
+    params_file,
+    sets,
+    as_json,
+):
+    """Limit cycles over a grid of settings (the paper's Fig. 2). Progress goes to stderr
+    (a bar on a terminal, a line per tenth otherwise)."""
+    import time
+
+    from ..sweep import atlas as run
+    from ..sweep import grid_points, summary
+
+    joint = load_joint(params_file, sets)
+    pn = parse_range(p_nominal, "Pa", "p_nominal")
+    dp = parse_range(delta_p, "Pa", "delta_p")
+    w = parse_range(width, "s", "width")
+    axes = _axes(axis_items)
+    grid_points(pn, dp, w, axes)  # refuses a grid too big to hold, before any work
+    _check_plot(plot_path, overwrite)
+    client = _connect(scheduler, connect_timeout) if scheduler else None
+    if output:
+        _KEPT_ON_INTERRUPT[0] = (
+            f"the finished chunks are kept in {output}.partial/: the same command resumes"
+        )
+    t0 = time.perf_counter()
+    try:
+        ds = run(
+            pn,
+            dp,
+            w,
+            joint=joint,
+            axes=axes,
+            client=client,
+            progress=not quiet and not as_json,
+            store=output,
+            workers=workers,
+            overwrite=overwrite,
+            wait=wait,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    wall = time.perf_counter() - t0
+    slice_note = _plot_atlas_slice(ds, plot_path, plot_at, overwrite) if plot_path else None
+    s = {**summary(ds), "wall_time_s": wall, "output": output, "plot": plot_path}
+    if as_json:
+        _echo_json(s)
+        return
+    _echo_atlas_summary(ds, s, wall)
+    if output:
+        read = ds.encoding.get("pamjoint_store") == "read"
+        click.echo(
+            f"read the finished atlas back from {output}" if read else f"wrote atlas to {output}"
+        )
+    if plot_path:
+        click.echo(f"wrote plot to {plot_path}" + (f" ({slice_note})" if slice_note else ""))
+
+
+def _plot_atlas_slice(ds, plot_path, plot_at, overwrite):
+    """Draw Fig. 2 of the atlas (of its --plot-at slice when it has more dimensions) into
+    plot_path; returns a note naming the slice drawn, or None."""
+    from ..plotting import plot_atlas, save_figure
+
+    sel = _at(plot_at, ds)
+    drawn = ds.sel(sel, method="nearest") if sel else ds
+    extra = {d: 0 for d in drawn.dims if d not in ("p_nominal", "delta_p")}
+    drawn = drawn.isel(extra)
+    save_figure(plot_atlas(drawn), plot_path, overwrite=overwrite)
+    sliced = [d for d in ds.dims if d not in ("p_nominal", "delta_p")]
+    if not sliced:
+        return None
+    at = ", ".join(f"{d} = {format_value(drawn[d].item())}" for d in sliced)
+    return f"the slice {at}; choose another with --plot-at"
+
+
+def _echo_atlas_summary(ds, s, wall):
+    """The atlas's grid, statuses and ranges in the working area, as text."""
+    shape = " x ".join(f"{d} ({n})" for d, n in s["dims"].items()) or "one point"
+    fixed = ", ".join(
+        f"{k} = {format_value(v)} {ds[k].attrs.get('units', '')}".rstrip()
+        for k, v in s["fixed"].items()
+    )
+    click.echo(
+        f"Atlas over {shape}{', ' + fixed if fixed else ''}: {s['points']} points in {wall:.2f} s"
+    )
+    click.echo("  " + ", ".join(f"{n}: {c}" for n, c in s["status_counts"].items()))
+    click.echo("In the working area:")
+    click.echo(
+        _table(
+            [
+                (k, "n/a" if lo is None else f"{lo:.4g} .. {hi:.4g}", s["units"][k])
+                for k, (lo, hi) in s["ranges_in_working_area"].items()
+            ]
+        )
+    )
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
+
+
+# --- continuation, envelope, robustness ---------------------------------------------------
+@main.command("continue", short_help="Follow a branch of cycles along a parameter.")
+@pulse_options
+@click.option(
+    "--parameter",
+    required=True,
+    help="What to vary: p_nominal, delta_p, width or a joint field (beta, mass, ...).",
+)
+@click.option(
+    "--to",
+    "stop",
+    required=True,
+    help="Where to stop, in the parameter's unit (SI unless given), e.g. 250kPa or 0.03.",
+)
+@click.option("--step", default=None, help="First step, in the parameter's unit; 1/50 of the way.")
+@click.option(
+    "--max-points",
+    type=click.IntRange(2, 100000),
+    default=2000,
+    show_default=True,
+    help="Most points on the branch.",
+)
+@plot_option("the branch (Theta_F against the parameter)")
+@overwrite_option
+@joint_options
+@json_option
+def continue_cmd(
+    p_nominal,
+    delta_p,
+    width,
+    parameter,
+    stop,
+    step,
+    max_points,
+    plot_path,
+    overwrite,
+    params_file,
+    sets,
+    as_json,
+):
+    """Pseudo-arclength continuation of the limit cycle from a setting as PARAMETER goes to
+    --to, with its special points (fold, period doubling, grazing, working-area edge,
+    p-max, run-away) located."""
+    from ..branch import continuation
+
+    joint = load_joint(params_file, sets)
+    unit = _parameter_unit(parameter)
+    stop = parse_quantity(stop, unit, "--to")
+    step = None if step is None else parse_quantity(step, unit, "--step")
+    _check_plot(plot_path, overwrite)
+    branch = continuation(
+        Pulse(p_nominal, delta_p, width),
+        parameter,
+        stop,
+        joint=joint,
+        step=step,
+        max_points=max_points,
+    )
+    if plot_path:
+        branch.plot(save=plot_path, overwrite=overwrite)
+    if as_json:
+        _echo_json(branch.to_dict())
+        return
+    lam = branch.ds[parameter].values
+    click.echo(
+        f"Branch along {parameter} from {lam[0]:.8g} to {lam[-1]:.8g}: {len(branch)} points, "
+        f"ends: {branch.end}"
+    )
+    rows = [(f"{p.kind} at {parameter}", f"{p.value:.10g}", "") for p in branch.special_points] or [
+        ("special points", "none", "")
+    ]
+    click.echo(_table(rows))
+    if plot_path:
+        click.echo(f"wrote {plot_path}")
+
+
+def _parameter_unit(parameter) -> str:
+    """The SI unit of a continuation parameter: a pulse setting or a Joint field."""
+    units = {"p_nominal": "Pa", "delta_p": "Pa", "width": "s"}
+    if parameter in units:
+        return units[parameter]
+    spec = FIELDS.get(parameter)
+    return "" if spec is None or spec.is_choice else spec.unit  # the branch names a bad one
+
+
+def _pressure_range(flag, name, default, symbol):
+    return click.option(
+        flag, name, nargs=2, type=PRESSURE, default=default, show_default=True,
+        help=f"{symbol} range [Pa]: LOW HIGH.",
+    )  # fmt: skip
+
+
+@main.command("envelope", short_help="The boundary curves of the cycles over (dP, P_N).")
+@click.option("--width", type=TIME, default=0.1, show_default=True, help="Pulse width dt [s].")
+@_pressure_range("--p-nominal", "pn_range", (1e4, 3.4e5), "P_N")
+@_pressure_range("--delta-p", "dp_range", (1e4, 3e5), "dP")
+@click.option(
+    "--at",
+    "at_pn",
+    type=PRESSURE,
+    multiple=True,
+    help="Also print each boundary's dP at this P_N [Pa]. Repeatable.",
+)
+@plot_option("the boundary curves")
+@overwrite_option
+@joint_options
+@json_option
+def envelope_cmd(
+    width, pn_range, dp_range, at_pn, plot_path, overwrite, params_file, sets, as_json
+):
+    """Slack onset, working-area edge and run-away as curves in the (dP, P_N) plane, traced
+    by two-parameter continuation."""
+    from ..boundaries import BOUNDARIES, envelope
+
+    joint = load_joint(params_file, sets)
+    _check_plot(plot_path, overwrite)
+    for pn in at_pn:  # before the work
+        check_number("--at", pn, "Pa", high=joint.p_max)
+    env = envelope(width, joint=joint, p_nominal=pn_range, delta_p=dp_range)
+    at = {f"{pn:g}": {k: env.delta_p_at(k, pn) for k in BOUNDARIES} for pn in at_pn}
+    if plot_path:
+        env.plot(save=plot_path, overwrite=overwrite)
+    if as_json:
+        _echo_json({**env.to_dict(), "delta_p_at": at})
+        return
+    click.echo(
+        f"Envelope at dt = {width:g} s over P_N {pn_range[0]:g}..{pn_range[1]:g} Pa, "
+        f"dP {dp_range[0]:g}..{dp_range[1]:g} Pa"
+    )
+    rows = []
+    for kind, pieces in env.curves.items():
+        n = sum(len(c) for c in pieces)
+        rows.append(
+            (kind, f"{len(pieces)} piece(s), {n} points" if pieces else "not in the domain", "")
+        )
+    for pn, vals in at.items():
+        for kind, v in vals.items():
+            label = f"{kind} at P_N = {pn} Pa: dP"
+            if math.isfinite(v):
+                rows.append((label, f"{v:.10g}", "Pa"))
+            else:
+                rows.append((label, "none (the curve does not reach this P_N)", ""))
+    click.echo(_table(rows))
+    if plot_path:
+        click.echo(f"wrote {plot_path}")
+
+
+@main.command("robustness", short_help="Largest push, basin, sensitivity, first passage.")
+@pulse_options
+@click.option(
+    "--noise",
+    "dp_std",
+    type=PRESSURE,
+    default=1e4,
+    show_default=True,
+    help="Standard deviation of dP noise [Pa] for the mean first passage time.",
+)
+@click.option(
+    "--basin",
+    "basin_path",
+    default=None,
+    metavar="FILE",
+    help="Draw the basin of attraction over (theta, P_AM) into this image file (.png, ...).",
+)
+@click.option(
+    "--basin-cells",
+    type=click.IntRange(2, 400),
+    default=40,
+    show_default=True,
+    help="Cells of the basin's grid along each axis (with --basin).",
+)
+@overwrite_option
+@joint_options
+@json_option
+def robustness_cmd(
+    p_nominal,
+    delta_p,
+    width,
+    dp_std,
+    basin_path,
+    basin_cells,
+    overwrite,
+    params_file,
+    sets,
+    as_json,
+):
+    """How hard a push the cycle survives and what brings it back."""
+    from .. import robustness as R
+    from ..limit_cycle import find_limit_cycle
+
+    check_number("noise", dp_std, "Pa", high=1e6)  # before the work, by its option's name
+    joint = load_joint(params_file, sets)
+    _check_plot(basin_path, overwrite)
+    cyc = find_limit_cycle(Pulse(p_nominal, delta_p, width), joint=joint)
+    push = R.largest_push(cyc)
+    d = {
+        **push.to_dict(),
+        "gait_sensitivity_norm": R.gait_sensitivity_norm(cyc),
+        "mean_first_passage": R.mean_first_passage(cyc, dp_std),
+        "noise_delta_p_std": dp_std,
+    }
+    if basin_path:
+        from ..plotting import plot_basin
+
+        ds = R.basin(cyc, n=basin_cells)
+        plot_basin(ds, save=basin_path, overwrite=overwrite)
+        d["basin_area_fraction"] = ds.attrs["area_fraction"]
+    if as_json:
+        _echo_json(d)
+        return
+    click.echo(f"Robustness of the cycle at {_pulse_text(cyc.pulse)}")
+    rows = [
+        ("largest push survived", d["delta_omega"], "rad/s"),
+        ("cycles to recover (to 1e-6 rad)", d["cycles_to_recover"], ""),
+        ("a larger push ends", d["fate_beyond"], ""),
+        ("push that stops the swing", d["stopping_push"], "rad/s"),
+        ("gait sensitivity norm (width)", d["gait_sensitivity_norm"], ""),
+        (
+            f"mean first passage (dP noise {dp_std:g} Pa)",
+            R.passage_text(d["mean_first_passage"], "cycles"),
+            "",
+        ),
+    ]
+    if basin_path:
+        rows.append(("basin: share of the grid", d["basin_area_fraction"], ""))
+    click.echo(_table(rows))
+    if basin_path:
+        click.echo(f"wrote {basin_path}")
+
+
+# --- the rig ----------------------------------------------------------------------------
