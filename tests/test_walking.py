@@ -269,7 +269,7 @@ def test_cli_walk(tmp_path):
         (["--walker-set", "knee=1"], "--walker-set takes NAME=VALUE"),
         (["--walker", "simplest", "--width", "0.1"], "the simplest walker has no pulse"),
         (["--push", "x:1"], "--push STEP must be a whole number"),
-        (["--animate", "w.avi"], "animation must end in .gif or .mp4"),
+        (["--animate", "w.avi"], "--animate must end in .gif or .mp4"),
     ],
 )
 def test_cli_walk_bad_input(args, message, tmp_path, monkeypatch):

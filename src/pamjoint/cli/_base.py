@@ -270,11 +270,16 @@ def _table(rows):
     return "\n".join(lines)
 
 
-def _check_plot(plot_path, overwrite=False):
-    if plot_path:
-        from ..outputs import check_figure_path
+def _check_outputs(overwrite=False, *, plot=None, animate=None, plot_option="--plot"):
+    """Every figure and animation a command will write, checked before any work: a known
+    format, a folder that exists, nothing there pamjoint did not write (unless
+    ``overwrite``)."""
+    from ..outputs import check_animation_path, check_figure_path
 
-        check_figure_path(plot_path, overwrite=overwrite, option="--plot")
+    if plot:
+        check_figure_path(plot, overwrite=overwrite, option=plot_option)
+    if animate:
+        check_animation_path(animate, overwrite=overwrite, option="--animate")
 
 
 # --- commands -----------------------------------------------------------------------------

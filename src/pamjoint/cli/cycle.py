@@ -14,6 +14,7 @@ from ._base import (
     ANGLE,
     PRESSURE,
     TIME,
+    _check_outputs,
     _echo_json,
     _multiplier_text,
     _table,
@@ -136,12 +137,10 @@ def _list_presets(as_json):
 def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, overwrite, as_json):
     """The limit cycle at one setting: amplitude, period, multipliers, power."""
     from ..limit_cycle import find_limit_cycle
-    from ..outputs import check_animation_path
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
-    if animate_path:
-        check_animation_path(animate_path, overwrite=overwrite, option="--animate")
+    _check_outputs(overwrite, animate=animate_path)
     try:
         cyc = find_limit_cycle(pulse, joint=joint, guess=guess)
     except OutcomeError as exc:

@@ -7,7 +7,7 @@ import click
 from ..joint import FIELDS, Pulse
 from ._base import (
     PRESSURE,
-    _check_plot,
+    _check_outputs,
     _echo_json,
     _table,
     joint_options,
@@ -169,7 +169,7 @@ def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_fi
     from ..identify import compare
 
     joint = load_joint(params_file, sets)
-    _check_plot(plot_path, overwrite)
+    _check_outputs(overwrite, plot=plot_path)
     cmp = compare(file, Pulse(p_nominal, delta_p, width), joint=joint)
     if plot_path:
         cmp.plot(save=plot_path, overwrite=overwrite)

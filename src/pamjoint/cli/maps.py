@@ -15,7 +15,7 @@ from ._base import (
     _KEPT_ON_INTERRUPT,
     PRESSURE,
     TIME,
-    _check_plot,
+    _check_outputs,
     _echo_json,
     _one_line,
     _pulse_text,
@@ -183,7 +183,7 @@ def atlas(
     w = parse_range(width, "s", "width")
     axes = _axes(axis_items)
     grid_points(pn, dp, w, axes)  # refuses a grid too big to hold, before any work
-    _check_plot(plot_path, overwrite)
+    _check_outputs(overwrite, plot=plot_path)
     client = _connect(scheduler, connect_timeout) if scheduler else None
     if output:
         _KEPT_ON_INTERRUPT[0] = (
@@ -315,7 +315,7 @@ def continue_cmd(
     unit = _parameter_unit(parameter)
     stop = parse_quantity(stop, unit, "--to")
     step = None if step is None else parse_quantity(step, unit, "--step")
-    _check_plot(plot_path, overwrite)
+    _check_outputs(overwrite, plot=plot_path)
     branch = continuation(
         Pulse(p_nominal, delta_p, width),
         parameter,
@@ -381,7 +381,7 @@ def envelope_cmd(
     from ..boundaries import BOUNDARIES, envelope
 
     joint = load_joint(params_file, sets)
-    _check_plot(plot_path, overwrite)
+    _check_outputs(overwrite, plot=plot_path)
     for pn in at_pn:  # before the work
         check_number("--at", pn, "Pa", high=joint.p_max)
     env = envelope(width, joint=joint, p_nominal=pn_range, delta_p=dp_range)
@@ -458,7 +458,7 @@ def robustness_cmd(
 
     check_number("noise", dp_std, "Pa", high=1e6)  # before the work, by its option's name
     joint = load_joint(params_file, sets)
-    _check_plot(basin_path, overwrite)
+    _check_outputs(overwrite, plot=basin_path, plot_option="--basin")
     cyc = find_limit_cycle(Pulse(p_nominal, delta_p, width), joint=joint)
     push = R.largest_push(cyc)
     d = {

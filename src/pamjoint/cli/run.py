@@ -16,7 +16,7 @@ from ._base import (
     RATE,
     SAMPLES_DRAWN,
     TIME,
-    _check_plot,
+    _check_outputs,
     _echo_json,
     _one_line,
     _table,
@@ -101,7 +101,7 @@ def simulate(
 ):
     """Simulate the joint in time; a pulse starts at every positive peak. The run stops
     early (exit 1) where the model ends: a muscle at its thread length, over the top."""
-    from ..outputs import check_animation_path, check_output
+    from ..outputs import check_output
     from ..simulate import SimulationStopped
     from ..simulate import simulate as run
     from ..status import by_name
@@ -110,9 +110,7 @@ def simulate(
     pulse = Pulse(p_nominal, delta_p, width)
     if csv_path:
         check_output(csv_path, "csv", overwrite=overwrite, option="--csv")
-    _check_plot(plot_path, overwrite)
-    if animate_path:
-        check_animation_path(animate_path, overwrite=overwrite, option="--animate")
+    _check_outputs(overwrite, plot=plot_path, animate=animate_path)
     if max_samples is None:  # a figure draws a few thousand points a line
         max_samples = 1_000_000 if csv_path or as_json else SAMPLES_DRAWN
     with warnings.catch_warnings():
@@ -237,15 +235,12 @@ def control(
 ):
     """A push on the limit cycle, rejected with or without feedback (the paper's Fig. 4)."""
     from ..control import push_experiment
-    from ..outputs import check_animation_path
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
     if gain is not None and controller != "deadbeat":
         raise ParameterError("--gain goes with --controller deadbeat")
-    _check_plot(plot_path, overwrite)
-    if animate_path:
-        check_animation_path(animate_path, overwrite=overwrite, option="--animate")
+    _check_outputs(overwrite, plot=plot_path, animate=animate_path)
     from ..simulate import SimulationStopped
 
     with warnings.catch_warnings():

@@ -12,7 +12,7 @@ from ._base import (
     PRESSURE,
     SAMPLES_DRAWN,
     TIME,
-    _check_plot,
+    _check_outputs,
     _echo_json,
     _pulse_text,
     _table,
@@ -95,11 +95,7 @@ def walk_cmd(
         )
     elif any(v is not None for v in (p_nominal, delta_p, width)):
         raise ParameterError("the simplest walker has no pulse: drop --p-nominal/--delta-p/--width")
-    _check_plot(plot_path, overwrite)
-    if animate_path:
-        from ..outputs import check_animation_path
-
-        check_animation_path(animate_path, overwrite=overwrite, option="animation")
+    _check_outputs(overwrite, plot=plot_path, animate=animate_path)
     gait = w.find_gait(walker, pulse)
     d = gait.to_dict()
     traj = None
