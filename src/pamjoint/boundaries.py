@@ -138,11 +138,32 @@ class _BoundaryProblem:
 
 @dataclass
 class Envelope:
-    """The boundary curves of the limit cycles at one pulse width.
+    """The boundary curves of the limit cycles at one pulse width: what :func:`envelope`
+    returns.
 
-    ``curves[kind]`` is a list of pieces, each an array of rows (P_N, dP) [Pa] along the
-    curve (kinds: :data:`BOUNDARIES`; a kind with no piece does not cross the domain).
-    ``p_max_line`` is the straight bound P_N + dP = P_max."""
+    Parameters
+    ----------
+    width : float
+        The pulse width [s].
+    joint : Joint
+        The joint.
+    p_nominal, delta_p : (float, float)
+        The domain traced: (low, high) of P_N and of dP [Pa].
+    curves : dict
+        For each kind of :data:`BOUNDARIES`, a list of pieces, each an array of rows
+        (P_N, dP) [Pa] along the curve (a kind with no piece does not cross the domain).
+    states : dict
+        The cycles' section coordinates along each piece.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> env = pj.envelope(0.1)
+    >>> env.curves["grazing"][0].shape[1]
+    2
+    >>> env.p_max_line.tolist()
+    [[10000.0, 340000.0], [340000.0, 10000.0]]
+    """
 
     width: float
     joint: Joint = field(repr=False)
@@ -206,12 +227,39 @@ def envelope(
     max_points: int = 400,
     rtol: float = 1e-10,
 ) -> Envelope:
-    """The boundary curves (slack onset, working-area edge, run-away) over the domain
-    ``p_nominal`` x ``delta_p`` (each a (low, high) pair [Pa]) at pulse width ``width``.
+    """The boundary curves of the limit cycles over a (P_N, dP) domain at one pulse width.
 
     Seeds are the special points of ``seeds`` branches along dP at P_N spread over the
-    domain; each curve is traced from its seed both ways to the domain's edge (at most
-    ``max_points`` points a piece).
+    domain; each curve is traced from its seed both ways to the domain's edge.
+
+    Parameters
+    ----------
+    width : float
+        The pulse width [s].
+    joint : Joint, optional
+        The joint; the paper's Table I when omitted.
+    p_nominal, delta_p : (float, float)
+        The domain: (low, high) of P_N and of dP [Pa].
+    seeds : int
+        Branches that seed the curves (1 .. 50).
+    max_points : int
+        Most points of a curve's piece (2 .. 100000).
+    rtol : float
+        Relative tolerance of the integrator (1e-14 .. 1e-3).
+
+    Returns
+    -------
+    Envelope
+        The curves by kind (slack onset ``grazing``, ``working-area-edge``, ``run-away``).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> env = pj.envelope(0.1)
+    >>> sorted(k for k, pieces in env.curves.items() if pieces)
+    ['grazing', 'run-away']
+    >>> round(env.delta_p_at("grazing", 1e5) / 1e3, 1)
+    104.4
     """
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     width = check_number("width", width, "s", high=10.0)

@@ -279,9 +279,36 @@ class _Point:
 
 @dataclass(frozen=True)
 class SpecialPoint:
-    """A special point of a branch: ``kind`` (one of :data:`SPECIAL_KINDS`), ``value``
-    (the parameter there), ``index`` (it lies between the branch's points ``index`` and
-    ``index + 1``), ``cycle`` (the LimitCycle or Gait there) and ``multipliers``."""
+    """A special point of a branch.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`SPECIAL_KINDS` (``fold``, ``period-doubling``, ``neimark-sacker``,
+        ``grazing``, ``working-area-edge``, ``run-away``, ...); ``meaning`` says it in words.
+    parameter : str
+        The parameter of the branch.
+    value : float
+        The parameter there, located to 1e-8 relative.
+    index : int
+        The point lies between the branch's points ``index`` and ``index + 1``.
+    cycle : LimitCycle or Gait
+        The cycle there.
+    multipliers : ndarray
+        Its multipliers.
+    state : ndarray
+        Its section coordinates.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> b = pj.continuation(pj.Pulse(1e5, 0.4e5, 0.1), "delta_p", 1.2e5)
+    >>> p = b.special_points[0]
+    >>> p.kind, round(p.value / 1e3, 1)
+    ('grazing', 104.4)
+    >>> p.meaning
+    'the cycle starts to reach a slack muscle (|theta| = U_0/r somewhere on it)'
+    """
 
     kind: str
     parameter: str
@@ -313,13 +340,35 @@ class SpecialPoint:
 
 @dataclass
 class Branch:
-    """A branch of cycles (or gaits) along a parameter.
+    """A branch of cycles (or gaits) along a parameter: what :func:`continuation` returns.
 
-    ``ds`` is an :class:`xarray.Dataset` along ``point`` (coordinate ``arclength``, scaled):
-    the parameter, the section coordinates ``y``, the period, the multipliers, ``stable``,
-    and for the joint the peak angles, power and status. Items and attributes not found on
-    the branch are looked up on ``ds`` (``branch["amplitude_deg"]``, ``branch.sel(...)``).
-    ``special_points`` lists what was found on the way, ``end`` says why the branch ends.
+    Items and attributes not found on the branch are looked up on ``ds``
+    (``branch["amplitude_deg"]``, ``branch.sel(...)``).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Along ``point`` (coordinate ``arclength``, scaled): the parameter, the section
+        coordinates ``y``, the period, the multipliers (``multiplier_re``,
+        ``multiplier_im``, ``multiplier_modulus``), ``stable``, ``status``, and for the
+        joint the peak angles, P_AM at the peak and the power.
+    special_points : list of SpecialPoint
+        What was found on the way, in order.
+    end : str
+        Why the branch ends (``reached stop``, ``run-away``, a status, ``step too small``).
+    parameter : str
+        The parameter followed.
+    _problem, _points
+        The continuation's own state (used to locate special points again).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> b = pj.continuation(pj.Pulse(1e5, 0.4e5, 0.1), "delta_p", 1.2e5)
+    >>> b.parameter, [p.kind for p in b.special_points], b.end
+    ('delta_p', ['grazing'], 'reached stop')
+    >>> bool(b["stable"].all())
+    True
     """
 
     ds: xr.Dataset
@@ -442,17 +491,32 @@ def continuation(
         walker: ``slope``, ``leg_mass``, ...).
     stop : float
         The parameter value where the branch ends (in the parameter's SI unit).
+    joint : Joint, optional
+        The joint of a Pulse; the paper's Table I when omitted.
     step, max_step : float, optional
         First and largest step along the branch, in parameter units (about); 1/50 and
         1/10 of the way by default. Steps adapt to the branch's curvature.
     max_points : int
         Most points on the branch (the work is bounded).
+    guess : optional
+        The start's guess when ``start`` is a Pulse (as for :func:`find_limit_cycle`).
+    rtol : float
+        Relative tolerance of the integrator (1e-14 .. 1e-3).
 
     Returns
     -------
     Branch
         With ``special_points`` located to 1e-8 relative and ``end`` naming why it ends
         (``reached stop``, ``run-away``, a status such as ``falls``, ``step too small``).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> b = pj.continuation(pj.Pulse(1e5, 0.4e5, 0.1), "delta_p", 2.5e5)
+    >>> [(p.kind, round(p.value / 1e3, 1)) for p in b.special_points]
+    [('grazing', 104.4), ('run-away', 175.8)]
+    >>> b.end
+    'run-away'
     """
     rtol = check_rtol(rtol)
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:

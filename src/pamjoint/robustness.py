@@ -153,13 +153,32 @@ def _cycle_of(start, joint):
 # --- the largest push -------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Push:
-    """The result of :func:`largest_push`.
+    """The largest push a cycle survives: what :func:`largest_push` returns.
 
-    ``delta_omega`` [rad/s]: the largest push in the direction of motion survived;
-    ``cycles_to_recover``: cycles after it until the peak is within 1e-6 rad of Theta_F;
-    ``stopping_push`` [rad/s]: the push against the motion that leaves the joint at rest;
-    ``fate_beyond``: how the swing ends after a larger push; ``recovery``: cycles to
-    recover from fractions of the largest push."""
+    Parameters
+    ----------
+    delta_omega : float
+        The largest push in the direction of motion survived [rad/s].
+    cycles_to_recover : int
+        Cycles after it until the peak is within 1e-6 rad of Theta_F.
+    stopping_push : float
+        The push against the motion that leaves the joint at rest [rad/s].
+    fate_beyond : str
+        How the swing ends after a larger push (a status name).
+    recovery : dict
+        Cycles to recover from fractions (0.25, 0.5, 0.75, 1) of the largest push.
+    push_time : float
+        When the push acts, after the peak [s] (the joint's zero crossing; 0 for a walker).
+    cycle : LimitCycle or Gait
+        The cycle pushed.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> push = pj.largest_push(pj.Pulse(1.5e5, 0.4e5, 0.1))
+    >>> round(push.stopping_push, 3), sorted(push.recovery)
+    (1.106, [0.25, 0.5, 0.75, 1.0])
+    """
 
     delta_omega: float
     cycles_to_recover: int
@@ -232,15 +251,37 @@ def largest_push(
     recovery: bool = True,
     scan: int = 32,
 ) -> Push:
-    """The largest push the cycle survives (see the module's description).
+    """The largest push (a change of the rate at the zero crossing) the cycle survives.
 
-    ``start``: a Pulse (its cycle on ``joint``), a LimitCycle or a walker's Gait.
-    ``rtol``: relative width of the final bracket on the push; ``recovery``: also count
-    the cycles to recover from 1/4, 1/2 and 3/4 of it; ``scan``: pushes tried evenly up
-    to the first failing one found by doubling from the rate, and again up to the first
-    failure while it lies in the scan's lower half, so that bisection starts at the first
-    failure: a failing interval narrower than 2/``scan`` of that push may go unseen (a
-    walker's set of survived pushes can be ragged beyond the first failure).
+    Parameters
+    ----------
+    start : Pulse, LimitCycle or Gait
+        The cycle: a Pulse (its cycle on ``joint``), a computed LimitCycle, or a walker's
+        Gait.
+    joint : Joint, optional
+        The joint of a Pulse; the paper's Table I when omitted.
+    rtol : float
+        Relative width of the final bracket on the push (1e-12 .. 0.1).
+    recovery : bool
+        Also count the cycles to recover from 1/4, 1/2 and 3/4 of the push.
+    scan : int
+        Pushes tried evenly up to the first failing one found by doubling from the rate
+        (and again while the first failure lies in the scan's lower half), so that bisection
+        starts at the first failure; a failing interval narrower than 2/``scan`` of that
+        push may go unseen (a walker's set of survived pushes can be ragged beyond it).
+
+    Returns
+    -------
+    Push
+        The push [rad/s], the cycles to recover from it, the rate there, what a larger
+        push ends in.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> push = pj.largest_push(pj.Pulse(1.5e5, 0.4e5, 0.1))
+    >>> print(f"{push.delta_omega:.2f} rad/s; beyond it: {push.fate_beyond}")
+    13.40 rad/s; beyond it: overstretched
     """
     rtol = check_number("rtol", rtol, "", low=1e-12, high=0.1)
     scan = check_count("scan", scan, 2, 10000)
@@ -318,14 +359,40 @@ def _grid(name, values):
 def basin(start, *, joint: Joint | None = None, theta=None, second=None, n: int = 40):
     """The basin of attraction over a grid of section states.
 
-    The joint: trigger states (theta [rad], P_AM [Pa]); by default theta from 0.02 rad to
-    the braid's angle and P_AM over P_N +- dP. A walker: (theta, theta') after heel strike
-    (the other coordinates at the gait's values), by default +-50 % around the gait. Each
-    cell's fate: ``cycle`` (the map iterated enters a small ball around the cycle, inside
-    which it contracts), or what ends the swing (``overstretched``, ``falls``,
-    ``dies-out``, ``not-settled`` after 200 cycles); ``not-a-peak`` where the state is no
-    trigger state (from rest there the joint swings up, not down). Returns an xarray.Dataset with
-    ``fate`` (names in ``attrs['fates']``), ``cycles`` and ``attrs['area_fraction']``.
+    The joint: trigger states (theta [rad], P_AM [Pa]); a walker: (theta, theta') after
+    heel strike, the other coordinates at the gait's values. Each cell's fate: ``cycle``
+    (the map iterated enters a small ball around the cycle, inside which it contracts), or
+    what ends the swing (``overstretched``, ``falls``, ``dies-out``, ``not-settled`` after
+    200 cycles); ``not-a-peak`` where the state is no trigger state (from rest there the
+    joint swings up, not down).
+
+    Parameters
+    ----------
+    start : Pulse, LimitCycle or Gait
+        The cycle (a Pulse: its cycle on ``joint``).
+    joint : Joint, optional
+        The joint of a Pulse; the paper's Table I when omitted.
+    theta : 1-D array, optional
+        The first coordinate's values [rad]: by default from 0.02 rad to the braid's angle
+        (the joint) or +-50 % around the gait (a walker).
+    second : 1-D array, optional
+        The second coordinate's values: P_AM [Pa] over P_N +- dP (the joint), theta'
+        [rad/s] +-50 % around the gait (a walker).
+    n : int
+        Cells along each default coordinate (2 .. 400).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``fate`` (names in ``attrs['fates']``), ``cycles`` to settle, and
+        ``attrs['area_fraction']``, the share of cells that reach the cycle.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> ds = pj.basin(pj.Pulse(1.5e5, 0.4e5, 0.1), n=8)
+    >>> dict(ds.sizes), round(ds.attrs["area_fraction"], 2)
+    ({'theta': 8, 'p_activation': 8}, 0.97)
     """
     n = check_count("n", n, 2, 400)
     cycle = _cycle_of(start, joint)
@@ -377,14 +444,35 @@ _DISTURBANCES = {"width": 0, "delta_p": 2}  # their columns of the variational e
 def gait_sensitivity_norm(
     start, *, disturbance: str | None = None, joint: Joint | None = None, terms: int = 2000
 ) -> float:
-    """Hobbelen and Wisse's gait sensitivity norm: the 2-norm of the indicators' response
-    to a unit disturbance of one cycle, the peak angle [rad] and the period [s] (a walker:
-    step length [m] and step time [s]).
+    """Hobbelen and Wisse's gait sensitivity norm.
 
-    ``disturbance``: ``width`` [s] (the default where there is a pulse) or ``delta_p``
-    [Pa] of one pulse, or (a walker) ``slope`` [rad] of one step, the default for
-    Garcia's walker; the slope's sensitivities are central differences of the map
-    (1e-5 rad)."""
+    The 2-norm of the indicators' response to a unit disturbance of one cycle: the peak
+    angle [rad] and the period [s] (a walker: the step length [m] and the step time [s]).
+
+    Parameters
+    ----------
+    start : Pulse, LimitCycle or Gait
+        The cycle (a Pulse: its cycle on ``joint``).
+    disturbance : str, optional
+        ``width`` [s] (the default where there is a pulse) or ``delta_p`` [Pa] of one pulse,
+        or (a walker) ``slope`` [rad] of one step, the default for Garcia's walker; the
+        slope's sensitivities are central differences of the map (1e-5 rad).
+    joint : Joint, optional
+        The joint of a Pulse; the paper's Table I when omitted.
+    terms : int
+        Cycles of the response summed (1 .. 1e6).
+
+    Returns
+    -------
+    float
+        The norm, in the indicators' units per unit of the disturbance.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> print(f"{pj.gait_sensitivity_norm(pj.Pulse(1.5e5, 0.4e5, 0.1)):.3f}")
+    0.509
+    """
     terms = check_count("terms", terms, 1, 10**6)
     cycle = _cycle_of(start, joint)
     model = _Model(cycle)
@@ -448,18 +536,45 @@ def mean_first_passage(
     bins: int = 600,
     nodes: int = 9,
 ) -> float:
-    """Mean number of cycles before failure (the swing runs away or dies out) when the
-    setting ``noise`` (``delta_p`` [Pa] or ``width`` [s]) of every pulse is its value plus
-    N(0, std^2) (clipped at zero), from the Markov chain of the noisy map on the peak angle
-    (``bins`` cells up to the model's limit, Gauss-Hermite quadrature over the noise). The
-    chain's state is the peak angle alone: the map's second multiplier is ~1e-8, so P_AM at
-    a peak follows from the peak (it is taken on the map's image).
+    """Mean number of cycles before failure (the swing runs away or dies out) under noise.
 
-    For a walker's Gait the noise is on each step's ``slope`` [rad] (rough ground, as in
-    Byl and Tedrake) or, for the pneumatic walker, on ``delta_p``; the chain lives on a
-    mesh of the states after heel strike that noisy walks visit (see
-    ``_walker_first_passage``). ``noise`` defaults to ``delta_p`` for a joint and to
-    ``slope`` for a walker."""
+    The setting ``noise`` of every pulse is its value plus N(0, std^2) (clipped at zero);
+    the answer comes from the Markov chain of the noisy map on the peak angle (``bins``
+    cells up to the model's limit, Gauss-Hermite quadrature over the noise). The chain's
+    state is the peak angle alone: the map's second multiplier is ~1e-8, so P_AM at a peak
+    follows from the peak. For a walker's Gait the noise is on each step's ``slope`` (rough
+    ground, as in Byl and Tedrake) or, for the pneumatic walker, on ``delta_p``; the chain
+    lives on a mesh of the states after heel strike that noisy walks visit.
+
+    Parameters
+    ----------
+    start : Pulse, LimitCycle or Gait
+        The cycle (a Pulse: its cycle on ``joint``).
+    std : float
+        Standard deviation of the noise, in the setting's unit ([Pa], [s] or [rad]).
+    noise : str, optional
+        ``delta_p`` (the default for a joint), ``width``, or ``slope`` (the default for a
+        walker).
+    joint : Joint, optional
+        The joint of a Pulse; the paper's Table I when omitted.
+    bins : int
+        Cells of the peak angle (10 .. 20000).
+    nodes : int
+        Gauss-Hermite nodes over the noise (1 .. 40).
+
+    Returns
+    -------
+    float
+        The mean first passage in cycles (``inf`` when no failure is reachable); figures
+        this large are trustworthy to their order of magnitude.
+
+    Examples
+    --------
+    >>> import math
+    >>> import pamjoint as pj
+    >>> math.floor(math.log10(pj.mean_first_passage(pj.Pulse(1.5e5, 0.4e5, 0.1), 1e5)))
+    14
+    """
     bins = check_count("bins", bins, 10, 20000)
     nodes = check_count("nodes", nodes, 1, 40)
     cycle = _cycle_of(start, joint)
@@ -661,10 +776,34 @@ def _slaved_pressure(model, thetas):
 def robustness_map(
     p_nominal, delta_p, width, *, joint: Joint | None = None, delta_p_std=None, rtol=1e-3
 ):
-    """Largest push [rad/s], cycles to recover and the gait sensitivity norm over a grid of
-    (P_N, dP) at one width (and the mean first passage time under dP noise of standard
-    deviation ``delta_p_std`` [Pa] if it is given): an xarray.Dataset with the atlas's
-    dimensions, NaN where there is no cycle. ``rtol``: the pushes' relative precision."""
+    """The robustness figures over a grid of (P_N, dP) at one width.
+
+    Parameters
+    ----------
+    p_nominal, delta_p : float or 1-D array
+        The grid's nominal pressures and pressure rises [Pa].
+    width : float
+        The pulse width [s].
+    joint : Joint, optional
+        The joint; the paper's Table I when omitted.
+    delta_p_std : float, optional
+        With it, also the mean first passage under dP noise of this standard deviation [Pa].
+    rtol : float
+        The pushes' relative precision.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``largest_push`` [rad/s], ``cycles_to_recover``, ``gait_sensitivity_norm`` (and
+        ``mean_first_passage``) over ``p_nominal`` x ``delta_p``; NaN where there is no cycle.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> ds = pj.robustness_map([1.5e5, 2e5], [4e4, 5e4], 0.1)
+    >>> dict(ds.sizes), round(float(ds.largest_push[0, 0]), 1)
+    ({'p_nominal': 2, 'delta_p': 2}, 13.4)
+    """
     joint = Joint.paper() if joint is None else joint
     pn = np.atleast_1d(np.asarray(p_nominal, float))
     dp = np.atleast_1d(np.asarray(delta_p, float))

@@ -46,12 +46,40 @@ _CHUNK = 65536  # samples the kernel records between two returns to Python
 
 
 class SimulationStopped(UserWarning):
-    """The simulation stopped before its end: the model's limit was reached."""
+    """The simulation stopped before its end: the model's limit was reached
+    (``Trajectory.status`` names it).
+
+    Examples
+    --------
+    >>> import warnings
+    >>> import pamjoint as pj
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     run = pj.simulate(pj.Pulse(1e5, 2.1e5, 0.1), 30.0)
+    >>> run.status, caught[0].category.__name__
+    ('overstretched', 'SimulationStopped')
+    """
 
 
 @dataclass(frozen=True)
 class Impulse:
-    """A push: an instantaneous change ``delta_omega`` [rad/s] of the rate at ``time`` [s]."""
+    """A push: an instantaneous change of the joint's rate.
+
+    Parameters
+    ----------
+    time : float
+        When [s], from the run's start (>= 0).
+    delta_omega : float
+        The change of the rate [rad/s] (-1000 .. 1000).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> run = pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0,
+    ...                   disturbances=[pj.Impulse(time=1.0, delta_omega=0.3)])
+    >>> run.peaks_deg.round(2).tolist()
+    [11.46, 10.9, 8.43, 8.28]
+    """
 
     time: float
     delta_omega: float
@@ -63,8 +91,25 @@ class Impulse:
 
 @dataclass(frozen=True)
 class TorquePulse:
-    """A constant external torque ``torque`` [N m] on the joint from ``time`` for
-    ``duration`` [s]."""
+    """A constant external torque on the joint over an interval.
+
+    Parameters
+    ----------
+    time : float
+        When it starts [s], from the run's start (>= 0).
+    duration : float
+        How long it acts [s].
+    torque : float
+        The torque [N m], positive in the direction of theta (-1e6 .. 1e6).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> run = pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 2.0,
+    ...                   disturbances=[pj.TorquePulse(time=0.5, duration=0.05, torque=0.2)])
+    >>> run.peaks_deg.round(1).tolist()
+    [11.5, 12.8, 12.1]
+    """
 
     time: float
     duration: float
@@ -78,8 +123,29 @@ class TorquePulse:
 
 @dataclass(frozen=True)
 class PeakNoise:
-    """Gaussian noise of standard deviation ``std`` [rad] on the peak angle the controller
-    measures (the motion itself is not disturbed); seeded for repeatable runs."""
+    """Gaussian noise on the peak angle the controller measures (the motion itself is not
+    disturbed); seeded for repeatable runs.
+
+    Parameters
+    ----------
+    std : float
+        Standard deviation [rad] (0 .. 1).
+    seed : int
+        Seed of the noise's generator (>= 0).
+
+    Examples
+    --------
+    >>> import math
+    >>> import pamjoint as pj
+    >>> pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
+    >>> cycle = pj.find_limit_cycle(pulse)
+    >>> noise = pj.PeakNoise(math.radians(0.05), seed=1)
+    >>> run = pj.simulate(pulse, 4.0, theta0=cycle.amplitude_rad, p0=cycle.p_activation,
+    ...                   controller=pj.PulseWidthController.for_cycle(cycle),
+    ...                   disturbances=[noise])
+    >>> bool(abs(run.pulse_widths - 0.1).max() > 0)  # the widths follow the noisy peaks
+    True
+    """
 
     std: float
     seed: int = 0
@@ -98,11 +164,15 @@ class PeakNoise:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A simulated run. Arrays are sampled at the integrator's steps and at every event
-    (thinned evenly when the run is longer than its sample budget).
+    """A simulated run: what :func:`simulate` returns.
 
-    Attributes
+    Arrays are sampled at the integrator's steps and at every event (thinned evenly when
+    the run is longer than its sample budget).
+
+    Parameters
     ----------
+    pulse : Pulse
+        The pulse settings of the run.
     t, theta, omega, p_activation : ndarray
         Time [s], angle [rad], rate [rad/s] and activation-muscle pressure [Pa].
     trigger_times, peaks, pulse_widths : ndarray
@@ -111,8 +181,17 @@ class Trajectory:
     status : str
         ``"ok"`` when the run reached its end, else the limit that stopped it
         (``"overstretched"``, ``"over-top"``).
-    joint : Joint
+    decimation : int
+        Every how many samples were kept (1: all).
+    joint : Joint, optional
         The joint that was simulated.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> run = pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0)
+    >>> run.status, len(run.trigger_times), round(float(run.t[-1]), 6)
+    ('ok', 4, 3.0)
     """
 
     pulse: Pulse
@@ -314,6 +393,15 @@ def simulate(
     Returns
     -------
     Trajectory
+        The run: samples, triggers, peaks, widths and its status.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
+    >>> run = pj.simulate(pulse, 40.0)  # from theta0 = 0.2 rad
+    >>> round(float(run.peaks_deg[-1]), 2)  # settling on the cycle's 7.378 deg
+    7.38
     """
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     check_instance("pulse", pulse, Pulse).check_for(joint)
