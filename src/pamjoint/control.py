@@ -40,7 +40,19 @@ __all__ = [
 
 
 class LoopStabilityWarning(UserWarning):
-    """The closed loop ``|lambda + G dP/d(dt)|`` is not inside the unit circle."""
+    """The closed loop ``|lambda + G dP/d(dt)|`` is not inside the unit circle.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> import pamjoint as pj
+    >>> cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     ctl = pj.PulseWidthController.for_cycle(cycle, gain=-20.0)
+    >>> caught[0].category.__name__
+    'LoopStabilityWarning'
+    """
 
 
 def closed_loop_multiplier(cycle: LimitCycle, gain: float) -> float:
@@ -87,6 +99,17 @@ class PulseWidthController:
         Theta_F [rad], the peak to hold.
     max_width : float
         Upper limit [s], T_F/2 in the paper.
+
+    Examples
+    --------
+    >>> import math
+    >>> import pamjoint as pj
+    >>> cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
+    >>> ctl = pj.PulseWidthController.for_cycle(cycle)  # the dead-beat gain of eq. (16)
+    >>> round(ctl.gain, 3)
+    -3.388
+    >>> round(1e3 * ctl.on_peak(cycle.amplitude_rad + math.radians(1.0)), 2)  # [ms]
+    40.87
     """
 
     def __init__(self, nominal_width, gain, target_peak, max_width):
@@ -130,7 +153,7 @@ class PulseWidthController:
         raw = self._law(theta) if math.isfinite(theta) else self.nominal_width
         if math.isnan(raw):
             raw = self.nominal_width
-        width = min(max(raw, 0.0), self.max_width)  # an overflow to +-inf saturates
+        width = float(min(max(raw, 0.0), self.max_width))  # an overflow saturates
         self.history.record(theta, width, width != raw)
         return width
 
@@ -172,6 +195,19 @@ class ScheduledPulseWidthController(PulseWidthController):
         An atlas over ``p_nominal`` and ``delta_p`` at one width (``pamjoint.atlas``).
     p_nominal, delta_p : float
         The operating point to start at [Pa].
+    joint : Joint, optional
+        The atlas's joint (read from its attributes when omitted).
+
+    Examples
+    --------
+    >>> import math
+    >>> import numpy as np
+    >>> import pamjoint as pj
+    >>> table = pj.atlas(np.linspace(1.3e5, 1.7e5, 5), np.linspace(3e4, 5e4, 5), 0.1)
+    >>> ctl = pj.ScheduledPulseWidthController(table, 1.5e5, 4e4)
+    >>> _ = ctl.retarget(1.6e5, 4.5e4)  # a feedforward moved the settings
+    >>> round(math.degrees(ctl.target_peak), 3)  # the new fixed point's peak
+    8.333
     """
 
     def __init__(self, table, p_nominal, delta_p, *, joint: Joint | None = None):
@@ -239,6 +275,22 @@ class ExactPulseWidthController(PulseWidthController):
 
     Free of the first-order error of the linear law; limited to [0, T_F/2] like it.
     The pressure at the peak is taken as the fixed point's (tau << T_F).
+
+    Parameters
+    ----------
+    cycle : LimitCycle
+        The cycle to hold (its pulse width is the nominal one).
+    joint : Joint, optional
+        The joint the return map is computed on; the cycle's when omitted.
+
+    Examples
+    --------
+    >>> import math
+    >>> import pamjoint as pj
+    >>> cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
+    >>> ctl = pj.ExactPulseWidthController(cycle)
+    >>> round(1e3 * ctl.on_peak(cycle.amplitude_rad + math.radians(1.0)), 2)  # [ms]
+    33.63
     """
 
     def __init__(self, cycle: LimitCycle, *, joint: Joint | None = None):

@@ -37,9 +37,10 @@ def _gradient(cycle: LimitCycle) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LinearMap:
-    """The plane of eq. (11): [Theta_F, T_F] = gradient . [P_N, dP] + offset.
+    """The plane of eq. (11): [Theta_F, T_F] = gradient . [P_N, dP] + offset; built by
+    :func:`linearize`.
 
-    Attributes
+    Parameters
     ----------
     gradient : ndarray (2, 2)
         nabla L: rows (Theta_F [rad], T_F [s]), columns (P_N, dP) [per Pa].
@@ -47,6 +48,14 @@ class LinearMap:
         K [rad, s], chosen so that the plane passes through the operating point.
     cycle : LimitCycle
         The operating point.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> plane = pj.linearize(pj.Pulse(1.5e5, 0.4e5, 0.1))
+    >>> amp, per = plane.predict(1.52e5, 0.41e5)  # [deg], [s]
+    >>> round(float(amp), 3), round(float(per), 4)
+    (7.569, 0.7941)
     """
 
     gradient: np.ndarray
@@ -93,7 +102,27 @@ class LinearMap:
 
 def linearize(pulse: Pulse, *, joint: Joint | None = None) -> LinearMap:
     """The linear feedforward map (eq. 11) at an operating point, from the fixed point's
-    exact sensitivities to P_N and dP (variational equations, not finite differences)."""
+    exact sensitivities to P_N and dP (variational equations, not finite differences).
+
+    Parameters
+    ----------
+    pulse : Pulse
+        The operating point.
+    joint : Joint, optional
+        The joint; the paper's Table I when omitted.
+
+    Returns
+    -------
+    LinearMap
+        The tangent plane of (Theta_F, T_F) over (P_N, dP) there.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> plane = pj.linearize(pj.Pulse(1.5e5, 0.4e5, 0.1))
+    >>> [round(v / 1e3, 1) for v in plane.settings_for(8.0, 0.78)]  # eq. (12) [kPa]
+    [161.8, 43.5]
+    """
     cycle = find_limit_cycle(pulse, joint=joint)
     grad = _gradient(cycle)
     point = np.array([pulse.p_nominal, pulse.delta_p])
@@ -148,6 +177,15 @@ def settings_for(
     Unreachable
         When the target lies outside the working area; the message names the nearest
         reachable amplitude and period, its settings and the boundary in the way.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> cycle = pj.settings_for(10.0, 0.75, 0.1)  # 10 deg at 0.75 s with 100 ms pulses
+    >>> print(cycle.pulse)
+    Pulse(P_N=185855 Pa, dP=54247.1 Pa, dt=0.1 s)
+    >>> round(cycle.amplitude_deg, 6), round(cycle.period, 6)
+    (10.0, 0.75)
     """
     joint = Joint.paper() if joint is None else joint
     amplitude_deg = check_number("amplitude_deg", amplitude_deg, "deg", high=180.0)

@@ -72,7 +72,26 @@ class MeasurementError(ParameterError):
 
 @dataclass(frozen=True)
 class Measurement:
-    """Columns of a measurement by name (SI units, as in the file's header)."""
+    """Columns of a measurement by name (SI units, as in the file's header): what
+    :func:`load` reads and :mod:`pamjoint.synthetic` makes.
+
+    Parameters
+    ----------
+    kind : str
+        ``free_swing``, ``stretch_test`` or ``pulsed_run``.
+    columns : dict
+        Column name -> 1-D array, each a column of the documented formats
+        (``docs/files.md``).
+    source : str
+        Where it came from (a file's path, ``<synthetic>``), named in messages.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> m = pj.synthetic.free_swing(seed=1)
+    >>> m.kind, sorted(m.columns), len(m)
+    ('free_swing', ['theta_rad', 'time_s'], 1600)
+    """
 
     kind: str
     columns: dict
@@ -409,6 +428,29 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> Dampin
     A record of more than FIT_SAMPLES samples is thinned evenly for the least squares
     (the logarithmic decrement reads all of it): time and memory stay bounded, and the
     interval is that of the samples fitted (``samples_fitted`` of ``samples``).
+
+    Parameters
+    ----------
+    data : Measurement or path
+        A free swing at constant pressure: ``time_s`` with ``theta_rad`` and/or
+        ``omega_rad_s`` (a CSV file as in ``docs/files.md``, or a Measurement).
+    p_nominal : float
+        The pressure both muscles held during the swing [Pa].
+    joint : Joint, optional
+        The joint whose ``beta`` is fitted; the paper's Table I when omitted.
+
+    Returns
+    -------
+    DampingFit
+        ``beta`` with its 95 % interval, the residual, the model's and the record's
+        frequencies, the joint with the fitted ``beta`` (``.joint``).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> fit = pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)
+    >>> round(fit.beta, 3), [round(v, 3) for v in fit.ci95]  # made with beta = 0.026
+    (0.026, [0.026, 0.026])
     """
     from scipy.optimize import least_squares
 
@@ -538,6 +580,31 @@ def fit_muscle(
     subset of those. The start is the closed-form linear fit of eq. (5) (and k = 1).
     Other fields (the pre-elongation, which sets the Tondu-Lopez reference length) are
     the joint's.
+
+    Parameters
+    ----------
+    data : Measurement or path
+        A stretch test: ``length_m``, ``pressure_pa``, ``force_n`` (a CSV file as in
+        ``docs/files.md``, or a Measurement).
+    joint : Joint, optional
+        The joint whose muscle is fitted; the paper's Table I when omitted.
+    model : str, optional
+        ``chou-hannaford`` or ``tondu-lopez``; the joint's own law when omitted.
+    free : sequence of str, optional
+        The coefficients to fit (a subset of the law's); all of them when omitted.
+
+    Returns
+    -------
+    MuscleFit
+        The fitted values with their 95 % intervals, the mean relative force error and
+        the joint with them (``.joint``).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> fit = pj.fit_muscle(pj.synthetic.stretch_test(seed=1))
+    >>> {k: round(v, 3) for k, v in fit.values.items()}  # made with b = 0.1126 m, n = 1.83
+    {'thread_length': 0.113, 'turns': 1.833}
     """
     from scipy.optimize import least_squares
 
@@ -666,6 +733,29 @@ def compare(measured, pulse: Pulse, *, joint: Joint | None = None) -> Comparison
     At a peak the state is known from the record alone (omega = 0, theta the peak, P_AM
     measured or P_N), and the rig's valve fires there as the model's does; from that peak
     on, the model runs free for the rest of the record with pulses at its own peaks.
+
+    Parameters
+    ----------
+    measured : Measurement or path
+        A pulsed run: ``time_s`` with ``theta_rad`` or ``omega_rad_s`` (and optionally
+        ``p_activation_pa``), as in ``docs/files.md``.
+    pulse : Pulse
+        The pulse settings the rig ran with.
+    joint : Joint, optional
+        The model's joint; the paper's Table I when omitted.
+
+    Returns
+    -------
+    Comparison
+        The peaks of both paired one to one, the RMS error of theta, the model's run.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
+    >>> c = pj.compare(pj.synthetic.pulsed_run(pulse, seed=1), pulse)
+    >>> len(c.measured_peaks), round(c.to_dict()["rms_theta_deg"], 2)
+    (8, 0.23)
     """
     from .simulate import simulate
 

@@ -215,13 +215,37 @@ class Joint:
         Highest allowed muscle pressure [Pa].
     muscle_model : str
         ``"chou-hannaford"`` (eq. 5) or ``"tondu-lopez"`` with ``end_effect`` k >= 1.
+    end_effect : float
+        The Tondu-Lopez end-effect factor k (1 .. 3).
     valve : str
-        ``"rc"`` (eq. 1) or ``"iso6358"`` with ``sonic_conductance`` C [m^3/(s Pa)] and
-        ``critical_ratio`` b_c, on absolute pressures (``ambient_pressure`` [Pa]).
+        ``"rc"`` (eq. 1) or ``"iso6358"`` with ``sonic_conductance`` and
+        ``critical_ratio``, on absolute pressures.
+    sonic_conductance : float
+        ISO 6358 sonic conductance C [m^3/(s Pa)].
+    critical_ratio : float
+        ISO 6358 critical pressure ratio b_c.
+    ambient_pressure : float
+        The atmosphere's pressure [Pa]; pressures elsewhere are gauge.
     polytropic_index : float
         kappa of the air in the pulsed muscle, 1 (isothermal) to 1.4 (adiabatic).
     volume_model : str
-        ``"constant"`` (V_M) or ``"geometric"`` (V(L) plus ``dead_volume`` [m^3]).
+        ``"constant"`` (V_M) or ``"geometric"`` (V(L) plus ``dead_volume``).
+    dead_volume : float
+        The hose's and fittings' volume [m^3] (``"geometric"``).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> joint = pj.Joint.paper()
+    >>> joint.radius, joint.beta
+    (0.018, 0.026)
+    >>> wider = joint.replace(radius=0.02)  # validated like the constructor
+    >>> round(pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1), joint=wider).amplitude_deg, 3)
+    8.064
+    >>> joint.replace(radius=-1.0)
+    Traceback (most recent call last):
+        ...
+    pamjoint.errors.ParameterError: radius must be > 0.0001 m and <= 1 m, got -1.0
     """
 
     mass: float = _PAPER["mass"]
@@ -517,6 +541,16 @@ class Pulse:
         Pressure rise Delta P of the supply of muscle 1 during a pulse [Pa].
     width : float
         Pulse width Delta t [s], started at each positive peak.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> print(pj.Pulse(p_nominal=1.5e5, delta_p=0.4e5, width=0.1))
+    Pulse(P_N=150000 Pa, dP=40000 Pa, dt=0.1 s)
+    >>> pj.Pulse(1.5e5, -1.0, 0.1)
+    Traceback (most recent call last):
+        ...
+    pamjoint.errors.ParameterError: delta_p must be > 0 Pa and <= 1e+08 Pa, got -1.0
     """
 
     p_nominal: float

@@ -39,26 +39,56 @@ class LimitCycle(PeriodicOrbit):
     """A limit cycle of the pulsed joint: the fixed point of the return map and its
     properties. Build it with :func:`find_limit_cycle`.
 
-    Attributes
+    ``multiplier``, ``multiplier_modulus``, ``dominant_multiplier`` and ``stable`` mean the
+    same as on a walker's gait (:class:`pamjoint.periodic.PeriodicOrbit`); ``air`` gives
+    the air consumption and the pneumatic power.
+
+    Parameters
     ----------
-    amplitude_rad, amplitude_deg : float
-        The peak angle Theta_F.
+    pulse : Pulse
+        The pulse settings.
+    joint : Joint
+        The joint.
+    amplitude_rad : float
+        The peak angle Theta_F [rad] (``amplitude_deg`` in degrees).
     p_activation : float
         P_AM at the peak [Pa].
     period : float
         T_F [s].
+    jacobian : ndarray
+        The return map's 2 x 2 Jacobian at the fixed point.
     multipliers : ndarray
-        Eigenvalues of the return map's Jacobian, largest modulus first (complex if any is).
+        Its eigenvalues, largest modulus first (complex if any is).
     power_mW, dissipation_mW : float
-        Q of eq. (10) and the power damping takes out; equal for taut muscles.
+        Q of eq. (10) and the power damping takes out [mW]; equal for taut muscles.
     dmap_dwidth, dmap_dp_nominal, dmap_delta_p : float
         One-step sensitivity of the next peak to dt [rad/s], P_N and dP [rad/Pa].
     deadbeat_gain : float
         G = -grad P^F / (dP/d dt) [s/rad], eq. (16).
     theta_min : float
         The angle at the negative peak [rad].
-    status : str
-        ``ok``, ``outside-working-area``, ``slack-muscle`` or ``unstable``.
+    iterations, evaluations : int
+        Newton's iterations and the return-map evaluations it took.
+    status_code : int
+        The status's code (``status`` is its name: ``ok``, ``outside-working-area``,
+        ``slack-muscle`` or ``unstable``).
+    slack : bool
+        A muscle goes slack during the cycle.
+    air_mass_high, air_mass_in, air_mass_out : float
+        Air per cycle [kg]: taken from the high line, into and out of the pulsed muscle.
+    fixed_point_sensitivity : dict
+        d Theta_F and d T_F per unit of each pulse setting (eq. 11's plane).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
+    >>> print(f"{cycle.amplitude_deg:.4f} deg, {cycle.period:.4f} s, {cycle.status}")
+    7.3784 deg, 0.7970 s, ok
+    >>> round(cycle.multiplier, 4), cycle.stable
+    (0.8596, True)
+    >>> round(cycle.air["free_air_nl_min"], 3)
+    0.356
     """
 
     pulse: Pulse
@@ -294,6 +324,17 @@ def find_limit_cycle(
         ``overstretched`` or ``pulse-too-long``.
     ConvergenceError, IntegrationError
         Newton did not converge and the swing did not settle; the integrator failed.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> cycle = pj.find_limit_cycle(pj.Pulse(p_nominal=1.5e5, delta_p=0.4e5, width=0.1))
+    >>> round(cycle.amplitude_deg, 4), round(cycle.period, 4)
+    (7.3784, 0.797)
+    >>> pj.find_limit_cycle(pj.Pulse(1e5, 2.1e5, 0.1))
+    Traceback (most recent call last):
+        ...
+    pamjoint.errors.NoLimitCycle: ...
     """
     joint = _check_joint(joint)
     check_instance("pulse", pulse, Pulse).check_for(joint)

@@ -334,6 +334,9 @@ def atlas(
         Relative tolerance of the integrator.
     overwrite : bool
         Replace what ``store`` holds (another atlas, another file).
+    walker : SimplestWalker or PneumaticWalker, optional
+        Map gaits of this walker instead (:func:`pamjoint.walking.gait_atlas`; no
+        ``joint``, ``store`` or ``client`` then).
     wait : bool
         When another process is writing ``store``, wait for it (and then read back what
         it wrote) instead of refusing.
@@ -344,6 +347,16 @@ def atlas(
         Variables amplitude_deg, period, multiplier, power_mW, dmap_dwidth, deadbeat_gain,
         iterations, in_working_area and status (codes in ``attrs['status_meanings']``).
         Points without a valid cycle are NaN with their status.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pamjoint as pj
+    >>> ds = pj.atlas(np.linspace(1e5, 3e5, 5), np.linspace(2e4, 1e5, 5), 0.1)
+    >>> dict(ds.sizes), int((ds.status == 0).sum())
+    ({'p_nominal': 5, 'delta_p': 5}, 22)
+    >>> round(float(ds.amplitude_deg.sel(p_nominal=1.5e5, delta_p=4e4)), 4)
+    7.3784
     """
     if walker is not None:
         if joint is not None or store is not None or client is not None:
