@@ -211,7 +211,7 @@ class ScheduledPulseWidthController(PulseWidthController):
     """
 
     def __init__(self, table, p_nominal, delta_p, *, joint: Joint | None = None):
-        from .sweep import OK
+        from .status import OK
 
         if "p_nominal" not in table.dims or "delta_p" not in table.dims:
             raise ParameterError("table must be an atlas over p_nominal and delta_p")
