@@ -44,3 +44,57 @@ def test_the_command_line_is_a_package_of_short_modules():
     for path in modules:
         n = len(path.read_text().splitlines())
         assert n <= 500, f"{path.name} has {n} lines"
+
+
+def _module_graph() -> dict:
+    """pamjoint's modules (first level: ``pamjoint.x``) and the others each imports,
+    function-level imports included."""
+    graph = {}
+    for path in SRC.rglob("*.py"):
+        if "firmware" in path.parts:
+            continue
+        rel = path.relative_to(SRC.parent).with_suffix("").parts
+        name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
+        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+        first = ".".join(name.split(".")[:2])
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+                targets = (
+                    [target + "." + a.name for a in node.names] if not node.module else [target]
+                )
+                for t in targets:
+                    other = ".".join(t.split(".")[:2])
+                    if other != first and other != "pamjoint":
+                        graph.setdefault(first, set()).add(other)
+    return graph
+
+
+def _cycle(graph):
+    """A cycle of the graph, or None."""
+    state = {}
+
+    def visit(v, path):
+        state[v] = 1
+        for w in graph.get(v, ()):
+            if state.get(w) == 1:
+                return path[path.index(w) :] + [w]
+            if w not in state and (found := visit(w, [*path, w])):
+                return found
+        state[v] = 2
+        return None
+
+    for v in list(graph):
+        if v not in state and (found := visit(v, [v])):
+            return found
+    return None
+
+
+def test_no_import_loop_between_modules():
+    assert _cycle(_module_graph()) is None, " -> ".join(_cycle(_module_graph()))
+
+
+def test_the_loop_search_finds_a_loop():
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b"}, "b": set()}) is None

@@ -231,11 +231,11 @@ def table_pneumatics() -> str:
 
 def table_presets() -> str:
     """The presets of real parts with their sources."""
-    from pamjoint import pneumatics, presets
+    from pamjoint import Joint, pneumatics, presets
 
     lines = ["| preset | part | from | 10-90 % rise on the paper's joint |", "|---|---|---|---|"]
     for name, p in presets.PRESETS.items():
-        rise = pneumatics.rise_time(presets.joint_preset(name))
+        rise = pneumatics.rise_time(Joint.preset(name))
         lines.append(f"| `{name}` | {p.description} | {p.source} | {1e3 * rise:.1f} ms |")
     return "\n".join(lines)
 

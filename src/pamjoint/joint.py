@@ -294,12 +294,14 @@ class Joint:
         return _paper_joint() if cls is Joint else cls()
 
     @classmethod
-    def preset(cls, *names: str) -> Joint:
-        """The paper's joint with real parts, e.g. ``Joint.preset("festo-dmsp-10",
-        "festo-mha2")``; ``pamjoint.presets.names()`` lists them."""
-        from .presets import joint_preset
+    def preset(cls, *names: str, base: Joint | None = None) -> Joint:
+        """``base`` (the paper's joint by default) with real parts, e.g.
+        ``Joint.preset("festo-dmsp-10", "festo-mha2")``; at most one part of each kind;
+        ``pamjoint.presets.names()`` lists them."""
+        from .presets import preset_fields
 
-        return joint_preset(*names)
+        joint = cls.paper() if base is None else check_instance("base", base, Joint)
+        return joint.replace(**preset_fields(*names))
 
     def replace(self, **changes) -> Joint:
         """A copy with some fields changed (validated like the constructor)."""

@@ -1,5 +1,5 @@
 """Presets of real parts: a commercial muscle and two valves, each from its data sheet,
-put on the paper's pendulum (or any joint) with :func:`joint_preset`.
+put on the paper's pendulum (or any joint) with :meth:`pamjoint.Joint.preset`.
 
 Muscles are given by what a data sheet states: the inside diameter, the nominal length,
 the theoretical force at zero contraction at one pressure, and the largest contraction
@@ -26,16 +26,14 @@ import math
 from dataclasses import dataclass, field
 
 from .errors import ParameterError
-from .joint import Joint
-from .validate import check_instance
 from .valve import sonic_conductance_from_nominal_flow
 
 __all__ = [
     "PRESETS",
     "Preset",
-    "joint_preset",
     "muscle_from_datasheet",
     "names",
+    "preset_fields",
     "valve_from_nominal_flow",
 ]
 
@@ -119,12 +117,19 @@ def names() -> list[str]:
     return list(PRESETS)
 
 
-def joint_preset(*parts: str, base: Joint | None = None) -> Joint:
-    """``base`` (the paper's joint by default) with the fields of each named part, e.g.
-    ``joint_preset("festo-dmsp-10", "festo-mha2")``; at most one part of each kind."""
+def preset_fields(*parts: str) -> dict:
+    """The Joint fields the named parts set, e.g. ``preset_fields("festo-dmsp-10",
+    "festo-mha2")``; at most one part of each kind (:meth:`pamjoint.Joint.preset` puts them
+    on a joint).
+
+    Examples
+    --------
+    >>> from pamjoint.presets import preset_fields
+    >>> sorted(preset_fields("festo-mha2"))
+    ['critical_ratio', 'sonic_conductance', 'valve']
+    """
     import difflib
 
-    joint = Joint.paper() if base is None else check_instance("base", base, Joint)
     if not parts:
         raise ParameterError(f"name at least one preset: {', '.join(PRESETS)}")
     seen = {}
@@ -139,4 +144,4 @@ def joint_preset(*parts: str, base: Joint | None = None) -> Joint:
             raise ParameterError(f"presets {seen[kind]!r} and {name!r} are both a {kind}")
         seen[kind] = name
         changes.update(PRESETS[name].fields)
-    return joint.replace(**changes)
+    return changes

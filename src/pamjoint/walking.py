@@ -332,7 +332,7 @@ class Gait(PeriodicOrbit):
         """A pulse-width controller for this gait (eq. 14 on theta just after each heel
         strike) with ``gain`` (by default :meth:`best_gain`); warns with
         :class:`pamjoint.LoopStabilityWarning` if the closed loop is not stable."""
-        from .control import LoopStabilityWarning, PulseWidthController
+        from .feedback import LoopStabilityWarning, PulseWidthController
 
         self._need_pulse()
         gain = self.best_gain() if gain is None else float(gain)

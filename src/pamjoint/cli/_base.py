@@ -203,9 +203,7 @@ def load_joint(params_file, sets) -> Joint:
     if params_file:
         joint = Joint.from_toml(params_file)
         if presets:
-            from ..presets import joint_preset
-
-            joint = joint_preset(*presets, base=joint)
+            joint = Joint.preset(*presets, base=joint)
     else:
         joint = Joint.preset(*presets) if presets else Joint.paper()
     changes = {}

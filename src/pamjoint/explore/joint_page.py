@@ -13,7 +13,7 @@ from bokeh.plotting import figure
 
 from ..errors import PamjointError, ParameterError
 from ..joint import FIELDS, Joint, Pulse
-from ..presets import PRESETS, joint_preset
+from ..presets import PRESETS
 from . import compute as C
 from .page import NAV, PulsePage
 from .widgets import GREY, Entry, add_roots, numbers_table, template
@@ -107,7 +107,7 @@ class JointPage(PulsePage):
 
     def _preset(self):
         chosen = [v for v in (s.value for s in self.presets.values()) if v != _NONE]
-        self.joint = joint_preset(*chosen, base=self.base) if chosen else self.base
+        self.joint = Joint.preset(*chosen, base=self.base) if chosen else self.base
         for name, w in self.fields.items():
             if isinstance(w, Entry):
                 w.set(getattr(self.joint, name))
