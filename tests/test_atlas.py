@@ -170,6 +170,7 @@ def test_store_of_another_atlas_is_refused(tmp_path):
         pj.atlas(PN, DP, 0.1, store=store)
 
 
+@pytest.mark.slow
 def test_killed_cli_run_resumes(tmp_path):
     """kill -9 of `pamjoint atlas -o` in the middle; the same command finishes the job."""
     store = tmp_path / "k.nc"

@@ -143,6 +143,7 @@ def _monte_carlo_passage(model, noisy_par, seed, runs=400):
     return float(np.mean(lengths))
 
 
+@pytest.mark.slow
 def test_mean_first_passage_by_monte_carlo():
     """Near the run-away, with noisy dP: the chain's mean first passage against the mean
     of 400 noisy runs of the map."""
@@ -258,6 +259,7 @@ def test_absorption_time_keeps_its_accuracy_when_failure_is_rare():
     assert absorption_time(np.eye(3), np.zeros(3), 1) == math.inf  # never absorbed
 
 
+@pytest.mark.slow
 def test_mean_first_passage_where_failure_is_rare():
     """At the paper's point with 100 kPa of dP noise a failure is a ~1e-15 event per
     cycle (the plain solve gave 5.74e14 or 5.8e14 depending on the BLAS): the answer

@@ -66,6 +66,7 @@ def test_files_page_toml_example_is_what_to_toml_writes(tmp_path):
     assert [line for line in block if line != "..."] == written[: len(block) - 1]
 
 
+@pytest.mark.slow
 def test_documentation_builds_without_a_warning(tmp_path):
     """The Sphinx site (pages, examples, API reference from the docstrings) builds with
     warnings as errors."""

@@ -316,6 +316,7 @@ def _enter(browser, name, value, watch):
     return browser.execute_async_script(_ENTER, name, value, watch)
 
 
+@pytest.mark.slow
 def test_joint_page_in_chromium(served, browser, tmp_path, report):
     """Three settings typed into the page show find_limit_cycle's amplitude to 1e-3 deg,
     each within 500 ms of the input; a setting without a cycle shows its status; bad text
@@ -349,6 +350,7 @@ def test_joint_page_in_chromium(served, browser, tmp_path, report):
     assert shot.stat().st_size > 50_000  # a drawn page, not a blank one
 
 
+@pytest.mark.slow
 def test_walker_page_in_chromium(served, browser):
     browser.get(served.url + "walker")
     gait = walking.find_gait(walking.PneumaticWalker(), walking.LEVEL_GROUND_PULSE)
@@ -362,6 +364,7 @@ def test_walker_page_in_chromium(served, browser):
     assert 0 <= ms <= 500
 
 
+@pytest.mark.slow
 def test_a_closed_tab_frees_its_session(served, browser):
     """The session of a closed tab is discarded and its page's runner closed."""
     from pamjoint.explore.widgets import _RUNNERS

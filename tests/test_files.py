@@ -97,6 +97,7 @@ def test_atlas_store_feeds_the_scheduled_controller_and_plots(tmp_path):
     pj.plotting.plot_atlas(table)
 
 
+@pytest.mark.slow
 def test_reproduction_files_are_read_back(tmp_path):
     out = tmp_path / "r"
     cli("reproduce", "-o", out)

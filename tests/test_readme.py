@@ -20,6 +20,7 @@ def _tool():
     return mod
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(
     shutil.which("pamjoint") is None, reason="the pamjoint command is not installed"
 )

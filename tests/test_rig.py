@@ -203,6 +203,7 @@ def session_run(tmp_path_factory):
     return out, d
 
 
+@pytest.mark.slow
 def test_end_to_end_deadbeat_holds_the_cycle_and_corrects_a_push(session_run, report):
     out, _ = session_run
     report(
@@ -238,6 +239,7 @@ s.run(60)
 """
 
 
+@pytest.mark.slow
 def test_host_killed_mid_pulse_the_valve_closes_within_the_watchdog():
     """A host process killed (SIGKILL) while the valve is open: the device fires nothing
     after the watchdog time and halts with the valve closed."""
@@ -267,6 +269,7 @@ def test_host_killed_mid_pulse_the_valve_closes_within_the_watchdog():
         sim.stop()
 
 
+@pytest.mark.slow
 def test_cli_rig_simulate_with_a_lossy_link():
     import json
 
@@ -316,6 +319,7 @@ def test_cli_rig_firmware(tmp_path):
     assert sorted(p.name for p in other.iterdir()) == ["main.py"]
 
 
+@pytest.mark.slow
 def test_cli_rig_run_against_the_simulator(tmp_path):
     import json
 
@@ -340,6 +344,7 @@ def test_cli_rig_run_against_the_simulator(tmp_path):
         sim.stop()
 
 
+@pytest.mark.slow
 def test_a_free_swing_session_feeds_fit_damping(tmp_path):
     """Widths of zero (no pulses): the rig's log is a free swing, and fit-damping reads it
     as it is and finds the simulated joint's damping ratio."""
@@ -460,6 +465,7 @@ def test_a_width_arriving_once_its_pulse_has_started_is_never_fired():
     assert 250_000 not in [f[3] for _, f in _peaks(hal)]
 
 
+@pytest.mark.slow
 def test_the_host_refuses_a_version_1_device_and_a_silent_one(tmp_path):
     import os
     import threading

@@ -50,6 +50,7 @@ def test_ctrl_c_stops_an_atlas_within_a_second(tmp_path):
     assert not (tmp_path / "big.nc.lock").exists()  # the store let go of
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_the_threaded_first_passage_within_a_second():
     """The chain's maps run on threads: SIGINT still ends the call within a second."""
     code = (

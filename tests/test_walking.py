@@ -292,6 +292,7 @@ def test_reference_rejects_what_the_package_rejects():
         model.step(np.array([0.15, -0.6, -0.4, 2e5, 2e5]))
 
 
+@pytest.mark.slow
 def test_animation_frames_and_replacing_its_own_file(tmp_path, monkeypatch):
     """A GIF at 25 frames a second of the walk's time, marked as pamjoint's (so writing it
     again needs no --overwrite), and at most MAX_FRAMES frames for a longer walk."""
