@@ -268,6 +268,14 @@ def _table(rows):
     return "\n".join(lines)
 
 
+def _say_written(*files):
+    """One line for each file a command wrote: ``files`` are (what, path) pairs, a pair
+    without a path (an option not given) is skipped."""
+    for what, path in files:
+        if path:
+            click.echo(f"wrote {what} to {path}")
+
+
 def _check_outputs(overwrite=False, *, plot=None, animate=None, plot_option="--plot"):
     """Every figure and animation a command will write, checked before any work: a known
     format, a folder that exists, nothing there pamjoint did not write (unless

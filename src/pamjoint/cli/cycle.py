@@ -17,6 +17,7 @@ from ._base import (
     _check_outputs,
     _echo_json,
     _multiplier_text,
+    _say_written,
     _table,
     animate_option,
     joint_options,
@@ -173,8 +174,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
             ]
         )
     )
-    if animate_path:
-        click.echo(f"wrote animation to {d['animation']}")
+    _say_written(("animation", d.get("animation")))
 
 
 @main.command(short_help="Settings for a wanted amplitude and period.")

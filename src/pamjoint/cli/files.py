@@ -9,6 +9,7 @@ from ._base import (
     PRESSURE,
     _check_outputs,
     _echo_json,
+    _say_written,
     _table,
     joint_options,
     json_option,
@@ -106,8 +107,7 @@ def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_js
             ]
         )
     )
-    if output:
-        click.echo(f"wrote {output}")
+    _say_written(("parameters", output))
 
 
 @main.command("fit-muscle", short_help="Fit the muscle law to a stretch test.")
@@ -153,8 +153,7 @@ def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_j
     ]
     rows.append(("mean relative force error", f"{100 * fit.mean_relative_error:.2f} %", ""))
     click.echo(_table(rows))
-    if output:
-        click.echo(f"wrote {output}")
+    _say_written(("parameters", output))
 
 
 @main.command("compare", short_help="The model beside a measured pulsed run.")
@@ -190,5 +189,4 @@ def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_fi
     ]
     if rows:
         click.echo(_table(rows))
-    if plot_path:
-        click.echo(f"wrote plot to {plot_path}")
+    _say_written(("plot", plot_path))

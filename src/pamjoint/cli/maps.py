@@ -19,6 +19,7 @@ from ._base import (
     _echo_json,
     _one_line,
     _pulse_text,
+    _say_written,
     _table,
     joint_options,
     json_option,
@@ -219,8 +220,7 @@ def atlas(
         click.echo(
             f"read the finished atlas back from {output}" if read else f"wrote atlas to {output}"
         )
-    if plot_path:
-        click.echo(f"wrote plot to {plot_path}" + (f" ({slice_note})" if slice_note else ""))
+    _say_written(("plot" + (f" ({slice_note})" if slice_note else ""), plot_path))
 
 
 def _plot_atlas_slice(ds, plot_path, plot_at, overwrite):
@@ -338,8 +338,7 @@ def continue_cmd(
         ("special points", "none", "")
     ]
     click.echo(_table(rows))
-    if plot_path:
-        click.echo(f"wrote {plot_path}")
+    _say_written(("plot", plot_path))
 
 
 def _parameter_unit(parameter) -> str:
@@ -409,8 +408,7 @@ def envelope_cmd(
             else:
                 rows.append((label, "none (the curve does not reach this P_N)", ""))
     click.echo(_table(rows))
-    if plot_path:
-        click.echo(f"wrote {plot_path}")
+    _say_written(("plot", plot_path))
 
 
 @main.command("robustness", short_help="Largest push, basin, sensitivity, first passage.")
@@ -492,8 +490,7 @@ def robustness_cmd(
     if basin_path:
         rows.append(("basin: share of the grid", d["basin_area_fraction"], ""))
     click.echo(_table(rows))
-    if basin_path:
-        click.echo(f"wrote {basin_path}")
+    _say_written(("basin", basin_path))
 
 
 # --- the rig ----------------------------------------------------------------------------

@@ -12,6 +12,7 @@ from ._base import (
     RATE,
     TIME,
     _echo_json,
+    _say_written,
     _table,
     joint_options,
     json_option,
@@ -245,4 +246,4 @@ def rig_firmware(folder, overwrite):
     ]
     for name, target in zip(names, targets, strict=True):
         target.write_text(src.joinpath(name).read_text())
-        click.echo(f"wrote {target}")
+        _say_written(("firmware", target))

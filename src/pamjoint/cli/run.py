@@ -19,6 +19,7 @@ from ._base import (
     _check_outputs,
     _echo_json,
     _one_line,
+    _say_written,
     _table,
     animate_option,
     joint_options,
@@ -146,9 +147,7 @@ def simulate(
             rows = rows[:6] + [("...", "", "")] + rows[-5:]
         if rows:
             click.echo(_table(rows))
-        for path, what in ((csv_path, "samples"), (plot_path, "plot"), (animate_path, "animation")):
-            if path:
-                click.echo(f"wrote {what} to {path}")
+        _say_written(("samples", csv_path), ("plot", plot_path), ("animation", animate_path))
     if traj.status != "ok":
         raise OutcomeError(
             f"the simulation stopped at t = {traj.t[-1]:.6g} s: "
@@ -279,9 +278,7 @@ def control(
         _echo_json({**d, "animation": animate_path})
         return
     _echo_push(exp, d, push, push_time, controller)
-    for path, what in ((plot_path, "plot"), (animate_path, "animation")):
-        if path:
-            click.echo(f"wrote {what} to {path}")
+    _say_written(("plot", plot_path), ("animation", animate_path))
 
 
 def _echo_push(exp, d, push, push_time, controller):

@@ -15,6 +15,7 @@ from ._base import (
     _check_outputs,
     _echo_json,
     _pulse_text,
+    _say_written,
     _table,
     animate_option,
     joint_options,
@@ -139,9 +140,7 @@ def walk_cmd(
         click.echo(_table(rows))
         if traj is not None:
             click.echo(f"walked {traj.steps} steps in {traj.t[-1]:.4g} {time_}: {traj.status}")
-            for path in (plot_path, d.get("walk", {}).get("animation")):
-                if path:
-                    click.echo(f"wrote {path}")
+            _say_written(("plot", plot_path), ("animation", d.get("walk", {}).get("animation")))
     if traj is not None and traj.fell:
         raise OutcomeError(
             f"the walker stopped after {traj.steps} steps: {traj.status}", traj.status
