@@ -276,16 +276,22 @@ def _say_written(*files):
             click.echo(f"wrote {what} to {path}")
 
 
-def _check_outputs(overwrite=False, *, plot=None, animate=None, plot_option="--plot"):
-    """Every figure and animation a command will write, checked before any work: a known
-    format, a folder that exists, nothing there pamjoint did not write (unless
-    ``overwrite``)."""
-    from ..outputs import check_animation_path, check_figure_path
+def _check_outputs(
+    overwrite=False, *, plot=None, animate=None, csv=None, toml=None, plot_option="--plot"
+):
+    """Every file a command will write (a figure, an animation, a CSV of samples, a joint's
+    TOML), checked before any work: a known format, a folder that exists, nothing there
+    pamjoint did not write (unless ``overwrite``)."""
+    from ..outputs import check_animation_path, check_figure_path, check_output
 
     if plot:
         check_figure_path(plot, overwrite=overwrite, option=plot_option)
     if animate:
         check_animation_path(animate, overwrite=overwrite, option="--animate")
+    if csv:
+        check_output(csv, "csv", overwrite=overwrite, option="--csv")
+    if toml:
+        check_output(toml, "toml", overwrite=overwrite, option="-o")
 
 
 # --- commands -----------------------------------------------------------------------------

@@ -75,16 +75,11 @@ def _toml_output(f):
 def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_json):
     """Fit the damping ratio beta to a free swing (time_s, theta_rad and/or omega_rad_s)."""
     from ..identify import fit_damping
-    from ..outputs import check_output
 
     joint = load_joint(params_file, sets)
-    if output:
-        check_output(output, "toml", overwrite=overwrite, option="-o")
+    _check_outputs(overwrite, toml=output)
     fit = fit_damping(file, p_nominal, joint=joint)
-    if output:
-        fit.joint.to_toml(
-            output, comment=f"fitted by pamjoint fit-damping {file}", overwrite=overwrite
-        )
+    _save_fitted(fit, output, f"fit-damping {file}", overwrite)
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})
         return
@@ -131,17 +126,12 @@ def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_js
 def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_json):
     """Fit a muscle law to a stretch test (length_m, pressure_pa, force_n)."""
     from ..identify import fit_muscle
-    from ..outputs import check_output
 
     joint = load_joint(params_file, sets)
-    if output:
-        check_output(output, "toml", overwrite=overwrite, option="-o")
+    _check_outputs(overwrite, toml=output)
     names = None if free is None else [f.strip() for f in free.split(",") if f.strip()]
     fit = fit_muscle(file, joint=joint, model=model, free=names)
-    if output:
-        fit.joint.to_toml(
-            output, comment=f"fitted by pamjoint fit-muscle {file}", overwrite=overwrite
-        )
+    _save_fitted(fit, output, f"fit-muscle {file}", overwrite)
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})
         return
@@ -190,3 +180,9 @@ def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_fi
     if rows:
         click.echo(_table(rows))
     _say_written(("plot", plot_path))
+
+
+def _save_fitted(fit, output, command, overwrite):
+    """The fitted joint as TOML at ``output`` (if given), saying which command made it."""
+    if output:
+        fit.joint.to_toml(output, comment=f"fitted by pamjoint {command}", overwrite=overwrite)

@@ -102,16 +102,13 @@ def simulate(
 ):
     """Simulate the joint in time; a pulse starts at every positive peak. The run stops
     early (exit 1) where the model ends: a muscle at its thread length, over the top."""
-    from ..outputs import check_output
     from ..simulate import SimulationStopped
     from ..simulate import simulate as run
     from ..status import by_name
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
-    if csv_path:
-        check_output(csv_path, "csv", overwrite=overwrite, option="--csv")
-    _check_outputs(overwrite, plot=plot_path, animate=animate_path)
+    _check_outputs(overwrite, plot=plot_path, animate=animate_path, csv=csv_path)
     if max_samples is None:  # a figure draws a few thousand points a line
         max_samples = 1_000_000 if csv_path or as_json else SAMPLES_DRAWN
     with warnings.catch_warnings():
