@@ -309,3 +309,37 @@ def test_animation_frames_and_replacing_its_own_file(tmp_path, monkeypatch):
     walk.animate(path)  # its own file: replaced
     with Image.open(path) as im:
         assert im.n_frames == 12
+
+
+# --- a gait atlas in a store: read back, resumed, refused ----------------------------------
+_GAIT_GRID = {"delta_p": np.linspace(4e4, 1.6e5, 12), "width": np.linspace(0.04, 0.16, 12)}
+
+
+def _same(a, b):
+    for name in a.data_vars:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+def test_gait_atlas_store_is_read_back_and_resumed_with_the_same_numbers(tmp_path):
+    walker = w.PneumaticWalker()
+    plain = pj.atlas(None, _GAIT_GRID["delta_p"], _GAIT_GRID["width"], walker=walker)
+    path = tmp_path / "g.nc"
+
+    def stop_after(done, total):
+        if done == 70:  # past the first stretch the store keeps
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        pj.atlas(None, *_GAIT_GRID.values(), walker=walker, store=path, progress=stop_after)
+    assert not path.exists() and list((tmp_path / "g.nc.partial").glob("chunk_*"))
+    seen = []
+    resumed = pj.atlas(
+        None, *_GAIT_GRID.values(), walker=walker, store=path, progress=lambda d, t: seen.append(d)
+    )
+    assert min(seen) > 64  # the first stretch was not computed again
+    _same(resumed, plain)
+    again = pj.atlas(None, *_GAIT_GRID.values(), walker=walker, store=path)
+    assert again.encoding.get("pamjoint_store") == "read"
+    _same(again, resumed)
+    with pytest.raises(pj.errors.ParameterError, match="already holds another atlas"):
+        pj.atlas(None, _GAIT_GRID["delta_p"][:6], _GAIT_GRID["width"], walker=walker, store=path)

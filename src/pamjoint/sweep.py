@@ -359,12 +359,24 @@ def atlas(
     7.3784
     """
     if walker is not None:
-        if joint is not None or store is not None or client is not None:
-            raise ParameterError("a gait atlas takes no joint, store or client")
+        if joint is not None or client is not None:
+            raise ParameterError(
+                "a gait atlas takes no joint (the walker's hip has its own) and no client "
+                "(each gait is warm-started from the last one found)"
+            )
         from .walking import gait_atlas
 
-        progress = progress if callable(progress) else None
-        return gait_atlas(walker, p_nominal, delta_p, width, axes=axes, progress=progress)
+        return gait_atlas(
+            walker,
+            p_nominal,
+            delta_p,
+            width,
+            axes=axes,
+            progress=progress,
+            store=store,
+            overwrite=overwrite,
+            wait=wait,
+        )
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     if axes is not None and not isinstance(axes, Mapping):
         raise ParameterError(f"axes must be a dict of Joint field -> values, got {axes!r}")

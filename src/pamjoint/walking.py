@@ -737,91 +737,205 @@ _GAIT_VARIABLES = {
 MAX_GAIT_POINTS = 200_000
 
 
-def gait_atlas(walker=None, p_nominal=None, delta_p=None, width=None, *, axes=None, progress=None):
+_GAIT_NUMBERS = tuple(_GAIT_VARIABLES)  # the columns of a stored point, then status, guess
+_GUESS = 5  # section coordinates kept per point (the pneumatic walker's; NaN beyond)
+GAIT_CHUNK = 64  # points of the walk through the grid a store keeps together
+
+
+def gait_atlas(
+    walker=None,
+    p_nominal=None,
+    delta_p=None,
+    width=None,
+    *,
+    axes=None,
+    progress=None,
+    store=None,
+    overwrite=False,
+    wait=False,
+):
     """Gaits over a grid: the pulse settings (the pneumatic walker) and any walker fields
     given in ``axes`` (e.g. ``{"slope": [...]}``, ``{"hip_mass": [...]}``). Each point is
-    warm-started from the last gait found. Returns an ``xarray.Dataset`` with speed,
-    step_length, step_period, multiplier_modulus, stable, cost_of_transport, air and status."""
-    import xarray as xr
+    warm-started from the last gait found (the grid is walked so that each point
+    neighbours the last). Returns an ``xarray.Dataset`` with speed, step_length,
+    step_period, multiplier_modulus, stable, cost_of_transport, air and status.
 
-    walker = SimplestWalker() if walker is None else _check_walker(walker)
-    dims, coords = [], {}
-    if isinstance(walker, PneumaticWalker):
-        base = LEVEL_GROUND_PULSE
-        for name, v in (("p_nominal", p_nominal), ("delta_p", delta_p), ("width", width)):
-            vals = np.atleast_1d(np.asarray(getattr(base, name) if v is None else v, float))
-            if vals.size > 1:
-                dims.append(name)
-            coords[name] = vals
-    elif any(v is not None for v in (p_nominal, delta_p, width)):
-        raise ParameterError("the simplest walker has no pulse: give only axes={'slope': ...}")
-    for name, vals in (axes or {}).items():
-        if name not in {f.name for f in fields(walker)} or name == "joint":
-            raise ParameterError(
-                f"axes: {name!r} is not a field of {type(walker).__name__} (one of "
-                f"{', '.join(f.name for f in fields(walker) if f.name != 'joint')})"
-            )
-        vals = np.atleast_1d(np.asarray(vals, float))
-        dims.insert(0, name)
-        coords[name] = vals
-    shape = tuple(coords[d].size for d in dims)
-    size = int(np.prod(shape)) if shape else 1
-    if size > MAX_GAIT_POINTS:
-        raise ParameterError(f"the grid has {size} points; at most {MAX_GAIT_POINTS}")
-    out = {k: np.full(size, np.nan) for k in _GAIT_VARIABLES}
-    status = np.zeros(size, dtype=np.int8)
-    guess = None
-    found = {}  # grid index -> the gait's section coordinates
-    for k, idx in enumerate(_serpentine(shape)):
-        point = {d: float(coords[d][i]) for d, i in zip(dims, idx, strict=True)}
+    ``store``: a ``.nc`` file, as for :func:`pamjoint.atlas`: the walk's finished stretches
+    are kept beside it, so the same call after an interruption continues where it stopped
+    (from the same warm starts: the same numbers); a finished atlas of the same grid is
+    read back, anything else there refused unless ``overwrite``; ``wait`` for another
+    process writing it. ``progress``: True for lines on stderr on a long run, or a
+    callable(points done, points)."""
+    grid = _GaitGrid(walker, p_nominal, delta_p, width, axes)
+    cstore = None
+    if store is not None:
+        from .store import AtlasStore
+        from .validate import check_path
+
+        cstore = AtlasStore(
+            check_path("store", store), grid.signature(), overwrite=overwrite, wait=wait
+        )
+        done = cstore.open()
+        if done is not None:
+            return done
+    try:
+        results = _walk_the_grid(grid, cstore, progress)
+        ds = grid.dataset(results)
+        if cstore is not None:
+            cstore.finish(ds)
+        return ds
+    finally:
+        if cstore is not None:
+            cstore.close()
+
+
+class _GaitGrid:
+    """A gait atlas's grid: the walker, its dimensions and coordinates, the walk's order."""
+
+    def __init__(self, walker, p_nominal, delta_p, width, axes):
+        walker = SimplestWalker() if walker is None else _check_walker(walker)
+        dims, coords = [], {}
+        if isinstance(walker, PneumaticWalker):
+            base = LEVEL_GROUND_PULSE
+            for name, v in (("p_nominal", p_nominal), ("delta_p", delta_p), ("width", width)):
+                vals = np.atleast_1d(np.asarray(getattr(base, name) if v is None else v, float))
+                if vals.size > 1:
+                    dims.append(name)
+                coords[name] = vals
+        elif any(v is not None for v in (p_nominal, delta_p, width)):
+            raise ParameterError("the simplest walker has no pulse: give only axes={'slope': ...}")
+        names = [f.name for f in fields(walker) if f.name != "joint"]
+        for name, vals in (axes or {}).items():
+            if name not in names:
+                raise ParameterError(
+                    f"axes: {name!r} is not a field of {type(walker).__name__} (one of "
+                    f"{', '.join(names)})"
+                )
+            dims.insert(0, name)
+            coords[name] = np.atleast_1d(np.asarray(vals, float))
+        self.walker, self.dims, self.coords, self.axes = walker, dims, coords, dict(axes or {})
+        self.shape = tuple(coords[d].size for d in dims)
+        self.size = int(np.prod(self.shape)) if self.shape else 1
+        if self.size > MAX_GAIT_POINTS:
+            raise ParameterError(f"the grid has {self.size} points; at most {MAX_GAIT_POINTS}")
+        self.order = list(_serpentine(self.shape))
+
+    def signature(self) -> str:
+        import hashlib
+        import json
+
+        from . import __version__
+
+        h = hashlib.sha256()
+        what = {"kind": "gaits", "dims": self.dims, "walker": self.walker.to_dict()}
+        h.update(json.dumps({**what, "version": __version__, "chunk": GAIT_CHUNK},
+                            sort_keys=True, default=str).encode())  # fmt: skip
+        for name in sorted(self.coords):
+            h.update(name.encode() + np.ascontiguousarray(self.coords[name]).tobytes())
+        return h.hexdigest()[:32]
+
+    def point(self, idx):
+        """The walker and the pulse at grid index ``idx``."""
+        point = {d: float(self.coords[d][i]) for d, i in zip(self.dims, idx, strict=True)}
         w = (
-            walker.replace(**{n: v for n, v in point.items() if n in (axes or {})})
-            if axes
-            else walker
+            self.walker.replace(**{n: v for n, v in point.items() if n in self.axes})
+            if self.axes
+            else self.walker
         )
         pulse = None
         if isinstance(w, PneumaticWalker):
             pulse = Pulse(
-                *(point.get(n, float(coords[n][0])) for n in ("p_nominal", "delta_p", "width"))
+                *(point.get(n, float(self.coords[n][0])) for n in ("p_nominal", "delta_p", "width"))
             )
-        flat = np.ravel_multi_index(idx, shape) if shape else 0
-        guesses = [guess] + [found[n] for n in _neighbours(idx, shape) if n in found]
-        try:
-            g = _first_gait(w, pulse, guesses)
-        except (NoGait, ParameterError) as exc:
-            status[flat] = S.by_name(getattr(exc, "status", "invalid-setting")).code
-            guess = None
-            continue
-        status[flat] = S.by_name(g.status).code
-        m = 2 if isinstance(w, SimplestWalker) else 5
-        guess = g.state[[0, 2]] if m == 2 else g.state[[0, 2, 3, 4, 5]]
-        found[idx] = guess
-        out["speed"][flat] = g.speed
-        out["step_length"][flat] = g.step_length
-        out["step_period"][flat] = g.step_period
-        out["multiplier_modulus"][flat] = g.multiplier_modulus
-        out["cost_of_transport"][flat] = g.cost_of_transport
-        air = g.air
-        out["air_mg_per_step"][flat] = air.get("air_mg_per_step", np.nan)
-        out["free_air_nl_min"][flat] = air.get("free_air_nl_min", np.nan)
-        if progress:
-            progress(k + 1, size)
-    data = {
-        name: (dims, v.reshape(shape), {"units": u, "long_name": ln})
-        for name, v, (u, ln) in ((n, out[n], _GAIT_VARIABLES[n]) for n in _GAIT_VARIABLES)
-    }
-    data["stable"] = (dims, (status == S.OK).reshape(shape), {"long_name": "a stable gait"})
-    data["status"] = (dims, status.reshape(shape), {"long_name": "status of the grid point"})
-    ds_coords = {d: (d, coords[d]) for d in dims}
-    for name, vals in coords.items():
-        if name not in dims:
-            ds_coords[name] = ((), float(vals[0]))
-    attrs = {
-        "title": f"pamjoint gaits of the {walker.kind} walker",
-        "status_meanings": S.meanings(),
-        **{f"walker_{k}": v for k, v in walker.to_dict().items()},
-    }
-    return xr.Dataset(data, coords=ds_coords, attrs=attrs)
+        return w, pulse
+
+    def dataset(self, results):
+        """The dataset of the walk's results (rows in grid order)."""
+        import xarray as xr
+
+        dims, shape = self.dims, self.shape
+        status = results[:, len(_GAIT_NUMBERS)].astype(np.int8)
+        data = {
+            name: (dims, results[:, k].reshape(shape), {"units": u, "long_name": ln})
+            for k, (name, (u, ln)) in enumerate(_GAIT_VARIABLES.items())
+        }
+        data["stable"] = (dims, (status == S.OK).reshape(shape), {"long_name": "a stable gait"})
+        data["status"] = (dims, status.reshape(shape), {"long_name": "status of the grid point"})
+        ds_coords = {d: (d, self.coords[d]) for d in dims}
+        for name, vals in self.coords.items():
+            if name not in dims:
+                ds_coords[name] = ((), float(vals[0]))
+        attrs = {
+            "title": f"pamjoint gaits of the {self.walker.kind} walker",
+            "status_meanings": S.meanings(),
+            "signature": self.signature(),
+            **{f"walker_{k}": v for k, v in self.walker.to_dict().items()},
+        }
+        return xr.Dataset(data, coords=ds_coords, attrs=attrs)
+
+
+def _gait_row(g):
+    """A gait's stored numbers (status and section coordinates follow)."""
+    air = g.air
+    return [
+        g.speed,
+        g.step_length,
+        g.step_period,
+        g.multiplier_modulus,
+        g.cost_of_transport,
+        air.get("air_mg_per_step", np.nan),
+        air.get("free_air_nl_min", np.nan),
+    ]
+
+
+def _walk_the_grid(grid, cstore, progress):
+    """Every point of the grid, in the walk's order, warm-started from the last gait found
+    and from the computed neighbours; stretches of GAIT_CHUNK points are kept in the store
+    (with the gaits' section coordinates, so a resumed walk starts from the same guesses).
+    Returns the rows in grid order."""
+    ncol = len(_GAIT_NUMBERS) + 1 + _GUESS
+    results = np.full((grid.size, ncol), np.nan)
+    found, guess = {}, None
+    flat = [np.ravel_multi_index(idx, grid.shape) if grid.shape else 0 for idx in grid.order]
+    report = Progress("gait atlas", grid.size, "points", progress)
+    for c, start in enumerate(range(0, grid.size, GAIT_CHUNK)):
+        stretch = list(range(start, min(start + GAIT_CHUNK, grid.size)))
+        kept = cstore.load_chunk(c, (len(stretch), ncol)) if cstore else None
+        if kept is None:
+            kept = np.full((len(stretch), ncol), np.nan)
+            for r, k in enumerate(stretch):
+                kept[r], guess = _gait_point(grid, grid.order[k], guess, found)
+                report(k + 1)
+            if cstore:
+                cstore.save_chunk(c, kept)
+        for r, k in enumerate(stretch):
+            results[flat[k]] = kept[r]
+            y = kept[r, len(_GAIT_NUMBERS) + 1 :]
+            found.pop(grid.order[k], None)
+            if np.isfinite(y[0]):
+                found[grid.order[k]] = y[np.isfinite(y)]
+        last = kept[-1, len(_GAIT_NUMBERS) + 1 :]
+        guess = last[np.isfinite(last)] if np.isfinite(last[0]) else None
+    return results
+
+
+def _gait_point(grid, idx, guess, found):
+    """(the stored row of the point, the next warm start)."""
+    row = np.full(len(_GAIT_NUMBERS) + 1 + _GUESS, np.nan)
+    w, pulse = grid.point(idx)
+    guesses = [guess] + [found[n] for n in _neighbours(idx, grid.shape) if n in found]
+    try:
+        g = _first_gait(w, pulse, guesses)
+    except (NoGait, ParameterError) as exc:
+        row[len(_GAIT_NUMBERS)] = S.by_name(getattr(exc, "status", "invalid-setting")).code
+        return row, None
+    m = 2 if isinstance(w, SimplestWalker) else 5
+    y = g.state[[0, 2]] if m == 2 else g.state[[0, 2, 3, 4, 5]]
+    row[: len(_GAIT_NUMBERS)] = _gait_row(g)
+    row[len(_GAIT_NUMBERS)] = S.by_name(g.status).code
+    row[len(_GAIT_NUMBERS) + 1 : len(_GAIT_NUMBERS) + 1 + m] = y
+    found[idx] = y
+    return row, y
 
 
 def _first_gait(walker, pulse, guesses):
