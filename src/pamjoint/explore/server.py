@@ -69,12 +69,12 @@ def serve(port: int = DEFAULT_PORT, *, browser: bool = True, joint: Joint | None
     say = say or (lambda line: print(line, file=sys.stderr, flush=True))
     port = check_port(port)
     server = make_server(port, joint)
-    server.start()
     url = f"http://{ADDRESS}:{port}/"
-    say(f"pamjoint explore: serving {url} (the walker at {url}walker); Ctrl-C stops it")
-    if browser:
-        server.io_loop.add_callback(_open_browser, url, say)
-    try:
+    try:  # a Ctrl-C from here on, even before the loop runs, stops it the same way
+        server.start()
+        say(f"pamjoint explore: serving {url} (the walker at {url}walker); Ctrl-C stops it")
+        if browser:
+            server.io_loop.add_callback(_open_browser, url, say)
         server.io_loop.start()
     except KeyboardInterrupt:
         pass
