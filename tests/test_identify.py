@@ -266,3 +266,22 @@ def test_records_in_another_unit_are_refused_naming_the_column(tmp_path):
         identify.load(p, "pulsed_run")
     with pytest.raises(MeasurementError, match=r"column length_m: .* is it in mm"):
         pj.fit_muscle(_rescaled(stretch, tmp_path / "cm.csv", length_m=50.0))  # 3.3 m
+
+
+def test_fit_muscle_auto_keeps_the_law_the_data_were_made_with():
+    """Every law fitted, each one's RMS force error in N beside the largest force; the
+    simpler law kept where the other is no better (data of eq. 5), Tondu-Lopez where the
+    data have its end effect (k = 1.6); both records made by the independent scipy model
+    with 2 % force noise."""
+    paper = pj.Joint.paper()
+    ch = pj.fit_muscle(_stretch_test(paper, noise_force=0.02, seed=1), model="auto")
+    assert ch.model == "chou-hannaford" and set(ch.candidates) == {"chou-hannaford", "tondu-lopez"}
+    assert ch.rms_force_error_n < 0.05 * ch.max_force_n
+    tl_joint = paper.replace(muscle_model="tondu-lopez", end_effect=1.6)
+    tl = pj.fit_muscle(_stretch_test(tl_joint, noise_force=0.02, seed=1), model="auto")
+    assert tl.model == "tondu-lopez" and tl.values["end_effect"] == pytest.approx(1.6, abs=0.05)
+    laws = tl.to_dict()["laws"]
+    assert laws["tondu-lopez"]["rms_force_error_n"] < laws["chou-hannaford"]["rms_force_error_n"]
+    assert tl.to_dict()["model"] == "tondu-lopez" and tl.to_dict()["max_force_n"] > 0
+    with pytest.raises(ParameterError, match="give model as well"):
+        pj.fit_muscle(_stretch_test(paper), model="auto", free=["turns"])

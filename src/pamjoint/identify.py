@@ -523,13 +523,23 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> Dampin
 # --- the stretch test --------------------------------------------------------------------
 @dataclass(frozen=True)
 class MuscleFit:
-    """A muscle law fitted to a quasi-static stretch test."""
+    """A muscle law fitted to a quasi-static stretch test: the coefficients with their 95 %
+    intervals, the mean relative force error, the RMS force error [N] beside the largest
+    force measured [N], the joint with the law, and (``model="auto"``) every law's fit."""
 
     values: dict
     ci95: dict
     mean_relative_error: float
     model: str = "chou-hannaford"
     joint: Joint = field(repr=False, default=None)
+    rms_force_error_n: float = math.nan
+    max_force_n: float = math.nan
+    candidates: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def rms_share(self) -> float:
+        """The RMS force error as a share of the largest force measured."""
+        return self.rms_force_error_n / self.max_force_n
 
     def __repr__(self) -> str:
         parts = [
@@ -543,12 +553,29 @@ class MuscleFit:
         )
 
     def to_dict(self) -> dict:
-        return {
+        d = {
             "muscle_model": self.model,
+            "model": self.model,
             **self.values,
             **{f"{k}_ci95": list(v) for k, v in self.ci95.items()},
             "mean_relative_error": self.mean_relative_error,
+            "rms_force_error_n": self.rms_force_error_n,
+            "max_force_n": self.max_force_n,
+            "rms_share_of_max_force": self.rms_share,
         }
+        if self.candidates:
+            d["laws"] = {name: _law_figures(f) for name, f in self.candidates.items()}
+        return d
+
+
+def _law_figures(fit) -> dict:
+    return {
+        "rms_force_error_n": fit.rms_force_error_n,
+        "rms_share_of_max_force": fit.rms_share,
+        "mean_relative_error": fit.mean_relative_error,
+        "values": fit.values,
+        "ci95": {k: list(v) for k, v in fit.ci95.items()},
+    }
 
 
 # what each law can fit, and what it fits by default
@@ -575,11 +602,12 @@ def fit_muscle(
 ) -> MuscleFit:
     """Fit a muscle law to a stretch test by least squares on relative force errors.
 
-    ``model`` is ``"chou-hannaford"`` (eq. 5; fits b and n) or ``"tondu-lopez"`` (fits b,
-    n and the end-effect factor k), by default the joint's own law; ``free`` names a
-    subset of those. The start is the closed-form linear fit of eq. (5) (and k = 1).
-    Other fields (the pre-elongation, which sets the Tondu-Lopez reference length) are
-    the joint's.
+    ``model`` is ``"chou-hannaford"`` (eq. 5; fits b and n), ``"tondu-lopez"`` (fits b,
+    n and the end-effect factor k), or ``"auto"``: every law, the one with the smallest
+    RMS force error kept (a law with fewer coefficients wins unless another is better by
+    more than 1 %); by default the joint's own law; ``free`` names a subset of one law's.
+    The start is the closed-form linear fit of eq. (5) (and k = 1). Other fields (the
+    pre-elongation, which sets the Tondu-Lopez reference length) are the joint's.
 
     Parameters
     ----------
@@ -589,7 +617,7 @@ def fit_muscle(
     joint : Joint, optional
         The joint whose muscle is fitted; the paper's Table I when omitted.
     model : str, optional
-        ``chou-hannaford`` or ``tondu-lopez``; the joint's own law when omitted.
+        ``chou-hannaford``, ``tondu-lopez`` or ``auto``; the joint's own law when omitted.
     free : sequence of str, optional
         The coefficients to fit (a subset of the law's); all of them when omitted.
 
@@ -610,8 +638,12 @@ def fit_muscle(
 
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     model = joint.muscle_model if model is None else model
+    if model == "auto":
+        return _fit_every_law(data, joint, free)
     if model not in MUSCLE_FREE:
-        raise ParameterError(f"model must be one of {', '.join(MUSCLE_FREE)}, got {model!r}")
+        raise ParameterError(
+            f"model must be one of {', '.join(MUSCLE_FREE)} or auto, got {model!r}"
+        )
     free = MUSCLE_FREE[model] if free is None else tuple(free)
     bad = [f for f in free if f not in MUSCLE_FREE[model]]
     if not free or bad:
@@ -665,7 +697,38 @@ def fit_muscle(
         for k, f in enumerate(free)
     }
     err = float(np.mean(np.abs(residual(fit.x))))
-    return MuscleFit(values=values, ci95=ci, mean_relative_error=err, model=model, joint=fitted)
+    rms = float(np.sqrt(np.mean((fitted.muscle_force(L, P) - F) ** 2)))
+    return MuscleFit(
+        values=values,
+        ci95=ci,
+        mean_relative_error=err,
+        model=model,
+        joint=fitted,
+        rms_force_error_n=rms,
+        max_force_n=float(np.max(F)),
+    )
+
+
+AUTO_MARGIN = 0.01  # a law with more coefficients must beat the simpler by this share
+
+
+def _fit_every_law(data, joint, free):
+    """fit_muscle with every law; the best by RMS force error, with all of them."""
+    if free is not None:
+        raise ParameterError("free names one law's coefficients: give model as well")
+    fits, failed = {}, None
+    for name in sorted(MUSCLE_FREE, key=lambda n: len(MUSCLE_FREE[n])):  # simplest first
+        try:
+            fits[name] = fit_muscle(data, joint=joint, model=name)
+        except MeasurementError as exc:
+            failed = failed or exc
+    if not fits:
+        raise failed
+    best = None
+    for fit in fits.values():
+        if best is None or fit.rms_force_error_n < (1.0 - AUTO_MARGIN) * best.rms_force_error_n:
+            best = fit
+    return dataclasses.replace(best, candidates=fits)
 
 
 # --- model against a pulsed run ------------------------------------------------------------

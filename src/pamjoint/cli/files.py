@@ -109,10 +109,11 @@ def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_js
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option(
     "--model",
-    type=click.Choice(["chou-hannaford", "tondu-lopez"]),
+    type=click.Choice(["chou-hannaford", "tondu-lopez", "auto"]),
     default=None,
     help="The muscle law to fit [default: the joint's]: chou-hannaford fits thread_length "
-    "and turns, tondu-lopez also end_effect.",
+    "and turns, tondu-lopez also end_effect; auto fits every law and keeps the one with "
+    "the smallest RMS force error.",
 )
 @click.option(
     "--free",
@@ -142,6 +143,16 @@ def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_j
         for k, (lo, hi) in fit.ci95.items()
     ]
     rows.append(("mean relative force error", f"{100 * fit.mean_relative_error:.2f} %", ""))
+    for name, f in (fit.candidates or {fit.model: fit}).items():
+        chosen = " (kept)" if fit.candidates and name == fit.model else ""
+        rows.append(
+            (
+                f"RMS force error, {name}{chosen}",
+                f"{f.rms_force_error_n:.4g} N = {100 * f.rms_share:.2f} % of the largest "
+                f"force ({f.max_force_n:.4g} N)",
+                "",
+            )
+        )
     click.echo(_table(rows))
     _say_written(("parameters", output))
 

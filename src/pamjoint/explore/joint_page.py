@@ -16,7 +16,7 @@ from ..joint import FIELDS, Joint, Pulse
 from ..presets import PRESETS
 from . import compute as C
 from .page import NAV, PulsePage
-from .widgets import GREY, Entry, add_roots, numbers_table, template
+from .widgets import GREY, Entry, add_roots, escape, numbers_table, template
 
 _NUMBERS = (  # label, root (the id), unit
     ("Θ_F, amplitude", "amplitude", "deg"),
@@ -120,7 +120,7 @@ class JointPage(PulsePage):
         try:
             joint = self.joint.replace(**{name: value})
         except PamjointError as exc:
-            self.field_error.text = str(exc)
+            self.field_error.text = escape(exc)
             return
         self.field_error.text = ""
         self.joint = joint
