@@ -285,3 +285,20 @@ def test_fit_muscle_auto_keeps_the_law_the_data_were_made_with():
     assert tl.to_dict()["model"] == "tondu-lopez" and tl.to_dict()["max_force_n"] > 0
     with pytest.raises(ParameterError, match="give model as well"):
         pj.fit_muscle(_stretch_test(paper), model="auto", free=["turns"])
+
+
+def test_fit_muscle_plot_draws_the_record_and_every_law(tmp_path):
+    data = _stretch_test(pj.Joint.paper(), noise_force=0.02, seed=1)
+    fit = pj.fit_muscle(data, model="auto")
+    ax = fit.plot()
+    pressures = np.unique(data["pressure_pa"]).size
+    assert len(ax.lines) == pressures * (1 + len(fit.candidates))  # points, then each law
+    data.to_csv(tmp_path / "st.csv")
+    res = CliRunner().invoke(
+        main, ["fit-muscle", str(tmp_path / "st.csv"), "--model", "auto", "--plot", "m.png"]
+    )
+    assert res.exit_code == 0, res.output
+    assert (
+        "wrote plot to m.png" in res.output
+        and "RMS force error, chou-hannaford (kept)" in res.output
+    )

@@ -535,6 +535,34 @@ class MuscleFit:
     rms_force_error_n: float = math.nan
     max_force_n: float = math.nan
     candidates: dict = field(repr=False, default_factory=dict)
+    rows: tuple = field(repr=False, default=())  # (length_m, pressure_pa, force_n) fitted
+
+    def curves(self, points: int = 60) -> dict:
+        """Each law's force along the record's range of lengths at each pressure of the
+        record: ``{"pressures": [Pa], "length_m": array, "force_n": {law: array (pressure,
+        length)}}`` (the kept law's first), for drawing data and fit together."""
+        length, pressure, _ = self.rows
+        pressures = np.unique(np.round(pressure, 6))
+        grid = np.linspace(length.min(), length.max(), points)
+        fits = self.candidates or {self.model: self}
+        order = [self.model, *(n for n in fits if n != self.model)]
+        force = {
+            name: np.array(
+                [fits[name].joint.muscle_force(grid, np.full(points, p)) for p in pressures]
+            )
+            for name in order
+        }
+        return {"pressures": pressures, "length_m": grid, "force_n": force}
+
+    def plot(self, ax=None, save=None, overwrite=False):
+        """The record and each law's force against length, a colour per pressure (see
+        :func:`pamjoint.plotting.plot_muscle_fit`); ``save``: also write it to that image."""
+        from .plotting import plot_muscle_fit, save_figure
+
+        ax = plot_muscle_fit(self, ax=ax)
+        if save is not None:
+            save_figure(ax, save, overwrite=overwrite)
+        return ax
 
     @property
     def rms_share(self) -> float:
@@ -706,6 +734,7 @@ def fit_muscle(
         joint=fitted,
         rms_force_error_n=rms,
         max_force_n=float(np.max(F)),
+        rows=(L, P, F),
     )
 
 

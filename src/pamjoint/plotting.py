@@ -13,6 +13,7 @@ __all__ = [
     "plot_amplitude_vs_width",
     "plot_atlas",
     "plot_comparison",
+    "plot_muscle_fit",
     "plot_gait_map",
     "plot_pneumatics",
     "plot_response",
@@ -283,6 +284,35 @@ def plot_comparison(comparison, ax=None):
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    return ax
+
+
+def plot_muscle_fit(fit, ax=None):
+    """A :class:`pamjoint.identify.MuscleFit` against its stretch test: the measured forces
+    and each law's (the kept one solid, the others dashed) against length, a colour per
+    pressure. Returns the axes."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
+    curves = fit.curves()
+    length, pressure, force = fit.rows
+    colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, len(curves["pressures"])))
+    for k, (p, colour) in enumerate(zip(curves["pressures"], colours, strict=True)):
+        near = np.isclose(pressure, p, rtol=1e-6)
+        ax.plot(1e3 * length[near], force[near], "o", ms=3.5, color=colour,
+                label=f"{p / 1e3:g} kPa")  # fmt: skip
+        for j, (law, f) in enumerate(curves["force_n"].items()):
+            ax.plot(1e3 * curves["length_m"], f[k], "-" if j == 0 else "--", lw=1.2,
+                    color=colour, label=law if k == 0 else None)  # fmt: skip
+    ax.set_xlabel("muscle length [mm]")
+    ax.set_ylabel("force [N]")
+    ax.set_title(
+        f"{fit.model} kept: RMS force error {fit.rms_force_error_n:.3g} N "
+        f"({100 * fit.rms_share:.2f} % of {fit.max_force_n:.4g} N)",
+        fontsize=10,
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
     return ax
 
 

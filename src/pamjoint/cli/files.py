@@ -121,18 +121,21 @@ def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_js
     help="The parameters to fit, comma separated [default: all the law has].",
 )
 @_toml_output
+@plot_option("the record and each law's force against length, a colour per pressure")
 @overwrite_option
 @joint_options
 @json_option
-def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_json):
+def fit_muscle_cmd(file, model, free, output, plot_path, overwrite, params_file, sets, as_json):
     """Fit a muscle law to a stretch test (length_m, pressure_pa, force_n)."""
     from ..identify import fit_muscle
 
     joint = load_joint(params_file, sets)
-    _check_outputs(overwrite, toml=output)
+    _check_outputs(overwrite, toml=output, plot=plot_path)
     names = None if free is None else [f.strip() for f in free.split(",") if f.strip()]
     fit = fit_muscle(file, joint=joint, model=model, free=names)
     _save_fitted(fit, output, f"fit-muscle {file}", overwrite)
+    if plot_path:
+        fit.plot(save=plot_path, overwrite=overwrite)
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})
         return
@@ -154,7 +157,7 @@ def fit_muscle_cmd(file, model, free, output, overwrite, params_file, sets, as_j
             )
         )
     click.echo(_table(rows))
-    _say_written(("parameters", output))
+    _say_written(("parameters", output), ("plot", plot_path))
 
 
 @main.command("compare", short_help="The model beside a measured pulsed run.")
