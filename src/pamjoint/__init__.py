@@ -13,10 +13,11 @@ from .control import (
     PulseWidthController,
     ScheduledPulseWidthController,
 )
-from .design import LinearMap, linearize, settings_for
+from .adjust import LinearMap, linearize, settings_for
 from .identify import Measurement, compare, fit_damping, fit_muscle
 from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
+from .optimize import Design, design
 from .robustness import (
     Push,
     basin,
@@ -51,6 +52,8 @@ __all__ = [
     "PulseWidthController",
     "SimulationStopped",
     "ScheduledPulseWidthController",
+    "Design",
+    "design",
     "Joint",
     "LimitCycle",
     "Pulse",

@@ -15,6 +15,7 @@ __all__ = [
     "plot_comparison",
     "plot_muscle_fit",
     "plot_gait_map",
+    "plot_pareto",
     "plot_pneumatics",
     "plot_response",
     "plot_trajectory",
@@ -313,6 +314,34 @@ def plot_muscle_fit(fit, ax=None):
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
+    return ax
+
+
+def plot_pareto(design, ax=None):
+    """A :class:`pamjoint.optimize.Design`'s Pareto front: the best objective against each
+    bound on the traced figure (log axes where the figure spans decades), the design itself
+    marked. Returns the axes."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
+    rows = design.front or []
+    name = next((k for k in (rows[0] if rows else {}) if k not in
+                 (design.objective, "p_nominal", "delta_p", "width")), None)
+    if name is None:
+        raise ValueError("this design has no Pareto front (design(..., pareto=NAME))")
+    x = np.array([r[name] for r in rows])
+    y = np.array([r[design.objective] for r in rows])
+    ax.plot(x, y, "o-", lw=1.4, ms=4, label="best design at each bound")
+    ax.plot([design.figures[name]], [design.value], "*", ms=12, color="C3", label="the design")
+    if x.min() > 0 and x.max() / x.min() > 100:
+        ax.set_xscale("log")
+    if y.min() > 0 and y.max() / y.min() > 100:
+        ax.set_yscale("log")
+    ax.set_xlabel(name)
+    ax.set_ylabel(design.objective)
+    ax.set_title(f"{design.objective} against {name}", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
     return ax
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from . import claims
 from .boundaries import envelope
 from .control import PulseWidthController, push_response
-from .design import linearize
+from .adjust import linearize
 from .joint import FIELDS, TABLE_I, Joint, Pulse
 from .outputs import REPORT_MARKER, check_output
 from .pneumatics import model_study

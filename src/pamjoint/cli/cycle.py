@@ -199,7 +199,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
 @json_option
 def inverse(amplitude, period, width, method, around, params_file, sets, as_json):
     """Settings (P_N, dP) for a wanted amplitude and period (eqs. 11-12)."""
-    from ..design import inverse as solve_inverse
+    from ..adjust import inverse as solve_inverse
 
     joint = load_joint(params_file, sets)
     parts = around.split(",")
