@@ -14,6 +14,7 @@ WRITES = {
     "identify_a_rig.py": ("rig.toml", "rig.png", "swing.csv", "stretch.csv", "run.csv"),
     "map_and_control.py": ("map.png", "control.png"),
     "how_far_it_goes.py": ("branch.png", "envelope.png", "basin.png", "rig.csv"),
+    "least_air.py": ("least_air.png", "least_air.toml"),
 }
 
 

@@ -132,12 +132,12 @@ def _unit_of(name: str) -> str:
     return FIELDS[name].unit if name in FIELDS else ""
 
 
-def _show(value: float, unit: str) -> str:
+def _show(value: float, unit: str, digits: int = 4) -> str:
     if unit == "Pa":
-        return f"{value / 1e3:.4g} kPa"
-    if unit == "s" and abs(value) < 1.0:
-        return f"{value * 1e3:.4g} ms"
-    return f"{value:.4g} {unit}".rstrip()
+        return f"{value / 1e3:.{digits}g} kPa"
+    if unit in ("s", "m") and abs(value) < 1.0:
+        return f"{value * 1e3:.{digits}g} m{unit}"
+    return f"{value:.{digits}g} {unit}".rstrip()
 
 
 def parse_requirement(text) -> Requirement:
@@ -812,30 +812,32 @@ class Design:
         return out
 
     def text(self) -> str:
-        """The answer as a designer reads it."""
+        """The answer as a designer reads it (to the digits that hold on another machine:
+        the settings to 3, the figures to 4, the KKT residual as an order of magnitude)."""
         p, fig = self.pulse, FIGURES[self.objective]
         lines = [
             f"design: {'minimum' if self.sense > 0 else 'maximum'} {self.objective} "
-            f"{_show(self.value, fig.unit)}",
-            f"  settings: P_N {p.p_nominal / 1e3:.4g} kPa, dP {p.delta_p / 1e3:.4g} kPa, "
-            f"dt {p.width * 1e3:.4g} ms",
+            f"{_show(self.value, fig.unit, 3)}",
+            f"  settings: P_N {p.p_nominal / 1e3:.3g} kPa, dP {p.delta_p / 1e3:.3g} kPa, "
+            f"dt {p.width * 1e3:.3g} ms",
         ]
         for k, v in {**self.choice, **self.changed}.items():
-            lines.append(f"  {k}: {v if isinstance(v, str) else _show(v, _unit_of(k))}")
+            lines.append(f"  {k}: {v if isinstance(v, str) else _show(v, _unit_of(k), 3)}")
         lines.append(
             f"  cycle: {self.cycle.amplitude_deg:.4f} deg, {self.cycle.period:.4f} s, "
-            f"multiplier {self.cycle.multiplier:.4f}, free air "
-            f"{self.figures['free_air_nl_min']:.4g} NL/min"
+            f"multiplier {self.cycle.multiplier:.3f}"
         )
         for m in self.requirements:
             unit = FIGURES[m.requirement.name].unit
             mark = "active" if m.active else "met"
             tail = f"; {m.price}" if m.price else ""
-            lines.append(f"  {m.requirement} ({m.requirement.source}): {_show(m.value, unit)}"
-                         f" {mark}{tail}")
+            lines.append(
+                f"  {m.requirement} ({m.requirement.source}): {_show(m.value, unit, 3)} {mark}{tail}"
+            )
         for b in self.bounds_active:
             lines.append(f"  bound {b}: active")
-        lines.append(f"  KKT residual {self.kkt_residual:.1e}, {self.iterations} SQP iterations")
+        order = 10.0 ** math.ceil(math.log10(max(self.kkt_residual, 1e-16)))
+        lines.append(f"  KKT residual below {order:.0e}")
         return "\n".join(lines)
 
     def __repr__(self) -> str:

@@ -1,0 +1,237 @@
+"""Design by optimisation (issue 25): answers no worse than a dense scan of the same
+problem, requirements met when checked by direct computation, the targets hit when solved
+again, small KKT residuals, multipliers that predict how the optimum moves, and bad input
+refused in one line."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import pamjoint as pj
+from pamjoint.adjust import settings_for
+from pamjoint.errors import OutcomeError
+
+AMPLITUDE, PERIOD = 10.0, 0.8  # the designer's question: 10 deg at 0.8 s
+
+
+@pytest.fixture
+def run_cli():
+    from types import SimpleNamespace
+
+    from click.testing import CliRunner
+
+    from pamjoint.cli import main
+
+    def run(*args):
+        res = CliRunner().invoke(main, list(args))
+        return SimpleNamespace(returncode=res.exit_code, stdout=res.stdout, stderr=res.stderr)
+
+    return run
+
+
+@pytest.fixture(scope="module")
+def real_joint():
+    return pj.Joint.preset("festo-dmsp-10", "festo-mha2")
+
+
+def _scan(joint, widths):
+    """(width, cycle) along the settings with the wanted swing: settings_for at each width,
+    warm-started from the last; the widths it cannot reach are left out."""
+    out, guess = [], None
+    for w in widths:
+        try:
+            c = settings_for(AMPLITUDE, PERIOD, float(w), joint=joint, guess=guess)
+        except OutcomeError:
+            continue
+        guess = (c.pulse.p_nominal, c.pulse.delta_p)
+        out.append((float(w), c))
+    return out
+
+
+def _free_air(c):
+    return c.air["free_air_nl_min"]
+
+
+def _check_targets(d):
+    again = pj.find_limit_cycle(d.pulse, joint=d.joint)
+    assert abs(again.amplitude_deg - AMPLITUDE) < 1e-3
+    assert abs(again.period - PERIOD) < 1e-4
+    return again
+
+
+def _physical(c):
+    return (
+        c.pulse.width <= 0.5 * c.period
+        and c.pulse.p_nominal + c.pulse.delta_p <= c.joint.p_max
+        and not c.slack
+        and c.multiplier_modulus < 1.0
+    )
+
+
+@pytest.fixture(scope="module")
+def with_requirement(real_joint):
+    return pj.design(AMPLITUDE, PERIOD, joint=real_joint, require=["multiplier<=0.83"])
+
+
+def test_the_question_no_worse_than_a_dense_scan(real_joint, with_requirement):
+    d = with_requirement
+    again = _check_targets(d)
+    assert again.multiplier <= 0.83 + 1e-9  # met when computed directly
+    assert _physical(again)
+    scan = [(w, c) for w, c in _scan(real_joint, np.geomspace(5e-3, 0.36, 48))
+            if c.multiplier <= 0.83 and _physical(c)]
+    best = min(_free_air(c) for _, c in scan)
+    assert d.value <= 1.01 * best
+    assert abs(_free_air(again) - d.value) <= 1e-6 * d.value
+    assert d.kkt_residual < 1e-3
+    assert "multiplier <= 0.83" in d.active
+    met = next(m for m in d.requirements if m.requirement.name == "multiplier")
+    assert met.active and met.multiplier < 0 and "costs" in met.price
+
+
+def test_the_price_of_a_requirement_predicts_the_optimum(real_joint, with_requirement):
+    """d free_air* / d bound from the KKT multiplier against designs at moved bounds."""
+    met = next(m for m in with_requirement.requirements if m.requirement.name == "multiplier")
+    h = 2e-3
+    up, down = (
+        pj.design(AMPLITUDE, PERIOD, joint=real_joint, require=[f"multiplier<={0.83 + s}"])
+        for s in (h, -h)
+    )
+    slope = (up.value - down.value) / (2 * h)
+    assert met.multiplier == pytest.approx(slope, rel=0.03)
+
+
+def test_the_price_of_a_target_predicts_the_optimum():
+    """Width held: the amplitude's multiplier against designs for moved amplitudes."""
+    d = pj.design(AMPLITUDE, PERIOD, fixed={"width": 0.1})
+    met = next(m for m in d.requirements if m.requirement.name == "amplitude_deg")
+    h = 0.05
+    up, down = (pj.design(AMPLITUDE + s, PERIOD, fixed={"width": 0.1}) for s in (h, -h))
+    assert met.multiplier == pytest.approx((up.value - down.value) / (2 * h), rel=1e-3)
+    assert d.kkt_residual < 1e-6
+
+
+def test_a_joint_field_free_no_worse_than_a_scan(real_joint):
+    d = pj.design(AMPLITUDE, PERIOD, joint=real_joint, free={"radius": (0.012, 0.024)})
+    again = _check_targets(d)
+    assert _physical(again)
+    assert 0.012 <= d.joint.radius <= 0.024 and "radius" in d.changed
+    best = math.inf
+    for r in np.linspace(0.012, 0.024, 4):
+        joint = real_joint.replace(radius=float(r))
+        for _, c in _scan(joint, np.geomspace(5e-3, 0.36, 16)):
+            if _physical(c):
+                best = min(best, _free_air(c))
+    assert d.value <= 1.01 * best
+    assert d.kkt_residual < 1e-3
+
+
+def test_a_choice_among_presets_no_worse_than_a_scan(real_joint):
+    choices = {"valve": ["festo-mha2", "festo-mh1"], "radius": [0.012, 0.024]}
+    d = pj.design(AMPLITUDE, PERIOD, joint=real_joint, choices=choices, workers=2)
+    _check_targets(d)
+    assert len(d.candidates) == 4
+    assert d.value == min(c["free_air_nl_min"] for c in d.candidates)
+    best = math.inf
+    for valve in choices["valve"]:
+        for r in choices["radius"]:
+            joint = pj.Joint.preset(valve, base=real_joint).replace(radius=r)
+            for _, c in _scan(joint, np.geomspace(5e-3, 0.36, 16)):
+                if _physical(c):
+                    best = min(best, _free_air(c))
+    assert d.value <= 1.01 * best
+    assert d.choice["radius"] == d.joint.radius
+
+
+def test_ranges_as_targets(real_joint):
+    d = pj.design((9.5, 10.5), (0.75, 0.85), joint=real_joint)
+    again = pj.find_limit_cycle(d.pulse, joint=d.joint)
+    assert 9.5 - 1e-6 <= again.amplitude_deg <= 10.5 + 1e-6
+    assert 0.75 - 1e-8 <= again.period <= 0.85 + 1e-8
+    exact = pj.design(AMPLITUDE, PERIOD, joint=real_joint)
+    assert d.value <= exact.value  # a wider target costs no more
+
+
+def test_unmet_requirement_names_the_best_reachable(real_joint, run_cli):
+    """Less air than the least there is: the best reachable is the unconstrained design."""
+    least = pj.design(AMPLITUDE, PERIOD, joint=real_joint)
+    r = run_cli("design", "--amplitude", "10deg", "--period", "0.8s", "--quiet", "--preset",
+                "festo-dmsp-10", "--preset", "festo-mha2", "--require", "free_air_nl_min<=0.001")
+    assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1
+    assert "free_air_nl_min <= 0.001 NL/min (requirement) cannot be met" in r.stderr
+    assert f"best reachable is {least.value:.4g} NL/min" in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--require", "stiffness>=3"], "unknown figure 'stiffness'"),
+        (["--free", "width=100ms:10ms"], "contradict"),
+        (["--free", "colour=1:2"], "no pulse setting"),
+        (["--require", "mean_first_passage>=1e6"], "needs the noise"),
+        (["--maximize", "beauty"], "unknown figure 'beauty'"),
+        (["--plot", "front.png"], "--pareto"),
+        (["--amplitude", "9deg:8deg"], "low end must be below"),
+    ],
+)
+def test_bad_input_one_line_exit_2(run_cli, args, words):
+    base = ["design", "--amplitude", "10deg", "--period", "0.8s", "--quiet"]
+    if args[0] == "--amplitude":
+        base = ["design", "--period", "0.8s", "--quiet"]
+    r = run_cli(*base, *args)
+    assert r.returncode == 2, r.stderr
+    assert words in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in r.stderr
+
+
+def test_no_answer_exit_1(run_cli):
+    r = run_cli("design", "--amplitude", "80deg", "--period", "0.8s", "--quiet",
+                "--preset", "festo-dmsp-10", "--preset", "festo-mha2")
+    assert r.returncode == 1 and "envelope" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_cli_json(run_cli):
+    r = run_cli("design", "--amplitude", "10deg", "--period", "800ms", "--width", "100ms",
+                "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    for key in ("p_nominal", "delta_p", "width", "changed", "free_air_nl_min", "active",
+                "status", "requirements", "kkt_residual"):
+        assert key in d
+    assert d["status"] == "optimal" and d["width"] == 0.1
+    assert "amplitude_deg == 10 deg" in d["active"]
+    assert d["free_air_nl_min"] == pytest.approx(
+        pj.find_limit_cycle(pj.Pulse(d["p_nominal"], d["delta_p"], 0.1)).air["free_air_nl_min"],
+        rel=1e-9,
+    )
+
+
+@pytest.mark.slow
+def test_the_question_with_mean_first_passage(real_joint):
+    """The README's question: 10 kPa of dP noise, at least 1e6 cycles between failures."""
+    d = pj.design(AMPLITUDE, PERIOD, joint=real_joint, require=["mean_first_passage>=1e6"],
+                  noise=("delta_p", 1e4))
+    again = _check_targets(d)
+    assert pj.mean_first_passage(again, 1e4) >= 1e6
+    # the requirement is what holds the width down: a little wider is cheaper but fails it
+    wider = settings_for(AMPLITUDE, PERIOD, 1.02 * d.pulse.width, joint=real_joint,
+                         guess=(d.pulse.p_nominal, d.pulse.delta_p))
+    assert _free_air(wider) < d.value
+    assert pj.mean_first_passage(wider, 1e4) < 1e6
+    assert any("mean_first_passage" in a for a in d.active)
+
+
+@pytest.mark.slow
+def test_pareto_front(real_joint, tmp_path):
+    d = pj.design(AMPLITUDE, PERIOD, joint=real_joint, pareto="multiplier", pareto_points=4)
+    air = [row["free_air_nl_min"] for row in d.front]
+    bounds = [row["multiplier"] for row in d.front]
+    assert len(d.front) == 4 and air == sorted(air) and bounds == sorted(bounds, reverse=True)
+    assert air[0] == pytest.approx(d.value, rel=0.01)  # the loosest bound: the design itself
+    d.plot_front(save=tmp_path / "front.png")
+    assert (tmp_path / "front.png").stat().st_size > 10_000
