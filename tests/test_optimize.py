@@ -82,8 +82,11 @@ def test_the_question_no_worse_than_a_dense_scan(real_joint, with_requirement):
     again = _check_targets(d)
     assert again.multiplier <= 0.83 + 1e-9  # met when computed directly
     assert _physical(again)
-    scan = [(w, c) for w, c in _scan(real_joint, np.geomspace(5e-3, 0.36, 48))
-            if c.multiplier <= 0.83 and _physical(c)]
+    scan = [
+        (w, c)
+        for w, c in _scan(real_joint, np.geomspace(5e-3, 0.36, 48))
+        if c.multiplier <= 0.83 and _physical(c)
+    ]
     best = min(_free_air(c) for _, c in scan)
     assert d.value <= 1.01 * best
     assert abs(_free_air(again) - d.value) <= 1e-6 * d.value
@@ -159,8 +162,20 @@ def test_ranges_as_targets(real_joint):
 def test_unmet_requirement_names_the_best_reachable(real_joint, run_cli):
     """Less air than the least there is: the best reachable is the unconstrained design."""
     least = pj.design(AMPLITUDE, PERIOD, joint=real_joint)
-    r = run_cli("design", "--amplitude", "10deg", "--period", "0.8s", "--quiet", "--preset",
-                "festo-dmsp-10", "--preset", "festo-mha2", "--require", "free_air_nl_min<=0.001")
+    r = run_cli(
+        "design",
+        "--amplitude",
+        "10deg",
+        "--period",
+        "0.8s",
+        "--quiet",
+        "--preset",
+        "festo-dmsp-10",
+        "--preset",
+        "festo-mha2",
+        "--require",
+        "free_air_nl_min<=0.001",
+    )
     assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1
     assert "free_air_nl_min <= 0.001 NL/min (requirement) cannot be met" in r.stderr
     assert f"best reachable is {least.value:.4g} NL/min" in r.stderr
@@ -189,19 +204,37 @@ def test_bad_input_one_line_exit_2(run_cli, args, words):
 
 
 def test_no_answer_exit_1(run_cli):
-    r = run_cli("design", "--amplitude", "80deg", "--period", "0.8s", "--quiet",
-                "--preset", "festo-dmsp-10", "--preset", "festo-mha2")
+    r = run_cli(
+        "design",
+        "--amplitude",
+        "80deg",
+        "--period",
+        "0.8s",
+        "--quiet",
+        "--preset",
+        "festo-dmsp-10",
+        "--preset",
+        "festo-mha2",
+    )
     assert r.returncode == 1 and "envelope" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
 
 
 def test_cli_json(run_cli):
-    r = run_cli("design", "--amplitude", "10deg", "--period", "800ms", "--width", "100ms",
-                "--json")
+    r = run_cli("design", "--amplitude", "10deg", "--period", "800ms", "--width", "100ms", "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
-    for key in ("p_nominal", "delta_p", "width", "changed", "free_air_nl_min", "active",
-                "status", "requirements", "kkt_residual"):
+    for key in (
+        "p_nominal",
+        "delta_p",
+        "width",
+        "changed",
+        "free_air_nl_min",
+        "active",
+        "status",
+        "requirements",
+        "kkt_residual",
+    ):
         assert key in d
     assert d["status"] == "optimal" and d["width"] == 0.1
     assert "amplitude_deg == 10 deg" in d["active"]
@@ -214,13 +247,23 @@ def test_cli_json(run_cli):
 @pytest.mark.slow
 def test_the_question_with_mean_first_passage(real_joint):
     """The README's question: 10 kPa of dP noise, at least 1e6 cycles between failures."""
-    d = pj.design(AMPLITUDE, PERIOD, joint=real_joint, require=["mean_first_passage>=1e6"],
-                  noise=("delta_p", 1e4))
+    d = pj.design(
+        AMPLITUDE,
+        PERIOD,
+        joint=real_joint,
+        require=["mean_first_passage>=1e6"],
+        noise=("delta_p", 1e4),
+    )
     again = _check_targets(d)
     assert pj.mean_first_passage(again, 1e4) >= 1e6
     # the requirement is what holds the width down: a little wider is cheaper but fails it
-    wider = settings_for(AMPLITUDE, PERIOD, 1.02 * d.pulse.width, joint=real_joint,
-                         guess=(d.pulse.p_nominal, d.pulse.delta_p))
+    wider = settings_for(
+        AMPLITUDE,
+        PERIOD,
+        1.02 * d.pulse.width,
+        joint=real_joint,
+        guess=(d.pulse.p_nominal, d.pulse.delta_p),
+    )
     assert _free_air(wider) < d.value
     assert pj.mean_first_passage(wider, 1e4) < 1e6
     assert any("mean_first_passage" in a for a in d.active)
@@ -235,3 +278,24 @@ def test_pareto_front(real_joint, tmp_path):
     assert air[0] == pytest.approx(d.value, rel=0.01)  # the loosest bound: the design itself
     d.plot_front(save=tmp_path / "front.png")
     assert (tmp_path / "front.png").stat().st_size > 10_000
+
+
+def test_choices_on_a_dask_cluster_same_answer(real_joint):
+    """The choices solved in worker processes give the threads' answer, digit for digit."""
+    distributed = pytest.importorskip("distributed")
+    choices = {"valve": ["festo-mha2", "festo-mh1"]}
+    local = pj.design(AMPLITUDE, PERIOD, joint=real_joint, choices=choices, fixed={"width": 0.1})
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        with distributed.Client(cluster) as client:
+            remote = pj.design(
+                AMPLITUDE,
+                PERIOD,
+                joint=real_joint,
+                choices=choices,
+                fixed={"width": 0.1},
+                client=client,
+            )
+    assert remote.candidates == local.candidates and remote.choice == local.choice
+    assert remote.value == local.value

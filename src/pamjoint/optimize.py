@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from dataclasses import dataclass, field, replace
 from itertools import product
 
 import numpy as np
 
-from .errors import NoLimitCycle, OutcomeError, ParameterError, Unreachable
+from .errors import OutcomeError, ParameterError, Unreachable
 from .joint import FIELDS, Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .validate import check_count, check_instance, check_number, format_value
@@ -239,9 +238,7 @@ def _figures(cycle: LimitCycle, problem: _Problem, costly=()) -> dict:
         figs["largest_push"] = largest_push(cycle, recovery=False).delta_omega
     if "mean_first_passage" in costly:
         setting, std = problem.noise
-        figs["mean_first_passage"] = min(
-            mean_first_passage(cycle, std, noise=setting), PASSAGE_CAP
-        )
+        figs["mean_first_passage"] = min(mean_first_passage(cycle, std, noise=setting), PASSAGE_CAP)
     return {k: float(v) for k, v in figs.items()}
 
 
@@ -527,7 +524,10 @@ def _kkt(problem: _Problem, point: _Point):
     gf = problem.sense * point.gradient[problem.objective] * s
     rows, lows, which = [], [], []
     for r in problem.constraints:
-        if r.op == "==" or r.residual(point.figures[r.name]) <= _ACTIVE + 3 * FIGURES[r.name].margin:
+        if (
+            r.op == "=="
+            or r.residual(point.figures[r.name]) <= _ACTIVE + 3 * FIGURES[r.name].margin
+        ):
             rows.append(_residual_gradient(r, point) * s)
             lows.append(-np.inf if r.op == "==" else 0.0)
             which.append(r)
@@ -573,7 +573,10 @@ def _price_text(r: Requirement, mult: float, problem: _Problem, f: float) -> str
     """'1 % more mean_first_passage costs 0.3 % more free_air_nl_min'."""
     fig, obj = FIGURES[r.name], problem.objective
     if fig.log:
-        step, what = math.log10(1.01), f"1 % more {r.name}" if r.op != "<=" else f"1 % less {r.name}"
+        step, what = (
+            math.log10(1.01),
+            f"1 % more {r.name}" if r.op != "<=" else f"1 % less {r.name}",
+        )
         change = mult * step if r.op != "<=" else -mult * step
     elif r.bound != 0.0:
         step = 0.01 * abs(r.bound)
@@ -671,8 +674,10 @@ def _no_start(problem: _Problem, xs: list) -> str:
     if "width" in problem.names:
         i = problem.names.index("width")
         where = f" at any width from {xs[0][i] * 1e3:.3g} to {xs[-1][i] * 1e3:.3g} ms"
-    return (f"amplitude {amp:g} deg at period {per:g} s: no settings within P_N and dP's "
-            f"bounds give it{where} (outside this joint's envelope)")
+    return (
+        f"amplitude {amp:g} deg at period {per:g} s: no settings within P_N and dP's "
+        f"bounds give it{where} (outside this joint's envelope)"
+    )
 
 
 @dataclass
@@ -692,8 +697,11 @@ def _solve_problem(problem: _Problem, choice: dict, max_iter: int, starts=()) ->
     two; the answer's gradients in all the variables."""
     work = problem.reduced()
     ev = _Evaluator(work)
-    extra = [np.array([_value_at(o.point.cycle, n) for n in work.names])
-             for o in starts if o.point.cycle is not None]
+    extra = [
+        np.array([_value_at(o.point.cycle, n) for n in work.names])
+        for o in starts
+        if o.point.cycle is not None
+    ]
     try:
         x0 = _pick(work, ev, _candidates(work, ev) + extra)
     except (OutcomeError, ParameterError):
@@ -702,8 +710,9 @@ def _solve_problem(problem: _Problem, choice: dict, max_iter: int, starts=()) ->
         return _Outcome(choice, problem, _Point(None, None), math.inf, None, 0, ev.solves)
     x, nit = _sqp(work, ev, x0, max_iter) if work.names else (x0, 0)
     point = ev.at(x, gradients=False)
-    if _violation(work, point)[0] > _FEASIBLE and _violation(work, ev.at(x0, False))[0] < (
-        _violation(work, point)[0]
+    if (
+        _violation(work, point)[0] > _FEASIBLE
+        and _violation(work, ev.at(x0, False))[0] < (_violation(work, point)[0])
     ):  # SQP lost its way: keep the start
         point = ev.at(x0, gradients=False)
     full = _Evaluator(problem)
@@ -754,6 +763,15 @@ class Design:
         Each choice's objective (None: no feasible design).
     front : list of dict or None
         The Pareto front asked for with ``pareto=``.
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> d = pj.design(10.0, 0.8, fixed={"width": 0.1})
+    >>> d.status, [m.requirement.name for m in d.requirements if m.active]
+    ('optimal', ['amplitude_deg', 'period'])
+    >>> print(d.text().splitlines()[1])
+      settings: P_N 148 kPa, dP 51.7 kPa, dt 100 ms
     """
 
     objective: str
@@ -828,12 +846,10 @@ class Design:
             f"multiplier {self.cycle.multiplier:.3f}"
         )
         for m in self.requirements:
-            unit = FIGURES[m.requirement.name].unit
-            mark = "active" if m.active else "met"
+            r, mark = m.requirement, "active" if m.active else "met"
             tail = f"; {m.price}" if m.price else ""
-            lines.append(
-                f"  {m.requirement} ({m.requirement.source}): {_show(m.value, unit, 3)} {mark}{tail}"
-            )
+            value = _show(m.value, FIGURES[r.name].unit, 3)
+            lines.append(f"  {r} ({r.source}): {value} {mark}{tail}")
         for b in self.bounds_active:
             lines.append(f"  bound {b}: active")
         order = 10.0 ** math.ceil(math.log10(max(self.kkt_residual, 1e-16)))
@@ -861,8 +877,10 @@ class Design:
 # --- design() -------------------------------------------------------------------------------
 def _targets(amplitude, period) -> list:
     out = []
-    for name, value, unit, high in (("amplitude_deg", amplitude, "deg", 180.0),
-                                    ("period", period, "s", 1e3)):
+    for name, value, unit, high in (
+        ("amplitude_deg", amplitude, "deg", 180.0),
+        ("period", period, "s", 1e3),
+    ):
         if value is None:
             continue
         if isinstance(value, tuple | list):
@@ -870,12 +888,14 @@ def _targets(amplitude, period) -> list:
                 raise ParameterError(f"{name} must be a number or (low, high), got {value!r}")
             lo, hi = (check_number(name, v, unit, high=high) for v in value)
             if not lo < hi:
-                raise ParameterError(f"{name}: the range's low end must be below its high "
-                                     f"end, got ({lo:g}, {hi:g})")
+                raise ParameterError(
+                    f"{name}: the range's low end must be below its high end, got ({lo:g}, {hi:g})"
+                )
             out += [Requirement(name, ">=", lo, "target"), Requirement(name, "<=", hi, "target")]
         else:
-            out.append(Requirement(name, "==", check_number(name, value, unit, high=high),
-                                   "target"))
+            out.append(
+                Requirement(name, "==", check_number(name, value, unit, high=high), "target")
+            )
     if not any(r.name == "amplitude_deg" for r in out):
         raise ParameterError("amplitude: a design needs a target amplitude (deg), got none")
     return out
@@ -886,8 +906,10 @@ def _variables(joint: Joint, free: dict, fixed: dict):
     within ``free``'s bounds or the defaults; Joint fields are free where ``free`` says."""
     for k in fixed:
         if k not in PULSE_SETTINGS:
-            raise ParameterError(f"fixed: only the pulse settings ({', '.join(PULSE_SETTINGS)}) "
-                                 f"can be fixed (set a Joint field on the joint), got {k!r}")
+            raise ParameterError(
+                f"fixed: only the pulse settings ({', '.join(PULSE_SETTINGS)}) "
+                f"can be fixed (set a Joint field on the joint), got {k!r}"
+            )
         if k in free:
             raise ParameterError(f"{k} is both fixed and free; give one")
     names, low, high = [], [], []
@@ -902,16 +924,20 @@ def _variables(joint: Joint, free: dict, fixed: dict):
         if k in PULSE_SETTINGS:
             continue
         if k not in FIELDS or FIELDS[k].options:
-            raise ParameterError(f"free: {k!r} is no numeric Joint field or pulse setting "
-                                 f"({', '.join(PULSE_SETTINGS)} or a field of pamjoint params)")
+            raise ParameterError(
+                f"free: {k!r} is no numeric Joint field or pulse setting "
+                f"({', '.join(PULSE_SETTINGS)} or a field of pamjoint params)"
+            )
         FIELDS[k].check(lo), FIELDS[k].check(hi)
         names.append(k)
         low.append(lo)
         high.append(hi)
     for k, lo, hi in zip(names, low, high, strict=True):
         if not lo < hi:
-            raise ParameterError(f"free: {k}'s bounds contradict each other: low "
-                                 f"{format_value(lo)} is not below high {format_value(hi)}")
+            raise ParameterError(
+                f"free: {k}'s bounds contradict each other: low "
+                f"{format_value(lo)} is not below high {format_value(hi)}"
+            )
     return names, np.array(low, float), np.array(high, float)
 
 
@@ -951,8 +977,9 @@ def _objective(minimize, maximize):
     word, sense = (maximize, -1) if maximize is not None else (minimize or "free_air_nl_min", 1)
     name = OBJECTIVES.get(word, word)
     if name not in FIGURES:
-        raise ParameterError(f"objective: unknown figure {word!r}; one of "
-                             f"{', '.join([*OBJECTIVES, *FIGURES])}")
+        raise ParameterError(
+            f"objective: unknown figure {word!r}; one of {', '.join([*OBJECTIVES, *FIGURES])}"
+        )
     return name, sense
 
 
@@ -1044,16 +1071,31 @@ def design(
     objective, sense = _objective(minimize, maximize)
     fixed = {k: check_number(k, v, PULSE_SETTINGS.get(k, "")) for k, v in (fixed or {}).items()}
     free = {k: tuple(map(float, v)) for k, v in (free or {}).items()}
-    constraints = _targets(amplitude, period) + [
-        Requirement(n, op, b, "physical") for n, op, b in PHYSICAL
-    ] + [parse_requirement(r) for r in require]
+    constraints = (
+        _targets(amplitude, period)
+        + [Requirement(n, op, b, "physical") for n, op, b in PHYSICAL]
+        + [parse_requirement(r) for r in require]
+    )
     _check_noise(noise, constraints, objective, pareto)
     max_iter = check_count("max_iter", max_iter, 1, 1000)
     names, low, high = _variables(joint, free, fixed)
     combos = _combinations(joint, choices)
     problems = [
-        (choice, _Problem(j, names, low, high, fixed, objective, sense, constraints,
-                          noise or ("delta_p", 0.0), progress is True))
+        (
+            choice,
+            _Problem(
+                j,
+                names,
+                low,
+                high,
+                fixed,
+                objective,
+                sense,
+                constraints,
+                noise or ("delta_p", 0.0),
+                progress is True,
+            ),
+        )
         for choice, j in combos
     ]
     outcomes = _run_all(problems, max_iter, workers, client)
@@ -1062,22 +1104,27 @@ def design(
         raise _unmet(best, max_iter)
     answer = _answer(best, outcomes, joint)
     if pareto is not None:
-        answer.front = _front(best, pareto, check_count("pareto_points", pareto_points, 3, 40),
-                              max_iter)
+        answer.front = _front(
+            best, pareto, check_count("pareto_points", pareto_points, 3, 40), max_iter
+        )
     return answer
 
 
 def _check_noise(noise, constraints, objective, pareto):
     used = {r.name for r in constraints} | {objective, pareto}
     if "mean_first_passage" in used and noise is None:
-        raise ParameterError("noise: mean_first_passage needs the noise, e.g. "
-                             "noise=('delta_p', 1e4) (--noise delta_p=10kPa)")
+        raise ParameterError(
+            "noise: mean_first_passage needs the noise, e.g. "
+            "noise=('delta_p', 1e4) (--noise delta_p=10kPa)"
+        )
     if noise is not None:
         from .robustness import _NOISES
 
         if len(noise) != 2 or noise[0] not in _NOISES:
-            raise ParameterError(f"noise must be (setting, std) with setting one of "
-                                 f"{', '.join(_NOISES)}, got {noise!r}")
+            raise ParameterError(
+                f"noise must be (setting, std) with setting one of "
+                f"{', '.join(_NOISES)}, got {noise!r}"
+            )
         check_number("noise std", noise[1], _NOISES[noise[0]][1], high=1e6)
     if pareto is not None and pareto not in FIGURES:
         raise ParameterError(f"pareto: unknown figure {pareto!r}; one of {', '.join(FIGURES)}")
@@ -1112,8 +1159,12 @@ def _answer(best: _Outcome, outcomes, joint: Joint) -> Design:
     chosen = point.cycle.joint
     changed = {k: getattr(chosen, k) for k in FIELDS if getattr(chosen, k) != getattr(joint, k)}
     candidates = [
-        {**o.choice, problem.objective: o.point.figures.get(problem.objective)
-         if o.worst <= _FEASIBLE else None}
+        {
+            **o.choice,
+            problem.objective: o.point.figures.get(problem.objective)
+            if o.worst <= _FEASIBLE
+            else None,
+        }
         for o in outcomes
     ]
     return Design(
@@ -1142,8 +1193,13 @@ def _unmet(best: _Outcome, max_iter: int) -> Unreachable:
     if r.source == "target" or r.op == "==":
         return Unreachable(f"the target {r} cannot be met with the other limits held")
     others = [c for c in best.problem.constraints if c is not r]
-    problem = replace(best.problem, objective=r.name, sense=-1 if r.op == ">=" else 1,
-                      constraints=others, progress=False)
+    problem = replace(
+        best.problem,
+        objective=r.name,
+        sense=-1 if r.op == ">=" else 1,
+        constraints=others,
+        progress=False,
+    )
     reach = _solve_problem(problem, best.choice, max_iter)
     unit = FIGURES[r.name].unit
     if reach.worst <= _FEASIBLE:
@@ -1157,14 +1213,16 @@ def _front(best: _Outcome, name: str, points: int, max_iter: int) -> list:
     """The objective's best against bounds on ``name`` from its value at the answer to the
     best reachable: rows {name: bound, objective: value, p_nominal, delta_p, width}."""
     problem = best.problem
-    req = next((r for r in problem.constraints if r.name == name and r.source == "requirement"),
-               None)
+    req = next(
+        (r for r in problem.constraints if r.name == name and r.source == "requirement"), None
+    )
     op = req.op if req is not None else (">=" if FIGURES[name].better > 0 else "<=")
     others = [c for c in problem.constraints if c is not req]
     loose = replace(problem, constraints=others, progress=False)
     start = _solve_problem(loose, best.choice, max_iter)
-    far = _solve_problem(replace(loose, objective=name, sense=-1 if op == ">=" else 1),
-                         best.choice, max_iter)
+    far = _solve_problem(
+        replace(loose, objective=name, sense=-1 if op == ">=" else 1), best.choice, max_iter
+    )
     if start.worst > _FEASIBLE or far.worst > _FEASIBLE:
         raise Unreachable(f"pareto: no front of {name}: the problem without it has no answer")
     v0, v1 = start.point.figures[name], far.point.figures[name]
@@ -1180,6 +1238,13 @@ def _front(best: _Outcome, name: str, points: int, max_iter: int) -> list:
             continue
         last = o
         p = o.point.cycle.pulse
-        rows.append({name: float(b), problem.objective: o.point.figures[problem.objective],
-                     "p_nominal": p.p_nominal, "delta_p": p.delta_p, "width": p.width})
+        rows.append(
+            {
+                name: float(b),
+                problem.objective: o.point.figures[problem.objective],
+                "p_nominal": p.p_nominal,
+                "delta_p": p.delta_p,
+                "width": p.width,
+            }
+        )
     return rows

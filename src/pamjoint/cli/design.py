@@ -99,10 +99,18 @@ def _noise(text):
 
 
 @main.command(short_help="Settings, fields and parts for a wanted swing at the least air.")
-@click.option("--amplitude", required=True, help="Wanted Theta_F, e.g. 10deg, or a range 9deg:11deg.")
-@click.option("--period", default=None, help="Wanted T_F, e.g. 0.8s or 750ms:850ms; free if omitted.")
-@click.option("--p-nominal", type=PRESSURE, default=None, help="Hold P_N at this [Pa] (free if omitted).")
-@click.option("--delta-p", type=PRESSURE, default=None, help="Hold dP at this [Pa] (free if omitted).")
+@click.option(
+    "--amplitude", required=True, help="Wanted Theta_F, e.g. 10deg, or a range 9deg:11deg."
+)
+@click.option(
+    "--period", default=None, help="Wanted T_F, e.g. 0.8s or 750ms:850ms; free if omitted."
+)
+@click.option(
+    "--p-nominal", type=PRESSURE, default=None, help="Hold P_N at this [Pa] (free if omitted)."
+)
+@click.option(
+    "--delta-p", type=PRESSURE, default=None, help="Hold dP at this [Pa] (free if omitted)."
+)
 @click.option("--width", type=TIME, default=None, help="Hold dt at this [s] (free if omitted).")
 @click.option(
     "--free",
@@ -119,7 +127,9 @@ def _noise(text):
     help="Discrete choices, every combination tried: presets (valve=festo-mha2,festo-mh1) "
     "or a field's values (radius=12mm,18mm,24mm). Repeatable.",
 )
-@click.option("--minimize", default=None, help="free-air (default), air-per-cycle, pneumatic-power.")
+@click.option(
+    "--minimize", default=None, help="free-air (default), air-per-cycle, pneumatic-power."
+)
 @click.option("--maximize", default=None, help="largest-push or mean-first-passage.")
 @click.option(
     "--require",
@@ -128,19 +138,52 @@ def _noise(text):
     help="A requirement on a figure of the cycle (multiplier<=0.9, largest_push>=1.4rad/s, "
     "mean_first_passage>=1e6, ...). Repeatable.",
 )
-@click.option("--noise", default=None, metavar="SETTING=STD", help="Noise of mean_first_passage, e.g. delta_p=10kPa.")
-@click.option("--pareto", default=None, metavar="NAME", help="Also trace the objective against this figure.")
-@click.option("--pareto-points", type=int, default=6, show_default=True, help="Points of the front (3 .. 40).")
+@click.option(
+    "--noise",
+    default=None,
+    metavar="SETTING=STD",
+    help="Noise of mean_first_passage, e.g. delta_p=10kPa.",
+)
+@click.option(
+    "--pareto", default=None, metavar="NAME", help="Also trace the objective against this figure."
+)
+@click.option(
+    "--pareto-points", type=int, default=6, show_default=True, help="Points of the front (3 .. 40)."
+)
 @plot_option("the Pareto front (needs --pareto)")
-@click.option("--workers", type=int, default=None, help="Threads for the choices (every core by default).")
-@click.option("--scheduler", default=None, metavar="ADDRESS", help="Solve the choices on this Dask scheduler.")
+@click.option(
+    "--workers", type=int, default=None, help="Threads for the choices (every core by default)."
+)
+@click.option(
+    "--scheduler", default=None, metavar="ADDRESS", help="Solve the choices on this Dask scheduler."
+)
 @click.option("--quiet", is_flag=True, help="Do not say each SQP iteration on stderr.")
 @overwrite_option
 @joint_options
 @json_option
-def design(amplitude, period, p_nominal, delta_p, width, free_items, choose_items, minimize,
-           maximize, require, noise, pareto, pareto_points, plot_path, workers, scheduler, quiet,
-           overwrite, params_file, sets, as_json):
+def design(
+    amplitude,
+    period,
+    p_nominal,
+    delta_p,
+    width,
+    free_items,
+    choose_items,
+    minimize,
+    maximize,
+    require,
+    noise,
+    pareto,
+    pareto_points,
+    plot_path,
+    workers,
+    scheduler,
+    quiet,
+    overwrite,
+    params_file,
+    sets,
+    as_json,
+):
     """The least free air (or another objective) for a wanted swing, meeting every
     requirement; the physical limits (dt <= T_F/2, P_N + dP <= P_max, taut muscles inside
     the braid, a stable cycle) always hold. Exit 1 names a requirement that cannot be met
@@ -153,18 +196,33 @@ def design(amplitude, period, p_nominal, delta_p, width, free_items, choose_item
         raise ParameterError("--plot draws the Pareto front: give --pareto NAME too")
     _check_outputs(overwrite, plot=plot_path)
     joint = load_joint(params_file, sets)
-    fixed = {k: v for k, v in (("p_nominal", p_nominal), ("delta_p", delta_p), ("width", width))
-             if v is not None}
+    fixed = {
+        k: v
+        for k, v in (("p_nominal", p_nominal), ("delta_p", delta_p), ("width", width))
+        if v is not None
+    }
     client = None
     if scheduler is not None:
         from .maps import _connect
 
         client = _connect(scheduler, 10.0)
-    d = solve_design(amp, per, joint=joint, minimize=minimize, maximize=maximize,
-                     require=require, free=_free(free_items), fixed=fixed,
-                     choices=_choices(choose_items), noise=_noise(noise), pareto=pareto,
-                     pareto_points=pareto_points, workers=workers, client=client,
-                     progress=not quiet and not as_json)
+    d = solve_design(
+        amp,
+        per,
+        joint=joint,
+        minimize=minimize,
+        maximize=maximize,
+        require=require,
+        free=_free(free_items),
+        fixed=fixed,
+        choices=_choices(choose_items),
+        noise=_noise(noise),
+        pareto=pareto,
+        pareto_points=pareto_points,
+        workers=workers,
+        client=client,
+        progress=not quiet and not as_json,
+    )
     if plot_path is not None:
         d.plot_front(save=plot_path, overwrite=overwrite)
     if as_json:
