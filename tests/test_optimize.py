@@ -299,3 +299,33 @@ def test_choices_on_a_dask_cluster_same_answer(real_joint):
             )
     assert remote.candidates == local.candidates and remote.choice == local.choice
     assert remote.value == local.value
+
+
+def test_a_walker_at_a_wanted_speed(run_cli):
+    """The pneumatic walker at 0.3 m/s on level ground with the least air: the gait solved
+    again has the speed, the limits hold, and no setting of a coarse scan that walks at
+    that speed (within 1 %) is cheaper by more than 1 %."""
+    from pamjoint.walking import PneumaticWalker, find_gait
+
+    d = pj.design(speed=0.3, walker=PneumaticWalker())
+    g = find_gait(d.walker, d.pulse)
+    assert abs(g.speed - 0.3) < 1e-6 and g.multiplier_modulus <= 1.0 + 1e-9
+    assert d.pulse.width <= 0.5 * g.step_period + 1e-9
+    assert d.kkt_residual < 1e-3
+    compared = 0
+    for pn in np.linspace(1.2e5, 2.4e5, 4):
+        for dp in np.linspace(0.4e5, 1.2e5, 4):
+            for w in (0.1, 0.2, 0.28):
+                try:
+                    s = find_gait(PneumaticWalker(), pj.Pulse(pn, dp, w))
+                except OutcomeError:
+                    continue
+                if abs(s.speed - 0.3) < 3e-3 and w <= 0.5 * s.step_period:
+                    assert d.value <= 1.01 * s.air["free_air_nl_min"]
+                    compared += 1
+    assert compared >= 2
+    r = run_cli("design", "--walker", "pneumatic", "--speed", "0.3m/s", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["speed"] == pytest.approx(0.3, abs=1e-6)
+    r = run_cli("design", "--walker", "pneumatic", "--amplitude", "10deg")
+    assert r.returncode == 2 and "joint's target" in r.stderr

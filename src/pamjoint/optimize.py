@@ -64,11 +64,29 @@ FIGURES = {
     "mean_first_passage": Figure(
         "cycles", "mean cycles to failure under the noise", +1, 0.1, "passage", True, 0.1
     ),
+    "speed": Figure("m/s", "a walker's speed", +1, 0.01),
+    "step_length": Figure("m", "a walker's step length", +1, 1e-3),
+    "cost_of_transport": Figure("", "a walker's mechanical cost of transport", -1, 0.01),
     "width_margin": Figure("s", "T_F/2 - dt (the working area's edge)", +1, 0.01),
     "pressure_margin": Figure("Pa", "P_max - P_N - dP", +1, 1e4),
     "slack_margin": Figure("deg", "the angle left before a muscle goes slack", +1, 1.0),
     "braid_margin": Figure("deg", "the angle left to the braid's limit", +1, 1.0),
 }
+# what a walker's gait has (``period`` is its step period, ``air_mg_per_cycle`` per step)
+WALKER_FIGURES = (
+    "period",
+    "speed",
+    "step_length",
+    "cost_of_transport",
+    "free_air_nl_min",
+    "air_mg_per_cycle",
+    "pneumatic_power_mW",
+    "multiplier",
+    "multiplier_modulus",
+    "width_margin",
+    "pressure_margin",
+)
+JOINT_FIGURES = tuple(k for k in FIGURES if k not in ("speed", "step_length", "cost_of_transport"))
 # the CLI's words for the objectives
 OBJECTIVES = {
     "free-air": "free_air_nl_min",
@@ -126,9 +144,13 @@ def _log(v: float) -> float:
 
 
 def _unit_of(name: str) -> str:
+    from .walking import _PNEUMATIC_BOUNDS
+
     if name in PULSE_SETTINGS:
         return PULSE_SETTINGS[name]
-    return FIELDS[name].unit if name in FIELDS else ""
+    if name in FIELDS:
+        return FIELDS[name].unit
+    return _PNEUMATIC_BOUNDS[name][0] if name in _PNEUMATIC_BOUNDS else ""
 
 
 def _show(value: float, unit: str, digits: int = 4) -> str:
@@ -177,6 +199,7 @@ class _Problem:
     noise: tuple  # (setting, std) of mean_first_passage
     progress: bool = False
     hold: tuple | None = None  # (Theta_F [deg], T_F [s]) held by Newton on (P_N, dP)
+    walker: object = None  # a PneumaticWalker: the variables' fields are its
     pressure_box: tuple = ()  # then (P_N and dP's bounds), which are no variables
 
     def costly(self) -> set:
@@ -187,7 +210,8 @@ class _Problem:
         """The joint and the pulse settings (those held by ``hold`` missing) at x."""
         values = dict(zip(self.names, map(float, x), strict=True))
         settings = {k: values.pop(k, self.fixed.get(k)) for k in PULSE_SETTINGS}
-        return (self.joint.replace(**values) if values else self.joint), settings
+        plant = self.joint if self.walker is None else self.walker
+        return (plant.replace(**values) if values else plant), settings
 
     def reduced(self) -> _Problem:
         """With exact targets for both and P_N, dP free: the same problem with (P_N, dP)
@@ -195,10 +219,15 @@ class _Problem:
         so that SQP moves along the settings that give the wanted swing."""
         targets = {r.name: r for r in self.constraints if r.source == "target"}
         exact = [targets.get(n) for n in ("amplitude_deg", "period")]
-        if any(r is None or r.op != "==" for r in exact) or not {
-            "p_nominal",
-            "delta_p",
-        } <= set(self.names):
+        if (
+            self.walker is not None
+            or any(r is None or r.op != "==" for r in exact)
+            or not {
+                "p_nominal",
+                "delta_p",
+            }
+            <= set(self.names)
+        ):
             return self
         keep = [i for i, n in enumerate(self.names) if n not in ("p_nominal", "delta_p")]
         box = tuple((self.low[i], self.high[i]) for i in range(2))
@@ -213,10 +242,31 @@ class _Problem:
         )
 
 
-def _figures(cycle: LimitCycle, problem: _Problem, costly=()) -> dict:
+def _gait_figures(gait) -> dict:
+    """The figures of WALKER_FIGURES of a walker's gait."""
+    air, pulse = gait.air, gait.pulse
+    figs = {
+        "period": gait.step_period,
+        "speed": gait.speed,
+        "step_length": gait.step_length,
+        "cost_of_transport": gait.cost_of_transport,
+        "free_air_nl_min": air["free_air_nl_min"],
+        "air_mg_per_cycle": air["air_mg_per_step"],
+        "pneumatic_power_mW": air["pneumatic_power_mW"],
+        "multiplier": gait.multiplier,
+        "multiplier_modulus": gait.multiplier_modulus,
+        "width_margin": 0.5 * gait.step_period - pulse.width,
+        "pressure_margin": gait.walker.joint.p_max - pulse.p_nominal - pulse.delta_p,
+    }
+    return {k: float(v) for k, v in figs.items()}
+
+
+def _figures(cycle, problem: _Problem, costly=()) -> dict:
     """Every figure of FIGURES a cycle has without further work, and the costly ones asked."""
     from .robustness import largest_push, mean_first_passage
 
+    if problem.walker is not None:
+        return _gait_figures(cycle)
     joint, pulse = cycle.joint, cycle.pulse
     extent = math.degrees(max(cycle.amplitude_rad, -cycle.theta_min))
     air = cycle.air
@@ -266,19 +316,26 @@ class _Evaluator:
     def cycle(self, x, guess=None) -> LimitCycle | None:
         if self.problem.hold is not None:
             return self._held(x)
-        joint, st = self.problem.build(x)
+        plant, st = self.problem.build(x)
         pulse = Pulse(st["p_nominal"], st["delta_p"], st["width"])
         g = self.guess if guess is None else guess
         self.solves += 1
-        try:
-            return find_limit_cycle(pulse, joint=joint, guess=g)
-        except (OutcomeError, ParameterError):
-            if g is None:
-                return None
-            try:  # a guess from far away may lead Newton astray: the cold start
-                return find_limit_cycle(pulse, joint=joint)
+        if self.problem.walker is not None:
+            from .walking import find_gait
+
+            def solve(g):
+                return find_gait(plant, pulse, guess=g)
+        else:
+
+            def solve(g):
+                return find_limit_cycle(pulse, joint=plant, guess=g)
+
+        for attempt in (g, None) if g is not None else (None,):
+            try:  # a guess from far away may lead Newton astray: then the cold start
+                return solve(attempt)
             except (OutcomeError, ParameterError):
-                return None
+                continue
+        return None
 
     def _held(self, x) -> LimitCycle | None:
         """The cycle with the held swing at x: (P_N, dP) by Newton from the last ones."""
@@ -309,7 +366,7 @@ class _Evaluator:
             point = _Point(np.array(x, float), cyc)
             if cyc is not None:
                 point.figures = _figures(cyc, self.problem)
-                self.guess = (cyc.amplitude_rad, cyc.p_activation)
+                self.guess = _guess_of(cyc)
             self.cache[key] = point
         if point.cycle is None:
             return point
@@ -326,7 +383,7 @@ class _Evaluator:
         names, x0, cyc = self.problem.names, point.x, point.cycle
         costly = self.problem.costly()
         grad = {k: np.zeros(len(names)) for k in point.figures}
-        guess = (cyc.amplitude_rad, cyc.p_activation)
+        guess = _guess_of(cyc)
         for i, name in enumerate(names):
             h = _FD_STEP * max(abs(x0[i]), 1e-12)
             moved = []
@@ -341,7 +398,8 @@ class _Evaluator:
             _difference(grad, i, x0[i], point.figures, moved, skip=costly)
             if costly:
                 self._costly_difference(grad, i, point, guess)
-            if name in PULSE_SETTINGS and self.problem.hold is None:  # IFT, from the kernels
+            exact = self.problem.hold is None and self.problem.walker is None
+            if name in PULSE_SETTINGS and exact:  # the implicit function theorem, kernels
                 s = cyc.fixed_point_sensitivity
                 grad["amplitude_deg"][i] = math.degrees(s["amplitude_rad"][name])
                 grad["period"][i] = s["period"][name]
@@ -362,6 +420,13 @@ class _Evaluator:
                 grad[name][i] = f0 * math.log(10) * (_log(f1) - _log(f0)) / (side * h)
             else:
                 grad[name][i] = (f1 - f0) / (side * h)
+
+
+def _guess_of(orbit):
+    """Where the next solve near this cycle or gait starts."""
+    if hasattr(orbit, "amplitude_rad"):
+        return (orbit.amplitude_rad, orbit.p_activation)
+    return np.asarray(orbit.state)[[0, 2, 3, 4, 5]]  # theta, theta', phi', p_1, p_2
 
 
 def _difference(grad, i, x0, f0, moved, skip=()):
@@ -608,7 +673,8 @@ def _target(problem: _Problem, name: str):
 def _base(problem: _Problem) -> np.ndarray:
     out = []
     for i, name in enumerate(problem.names):
-        v = _DEFAULT_START[name] if name in PULSE_SETTINGS else getattr(problem.joint, name)
+        plant = problem.joint if problem.walker is None else problem.walker
+        v = _DEFAULT_START[name] if name in PULSE_SETTINGS else getattr(plant, name)
         out.append(min(max(v, problem.low[i]), problem.high[i]))
     return np.array(out, float)
 
@@ -717,7 +783,7 @@ def _solve_problem(problem: _Problem, choice: dict, max_iter: int, starts=()) ->
         point = ev.at(x0, gradients=False)
     full = _Evaluator(problem)
     c = point.cycle
-    full.guess = None if c is None else (c.amplitude_rad, c.p_activation)
+    full.guess = None if c is None else _guess_of(c)
     if c is not None:
         x_full = np.array([_value_at(c, n) for n in problem.names])
         point = full.at(x_full, gradients=True)
@@ -725,8 +791,10 @@ def _solve_problem(problem: _Problem, choice: dict, max_iter: int, starts=()) ->
     return _Outcome(choice, problem, point, worst, which, nit, ev.solves + full.solves)
 
 
-def _value_at(cycle: LimitCycle, name: str) -> float:
-    return getattr(cycle.pulse, name) if name in PULSE_SETTINGS else getattr(cycle.joint, name)
+def _value_at(orbit, name: str) -> float:
+    if name in PULSE_SETTINGS:
+        return getattr(orbit.pulse, name)
+    return getattr(orbit.joint if hasattr(orbit, "joint") else orbit.walker, name)
 
 
 # --- the answer ---------------------------------------------------------------------------
@@ -797,7 +865,12 @@ class Design:
 
     @property
     def joint(self) -> Joint:
-        return self.cycle.joint
+        return self.cycle.joint if self.walker is None else self.walker.joint
+
+    @property
+    def walker(self):
+        """The walker of a walker's design (None for a joint's)."""
+        return getattr(self.cycle, "walker", None)
 
     @property
     def active(self) -> list:
@@ -841,10 +914,17 @@ class Design:
         ]
         for k, v in {**self.choice, **self.changed}.items():
             lines.append(f"  {k}: {v if isinstance(v, str) else _show(v, _unit_of(k), 3)}")
-        lines.append(
-            f"  cycle: {self.cycle.amplitude_deg:.4f} deg, {self.cycle.period:.4f} s, "
-            f"multiplier {self.cycle.multiplier:.3f}"
-        )
+        c = self.cycle
+        if hasattr(c, "amplitude_deg"):
+            lines.append(
+                f"  cycle: {c.amplitude_deg:.4f} deg, {c.period:.4f} s, "
+                f"multiplier {c.multiplier:.3f}"
+            )
+        else:
+            lines.append(
+                f"  gait: speed {c.speed:.4f} m/s, step {c.step_length:.4f} m, "
+                f"period {c.step_period:.4f} s, multiplier {c.multiplier:.3f}"
+            )
         for m in self.requirements:
             r, mark = m.requirement, "active" if m.active else "met"
             tail = f"; {m.price}" if m.price else ""
@@ -875,14 +955,24 @@ class Design:
 
 
 # --- design() -------------------------------------------------------------------------------
-def _targets(amplitude, period) -> list:
+def _targets(amplitude, period, speed, step_length, walker) -> list:
+    """The targets as requirements (``==``, or a range's two ends)."""
     out = []
-    for name, value, unit, high in (
+    wanted = (
         ("amplitude_deg", amplitude, "deg", 180.0),
         ("period", period, "s", 1e3),
-    ):
+        ("speed", speed, "m/s", 100.0),
+        ("step_length", step_length, "m", 10.0),
+    )
+    for name, value, unit, high in wanted:
         if value is None:
             continue
+        if (name in ("speed", "step_length")) != (walker is not None) and name != "period":
+            what = "a walker's" if walker is None else "a joint's"
+            raise ParameterError(
+                f"{name} is {what} target; give walker= for speed or step "
+                f"length, a joint's amplitude without one"
+            )
         if isinstance(value, tuple | list):
             if len(value) != 2:
                 raise ParameterError(f"{name} must be a number or (low, high), got {value!r}")
@@ -896,12 +986,25 @@ def _targets(amplitude, period) -> list:
             out.append(
                 Requirement(name, "==", check_number(name, value, unit, high=high), "target")
             )
-    if not any(r.name == "amplitude_deg" for r in out):
+    if walker is None and not any(r.name == "amplitude_deg" for r in out):
         raise ParameterError("amplitude: a design needs a target amplitude (deg), got none")
+    if walker is not None and not out:
+        raise ParameterError(
+            "speed: a walker's design needs a target speed, step length or period, got none"
+        )
     return out
 
 
-def _variables(joint: Joint, free: dict, fixed: dict):
+def _check_figures(names, walker):
+    """Every figure asked for exists for this kind of model."""
+    allowed = WALKER_FIGURES if walker is not None else JOINT_FIGURES
+    for name in names:
+        if name not in allowed:
+            what = "a walker's gait" if walker is not None else "a joint's cycle"
+            raise ParameterError(f"{name} is no figure of {what}; one of {', '.join(allowed)}")
+
+
+def _variables(joint: Joint, free: dict, fixed: dict, walker=None):
     """(names, low, high, fixed pulse settings): the pulse settings are free unless fixed,
     within ``free``'s bounds or the defaults; Joint fields are free where ``free`` says."""
     for k in fixed:
@@ -922,6 +1025,12 @@ def _variables(joint: Joint, free: dict, fixed: dict):
         high.append(joint.p_max if hi is None else hi)
     for k, (lo, hi) in free.items():
         if k in PULSE_SETTINGS:
+            continue
+        if walker is not None:
+            walker.replace(**{k: lo}), walker.replace(**{k: hi})  # a field, in range
+            names.append(k)
+            low.append(lo)
+            high.append(hi)
             continue
         if k not in FIELDS or FIELDS[k].options:
             raise ParameterError(
@@ -984,9 +1093,12 @@ def _objective(minimize, maximize):
 
 
 def design(
-    amplitude,
+    amplitude=None,
     period=None,
     *,
+    speed=None,
+    step_length=None,
+    walker=None,
     joint: Joint | None = None,
     minimize: str | None = None,
     maximize: str | None = None,
@@ -1015,7 +1127,11 @@ def design(
     amplitude : float or (float, float)
         The wanted Theta_F [deg], or a range.
     period : float or (float, float), optional
-        The wanted T_F [s], or a range; free when omitted.
+        The wanted T_F [s] (a walker's step period), or a range; free when omitted.
+    speed, step_length : float or (float, float), optional
+        A walker's wanted speed [m/s] and step length [m], or ranges.
+    walker : PneumaticWalker, optional
+        Design the walker's gait instead of a joint's cycle (its fields can be ``free``).
     joint : Joint, optional
         The joint (the paper's Table I by default).
     minimize, maximize : str, optional
@@ -1067,18 +1183,33 @@ def design(
     >>> print(f"{d.value:.3f} NL/min of free air; active: {d.active}")
     0.458 NL/min of free air; active: ['amplitude_deg == 10 deg', 'period == 800 ms']
     """
+    if walker is not None:
+        from .walking import PneumaticWalker
+
+        check_instance("walker", walker, PneumaticWalker)
+        if joint is not None or choices:
+            raise ParameterError(
+                "a walker's design takes its own joint (walker.joint) and no "
+                "choices; make its fields free instead"
+            )
+        joint = walker.joint
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     objective, sense = _objective(minimize, maximize)
     fixed = {k: check_number(k, v, PULSE_SETTINGS.get(k, "")) for k, v in (fixed or {}).items()}
     free = {k: tuple(map(float, v)) for k, v in (free or {}).items()}
     constraints = (
-        _targets(amplitude, period)
-        + [Requirement(n, op, b, "physical") for n, op, b in PHYSICAL]
+        _targets(amplitude, period, speed, step_length, walker)
+        + [
+            Requirement(n, op, b, "physical")
+            for n, op, b in PHYSICAL
+            if walker is None or n in WALKER_FIGURES
+        ]
         + [parse_requirement(r) for r in require]
     )
+    _check_figures([r.name for r in constraints] + [objective, pareto or objective], walker)
     _check_noise(noise, constraints, objective, pareto)
     max_iter = check_count("max_iter", max_iter, 1, 1000)
-    names, low, high = _variables(joint, free, fixed)
+    names, low, high = _variables(joint, free, fixed, walker)
     combos = _combinations(joint, choices)
     problems = [
         (
@@ -1094,6 +1225,7 @@ def design(
                 constraints,
                 noise or ("delta_p", 0.0),
                 progress is True,
+                walker=walker,
             ),
         )
         for choice, j in combos
@@ -1102,7 +1234,7 @@ def design(
     best = _best(outcomes)
     if best.worst > _FEASIBLE:
         raise _unmet(best, max_iter)
-    answer = _answer(best, outcomes, joint)
+    answer = _answer(best, outcomes, joint if walker is None else walker)
     if pareto is not None:
         answer.front = _front(
             best, pareto, check_count("pareto_points", pareto_points, 3, 40), max_iter
@@ -1156,8 +1288,14 @@ def _best(outcomes) -> _Outcome:
 def _answer(best: _Outcome, outcomes, joint: Joint) -> Design:
     problem, point = best.problem, best.point
     mets, bounds_active, residual = _kkt(problem, point)
-    chosen = point.cycle.joint
-    changed = {k: getattr(chosen, k) for k in FIELDS if getattr(chosen, k) != getattr(joint, k)}
+    import dataclasses
+
+    chosen = getattr(point.cycle, "joint", None) or point.cycle.walker
+    changed = {
+        f.name: getattr(chosen, f.name)
+        for f in dataclasses.fields(chosen)
+        if f.name != "joint" and getattr(chosen, f.name) != getattr(joint, f.name)
+    }
     candidates = [
         {
             **o.choice,

@@ -35,16 +35,15 @@ def _target(text, unit, name):
 
 
 def _unit(name):
-    from ..optimize import PULSE_SETTINGS
+    from ..optimize import PULSE_SETTINGS, _unit_of
+    from ..walking import _PNEUMATIC_BOUNDS
 
-    if name in PULSE_SETTINGS:
-        return PULSE_SETTINGS[name]
-    if name not in FIELDS:
+    if name not in PULSE_SETTINGS and name not in FIELDS and name not in _PNEUMATIC_BOUNDS:
         raise ParameterError(
-            f"--free: {name!r} is no pulse setting (p_nominal, delta_p, width) or Joint "
-            f"field (`pamjoint params` lists them)"
+            f"--free: {name!r} is no pulse setting (p_nominal, delta_p, width), Joint field "
+            f"(`pamjoint params` lists them) or walker field"
         )
-    return FIELDS[name].unit
+    return _unit_of(name)
 
 
 def _free(items) -> dict:
@@ -100,8 +99,16 @@ def _noise(text):
 
 @main.command(short_help="Settings, fields and parts for a wanted swing at the least air.")
 @click.option(
-    "--amplitude", required=True, help="Wanted Theta_F, e.g. 10deg, or a range 9deg:11deg."
+    "--amplitude", default=None, help="Wanted Theta_F, e.g. 10deg, or a range 9deg:11deg."
 )
+@click.option(
+    "--walker",
+    type=click.Choice(["pneumatic"]),
+    default=None,
+    help="Design the pneumatic walker's gait (its documented design) instead of a joint.",
+)
+@click.option("--speed", default=None, help="A walker's wanted speed, e.g. 0.3m/s or 0.25:0.35.")
+@click.option("--step-length", default=None, help="A walker's wanted step length, e.g. 15cm.")
 @click.option(
     "--period", default=None, help="Wanted T_F, e.g. 0.8s or 750ms:850ms; free if omitted."
 )
@@ -163,6 +170,9 @@ def _noise(text):
 @json_option
 def design(
     amplitude,
+    walker,
+    speed,
+    step_length,
     period,
     p_nominal,
     delta_p,
@@ -191,11 +201,16 @@ def design(
     from ..optimize import design as solve_design
 
     amp = _target(amplitude, "deg", "--amplitude")
+    walker_obj = None
+    if walker is not None:
+        from ..walking import PneumaticWalker
+
+        walker_obj = PneumaticWalker()
     per = _target(period, "s", "--period")
     if plot_path is not None and pareto is None:
         raise ParameterError("--plot draws the Pareto front: give --pareto NAME too")
     _check_outputs(overwrite, plot=plot_path)
-    joint = load_joint(params_file, sets)
+    joint = load_joint(params_file, sets) if walker is None else None
     fixed = {
         k: v
         for k, v in (("p_nominal", p_nominal), ("delta_p", delta_p), ("width", width))
@@ -209,6 +224,9 @@ def design(
     d = solve_design(
         amp,
         per,
+        speed=_target(speed, "m/s", "--speed"),
+        step_length=_target(step_length, "m", "--step-length"),
+        walker=walker_obj,
         joint=joint,
         minimize=minimize,
         maximize=maximize,
