@@ -1183,53 +1183,19 @@ def design(
     >>> print(f"{d.value:.3f} NL/min of free air; active: {d.active}")
     0.458 NL/min of free air; active: ['amplitude_deg == 10 deg', 'period == 800 ms']
     """
-    if walker is not None:
-        from .walking import PneumaticWalker
-
-        check_instance("walker", walker, PneumaticWalker)
-        if joint is not None or choices:
-            raise ParameterError(
-                "a walker's design takes its own joint (walker.joint) and no "
-                "choices; make its fields free instead"
-            )
-        joint = walker.joint
-    joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
+    joint = _check_plant(joint, walker, choices)
     objective, sense = _objective(minimize, maximize)
-    fixed = {k: check_number(k, v, PULSE_SETTINGS.get(k, "")) for k, v in (fixed or {}).items()}
-    free = {k: tuple(map(float, v)) for k, v in (free or {}).items()}
-    constraints = (
-        _targets(amplitude, period, speed, step_length, walker)
-        + [
-            Requirement(n, op, b, "physical")
-            for n, op, b in PHYSICAL
-            if walker is None or n in WALKER_FIGURES
-        ]
-        + [parse_requirement(r) for r in require]
-    )
+    targets = _targets(amplitude, period, speed, step_length, walker)
+    constraints = _constraints(targets, require, walker)
     _check_figures([r.name for r in constraints] + [objective, pareto or objective], walker)
     _check_noise(noise, constraints, objective, pareto)
     max_iter = check_count("max_iter", max_iter, 1, 1000)
+    fixed = {k: check_number(k, v, PULSE_SETTINGS.get(k, "")) for k, v in (fixed or {}).items()}
+    free = {k: tuple(map(float, v)) for k, v in (free or {}).items()}
     names, low, high = _variables(joint, free, fixed, walker)
-    combos = _combinations(joint, choices)
-    problems = [
-        (
-            choice,
-            _Problem(
-                j,
-                names,
-                low,
-                high,
-                fixed,
-                objective,
-                sense,
-                constraints,
-                noise or ("delta_p", 0.0),
-                progress is True,
-                walker=walker,
-            ),
-        )
-        for choice, j in combos
-    ]
+    base = _Problem(joint, names, low, high, fixed, objective, sense, constraints,
+                    noise or ("delta_p", 0.0), progress is True, walker=walker)  # fmt: skip
+    problems = [(c, replace(base, joint=j)) for c, j in _combinations(joint, choices)]
     outcomes = _run_all(problems, max_iter, workers, client)
     best = _best(outcomes)
     if best.worst > _FEASIBLE:
@@ -1240,6 +1206,32 @@ def design(
             best, pareto, check_count("pareto_points", pareto_points, 3, 40), max_iter
         )
     return answer
+
+
+def _check_plant(joint, walker, choices) -> Joint:
+    """The joint of the design (a walker's own)."""
+    if walker is not None:
+        from .walking import PneumaticWalker
+
+        check_instance("walker", walker, PneumaticWalker)
+        if joint is not None or choices:
+            raise ParameterError(
+                "a walker's design takes its own joint (walker.joint) and no "
+                "choices; make its fields free instead"
+            )
+        return walker.joint
+    return Joint.paper() if joint is None else check_instance("joint", joint, Joint)
+
+
+def _constraints(targets, require, walker) -> list:
+    """The targets, the physical limits (those of a walker's gait for a walker) and the
+    requirements."""
+    physical = [
+        Requirement(n, op, b, "physical")
+        for n, op, b in PHYSICAL
+        if walker is None or n in WALKER_FIGURES
+    ]
+    return targets + physical + [parse_requirement(r) for r in require]
 
 
 def _check_noise(noise, constraints, objective, pareto):
