@@ -653,10 +653,11 @@ def _price_text(r: Requirement, mult: float, problem: _Problem, f: float) -> str
         word = "less" if r.op == "<=" else "more"
         what = f"{_show(step, fig.unit)} {word} {r.name}"
         change = mult * (step if r.op != "<=" else -step)
+    d = 1 if fig.cost != "cycle" else 2  # a difference of a noisy figure: one digit
     if r.op == "==":
-        return f"{what}: {obj} changes by {100.0 * change / abs(f):+.2g} %"
+        return f"{what}: {obj} changes by {100.0 * change / abs(f):+.{d}g} %"
     word = "more" if change > 0 else "less"
-    return f"{what} costs {abs(100.0 * change / f):.2g} % {word} {obj}" if f else ""
+    return f"{what} costs {abs(100.0 * change / f):.{d}g} % {word} {obj}" if f else ""
 
 
 # --- the start: along the target curve, at widths spread over their range -------------------
@@ -932,8 +933,8 @@ class Design:
             lines.append(f"  {r} ({r.source}): {value} {mark}{tail}")
         for b in self.bounds_active:
             lines.append(f"  bound {b}: active")
-        order = 10.0 ** math.ceil(math.log10(max(self.kkt_residual, 1e-16)))
-        lines.append(f"  KKT residual below {order:.0e}")
+        r = self.kkt_residual
+        lines.append(f"  KKT residual {'below 1e-4' if r < 1e-4 else f'{r:.0e}'}")
         return "\n".join(lines)
 
     def __repr__(self) -> str:
