@@ -99,7 +99,7 @@ def _noise(text):
 
 @main.command(short_help="Settings, fields and parts for a wanted swing at the least air.")
 @click.option(
-    "--amplitude", default=None, help="Wanted Theta_F, e.g. 10deg, or a range 9deg:11deg."
+    "--amplitude", default=None, help="Wanted Theta_F [deg], e.g. 10deg, or a range 9deg:11deg."
 )
 @click.option(
     "--walker",
@@ -107,10 +107,12 @@ def _noise(text):
     default=None,
     help="Design the pneumatic walker's gait (its documented design) instead of a joint.",
 )
-@click.option("--speed", default=None, help="A walker's wanted speed, e.g. 0.3m/s or 0.25:0.35.")
-@click.option("--step-length", default=None, help="A walker's wanted step length, e.g. 15cm.")
 @click.option(
-    "--period", default=None, help="Wanted T_F, e.g. 0.8s or 750ms:850ms; free if omitted."
+    "--speed", default=None, help="A walker's wanted speed [m/s], e.g. 0.3m/s or 0.25:0.35."
+)
+@click.option("--step-length", default=None, help="A walker's wanted step length [m], e.g. 15cm.")
+@click.option(
+    "--period", default=None, help="Wanted T_F [s], e.g. 0.8s or 750ms:850ms; free if omitted."
 )
 @click.option(
     "--p-nominal", type=PRESSURE, default=None, help="Hold P_N at this [Pa] (free if omitted)."
@@ -210,6 +212,11 @@ def design(
     if plot_path is not None and pareto is None:
         raise ParameterError("--plot draws the Pareto front: give --pareto NAME too")
     _check_outputs(overwrite, plot=plot_path)
+    if walker is not None and (params_file or sets):
+        raise ParameterError(
+            "--walker designs the documented walker: --params and --set "
+            "change a joint; make its fields free with --free instead"
+        )
     joint = load_joint(params_file, sets) if walker is None else None
     fixed = {
         k: v
