@@ -825,7 +825,8 @@ class Design:
     bounds_active : list of Requirement
         The variables' bounds the answer lies on.
     kkt_residual : float
-        |grad f - sum lambda_i grad h_i| / |grad f| over the active set.
+        The norm of (grad f - sum lambda_i grad h_i) over the norm of grad f, on the
+        active set.
     iterations, solves : int
         SQP iterations and limit cycles solved (all choices together).
     candidates : list of dict
