@@ -211,6 +211,8 @@ def test_no_answer_exit_1(run_cli):
         "--period",
         "0.8s",
         "--quiet",
+        "--width",
+        "50ms",
         "--preset",
         "festo-dmsp-10",
         "--preset",
