@@ -287,7 +287,8 @@ def test_fit_muscle_auto_keeps_the_law_the_data_were_made_with():
         pj.fit_muscle(_stretch_test(paper), model="auto", free=["turns"])
 
 
-def test_fit_muscle_plot_draws_the_record_and_every_law(tmp_path):
+def test_fit_muscle_plot_draws_the_record_and_every_law(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the figure is written where the user is: here a tmp folder
     data = _stretch_test(pj.Joint.paper(), noise_force=0.02, seed=1)
     fit = pj.fit_muscle(data, model="auto")
     ax = fit.plot()
