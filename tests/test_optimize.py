@@ -1,4 +1,4 @@
-"""Design by optimisation (issue 25): answers no worse than a dense scan of the same
+"""Design by optimisation (docs/design.md): answers no worse than a dense scan of the same
 problem, requirements met when checked by direct computation, the targets hit when solved
 again, small KKT residuals, multipliers that predict how the optimum moves, and bad input
 refused in one line."""

@@ -1,4 +1,4 @@
-"""Design by optimisation (SPEC section 15): the least air, or the most robustness, for a
+"""Design by optimisation (docs/design.md): the least air, or the most robustness, for a
 wanted swing, under requirements, over the pulse settings, Joint fields and choices among
 presets.
 
