@@ -24,6 +24,17 @@ SPREAD = [
 
 PAPER_PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 
+
+def four_number_dmsp10(*valves: str) -> pj.Joint:
+    """The paper's pendulum with the 100 mm DMSP-10 made from four data-sheet numbers under
+    Tondu-Lopez (the retired preset ``festo-dmsp-10``): a real muscle under a braid law,
+    behind the named valve presets."""
+    fields = pj.presets.muscle_from_datasheet(0.010, 0.100, 630.0, 6e5, 0.25, 8e5)
+    if valves:
+        fields.update(pj.presets.preset_fields(*valves))
+    return pj.Joint.paper().replace(**fields)
+
+
 # the public contract of `pamjoint cycle --json` and LimitCycle.to_dict
 CYCLE_JSON_KEYS = (
     "amplitude_deg",

@@ -11,7 +11,7 @@ import pamjoint as pj
 from pamjoint.cli import main
 from pamjoint.errors import ParameterError, Unreachable
 
-from .conftest import PAPER_PULSE
+from .conftest import PAPER_PULSE, four_number_dmsp10
 
 
 @pytest.fixture(scope="module")
@@ -185,7 +185,7 @@ def test_the_inverse_finds_its_own_way_on_real_parts(width):
     """DMSP-10 muscles behind an MHA2 valve: from 70 ms on the paper's point has no cycle
     there (a muscle is overstretched), so the inverse starts from a coarse map; the cycle at the
     settings it returns has the wanted swing (checked by a fresh solve from a cold start)."""
-    rig = pj.Joint.preset("festo-dmsp-10", "festo-mha2")
+    rig = four_number_dmsp10("festo-mha2")
     if width >= 0.07:
         with pytest.raises((pj.errors.NoLimitCycle, ParameterError)):  # or dt > T/2 there
             pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, width), joint=rig)

@@ -328,11 +328,78 @@ def test_curve_presets_follow_their_data_sheets():
         length = joint.nominal_length * (1.0 - sheet["contraction"][pulls])
         force = joint.muscle_force(length, sheet["pressure_pa"][pulls])
         assert np.sqrt(np.mean((force - sheet["force_n"][pulls]) ** 2)) == pytest.approx(rms)
-    # docs/model.md says: 0.07-0.3 % for these, 22 % for the four-number preset
+    # docs/model.md says: 0.07-0.3 % for these, 22 % for the retired four-number preset
+    # (the retirement's message: "about a fifth")
     shares = [pj.pneumatics.preset_fit_error(name)[1] for name in CURVE_PRESETS]
     assert f"{100 * min(shares):.2f}" == "0.07" and f"{100 * max(shares):.1f}" == "0.3"
-    assert round(100 * pj.pneumatics.preset_fit_error("festo-dmsp-10")[1]) == 22
+    four_numbers = presets.muscle_from_datasheet(0.010, 0.100, 630.0, 6e5, 0.25, 8e5)
+    assert round(100 * pj.pneumatics.curve_fit_error(four_numbers, 10)[1]) == 22
     assert pj.pneumatics.preset_fit_error("festo-mha2") is None
+
+
+def _held_out(size, nominal, tmp_path):
+    """Each inner pressure's curve of a sheet predicted by the laws fitted to the other
+    curves: (the tabulated law's, Sarosi's) RMS miss of the held-out forces over the
+    sheet's largest force, pooled over the curves, and the tabulated law's worst curve."""
+    from pamjoint.muscle_table import fit_table
+
+    sheet = pj.measurement.load(presets.curves_file(size), "stretch_test")
+    P, F = sheet["pressure_pa"], sheet["force_n"]
+    L = nominal * (1.0 - sheet["contraction"])
+    joint = pj.Joint.preset(f"festo-dmsp-{size}-{round(1e3 * nominal)}")
+    misses = {"tabulated": [], "sarosi": []}
+    worst = 0.0
+    for held in np.unique(P)[1:-1]:
+        seen, unseen = P != held, (P == held) & (F > 0)
+        table = fit_table(L[seen], P[seen], F[seen])
+        tabulated = held * table.area(L[unseen])[0] + table.rubber(L[unseen])[0]
+        path = tmp_path / f"without-{held:g}.csv"
+        np.savetxt(path, np.column_stack([L[seen], P[seen], F[seen]]), delimiter=",",
+                   header="length_m,pressure_pa,force_n", comments="")  # fmt: skip
+        fit = pj.fit_muscle(path, joint=joint, model="sarosi", nominal_length=nominal)
+        sarosi = np.maximum(fit.joint.muscle_force(L[unseen], np.full(unseen.sum(), held)), 0)
+        misses["tabulated"] += list(tabulated - F[unseen])
+        misses["sarosi"] += list(sarosi - F[unseen])
+        worst = max(worst, np.sqrt(np.mean((tabulated - F[unseen]) ** 2)) / F.max())
+    share = {k: float(np.sqrt(np.mean(np.square(v))) / F.max()) for k, v in misses.items()}
+    return share, worst
+
+
+@pytest.mark.parametrize("size,nominal", [(10, 0.100), (20, 0.300), (40, 0.400)])
+def test_curves_the_fit_has_not_seen(size, nominal, tmp_path, report):
+    """A curve left out of the fit, one inner pressure at a time: the best law predicts it
+    within 1 % RMS of the largest force, the tabulated law of the presets within 1.5 %
+    (its worst single curve within 3 %), as docs/model.md says."""
+    share, worst = _held_out(size, nominal, tmp_path)
+    report(
+        f"DMSP-{size} curves held out: tabulated {100 * share['tabulated']:.2f} %, Sarosi "
+        f"{100 * share['sarosi']:.2f} % RMS of the largest force (worst curve "
+        f"{100 * worst:.1f} %)"
+    )
+    assert min(share.values()) < 0.01
+    assert share["tabulated"] < 0.015 and worst < 0.03
+
+
+def test_a_cold_start_inside_a_short_muscle():
+    """The 100 mm DMSP-10's curves end at 3 % stretch, 9.5 deg on the paper's pulley: a
+    swing with no guess starts inside that (at 10 deg every cold start was overstretched),
+    and its cycle is the one a start from a guess finds."""
+    joint = pj.Joint.preset("festo-dmsp-10-100", "festo-mha2")
+    assert np.degrees(joint.braid_angle) < 10.0
+    pulse = pj.Pulse(1e5, 2e4, 0.03)
+    cold = pj.find_limit_cycle(pulse, joint=joint)
+    warm = pj.find_limit_cycle(pulse, joint=joint, guess=0.5 * cold.amplitude_rad)
+    assert cold.status == "ok" and 1.0 < cold.amplitude_deg < 3.0
+    assert abs(cold.amplitude_deg - warm.amplitude_deg) < 1e-8
+
+
+def test_the_retired_preset_points_to_the_presets_by_length():
+    with pytest.raises(ParameterError, match="retired.*'festo-dmsp-10-100'"):
+        pj.Joint.preset("festo-dmsp-10", "festo-mha2")
+    res = CliRunner().invoke(main, ["params", "--preset", "festo-dmsp-10"])
+    assert res.exit_code == 2
+    assert "retired" in res.stderr and "festo-dmsp-10-200" in res.stderr
+    assert "Traceback" not in res.stderr and len(res.stderr.strip().splitlines()) == 1
 
 
 def test_the_presets_answer_as_a_user_asks(tmp_path):

@@ -15,6 +15,8 @@ import pamjoint as pj
 from pamjoint.adjust import settings_for
 from pamjoint.errors import OutcomeError
 
+from .conftest import four_number_dmsp10
+
 AMPLITUDE, PERIOD = 10.0, 0.8  # the designer's question: 10 deg at 0.8 s
 
 
@@ -35,7 +37,15 @@ def run_cli():
 
 @pytest.fixture(scope="module")
 def real_joint():
-    return pj.Joint.preset("festo-dmsp-10", "festo-mha2")
+    return four_number_dmsp10("festo-mha2")
+
+
+@pytest.fixture
+def real_toml(real_joint, tmp_path):
+    """The real joint as a parameter file (``--params``) for the command line."""
+    path = tmp_path / "dmsp10.toml"
+    real_joint.to_toml(path)
+    return str(path)
 
 
 def _scan(joint, widths):
@@ -159,7 +169,7 @@ def test_ranges_as_targets(real_joint):
     assert d.value <= exact.value  # a wider target costs no more
 
 
-def test_unmet_requirement_names_the_best_reachable(real_joint, run_cli):
+def test_unmet_requirement_names_the_best_reachable(real_joint, real_toml, run_cli):
     """Less air than the least there is: the best reachable is the unconstrained design."""
     least = pj.design(AMPLITUDE, PERIOD, joint=real_joint)
     r = run_cli(
@@ -169,10 +179,8 @@ def test_unmet_requirement_names_the_best_reachable(real_joint, run_cli):
         "--period",
         "0.8s",
         "--quiet",
-        "--preset",
-        "festo-dmsp-10",
-        "--preset",
-        "festo-mha2",
+        "--params",
+        real_toml,
         "--require",
         "free_air_nl_min<=0.001",
     )
@@ -203,7 +211,7 @@ def test_bad_input_one_line_exit_2(run_cli, args, words):
     assert "Traceback" not in r.stderr
 
 
-def test_no_answer_exit_1(run_cli):
+def test_no_answer_exit_1(real_toml, run_cli):
     r = run_cli(
         "design",
         "--amplitude",
@@ -213,10 +221,8 @@ def test_no_answer_exit_1(run_cli):
         "--quiet",
         "--width",
         "50ms",
-        "--preset",
-        "festo-dmsp-10",
-        "--preset",
-        "festo-mha2",
+        "--params",
+        real_toml,
     )
     assert r.returncode == 1 and "envelope" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
@@ -269,6 +275,33 @@ def test_the_question_with_mean_first_passage(real_joint):
     assert _free_air(wider) < d.value
     assert pj.mean_first_passage(wider, 1e4) < 1e6
     assert any("mean_first_passage" in a for a in d.active)
+
+
+@pytest.mark.slow
+def test_the_readme_question_on_a_muscle_from_its_curves():
+    """The README's question on the 200 mm DMSP-10 of its curves, period free: the least
+    air meets a million cycles under 10 kPa by itself (the requirement inactive, the
+    target held exactly: SLSQP's loose ftol with a costly figure once left it 2e-5 deg
+    off and the design unmet), under 15 kPa the requirement holds the width down."""
+    joint = pj.Joint.preset("festo-dmsp-10-200", "festo-mha2")
+    least = pj.design(AMPLITUDE, None, joint=joint)
+    for std in (1e4, 1.5e4):
+        d = pj.design(
+            AMPLITUDE,
+            None,
+            joint=joint,
+            require=["mean_first_passage>=1e6"],
+            noise=("delta_p", std),
+        )
+        again = pj.find_limit_cycle(d.pulse, joint=joint)
+        assert abs(again.amplitude_deg - AMPLITUDE) < 1e-4
+        assert pj.mean_first_passage(again, std) >= 0.99e6
+        active = any("mean_first_passage" in a for a in d.active)
+        if std == 1e4:
+            assert not active and d.value == pytest.approx(least.value, rel=1e-3)
+        else:
+            assert active and d.value > 1.2 * least.value
+            assert d.pulse.width < 0.8 * least.pulse.width
 
 
 @pytest.mark.slow

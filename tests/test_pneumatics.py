@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 import pamjoint as pj
 from pamjoint import pneumatics, presets
 
+from .conftest import four_number_dmsp10
 from .reference.joint_model import JointModel, reference_cycle, reference_muscle_force
 
 SETTINGS = [(1.5e5, 4e4, 0.1), (1e5, 3e4, 0.05), (2.5e5, 5e4, 0.15), (2e5, 8e4, 0.2)]
@@ -248,7 +249,7 @@ def test_model_study_steps():
 def test_muscle_preset_meets_its_data_sheet():
     """The DMSP-10 preset: 630 N at 6 bar at its nominal length, no force at 25 %
     contraction (the reference's Tondu-Lopez law), a 10 mm inside diameter."""
-    j = pj.Joint.preset("festo-dmsp-10")
+    j = four_number_dmsp10()
     nominal = j.mounted_length
     assert abs(nominal - 0.100) < 1e-12
     f = reference_muscle_force(
@@ -272,8 +273,8 @@ def test_valve_preset_gives_its_nominal_flow(name, flow):
 
 
 def test_presets_combine_and_refuse():
-    j = pj.Joint.preset("festo-dmsp-10", "festo-mha2")
-    assert j.valve == "iso6358" and j.muscle_model == "tondu-lopez"
+    j = pj.Joint.preset("festo-dmsp-10-100", "festo-mha2")
+    assert j.valve == "iso6358" and j.muscle_model == "tabulated"
     with pytest.raises(pj.errors.ParameterError, match="did you mean 'festo-mh1'"):
         pj.Joint.preset("festo-mh")
     with pytest.raises(pj.errors.ParameterError, match="are both a valve"):
@@ -359,10 +360,12 @@ def test_cli_presets_and_models():
 
     code, out, _ = _cli("params", "--presets")
     assert code == 0 and all(n in out for n in presets.names())
-    code, out, _ = _cli("params", "--preset", "festo-dmsp-10", "--preset", "festo-mh1", "--json")
+    code, out, _ = _cli(
+        "params", "--preset", "festo-dmsp-10-100", "--preset", "festo-mh1", "--json"
+    )
     d = json.loads(out)
-    assert d["joint"]["valve"] == "iso6358" and d["joint"]["muscle_model"] == "tondu-lopez"
-    joint = pj.Joint.preset("festo-dmsp-10", "festo-mh1")
+    assert d["joint"]["valve"] == "iso6358" and d["joint"]["muscle_model"] == "tabulated"
+    joint = pj.Joint.preset("festo-dmsp-10-100", "festo-mh1")
     assert d["derived"]["rise_time_10_90"] == pytest.approx(pneumatics.rise_time(joint), rel=1e-12)
     # --set applies on top of the preset
     code, out, _ = _cli("params", "--preset", "festo-mha2", "--set", "critical_ratio=0.4", "--json")
@@ -394,14 +397,14 @@ def test_cli_bad_model_settings(setting, message):
 
 
 def test_cli_unknown_preset():
-    code, _, err = _cli("cycle", *PAPER_ARGS, "--preset", "festo-dmsp10")
-    assert code == 2 and "did you mean 'festo-dmsp-10'" in err
+    code, _, err = _cli("cycle", *PAPER_ARGS, "--preset", "festo-dmsp10-200")
+    assert code == 2 and "did you mean 'festo-dmsp-10-200'" in err
 
 
 def test_cli_fit_tondu_lopez(tmp_path):
     import json
 
-    true = pj.Joint.preset("festo-dmsp-10")
+    true = four_number_dmsp10()
     L, P = np.meshgrid(np.linspace(0.078, 0.104, 12), [2e5, 4e5, 6e5])
     F = reference_muscle_force(true, L.ravel(), P.ravel())  # the reference's law
     F = F * (1 + np.random.default_rng(5).normal(0, 0.003, F.size))
@@ -418,7 +421,7 @@ def test_cli_fit_tondu_lopez(tmp_path):
         "--model",
         "tondu-lopez",
         "--preset",
-        "festo-dmsp-10",
+        "festo-dmsp-10-100",  # its braid geometry is the four-number muscle's
         "--json",
         "-o",
         str(tmp_path / "m.toml"),
@@ -438,7 +441,7 @@ GRADIENT_CASES = {
     "paper": (pj.Joint(), (1.5e5, 4e4, 0.1), 1e-8),
     "all together": (pj.Joint(**MODELS["all together"]), (1.5e5, 4e4, 0.1), 1e-8),
     "DMSP-10 + MHA2": (
-        pj.Joint.preset("festo-dmsp-10", "festo-mha2"),
+        four_number_dmsp10("festo-mha2"),
         (26.2e3, 22.5e3, 0.039),
         1e-6,
     ),

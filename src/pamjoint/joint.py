@@ -390,7 +390,7 @@ class Joint:
     @classmethod
     def preset(cls, *names: str, base: Joint | None = None) -> Joint:
         """``base`` (the paper's joint by default) with real parts, e.g.
-        ``Joint.preset("festo-dmsp-10", "festo-mha2")``; at most one part of each kind;
+        ``Joint.preset("festo-dmsp-10-200", "festo-mha2")``; at most one part of each kind;
         ``pamjoint.presets.names()`` lists them."""
         from .presets import preset_fields
 

@@ -117,6 +117,7 @@ _SCAN = 8  # widths tried for the start
 _COARSE = 7  # values of each free pulse setting on the coarse grid of a start
 _FEASIBLE = 1e-6  # violation allowed at the answer, in units of each figure's scale
 _STALLED = 3  # SQP iterations without progress on a feasible point: the answer
+_ONTO_TARGETS = 4  # Gauss-Newton steps onto the exact targets after SQP
 _ACTIVE = 1e-4  # a requirement this close to its bound (same units) is active
 
 
@@ -633,7 +634,29 @@ def _sqp(problem: _Problem, evaluator: _Evaluator, x0: np.ndarray, max_iter: int
         options={"maxiter": max_iter, "ftol": ftol},
     )
     z = np.clip(res.x, problem.low / sc.s, problem.high / sc.s)
+    if sc.eq:
+        z = _onto_targets(sc, z)
     return z * sc.s, int(res.nit)
+
+
+def _onto_targets(sc: _Scaled, z: np.ndarray) -> np.ndarray:
+    """Gauss-Newton onto the exact targets from where SLSQP stopped: with a costly figure
+    its loose ftol can leave a target missed by more than _FEASIBLE. The least-norm step
+    dz = -J^+ r keeps the point where it was but for the miss; kept only if it lessens
+    the largest violation."""
+    lo, hi = sc.p.low / sc.s, sc.p.high / sc.s
+    worst = _violation(sc.p, sc.point(z))[0]
+    for _ in range(_ONTO_TARGETS):
+        if worst <= _FEASIBLE or sc.point(z).cycle is None:
+            break
+        r, jac = sc.values(z, sc.eq), sc.gradients(z, sc.eq)
+        step = np.linalg.lstsq(jac, -r, rcond=None)[0]
+        trial = np.clip(z + step, lo, hi)
+        now = _violation(sc.p, sc.point(trial))[0]  # inf where there is no cycle
+        if now >= worst:
+            break
+        z, worst = trial, now
+    return z
 
 
 def _violation(problem: _Problem, point: _Point) -> tuple[float, Requirement | None]:
@@ -1029,7 +1052,9 @@ class Design:
         for m in self.requirements:
             r, mark = m.requirement, "active" if m.active else "met"
             tail = f"; {m.price}" if m.price else ""
-            value = _show(m.value, FIGURES[r.name].unit, 3)
+            # on its bound to within the tolerance: the bound (a margin's 1e-11 is noise)
+            on_bound = m.active and abs(r.residual(m.value)) <= _ACTIVE
+            value = _show(r.bound if on_bound else m.value, FIGURES[r.name].unit, 3)
             lines.append(f"  {r} ({r.source}): {value} {mark}{tail}")
         for b in self.bounds_active:
             lines.append(f"  bound {b}: active")
@@ -1246,7 +1271,7 @@ def design(
     fixed : dict, optional
         Pulse settings held at a value (``{"width": 0.05}``).
     choices : dict, optional
-        ``group: [options]``: preset names (``{"muscle": ["festo-dmsp-10", ...]}``) or values
+        ``group: [options]``: preset names (``{"muscle": ["festo-dmsp-10-200", ...]}``) or values
         of a Joint field (``{"radius": [0.012, 0.018]}``); every combination is tried.
     noise : (str, float), optional
         The setting and standard deviation of the noise for ``mean_first_passage``

@@ -165,17 +165,25 @@ def model_study(pulse: Pulse | None = None, *, joint: Joint | None = None) -> li
 def preset_fit_error(name: str):
     """(RMS force error [N], its share of the largest force) of a muscle preset against its
     size's data-sheet curves at its nominal length; None for a valve."""
-    from .measurement import load
-    from .presets import PRESETS, curves_file
+    from .presets import PRESETS
 
     preset = PRESETS[name]
     if preset.kind != "muscle":
         return None
-    joint = Joint.paper().replace(**preset.fields)
-    size = name.split("-")[2]
-    sheet = load(curves_file(int(size)), "stretch_test")
+    return curve_fit_error(preset.fields, int(name.split("-")[2]))
+
+
+def curve_fit_error(fields: dict, size_mm: int):
+    """(RMS force error [N], its share of the largest force) of a muscle (its Joint
+    fields, mounted at its nominal length) against the data-sheet curves of the Festo DMSP
+    of this inside diameter."""
+    from .measurement import load
+    from .presets import curves_file
+
+    joint = Joint.paper().replace(**fields)
+    sheet = load(curves_file(size_mm), "stretch_test")
     pulls = sheet["force_n"] > 0.0
-    nominal = preset.fields.get("nominal_length", joint.mounted_length)  # mounted at l_N
+    nominal = fields.get("nominal_length", joint.mounted_length)  # mounted at l_N
     length = nominal * (1.0 - sheet["contraction"][pulls])
     force = sheet["force_n"][pulls]
     model = joint.pull_at(length - joint.rest_length, sheet["pressure_pa"][pulls])

@@ -1,4 +1,4 @@
-"""Presets of real parts: a commercial muscle and two valves, each from its data sheet,
+"""Presets of real parts: commercial muscles and two valves, each from its data sheet,
 put on the paper's pendulum (or any joint) with :meth:`pamjoint.Joint.preset`.
 
 Muscles are given by what a data sheet states: the inside diameter, the nominal length,
@@ -19,9 +19,11 @@ festo-dmsp-*.csv``, each with its source) take the tabulated law of those curves
 (:mod:`pamjoint.muscle_table`; contraction from the nominal length, so one sheet serves
 every length of a size), keeping the braid geometry above for the volume and the
 mounting: ``festo-dmsp-10-100``, ``festo-dmsp-10-200``, ``festo-dmsp-20-300``,
-``festo-dmsp-40-400``. ``festo-dmsp-10`` is the older four-number preset of the 100 mm
-DMSP-10 (Tondu-Lopez), kept for the designs made with it; its miss of the curves is shown
-beside the others' (:func:`pamjoint.pneumatics.preset_fit_error`).
+``festo-dmsp-40-400``. The older four-number preset ``festo-dmsp-10`` (the 100 mm
+DMSP-10 under Tondu-Lopez, :func:`muscle_from_datasheet`) is retired: it missed its own
+sheet's curves by a fifth of the largest force, and a name without a length cannot say
+which muscle it is. Asked for, it is refused with a pointer to the presets by length
+(:data:`RETIRED`).
 
 Valves whose data sheets give only the standard nominal flow (6 bar in, 5 bar out) get
 their sonic conductance from the ISO 6358 subsonic law with an assumed critical ratio of
@@ -41,6 +43,7 @@ from .valve import sonic_conductance_from_nominal_flow
 __all__ = [
     "PRESETS",
     "Preset",
+    "RETIRED",
     "muscle_from_curves",
     "muscle_from_datasheet",
     "names",
@@ -119,15 +122,6 @@ class Preset:
 PRESETS = {
     p.name: p
     for p in (
-        Preset(
-            "festo-dmsp-10",
-            "muscle",
-            "Festo fluidic muscle DMSP-10, nominal length 100 mm",
-            "Festo data sheet 'Fluidic Muscle DMSP/MAS': inside diameter 10 mm, theoretical "
-            "force 630 N at 6 bar, largest contraction 25 % of the nominal length, operating "
-            "pressure 0-8 bar",
-            muscle_from_datasheet(0.010, 0.100, 630.0, 6e5, 0.25, 8e5),
-        ),
         *(
             Preset(
                 f"festo-dmsp-{size}-{round(1e3 * length)}",
@@ -166,13 +160,23 @@ PRESETS = {
 }
 
 
+# names no longer given, each with what to use instead
+RETIRED = {
+    "festo-dmsp-10": (
+        "the four-number DMSP-10 preset is retired (it missed the data sheet's force-"
+        "contraction curves by about a fifth of the largest force); use 'festo-dmsp-10-100' "
+        "(the 100 mm muscle it stood for, from its curves) or 'festo-dmsp-10-200'"
+    ),
+}
+
+
 def names() -> list[str]:
     """The preset names."""
     return list(PRESETS)
 
 
 def preset_fields(*parts: str) -> dict:
-    """The Joint fields the named parts set, e.g. ``preset_fields("festo-dmsp-10",
+    """The Joint fields the named parts set, e.g. ``preset_fields("festo-dmsp-10-200",
     "festo-mha2")``; at most one part of each kind (:meth:`pamjoint.Joint.preset` puts them
     on a joint).
 
@@ -189,6 +193,8 @@ def preset_fields(*parts: str) -> dict:
     seen = {}
     changes = {}
     for name in parts:
+        if name in RETIRED:
+            raise ParameterError(f"preset {name!r}: {RETIRED[name]}")
         if name not in PRESETS:
             close = difflib.get_close_matches(str(name), list(PRESETS), n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""

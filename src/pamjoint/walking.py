@@ -131,8 +131,8 @@ HIP_MUSCLE_LENGTH = 0.200  # m, nominal length of the hip's DMSP-10 muscles
 
 
 def _hip_joint() -> Joint:
-    """The hip: Festo DMSP-10 muscles of 200 mm nominal length (the data sheet of the
-    festo-dmsp-10 preset) on a 20 mm pulley, the paper's hose and gas."""
+    """The hip: Festo DMSP-10 muscles of 200 mm nominal length (four data-sheet numbers
+    under Tondu-Lopez) on a 20 mm pulley, the paper's hose and gas."""
     from .presets import muscle_from_datasheet
 
     fields_ = muscle_from_datasheet(0.010, HIP_MUSCLE_LENGTH, 630.0, 6e5, 0.25, 8e5)

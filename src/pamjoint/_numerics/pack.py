@@ -17,6 +17,7 @@ from . import layout as L
 _HMAX_PER_PERIOD = 0.1
 _TMAX_PERIODS = 6.0  # no next peak within six natural periods: the swing dies out
 COLD_THETA = 0.175  # rad: where a swing starts when nothing better is known
+COLD_SHARE = 0.5  # of the muscles' limit angle, where that is nearer than COLD_THETA
 MAX_STEPS = 20000  # the step budget of one kernel call (a cycle takes 30-300 steps)
 
 
@@ -95,7 +96,8 @@ def _joint_template(joint, rtol, max_steps, mass_flows):
     par[:, L.P_PROJ + 1] = joint_plant.X_P
     par[:, L.P_YSCALE] = 1.0
     par[:, L.P_YSCALE + 1] = joint.p_max
-    par[:, L.P_YCOLD] = COLD_THETA
+    # a short muscle (a tabulated law measured to 3 % stretch) may end before COLD_THETA
+    par[:, L.P_YCOLD] = min(COLD_THETA, COLD_SHARE * par[0, L.P_YLIMIT])
     par[:, L.P_YPRES + 1] = 1.0
     _joint_block(par, joint)
     par.setflags(write=False)
