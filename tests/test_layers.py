@@ -98,3 +98,37 @@ def test_no_import_loop_between_modules():
 def test_the_loop_search_finds_a_loop():
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b"}, "b": set()}) is None
+
+
+# the modules outside the kernels that still read the kernels' layout by offset: each
+# should move to pamjoint._numerics.pack's named fields (Summary, after_one_period, ...);
+# this list only shrinks
+STILL_READ_THE_LAYOUT = {"branch", "simulate", "walking", "rig.simulator"}
+
+
+def _reads_the_layout(path: Path) -> bool:
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            module = node.module or ""
+            if module.endswith("layout") or any(a.name == "layout" for a in node.names):
+                if "_numerics" in module:
+                    return True
+    return False
+
+
+def test_only_the_listed_modules_read_the_kernels_layout():
+    readers = {
+        ".".join(path.relative_to(SRC).with_suffix("").parts)
+        for path in SRC.rglob("*.py")
+        if "_numerics" not in path.parts and "firmware" not in path.parts
+        if _reads_the_layout(path)
+    }
+    assert readers == STILL_READ_THE_LAYOUT, (
+        f"new readers of the layout: {sorted(readers - STILL_READ_THE_LAYOUT)}; "
+        f"no longer reading it (drop them from the list): {sorted(STILL_READ_THE_LAYOUT - readers)}"
+    )
+
+
+def test_the_layout_check_can_fail():
+    assert _reads_the_layout(SRC / "simulate.py")
+    assert not _reads_the_layout(SRC / "limit_cycle.py")

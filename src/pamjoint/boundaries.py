@@ -19,8 +19,7 @@ import numpy as np
 
 from . import status as S
 from ._numerics import cycles as _cycles
-from ._numerics import layout as L
-from ._numerics.pack import pack_one
+from ._numerics.pack import base_size, integrated_size, pack_one
 from .branch import (
     _MAX_TURN,
     _correct,
@@ -76,7 +75,7 @@ class _BoundaryProblem:
     def _tau(self, q, y, n_par=None):
         """tau at (y, q) from one map evaluation (None where the map fails)."""
         par = self._par(q) if n_par is None else n_par
-        st, _, _, _, _, out = map_once(self.work, 2, par, y, int(par[L.P_NBASE]))
+        st, _, _, _, _, out = map_once(self.work, 2, par, y, base_size(par))
         if st != 0:
             return None
         pulse = Pulse(q[0], q[1], self.width)
@@ -100,7 +99,7 @@ class _BoundaryProblem:
             par = self._par(q)
         except ParameterError:
             return _Evaluation(S.INVALID, y, None, None, math.nan, None)
-        n = int(par[L.P_NBASE]) + int(par[L.P_ND]) * (2 + 3)
+        n = integrated_size(par, 2 + 3)  # the section's two and the three settings
         st, y1, jac, cols, period, out = map_once(self.work, 2, par, y, n)
         if st != 0:
             return _Evaluation(st, y1, None, None, period, out)

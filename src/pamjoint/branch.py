@@ -38,7 +38,7 @@ from scipy.optimize import brentq
 from . import status as S
 from ._numerics import cycles as _cycles
 from ._numerics import layout as L
-from ._numerics.pack import pack_one
+from ._numerics.pack import after_one_period, pack_one
 from .errors import ParameterError
 from .joint import FIELDS, PULSE_FIELDS, Joint, Pulse
 from .validate import check_number, check_rtol, format_value
@@ -88,9 +88,8 @@ def map_once(work, m, par, y, n):
     y0[:m] = y
     tally[:] = 0.0
     st = int(_cycles.return_map(y0, par, n, ws, out, tally, rec0))
-    jac = np.array([[out[L.O_JAC + i * L.NJCOL + j] for j in range(m)] for i in range(m)])
-    cols = np.array([[out[L.O_JAC + i * L.NJCOL + L.MMAX + q] for q in range(3)] for i in range(m)])
-    return st, out[L.O_Y : L.O_Y + m].copy(), jac, cols, float(out[L.O_PERIOD]), out.copy()
+    y1, jac, cols, period = after_one_period(out, m)
+    return st, y1, jac, cols, period, out.copy()
 
 
 # --- the model seen by continuation: the map and its derivatives -------------------------

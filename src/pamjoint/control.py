@@ -16,8 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._numerics import cycles as _cycles
-from ._numerics import layout as L
-from ._numerics.pack import pack_one
+from ._numerics.pack import (
+    after_one_period,
+    integrated_size,
+    pack_one,
+    section_size,
+    set_width,
+)
 from .errors import ParameterError
 from .feedback import (
     ControlHistory,
@@ -164,8 +169,8 @@ class ExactPulseWidthController(PulseWidthController):
         self._joint = cycle.joint if joint is None else joint
         self._ws, self._out, self._y, _, self._tally, self._rec0, _ = _cycles.new_workspaces()
         self._par = pack_one(self._joint, cycle.pulse)
-        nd, m = int(self._par[L.P_ND]), int(self._par[L.P_NSEC])
-        self._n = int(self._par[L.P_NBASE]) + nd * (m + 1)  # the section and the width
+        columns = section_size(self._par) + 1  # the section and the width
+        self._n = integrated_size(self._par, columns)
 
     @classmethod
     def at(cls, pulse: Pulse, *, joint: Joint | None = None):
@@ -173,7 +178,7 @@ class ExactPulseWidthController(PulseWidthController):
 
     def _next_peak(self, theta, width):
         """The next peak and its sensitivity to the width, from a peak theta."""
-        self._par[L.P_WIDTH] = max(width, 1e-6)
+        set_width(self._par, max(width, 1e-6))
         self._y[0] = theta
         self._y[1] = self.cycle.p_activation
         st = _cycles.return_map(
@@ -181,7 +186,8 @@ class ExactPulseWidthController(PulseWidthController):
         )
         if st != 0:
             return math.nan, math.nan
-        return self._out[L.O_Y], self._out[L.O_JAC + L.MMAX]
+        y, _, along, _ = after_one_period(self._out, 1)
+        return y[0], along[0, 0]  # the peak and d peak / d width
 
     def _law(self, theta_peak: float) -> float:
         width = super()._law(theta_peak)  # the linear law's answer as a start

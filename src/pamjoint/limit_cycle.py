@@ -15,8 +15,12 @@ import numpy as np
 
 from . import status as S
 from ._numerics import cycles as _cycles
-from ._numerics import layout as L
-from ._numerics.pack import pack_one
+from ._numerics.pack import (
+    SECTION_SIZE,
+    Summary,
+    pack_one,
+    request_quadrature_sensitivities,
+)
 from ._repr import html_table
 from .errors import ParameterError, error_for_status
 from .joint import Joint, Pulse
@@ -122,42 +126,44 @@ class LimitCycle(PeriodicOrbit):
 
     @classmethod
     def from_result(cls, pulse: Pulse, joint: Joint, res: np.ndarray) -> LimitCycle:
-        """Build from a kernel result vector (layout ``R_*`` of the kernels)."""
-        m = [complex(res[L.R_MRE + k], res[L.R_MIM + k]) for k in range(2)]
+        """Build from a kernel result vector (see :class:`pamjoint._numerics.pack.Summary`)."""
+        s = Summary(res)
+        m = [s.multiplier(k) for k in range(2)]
         mult = np.array(m) if any(c.imag != 0.0 for c in m) else np.array([c.real for c in m])
         names = ("width", "p_nominal", "delta_p")
+        d_amplitude, d_period = s.fixed_point_slopes()
         sens = {
-            "amplitude_rad": dict(zip(names, map(float, res[L.R_SENS_Y :][:3]), strict=True)),
-            "period": dict(zip(names, map(float, res[L.R_SENS_T :][:3]), strict=True)),
+            "amplitude_rad": dict(zip(names, map(float, d_amplitude), strict=True)),
+            "period": dict(zip(names, map(float, d_period), strict=True)),
         }
-        if not np.isnan(res[L.R_SENS_Q]):  # integrated on request (gradients=True)
-            for k, q in enumerate(QUADRATURE_SENSITIVITIES):
-                row = res[L.R_SENS_Q + 3 * k :][:3]
+        rows = s.quadrature_slopes()
+        if rows is not None:  # integrated on request (gradients=True)
+            for q, row in zip(QUADRATURE_SENSITIVITIES, rows, strict=True):
                 sens[q] = dict(zip(names, map(float, row), strict=True))
-        jac = np.array([[res[L.R_JAC + i * L.MMAX + j] for j in range(2)] for i in range(2)])
-        period = float(res[L.R_PERIOD])
+        period = float(s.period)
+        dmap = s.map_slopes()
         return cls(
             pulse=pulse,
             joint=joint,
-            amplitude_rad=float(res[L.R_Y]),
-            p_activation=float(res[L.R_Y + 1]),
+            amplitude_rad=float(s.fixed_point(0)),
+            p_activation=float(s.fixed_point(1)),
             period=period,
-            jacobian=jac,
+            jacobian=s.jacobian(2),
             multipliers=mult,
-            power_mW=1e3 * float(res[L.R_QUAD + L.Q_WORK]) / period,
-            dissipation_mW=1e3 * float(res[L.R_QUAD + L.Q_DISS]) / period,
-            dmap_dwidth=float(res[L.R_DMAP]),
-            dmap_dp_nominal=float(res[L.R_DMAP + 1]),
-            dmap_delta_p=float(res[L.R_DMAP + 2]),
-            deadbeat_gain=float(res[L.R_GAIN]),
-            theta_min=float(res[L.R_VALLEY]),
-            iterations=int(res[L.R_ITER]),
-            evaluations=int(res[L.R_EVALS]),
-            status_code=int(res[L.R_STATUS]),
-            slack=bool(res[L.R_SLACK] > 0.0),
-            air_mass_high=float(res[L.R_QUAD + L.Q_MHIGH]),
-            air_mass_in=float(res[L.R_QUAD + L.Q_MIN]),
-            air_mass_out=float(res[L.R_QUAD + L.Q_MOUT]),
+            power_mW=1e3 * float(s.quadrature("work")) / period,
+            dissipation_mW=1e3 * float(s.quadrature("dissipation")) / period,
+            dmap_dwidth=float(dmap[0]),
+            dmap_dp_nominal=float(dmap[1]),
+            dmap_delta_p=float(dmap[2]),
+            deadbeat_gain=float(s.deadbeat_gain),
+            theta_min=float(s.valley),
+            iterations=int(s.iterations),
+            evaluations=int(s.evaluations),
+            status_code=int(s.status),
+            slack=bool(s.slack > 0.0),
+            air_mass_high=float(s.quadrature("air_high")),
+            air_mass_in=float(s.quadrature("air_in")),
+            air_mass_out=float(s.quadrature("air_out")),
             fixed_point_sensitivity=sens,
         )
 
@@ -263,7 +269,7 @@ class LimitCycle(PeriodicOrbit):
 
 
 def _guess_vector(guess, pulse):
-    g = np.zeros(L.MMAX)
+    g = np.zeros(SECTION_SIZE)
     if guess is None:
         g[0] = -1.0
         return g
@@ -283,7 +289,7 @@ def _guess_vector(guess, pulse):
 def solve(
     par, guess, *, xtol=1e-10, max_iter=_cycles.NEWTON_ITER, swing_budget=_cycles.SWING_BUDGET
 ):
-    """Run the compiled solver at one setting; returns the result vector (layout R_*)."""
+    """Run the compiled solver at one setting; returns the result vector (read it with Summary)."""
     return _cycles.solve_one(par, guess, 3, xtol, max_iter, swing_budget)
 
 
@@ -361,9 +367,9 @@ def find_limit_cycle(
     g = _guess_vector(guess, pulse)
     par = pack_one(joint, pulse, rtol=rtol, mass_flows=True)  # the mass balance too
     if check_flag("gradients", gradients):
-        par[L.P_NQS] = L.NQS
+        request_quadrature_sensitivities(par)
     res = solve(par, g, xtol=xtol, max_iter=max_iter, swing_budget=swing_budget)
-    code = int(res[L.R_STATUS])
+    code = int(Summary(res).status)
     if S.by_code(code).kind != "cycle":
         raise error_for_status(code, where(pulse))
     return LimitCycle.from_result(pulse, joint, res)

@@ -1375,7 +1375,7 @@ def _check_noise(noise, constraints, objective, pareto):
                 f"noise must be (setting, std) with setting one of "
                 f"{', '.join(_NOISES)}, got {noise!r}"
             )
-        check_number("noise std", noise[1], _NOISES[noise[0]][1], high=1e6)
+        check_number("noise std", noise[1], _NOISES[noise[0]], high=1e6)
     if pareto is not None and pareto not in FIGURES:
         raise ParameterError(f"pareto: unknown figure {pareto!r}; one of {', '.join(FIGURES)}")
 

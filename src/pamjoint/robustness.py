@@ -35,8 +35,18 @@ import numpy as np
 
 from . import status as S
 from ._numerics import cycles as _cycles
-from ._numerics import layout as L
-from ._numerics.pack import pack_one, pack_simplest
+from ._numerics.pack import (
+    after_one_period,
+    base_size,
+    integrated_size,
+    pack_one,
+    pack_simplest,
+    period_slopes,
+    section_of,
+    section_scale,
+    set_setting,
+    setting,
+)
 from .branch import map_once
 from .errors import NoLimitCycle, ParameterError
 from .joint import Joint, Pulse
@@ -75,16 +85,15 @@ class _Model:
         elif isinstance(cycle, Gait):
             self.walker = cycle.walker
             self.par = cycle.walker._par(cycle.pulse, rtol)
-            m = int(self.par[L.P_NSEC])
-            self.y = np.array([cycle.state[int(self.par[L.P_PROJ + i])] for i in range(m)])
+            self.y = section_of(self.par, cycle.state)
         else:
             raise ParameterError(f"expected a LimitCycle or a Gait, got {type(cycle).__name__}")
         self.m = self.y.size
-        self.scale = self.par[L.P_YSCALE : L.P_YSCALE + self.m].copy()
+        self.scale = section_scale(self.par)
 
     def step(self, y, par=None):
         par = self.par if par is None else par
-        st, y1, *_ = map_once(self.work, self.m, par, y, int(par[L.P_NBASE]))
+        st, y1, *_ = map_once(self.work, self.m, par, y, base_size(par))
         return st, y1
 
     def steps(self, tasks):
@@ -123,7 +132,7 @@ class _Model:
     def linear(self):
         """(A, B, the output of the map): the Jacobian and d y'/d(width) at the cycle."""
         par = self.par
-        n = int(par[L.P_NBASE]) + int(par[L.P_ND]) * (self.m + 3)
+        n = integrated_size(par, self.m + 3)  # the section's and the three settings
         st, _, jac, cols, _, out = map_once(self.work, self.m, par, self.y, n)
         return jac, cols[:, 0], out
 
@@ -486,13 +495,13 @@ def gait_sensitivity_norm(
         )
     a, _, out = model.linear()
     m = model.m
-    dt_dy = np.array([out[L.O_TJAC + j] for j in range(m)])
+    dt_dy, dt_dsettings = period_slopes(out, m)
     if disturbance == "slope":
         b, dt_de = _slope_sensitivity(model)
     else:
         col = _DISTURBANCES[disturbance]
-        b = np.array([out[L.O_JAC + i * L.NJCOL + L.MMAX + col] for i in range(m)])
-        dt_de = out[L.O_TJAC + L.MMAX + col]
+        b = after_one_period(out, m)[2][:, col]
+        dt_de = dt_dsettings[col]
     first = np.eye(m)[0]
     if model.walker is not None:  # the step length 2 l sin(theta) after the step
         first = 2.0 * model.walker.leg_length * math.cos(model.y[0]) * first
@@ -513,7 +522,7 @@ def _slope_sensitivity(model, h=1e-5):
     ys, ts = [], []
     for slope in (model.walker.slope + h, model.walker.slope - h):
         par = _noisy_par(model, "slope", slope)
-        st, y1, _, _, period, _ = map_once(model.work, model.m, par, model.y, int(par[L.P_NBASE]))
+        st, y1, _, _, period, _ = map_once(model.work, model.m, par, model.y, base_size(par))
         if st != 0:
             raise NoLimitCycle(
                 f"the step on slope {slope:g} rad ends: {S.by_code(st).name}", S.by_code(st).name
@@ -524,7 +533,7 @@ def _slope_sensitivity(model, h=1e-5):
 
 
 # --- the mean first passage time ------------------------------------------------------------
-_NOISES = {"delta_p": (L.P_DP, "Pa"), "width": (L.P_WIDTH, "s")}
+_NOISES = {"delta_p": "Pa", "width": "s"}  # a joint's noisy settings and their units
 
 
 def mean_first_passage(
@@ -584,8 +593,7 @@ def mean_first_passage(
     noise = noise or "delta_p"
     if noise not in _NOISES:
         raise ParameterError(f"noise must be one of {', '.join(_NOISES)}, got {noise!r}")
-    index, unit = _NOISES[noise]
-    std = check_number("std", std, unit, high=1e6)
+    std = check_number("std", std, _NOISES[noise], high=1e6)
     limit = cycle.joint.braid_angle
     edges = np.linspace(0.0, limit, bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
@@ -597,7 +605,7 @@ def mean_first_passage(
     pars = []
     for zk in z:
         par = model.par.copy()
-        par[index] = max(0.0, par[index] + std * zk)
+        set_setting(par, noise, max(0.0, setting(par, noise) + std * zk))
         pars.append(par)
     starts = [np.array([th, p_of[i]]) for i, th in enumerate(centres)]
     images = model.steps([_map_task(y, par) for par in pars for y in starts])
@@ -688,7 +696,7 @@ def _noisy_par(model, noise, value):
         walker = model.walker.replace(slope=min(max(value, -0.1), 0.1))
         return walker._par(model.cycle.pulse, 1e-10)
     par = model.par.copy()
-    par[L.P_DP] = max(0.0, value)
+    set_setting(par, "delta_p", max(0.0, value))
     return par
 
 

@@ -16,8 +16,14 @@ import numpy as np
 
 from . import status as S
 from ._numerics import cycles as _cycles
-from ._numerics import layout as L
-from ._numerics.pack import pack_joint
+from ._numerics.pack import (
+    RESULT_SIZE,
+    SECTION_SIZE,
+    Summary,
+    empty_parameters,
+    empty_results,
+    pack_joint,
+)
 from .cluster import run_on_dask
 from .errors import ParameterError
 from .joint import FIELDS, JOINT_FIELDS, JOINT_UNITS, PULSE_FIELDS, Joint
@@ -42,25 +48,24 @@ _LONG_NAMES = {k: v.description for k, v in PULSE_FIELDS.items()}
 
 
 def _cycle_variables(r, s, joint):
-    """Dataset variables from kernel results r (rows, layout R_*) at settings s (which
+    """Dataset variables from kernel results r (rows, see Summary) at settings s (which
     hold the joint fields that are axes; the others come from ``joint``)."""
-    period = r[:, L.R_PERIOD]
-    power = r[:, L.R_QUAD + L.Q_WORK] / period
+    r = Summary(r)
+    period = r.period
+    power = r.quadrature("work") / period
     gas = {k: s.get(k, getattr(joint, k)) for k in _AIR_FIELDS}
-    air = air_figures(
-        s["p_nominal"], s["delta_p"], r[:, L.R_QUAD + L.Q_MHIGH], period, power, **gas
-    )
+    air = air_figures(s["p_nominal"], s["delta_p"], r.quadrature("air_high"), period, power, **gas)
     return {
-        "amplitude_deg": np.degrees(r[:, L.R_Y]),
+        "amplitude_deg": np.degrees(r.fixed_point(0)),
         "period": period,
-        "multiplier": r[:, L.R_MRE],
+        "multiplier": r.leading_multiplier(),
         "power_mW": 1e3 * power,
-        "dmap_dwidth": r[:, L.R_DMAP],
-        "deadbeat_gain": r[:, L.R_GAIN],
-        "theta_min_deg": np.degrees(r[:, L.R_VALLEY]),
+        "dmap_dwidth": r.map_slopes()[:, 0],
+        "deadbeat_gain": r.deadbeat_gain,
+        "theta_min_deg": np.degrees(r.valley),
         **air,
-        "iterations": r[:, L.R_ITER],
-        "evaluations": r[:, L.R_EVALS],
+        "iterations": r.iterations,
+        "evaluations": r.evaluations,
     }
 
 
@@ -159,7 +164,7 @@ class _Grid:
         """(pars, predict, flat) of one chunk for the path kernel."""
         flat = self.path(rows)
         s = self.settings(flat)
-        pars = np.empty((flat.size, L.NPAR))
+        pars = empty_parameters(flat.size)
         valid = np.ones(flat.size, dtype=bool)
         # one Joint per distinct combination of joint-field values in the chunk
         keys = [tuple(s[n][i] for n in self.joint_dims) for i in range(flat.size)]
@@ -192,7 +197,7 @@ class _Grid:
         )
 
 
-_NO_GUESS = np.zeros(L.MMAX)
+_NO_GUESS = np.zeros(SECTION_SIZE)
 
 
 def _solve_chunk(
@@ -205,7 +210,7 @@ def _solve_chunk(
 ):
     """Run the compiled path solver on one chunk (also the Dask task). ``stop``: a
     one-element array another thread sets to stop it between two points."""
-    results = np.empty((pars.shape[0], L.NRES))
+    results = empty_results(pars.shape[0])
     stop = np.zeros(1) if stop is None else stop
     _cycles.solve_path(pars, predict, 1, xtol, maxit, swing_budget, results, _NO_GUESS, stop)
     return results
@@ -410,11 +415,11 @@ def _compute(grid, signature, rtol, workers, client, progress, cstore):
         flat = grid.path(chunks[k])
         for name, v in _cycle_variables(results, grid.settings(flat), grid.joint).items():
             out[name][flat] = v
-        status[flat] = results[:, L.R_STATUS].astype(np.int8)
+        status[flat] = Summary(results).status.astype(np.int8)
 
     pending = []
     for k in range(len(chunks)):
-        rows = (len(grid.path(chunks[k])), L.NRES)
+        rows = (len(grid.path(chunks[k])), RESULT_SIZE)
         res = cstore.load_chunk(k, rows) if cstore else None
         if res is not None:
             absorb(k, res)

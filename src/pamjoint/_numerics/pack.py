@@ -1,5 +1,6 @@
-"""Parameter vectors for the kernels, built from the model's objects (the only place that
-knows both the dataclasses and the layout)."""
+"""Parameter vectors for the kernels, built from the model's objects, and the named fields
+of the kernels' results (the only place outside the kernels that knows the layout: the
+Python side asks here, never by offset)."""
 
 from __future__ import annotations
 
@@ -287,3 +288,145 @@ def pack_compass(
     for k, v in walker.mechanics().items():
         par[:, getattr(L, k)] = v
     return par
+
+
+# --- what the Python side reads and changes of the kernels' vectors -------------------------
+QUADRATURES = {  # the quadratures of a cycle by name (layout Q_*)
+    "work": L.Q_WORK,
+    "dissipation": L.Q_DISS,
+    "air_high": L.Q_MHIGH,
+    "air_in": L.Q_MIN,
+    "air_out": L.Q_MOUT,
+    "impacts": L.Q_IMPACT,
+}
+SECTION_SIZE = L.MMAX  # most section coordinates a plant may have
+RESULT_SIZE = L.NRES  # entries of one summarized cycle
+TABLE_TERMS = L.TABLE_TERMS  # most Chebyshev terms of a tabulated muscle's curve
+
+
+def integrated_size(par, columns: int) -> int:
+    """Entries a kernel integrates for this plant with ``columns`` variational columns
+    (the base state and quadratures, then nd entries a column)."""
+    return int(par[L.P_NBASE]) + int(par[L.P_ND]) * columns
+
+
+def base_size(par) -> int:
+    """The base state and its quadratures, no variational columns."""
+    return int(par[L.P_NBASE])
+
+
+def section_size(par) -> int:
+    """The section's coordinates of this plant."""
+    return int(par[L.P_NSEC])
+
+
+_SETTINGS = {"width": L.P_WIDTH, "p_nominal": L.P_PN, "delta_p": L.P_DP}
+
+
+def setting(par, name: str) -> float:
+    """A pulse setting of a parameter vector: ``width``, ``p_nominal`` or ``delta_p``."""
+    return float(par[_SETTINGS[name]])
+
+
+def set_setting(par, name: str, value: float) -> None:
+    par[_SETTINGS[name]] = value
+
+
+def set_width(par, width: float) -> None:
+    set_setting(par, "width", width)
+
+
+def section_scale(par) -> np.ndarray:
+    """Each section coordinate's scale (a pressure's is p_max)."""
+    return par[L.P_YSCALE : L.P_YSCALE + section_size(par)].copy()
+
+
+def section_of(par, state) -> np.ndarray:
+    """The section's coordinates of a full state (the plant's projection)."""
+    return np.array([state[int(par[L.P_PROJ + i])] for i in range(section_size(par))])
+
+
+def request_quadrature_sensitivities(par) -> None:
+    """Integrate the variational equations of the work, dissipation and air beside the
+    state's (``gradients=True``)."""
+    par[L.P_NQS] = L.NQS
+
+
+def empty_parameters(rows: int) -> np.ndarray:
+    return np.empty((rows, L.NPAR))
+
+
+def empty_results(rows: int) -> np.ndarray:
+    return np.empty((rows, RESULT_SIZE))
+
+
+def after_one_period(out, m: int):
+    """From the kernels' output of one period: (the section's coordinates at the return,
+    d y'/d y (m x m), d y'/d(width, P_N, dP) (m x 3), the period)."""
+    jac = np.array([[out[L.O_JAC + i * L.NJCOL + j] for j in range(m)] for i in range(m)])
+    cols = np.array([[out[L.O_JAC + i * L.NJCOL + L.MMAX + q] for q in range(3)] for i in range(m)])
+    return out[L.O_Y : L.O_Y + m].copy(), jac, cols, float(out[L.O_PERIOD])
+
+
+def period_slopes(out, m: int):
+    """From the kernels' output of one period: (d T/d y (m), d T/d(width, P_N, dP))."""
+    along = L.O_TJAC + L.MMAX
+    return out[L.O_TJAC : L.O_TJAC + m].copy(), out[along : along + 3].copy()
+
+
+class Summary:
+    """The named fields of summarized cycles: one result vector of the kernels or rows of
+    them (then every field is a column)."""
+
+    def __init__(self, res):
+        self._r = np.asarray(res)
+
+    def _at(self, i):
+        return self._r[..., i]
+
+    status = property(lambda self: self._at(L.R_STATUS))
+    iterations = property(lambda self: self._at(L.R_ITER))  # Newton's
+    evaluations = property(lambda self: self._at(L.R_EVALS))  # of the return map
+    period = property(lambda self: self._at(L.R_PERIOD))
+    stable = property(lambda self: self._at(L.R_STABLE))
+    valley = property(lambda self: self._at(L.R_VALLEY))  # the angle's other extreme
+    slack = property(lambda self: self._at(L.R_SLACK))  # > 0: a muscle went slack
+    deadbeat_gain = property(lambda self: self._at(L.R_GAIN))
+
+    def quadrature(self, name: str):
+        """Over one cycle: ``work``, ``dissipation``, ``air_high``, ``air_in``, ``air_out``,
+        ``impacts`` (see QUADRATURES)."""
+        return self._at(L.R_QUAD + QUADRATURES[name])
+
+    def fixed_point(self, k: int = 0):
+        """Section coordinate k of the fixed point."""
+        return self._at(L.R_Y + k)
+
+    def multiplier(self, k: int = 0) -> complex:
+        """The k-th multiplier of one result vector, largest modulus first."""
+        return complex(self._r[L.R_MRE + k], self._r[L.R_MIM + k])
+
+    def leading_multiplier(self):
+        """The real part of the largest multiplier (a column for rows)."""
+        return self._at(L.R_MRE)
+
+    def map_slopes(self):
+        """d y_1[0] / d(width, P_N, dP): one period at the fixed point."""
+        return self._r[..., L.R_DMAP : L.R_DMAP + 3]
+
+    def fixed_point_slopes(self):
+        """(d y_F[0], d T_F) / d(width, P_N, dP), each three."""
+        return (
+            self._r[..., L.R_SENS_Y : L.R_SENS_Y + 3],
+            self._r[..., L.R_SENS_T : L.R_SENS_T + 3],
+        )
+
+    def quadrature_slopes(self):
+        """d q_F / d(width, P_N, dP) for the work, the dissipation and the air from the
+        high line (NQS x 3); None where they were not integrated."""
+        rows = self._r[L.R_SENS_Q : L.R_SENS_Q + 3 * L.NQS]
+        return None if np.isnan(rows[0]) else rows.reshape(L.NQS, 3)
+
+    def jacobian(self, m: int):
+        """The map's Jacobian at the fixed point (m x m)."""
+        return np.array([[self._r[L.R_JAC + i * L.MMAX + j] for j in range(m)] for i in range(m)])

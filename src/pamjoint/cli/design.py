@@ -94,7 +94,7 @@ def _noise(text):
             f"--noise takes SETTING=STD with SETTING one of {', '.join(_NOISES)}, e.g. "
             f"delta_p=10kPa, got {text!r}"
         )
-    return name, parse_quantity(std, _NOISES[name][1], "--noise")
+    return name, parse_quantity(std, _NOISES[name], "--noise")
 
 
 @main.command(short_help="Settings, fields and parts for a wanted swing at the least air.")
