@@ -103,7 +103,7 @@ def test_the_loop_search_finds_a_loop():
 # the modules outside the kernels that still read the kernels' layout by offset: each
 # should move to pamjoint._numerics.pack's named fields (Summary, after_one_period, ...);
 # this list only shrinks
-STILL_READ_THE_LAYOUT = {"branch", "simulate", "walking", "rig.simulator"}
+STILL_READ_THE_LAYOUT = {"simulate", "walking", "rig.simulator"}
 
 
 def _reads_the_layout(path: Path) -> bool:

@@ -37,8 +37,19 @@ from scipy.optimize import brentq
 
 from . import status as S
 from ._numerics import cycles as _cycles
-from ._numerics import layout as L
-from ._numerics.pack import after_one_period, pack_one
+from ._numerics.pack import (
+    RESULT_SIZE,
+    SECTION_SIZE,
+    Summary,
+    after_one_period,
+    base_size,
+    integrated_size,
+    pack_one,
+    period_and_valley,
+    section_of,
+    section_scale,
+    section_size,
+)
 from .errors import ParameterError
 from .joint import FIELDS, PULSE_FIELDS, Joint, Pulse
 from .validate import check_number, check_rtol, format_value
@@ -71,10 +82,11 @@ def joint_margins(joint, pulse, y, out):
     ``grazing`` max(theta_F, -theta_min) - U_0/r (the slack angle at P_N),
     ``working-area-edge`` width - T/2, ``p-max`` P_N + dP - P_max, ``run-away``
     max(theta_F, -theta_min) minus the braid's angle (or pi, the top, if that comes first)."""
-    extent = max(y[0], -out[L.O_VALLEY])
+    period, valley = period_and_valley(out)
+    extent = max(y[0], -valley)
     return {
         "grazing": extent - joint.slack_angle_at(pulse.p_nominal),
-        "working-area-edge": pulse.width - 0.5 * out[L.O_PERIOD],
+        "working-area-edge": pulse.width - 0.5 * period,
         "p-max": pulse.p_nominal + pulse.delta_p - joint.p_max,
         "run-away": extent - min(joint.braid_angle, math.pi),
     }
@@ -84,7 +96,7 @@ def map_once(work, m, par, y, n):
     """One period of the map from section coordinates y with n integrated components:
     (status, y', d y'/d y, d y'/d(width, P_N, dP), period, the kernels' output)."""
     ws, out, _, _, tally, rec0, _ = work
-    y0 = np.zeros(L.MMAX)
+    y0 = np.zeros(SECTION_SIZE)
     y0[:m] = y
     tally[:] = 0.0
     st = int(_cycles.return_map(y0, par, n, ws, out, tally, rec0))
@@ -119,9 +131,7 @@ class _Problem:
             self.y0 = np.array([start.amplitude_rad, start.p_activation])
         elif isinstance(start, Gait):
             self.model, self.pulse, self.kind = start.walker, start.pulse, "walker"
-            par = start.walker._par(start.pulse, rtol)
-            m = int(par[L.P_NSEC])
-            self.y0 = np.array([start.state[int(par[L.P_PROJ + i])] for i in range(m)])
+            self.y0 = section_of(start.walker._par(start.pulse, rtol), start.state)
         else:
             raise TypeError(start)
         self.nparam = 3 if self.pulse is not None else 0
@@ -130,8 +140,8 @@ class _Problem:
         self.column = PULSE_COLUMNS.get(parameter) if self.pulse is not None else None
         self._cache = (None, None)
         par = self.par(self.lam0)
-        self.m = int(par[L.P_NSEC])
-        self.yscale = par[L.P_YSCALE : L.P_YSCALE + self.m].copy()
+        self.m = section_size(par)
+        self.yscale = section_scale(par)
         self.lscale = abs(self.lam0) if self.lam0 != 0.0 else 1.0
         self.work = _cycles.new_workspaces()
 
@@ -181,8 +191,8 @@ class _Problem:
             par = self.par(lam)
         except ParameterError:
             return _Evaluation(S.INVALID, y, None, None, math.nan, None)
-        nd, nbase = int(par[L.P_ND]), int(par[L.P_NBASE])
-        n = nbase + nd * (self.m + self.nparam) if jacobian else nbase
+        nbase = base_size(par)
+        n = integrated_size(par, self.m + self.nparam) if jacobian else nbase
         st, y1, jac, cols, period, out = self._iterated(par, y, n)
         if st != 0 or not jacobian:
             return _Evaluation(st, y1, jac, None, period, out)
@@ -202,25 +212,22 @@ class _Problem:
         return _Evaluation(0, y1, jac, dlam, period, out)
 
     def result(self, y, lam, ev):
-        """The kernels' summary (layout R_*) at a fixed point with its evaluation."""
+        """The kernels' summary (read it with Summary) at a fixed point with its
+        evaluation."""
         par = self.par(lam)
         _, _, _, res, _, _, nw = self.work
-        res = np.zeros(L.NRES)
-        yy = np.zeros(L.MMAX)
+        res = np.zeros(RESULT_SIZE)
+        yy = np.zeros(SECTION_SIZE)
         yy[: self.m] = y
         _cycles.summarize(_cycles._OK, 0, par, yy, ev.out, nw, res, self.nparam)
         if self.iterate > 1:  # the multipliers of the iterated map
             eig = np.linalg.eigvals(ev.jac)
-            eig = eig[np.argsort(-np.abs(eig))]
-            res[L.R_MRE : L.R_MRE + self.m] = eig.real
-            res[L.R_MIM : L.R_MIM + self.m] = eig.imag
-            res[L.R_PERIOD] = ev.period
-            stable = np.abs(eig).max() < 1.0
-            res[L.R_STABLE] = float(stable)
-            if not stable:
-                res[L.R_STATUS] = S.UNSTABLE
-            elif res[L.R_STATUS] == S.UNSTABLE:
-                res[L.R_STATUS] = S.OK
+            summary = Summary(res)
+            summary.set_multipliers(eig[np.argsort(-np.abs(eig))], ev.period)
+            if summary.stable != 1.0:
+                summary.set_status(S.UNSTABLE)
+            elif summary.status == S.UNSTABLE:
+                summary.set_status(S.OK)
         return res
 
     def cycle(self, y, lam, ev):
@@ -723,25 +730,26 @@ def _branch(problem, points, special, end):
     for p in points:
         y, lam = problem.unscale(p.w)
         rows.append((lam, y, problem.result(y, lam, p.ev)))
-    res = np.array([r[2] for r in rows])
+    res = Summary(np.array([r[2] for r in rows]))
+    re, im = res.multiplier_parts(m)
     steps = np.linalg.norm(np.diff([p.w for p in points], axis=0), axis=1)
     arclength = np.concatenate([[0.0], np.cumsum(steps)])
     name = problem.parameter
     data = {
         name: ("point", np.array([r[0] for r in rows])),
         "y": (("point", "coordinate"), np.array([r[1] for r in rows])),
-        "period": ("point", res[:, L.R_PERIOD]),
-        "multiplier_re": (("point", "k"), res[:, L.R_MRE : L.R_MRE + m]),
-        "multiplier_im": (("point", "k"), res[:, L.R_MIM : L.R_MIM + m]),
-        "multiplier_modulus": ("point", np.hypot(res[:, L.R_MRE], res[:, L.R_MIM])),
-        "stable": ("point", res[:, L.R_STABLE] == 1.0),
-        "status": ("point", res[:, L.R_STATUS].astype(np.int8)),
+        "period": ("point", res.period),
+        "multiplier_re": (("point", "k"), re),
+        "multiplier_im": (("point", "k"), im),
+        "multiplier_modulus": ("point", np.hypot(re[:, 0], im[:, 0])),
+        "stable": ("point", res.stable == 1.0),
+        "status": ("point", res.status.astype(np.int8)),
     }
     if problem.kind == "joint":
-        data["amplitude_deg"] = ("point", np.degrees(res[:, L.R_Y]))
-        data["theta_min_deg"] = ("point", np.degrees(res[:, L.R_VALLEY]))
-        data["p_activation"] = ("point", res[:, L.R_Y + 1])
-        data["power_mW"] = ("point", 1e3 * res[:, L.R_QUAD + L.Q_WORK] / res[:, L.R_PERIOD])
+        data["amplitude_deg"] = ("point", np.degrees(res.fixed_point(0)))
+        data["theta_min_deg"] = ("point", np.degrees(res.valley))
+        data["p_activation"] = ("point", res.fixed_point(1))
+        data["power_mW"] = ("point", 1e3 * res.quadrature("work") / res.period)
     import xarray as xr  # on use: importing it costs ~50 MB and 0.4 s
 
     ds = xr.Dataset(data, coords={"arclength": ("point", arclength)})

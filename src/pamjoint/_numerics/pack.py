@@ -368,6 +368,11 @@ def after_one_period(out, m: int):
     return out[L.O_Y : L.O_Y + m].copy(), jac, cols, float(out[L.O_PERIOD])
 
 
+def period_and_valley(out):
+    """From the kernels' output of one period: (the period, the angle's other extreme)."""
+    return float(out[L.O_PERIOD]), float(out[L.O_VALLEY])
+
+
 def period_slopes(out, m: int):
     """From the kernels' output of one period: (d T/d y (m), d T/d(width, P_N, dP))."""
     along = L.O_TJAC + L.MMAX
@@ -409,6 +414,22 @@ class Summary:
     def leading_multiplier(self):
         """The real part of the largest multiplier (a column for rows)."""
         return self._at(L.R_MRE)
+
+    def multiplier_parts(self, m: int):
+        """(real, imaginary) parts of the m multipliers, largest modulus first."""
+        return self._r[..., L.R_MRE : L.R_MRE + m], self._r[..., L.R_MIM : L.R_MIM + m]
+
+    def set_multipliers(self, eig, period: float) -> None:
+        """Put the multipliers (largest modulus first) and the period of another map (an
+        iterated one) into one result vector, with their stability."""
+        m = len(eig)
+        self._r[L.R_MRE : L.R_MRE + m] = np.real(eig)
+        self._r[L.R_MIM : L.R_MIM + m] = np.imag(eig)
+        self._r[L.R_PERIOD] = period
+        self._r[L.R_STABLE] = float(np.abs(eig).max() < 1.0)
+
+    def set_status(self, code: int) -> None:
+        self._r[L.R_STATUS] = code
 
     def map_slopes(self):
         """d y_1[0] / d(width, P_N, dP): one period at the fixed point."""
