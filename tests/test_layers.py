@@ -100,12 +100,6 @@ def test_the_loop_search_finds_a_loop():
     assert _cycle({"a": {"b"}, "b": set()}) is None
 
 
-# the modules outside the kernels that still read the kernels' layout by offset: each
-# should move to pamjoint._numerics.pack's named fields (Summary, after_one_period, ...);
-# this list only shrinks
-STILL_READ_THE_LAYOUT = {"simulate", "walking", "rig.simulator"}
-
-
 def _reads_the_layout(path: Path) -> bool:
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
@@ -116,19 +110,19 @@ def _reads_the_layout(path: Path) -> bool:
     return False
 
 
-def test_only_the_listed_modules_read_the_kernels_layout():
-    readers = {
+def test_no_module_outside_the_kernels_reads_their_layout():
+    """The Python side reads the kernels' vectors by name (pamjoint._numerics.pack,
+    pamjoint._numerics.stepping), never by offset."""
+    readers = sorted(
         ".".join(path.relative_to(SRC).with_suffix("").parts)
         for path in SRC.rglob("*.py")
-        if "_numerics" not in path.parts and "firmware" not in path.parts
-        if _reads_the_layout(path)
-    }
-    assert readers == STILL_READ_THE_LAYOUT, (
-        f"new readers of the layout: {sorted(readers - STILL_READ_THE_LAYOUT)}; "
-        f"no longer reading it (drop them from the list): {sorted(STILL_READ_THE_LAYOUT - readers)}"
+        if "_numerics" not in path.parts and _reads_the_layout(path)
     )
+    assert not readers, f"these read the kernels' layout: {readers}"
 
 
-def test_the_layout_check_can_fail():
-    assert _reads_the_layout(SRC / "simulate.py")
+def test_the_layout_check_can_fail(tmp_path):
+    for text in ("from ._numerics import layout as L\n", "from .._numerics.layout import NRES\n"):
+        (tmp_path / "m.py").write_text(text)
+        assert _reads_the_layout(tmp_path / "m.py")
     assert not _reads_the_layout(SRC / "limit_cycle.py")

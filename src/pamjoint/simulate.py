@@ -15,11 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import status as S
-from ._numerics import integrator as _int
-from ._numerics import layout as L
-from ._numerics import plants as _plants
 from ._numerics.joint_plant import X_OMEGA, X_P, X_THETA
 from ._numerics.pack import pack_one, pressure_time_constant
+from ._numerics.stepping import FULL, RECORD_COLUMNS, SECTION, Stepper
 from .errors import IntegrationError, ParameterError
 from .joint import Joint, Pulse
 from .progress import Progress
@@ -483,26 +481,25 @@ class _Run:
     """The state of one simulation between kernel calls."""
 
     def __init__(self, par, pulse, controller, noises, max_samples, sample_rate=None):
-        self.par = par
         self.rate = sample_rate
         self.k_next = 1  # the next sample time is k_next / rate
         self.pulse = pulse
         self.controller = controller
         self.noises = noises
-        self.ws = np.zeros((L.NWS, L.NFULL))
-        self.x = np.zeros(L.NFULL)
-        self.tally = np.zeros(L.NTALLY)
-        self.rec = np.empty((_CHUNK if sample_rate is None else 0, L.REC_COLS))
+        self.run = Stepper(par, 0.0, _CHUNK if sample_rate is None else 0)
+        self.x = self.run.x
         self.recorder = _Recorder(max_samples)
         self.triggers, self.peaks, self.widths = array("d"), array("d"), array("d")
-        self.t = 0.0
         self.pulse_end = -1.0
         self.status = "ok"
-        self.nbase = int(par[L.P_NBASE])
+
+    @property
+    def t(self) -> float:
+        return self.run.t
 
     def sample(self):
         """Record the state now."""
-        row = np.zeros((1, L.REC_COLS))
+        row = np.zeros((1, RECORD_COLUMNS))
         row[0, 0] = self.t
         row[0, 1:4] = self.x[:3]
         self.recorder.add(row)
@@ -521,24 +518,22 @@ class _Run:
         for d in impulses:
             if d.time == 0.0:
                 x[X_OMEGA] += d.delta_omega
-        self.par[L.P_TORQUE] = sum(d.torque for d in torques if d.time <= 0.0 < d.time + d.duration)
-        self.mode = int(_plants.initial_mode(x, self.par))
+        self.run.set_torque(sum(d.torque for d in torques if d.time <= 0.0 < d.time + d.duration))
+        self.run.start()
         self.sample()
-        f = np.zeros(L.NFULL)
-        _plants.rhs(x, self.par, self.mode, self.nbase, f, self.ws[L.WS_JAC])
-        if x[X_OMEGA] == 0.0 and f[X_OMEGA] < 0.0:
+        if x[X_OMEGA] == 0.0 and self.run.rate()[X_OMEGA] < 0.0:
             self.trigger()
 
     def go(self, duration, impulses, torques, h0, report=lambda done: None):
         breaks = {d.time for d in impulses} | {d.time for d in torques}
         breaks |= {d.time + d.duration for d in torques}
         breaks = sorted(b for b in breaks if 0.0 < b < duration)
-        par, x, ws, tally = self.par, self.x, self.ws, self.tally
-        h = min(par[L.P_HMAX], h0)
+        run, x = self.run, self.x
+        run.h = min(run.max_step, h0)
         ib = 0
         while self.t < duration:
             on = self.pulse_end > self.t
-            mode = int(_plants.valve_mode(x, par, self.mode, int(on)))
+            run.valve(on)
             stop = min(duration, self.pulse_end) if on else duration
             while ib < len(breaks) and breaks[ib] <= self.t:
                 ib += 1
@@ -546,21 +541,15 @@ class _Run:
                 stop = min(stop, breaks[ib])
             if self.rate is not None:
                 stop = min(stop, self.k_next / self.rate)
-            par[L.P_TORQUE] = sum(
-                d.torque for d in torques if d.time <= self.t < d.time + d.duration
-            )
-            tally[L.T_STEPS] = 0.0
-            st, self.t, h, nrec, mode = _int.segment(
-                x, self.t, stop, h, par, mode, self.nbase, ws, self.rec, 0, tally
-            )
-            self.mode = mode
+            run.set_torque(sum(d.torque for d in torques if d.time <= self.t < d.time + d.duration))
+            st, nrec = run.advance(stop)
             report(self.t)
             if self.rate is None:
-                self.recorder.add(self.rec[:nrec])
+                self.recorder.add(run.rec[:nrec])
             elif self.t == self.k_next / self.rate:
                 self.sample()
                 self.k_next += 1
-            if st in (L.SEG_FULL, S.STEP_BUDGET):
+            if st in (FULL, S.STEP_BUDGET):
                 continue  # a chunk of the run: go on (Ctrl-C is seen between chunks)
             if st in (S.OVERSTRETCHED, S.OVER_TOP):
                 self.status = S.by_code(st).name
@@ -570,11 +559,11 @@ class _Run:
                     f"the simulation failed at t = {self.t:.6g} s: {S.by_code(st).sentence}",
                     S.by_code(st).name,
                 )
-            if st == L.SEG_SECTION:
+            if st == SECTION:
                 x[X_OMEGA] = 0.0  # on the section exactly
                 self.trigger()
             elif self.t == self.pulse_end:
-                h = min(h, h0)
+                run.h = min(run.h, h0)
             for d in impulses:
                 if d.time == self.t and self.t > 0.0:
                     x[X_OMEGA] += d.delta_omega

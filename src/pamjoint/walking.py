@@ -19,11 +19,19 @@ import numpy as np
 
 from . import status as S
 from ._numerics import cycles as _cycles
-from ._numerics import integrator as _int
-from ._numerics import layout as L
-from ._numerics import plants as _plants
 from ._numerics import walkers as _w
-from ._numerics.pack import pack_compass, pack_simplest
+from ._numerics.pack import (
+    SECTION_SIZE,
+    Summary,
+    after_one_period,
+    integrated_size,
+    pack_compass,
+    pack_simplest,
+    section_size,
+    set_width,
+    state_size,
+)
+from ._numerics.stepping import END, FULL, SECTION, Stepper, state_on_section
 from .errors import NoGait, ParameterError, error_for_status
 from .joint import CABLE_LAWS, Joint, Pulse
 from .limit_cycle import where
@@ -409,8 +417,8 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
         _check_pulse(pulse, walker)
     rtol = check_rtol(rtol)
     par = walker._par(pulse, rtol, mass_flows=True)
-    m = int(par[L.P_NSEC])
-    g = np.zeros(L.MMAX)
+    m = section_size(par)
+    g = np.zeros(SECTION_SIZE)
     if guess is not None:
         guess = np.asarray(guess, float).ravel()
         if guess.size != m or not np.all(np.isfinite(guess)) or not guess[0] > 0.0:
@@ -423,7 +431,7 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
         g[0] = -1.0
     nparam = _NPARAM_PULSE if pulse is not None else 0
     res = _cycles.solve_one(par, g, nparam, 1e-10, max_iter, swing_budget)
-    code = int(res[L.R_STATUS])
+    code = int(Summary(res).status)
     if S.by_code(code).kind != "cycle":
         raise error_for_status(code, "for " + _where(walker, pulse), NoGait, "gait")
     return _gait_from(walker, pulse, par, res)
@@ -446,35 +454,32 @@ def _where(walker, pulse):
 
 
 def _gait_from(walker, pulse, par, res):
-    m = int(par[L.P_NSEC])
-    y = res[L.R_Y : L.R_Y + m]
-    nd = int(par[L.P_ND])
-    x = np.zeros(L.NFULL)
-    _plants.lift(np.ascontiguousarray(np.pad(y, (0, L.MMAX - m))), x, par, 0)
-    state = x[:nd].copy()
+    m = section_size(par)
+    s = Summary(res)
+    state = state_on_section(par, s.section(m))[: state_size(par)].copy()
     theta = float(state[0])
-    eig = res[L.R_MRE : L.R_MRE + m] + 1j * res[L.R_MIM : L.R_MIM + m]
-    q = res[L.R_QUAD : L.R_QUAD + L.NQUAD]
-    status = S.by_code(int(res[L.R_STATUS])).name
+    re, im = s.multiplier_parts(m)
+    eig = re + 1j * im
+    status = S.by_code(int(s.status)).name
     if status == "outside-working-area":
         status = "ok"  # a pulse longer than half a step is allowed for a walker
     return Gait(
         walker=walker,
         pulse=pulse,
         state=state,
-        step_period=float(res[L.R_PERIOD]),
+        step_period=float(s.period),
         step_length=2.0 * walker.leg_length * math.sin(theta),
         multipliers=eig,
-        muscle_work=float(q[L.Q_WORK]),
-        damping_loss=float(q[L.Q_DISS]),
-        impact_loss=float(q[L.Q_IMPACT]),
-        air_mass_high=float(q[L.Q_MHIGH]),
-        dmap_dwidth=float(res[L.R_DMAP]),
-        deadbeat_gain=float(res[L.R_GAIN]),
+        muscle_work=float(s.quadrature("work")),
+        damping_loss=float(s.quadrature("dissipation")),
+        impact_loss=float(s.quadrature("impacts")),
+        air_mass_high=float(s.quadrature("air_high")),
+        dmap_dwidth=float(s.map_slopes()[0]),
+        deadbeat_gain=float(s.deadbeat_gain),
         status=status,
-        iterations=int(res[L.R_ITER]),
-        jacobian=res[L.R_JAC : L.R_JAC + L.MMAX * L.MMAX].reshape(L.MMAX, L.MMAX)[:m, :m].copy(),
-        width_column=res[L.R_JAC_Q : L.R_JAC_Q + 3 * L.MMAX].reshape(L.MMAX, 3)[:m, 0].copy(),
+        iterations=int(s.iterations),
+        jacobian=s.jacobian(m),
+        width_column=s.width_column(m),
     )
 
 
@@ -570,7 +575,7 @@ def simulate_walk(
         pulse = None
     steps = int(check_number("steps", steps, "", low=1.0, low_open=False, high=1e6))
     par = walker._par(pulse, rtol).copy()
-    nd = int(par[L.P_ND])
+    nd = state_size(par)
     if state is None:
         state = find_gait(walker, pulse, rtol=rtol).state
     state = np.asarray(state, float)
@@ -578,11 +583,9 @@ def simulate_walk(
         raise ParameterError(f"state must be {nd} finite numbers, got {state.tolist()}")
     pushes = _check_pushes(pushes, steps)
     check_controller(controller)
-    nbase = int(par[L.P_NBASE])
-    x = np.zeros(L.NFULL)
+    run = Stepper(par, 0.0, record_rows=4096)
+    x = run.x
     x[:nd] = state
-    ws, out, y, res, tally, rec0, nw = _cycles.new_workspaces()
-    rec = np.zeros((4096, L.REC_COLS))
     if isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 2:
         raise ParameterError(f"max_samples must be an integer >= 2, got {max_samples!r}")
     samples = _Recorder(max_samples, cols=1 + nd)  # a long walk thinned evenly: bounded
@@ -600,13 +603,13 @@ def simulate_walk(
             width = float(controller.on_peak(float(x[_w.X_TH])))
             width = min(max(width, 0.0), 10.0)
         widths.append(width)
-        par[L.P_WIDTH] = width
-        mode = int(_plants.initial_mode(x, par))
-        code, t, mode = _step(x, par, mode, nbase, ws, rec, tally, width, samples, t0)
-        if code != L.SEG_SECTION:
+        set_width(par, width)
+        run.start()
+        code, t = _step(run, width, samples, t0)
+        if code != SECTION:
             status = S.by_code(code).name if code < 100 else "falls"
             break
-        _plants.reset(x, par, 0)
+        run.reset()
         t0 = t
         strikes.append(t)
         strike_states.extend(x[:nd])
@@ -642,46 +645,40 @@ def _check_pushes(pushes, steps):
     return out
 
 
-def _step(x, par, mode, nbase, ws, rec, tally, width, samples, t0):
-    """One step from t0: the pulse, then on to heel strike, recording the samples."""
-    nd = int(par[L.P_ND])
-    h = min(par[L.P_HMAX], par[L.P_H0])
-    t = t0
-    phases = (
-        ((t0 + width, True), (t0 + par[L.P_TMAX], False))
-        if width > 0
-        else ((t0 + par[L.P_TMAX], False),)
-    )
+def _step(run, width, samples, t0):
+    """One step from t0: the pulse, then on to heel strike, recording the samples;
+    (how it ended, the time)."""
+    nd = state_size(run.par)
+    run.t, run.h = t0, min(run.max_step, run.first_step)
+    end = t0 + run.time_limit
+    phases = ((t0 + width, True), (end, False)) if width > 0 else ((end, False),)
     for t_end, on in phases:
-        mode = int(_plants.valve_mode(x, par, mode, int(on)))
+        run.valve(on)
         while True:
-            tally[L.T_STEPS] = 0.0
-            st, t, h, nrec, mode = _int.segment(x, t, t_end, h, par, mode, nbase, ws, rec, 0, tally)
-            samples.add(rec[:nrec, : 1 + nd])
-            if st != L.SEG_FULL:
+            st, nrec = run.advance(t_end)
+            samples.add(run.rec[:nrec, : 1 + nd])
+            if st != FULL:
                 break
-        if st == L.SEG_SECTION:  # heel strike (during the pulse too: the step ends there)
-            return L.SEG_SECTION, t, mode
-        if st != L.SEG_END:
-            return st, t, mode
-        h = min(h, par[L.P_H0])
-    return S.FALLS, t, mode
+        if st == SECTION:  # heel strike (during the pulse too: the step ends there)
+            return SECTION, run.t
+        if st != END:
+            return st, run.t
+        run.h = min(run.h, run.first_step)
+    return S.FALLS, run.t
 
 
 # --- the step map from Python: period two ----------------------------------------------
 def _step_map(par, y, ws_tuple, jacobian=True):
     """One step from y; (status, y', J) with J = d y'/d y (m x m)."""
     ws, out, _, _, tally, rec0, _ = ws_tuple
-    m = int(par[L.P_NSEC])
-    nbase = int(par[L.P_NBASE])
-    n = nbase + (m * int(par[L.P_ND]) if jacobian else 0)
-    y0 = np.zeros(L.MMAX)
+    m = section_size(par)
+    n = integrated_size(par, m if jacobian else 0)
+    y0 = np.zeros(SECTION_SIZE)
     y0[:m] = y
     tally[:] = 0.0
     st = _cycles.return_map(y0, par, n, ws, out, tally, rec0)
-    y1 = out[L.O_Y : L.O_Y + m].copy()
-    jac = np.array([[out[L.O_JAC + i * L.NJCOL + j] for j in range(m)] for i in range(m)])
-    return int(st), y1, jac, float(out[L.O_PERIOD])
+    y1, jac, _, period = after_one_period(out, m)
+    return int(st), y1, jac, period
 
 
 @dataclass(frozen=True)
@@ -706,7 +703,7 @@ def find_period_two(walker, pulse=None, *, guess, rtol=1e-10, max_iter=30, tol=1
     if isinstance(walker, PneumaticWalker) and pulse is None:
         pulse = LEVEL_GROUND_PULSE
     par = walker._par(None if isinstance(walker, SimplestWalker) else pulse, rtol)
-    m = int(par[L.P_NSEC])
+    m = section_size(par)
     y = np.asarray(guess, float).copy()
     if y.shape != (m,):
         raise ParameterError(f"guess must be {m} numbers, got {y.tolist()}")

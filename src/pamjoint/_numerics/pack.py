@@ -320,6 +320,11 @@ def section_size(par) -> int:
     return int(par[L.P_NSEC])
 
 
+def state_size(par) -> int:
+    """The plant's dynamic state (nd: no quadratures, no variational columns)."""
+    return int(par[L.P_ND])
+
+
 _SETTINGS = {"width": L.P_WIDTH, "p_nominal": L.P_PN, "delta_p": L.P_DP}
 
 
@@ -451,3 +456,11 @@ class Summary:
     def jacobian(self, m: int):
         """The map's Jacobian at the fixed point (m x m)."""
         return np.array([[self._r[L.R_JAC + i * L.MMAX + j] for j in range(m)] for i in range(m)])
+
+    def section(self, m: int):
+        """The fixed point's m section coordinates."""
+        return self._r[L.R_Y : L.R_Y + m].copy()
+
+    def width_column(self, m: int):
+        """d y_1 / d width at the fixed point, one period (m)."""
+        return np.array([self._r[L.R_JAC_Q + 3 * i] for i in range(m)])

@@ -22,10 +22,8 @@ from collections import deque
 import numpy as np
 
 from .. import status as S
-from .._numerics import integrator as _int
-from .._numerics import layout as L
-from .._numerics import plants as _plants
 from .._numerics.pack import pack_one, pressure_time_constant
+from .._numerics.stepping import SECTION, Stepper
 from ..joint import Joint, Pulse
 from ..validate import check_count, check_instance, check_number
 from .firmware.device import Device
@@ -37,38 +35,32 @@ class _Plant:
     """The joint between samples, its valve driven from outside."""
 
     def __init__(self, joint, pulse, theta0, p0):
-        self.par = pack_one(joint, pulse, rtol=1e-9, t_max=math.inf)
-        self.x = np.zeros(L.NFULL)
-        self.x[0], self.x[2] = theta0, p0
-        self.ws = np.zeros((L.NWS, L.NFULL))
-        self.tally = np.zeros(L.NTALLY)
-        self.rec = np.empty((0, L.REC_COLS))
-        self.nbase = int(self.par[L.P_NBASE])
-        self.mode = int(_plants.initial_mode(self.x, self.par))
-        self.t = 0.0
         self.h0 = 0.25 * pressure_time_constant(joint)
-        self.h = self.h0
+        self.run = Stepper(pack_one(joint, pulse, rtol=1e-9, t_max=math.inf), self.h0)
+        self.x = self.run.x
+        self.x[0], self.x[2] = theta0, p0
+        self.run.start()
         self.on = False
         self.peaks = []  # (time, angle) of the true peaks
         self.status = "ok"
 
+    @property
+    def t(self) -> float:
+        return self.run.t
+
     def valve(self, on):
         if on != self.on:
             self.on = on
-            self.h = min(self.h, self.h0)
+            self.run.h = min(self.run.h, self.h0)
 
     def advance(self, t_end):
-        par, x = self.par, self.x
-        while self.t < t_end and self.status == "ok":
-            self.mode = int(_plants.valve_mode(x, par, self.mode, int(self.on)))
-            self.tally[L.T_STEPS] = 0.0
-            st, self.t, self.h, _, self.mode = _int.segment(
-                x, self.t, t_end, self.h, par, self.mode, self.nbase, self.ws, self.rec, 0,
-                self.tally,
-            )  # fmt: skip
-            if st == L.SEG_SECTION:
+        run, x = self.run, self.x
+        while run.t < t_end and self.status == "ok":
+            run.valve(self.on)
+            st, _ = run.advance(t_end)
+            if st == SECTION:
                 x[1] = 0.0
-                self.peaks.append((self.t, float(x[0])))
+                self.peaks.append((run.t, float(x[0])))
             elif st in (S.OVERSTRETCHED, S.OVER_TOP, S.INTEGRATION):
                 self.status = S.by_code(st).name
 
@@ -230,7 +222,7 @@ class RigSimulator:
         if self.push and self.pushed_at is None and t >= self.push_time:
             plant.advance(self.push_time)  # as in the paper's Fig. 4: at a moment
             plant.x[1] += self.push
-            plant.h = min(plant.h, plant.h0)
+            plant.run.h = min(plant.run.h, plant.h0)
             self.pushed_at = self.push_time
         plant.advance(t)
         self.hal.now_us = t_us
