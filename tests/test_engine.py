@@ -14,6 +14,7 @@ from click.testing import CliRunner
 
 import pamjoint as pj
 from pamjoint import status as S
+from pamjoint._numerics.pack import base_size
 from pamjoint.cli import main
 from pamjoint.errors import NoLimitCycle
 
@@ -311,3 +312,26 @@ def test_the_stability_guard_as_the_model_page_states_it():
     c = pj.pneumatics.sonic_conductance_for_rise_time(joint, rise)
     rate = 1.0 / pressure_time_constant(joint.replace(valve="iso6358", sonic_conductance=c))
     assert 150.0 < rate < 170.0
+
+
+def test_every_orbit_answers_what_the_analyses_ask():
+    """A LimitCycle and both walkers' Gaits: kind, plant, and a map vector and section point
+    on which one period of the map returns to the point (so an analysis needs no type)."""
+    from pamjoint._numerics import cycles
+    from pamjoint.branch import map_once
+    from pamjoint.periodic import PeriodicOrbit
+    from pamjoint.walking import PneumaticWalker, SimplestWalker, find_gait
+
+    orbits = [
+        pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1)),
+        find_gait(SimplestWalker(slope=0.004)),
+        find_gait(PneumaticWalker()),
+    ]
+    for orbit in orbits:
+        assert isinstance(orbit, PeriodicOrbit)
+        assert orbit.kind in ("joint", "walker")
+        assert orbit.plant is (orbit.joint if orbit.kind == "joint" else orbit.walker)
+        par, y = orbit.map_vector(1e-10), orbit.section_point(1e-10)
+        st, y1, *_ = map_once(cycles.new_workspaces(), y.size, par, y, base_size(par))
+        assert st == 0
+        np.testing.assert_allclose(y1, y, rtol=1e-7, atol=1e-9)

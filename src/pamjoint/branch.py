@@ -46,7 +46,6 @@ from ._numerics.pack import (
     integrated_size,
     pack_one,
     period_and_valley,
-    section_of,
     section_scale,
     section_size,
 )
@@ -120,20 +119,11 @@ class _Problem:
     ``iterate`` times (2: the period-two map)."""
 
     def __init__(self, start, parameter, rtol, iterate=1):
-        from .limit_cycle import LimitCycle
-        from .walking import Gait
-
         self.iterate = iterate
         self.parameter = parameter
         self.rtol = rtol
-        if isinstance(start, LimitCycle):
-            self.model, self.pulse, self.kind = start.joint, start.pulse, "joint"
-            self.y0 = np.array([start.amplitude_rad, start.p_activation])
-        elif isinstance(start, Gait):
-            self.model, self.pulse, self.kind = start.walker, start.pulse, "walker"
-            self.y0 = section_of(start.walker._par(start.pulse, rtol), start.state)
-        else:
-            raise TypeError(start)
+        self.model, self.pulse, self.kind = start.plant, start.pulse, start.kind
+        self.y0 = start.section_point(rtol)
         self.nparam = 3 if self.pulse is not None else 0
         self.backtrack = self.kind == "joint"  # halve Newton steps that pass the braid
         self.lam0 = float(self._get(parameter))
@@ -460,12 +450,12 @@ def _check_parameter(problem_kind, model, pulse, parameter):
 
 
 def _start(start, joint, guess, rtol):
-    from .limit_cycle import LimitCycle, find_limit_cycle
-    from .walking import Gait
+    from .limit_cycle import find_limit_cycle
+    from .periodic import PeriodicOrbit
 
     if isinstance(start, Pulse):
         return find_limit_cycle(start, joint=joint, guess=guess, rtol=rtol)
-    if isinstance(start, LimitCycle | Gait):
+    if isinstance(start, PeriodicOrbit):  # a LimitCycle or a Gait
         return start
     raise ParameterError(
         f"start must be a Pulse, a LimitCycle or a Gait, got {type(start).__name__}"
@@ -528,11 +518,7 @@ def continuation(
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise ParameterError(f"max_points must be an integer >= 2, got {max_points!r}")
     cyc = _start(start, joint, guess, rtol)
-    from .limit_cycle import LimitCycle
-
-    kind = "joint" if isinstance(cyc, LimitCycle) else "walker"
-    model = cyc.joint if kind == "joint" else cyc.walker
-    _check_parameter(kind, model, cyc.pulse, parameter)
+    _check_parameter(cyc.kind, cyc.plant, cyc.pulse, parameter)
     problem = _Problem(cyc, parameter, rtol)
     lam0 = problem.lam0
     stop = check_number("stop", stop, "", low=None)

@@ -167,6 +167,18 @@ class LimitCycle(PeriodicOrbit):
             fixed_point_sensitivity=sens,
         )
 
+    kind = "joint"
+
+    @property
+    def plant(self) -> Joint:
+        return self.joint
+
+    def map_vector(self, rtol: float):
+        return pack_one(self.joint, self.pulse, rtol=rtol)
+
+    def section_point(self, rtol: float) -> np.ndarray:
+        return np.array([self.amplitude_rad, self.p_activation])
+
     @property
     def amplitude_deg(self) -> float:
         """Peak angle Theta_F [deg]."""

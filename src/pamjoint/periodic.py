@@ -18,9 +18,25 @@ __all__ = ["PeriodicOrbit", "air_figures", "multipliers_json"]
 
 
 class PeriodicOrbit:
-    """The properties a periodic orbit's ``multipliers`` (largest modulus first) give."""
+    """The properties a periodic orbit's ``multipliers`` (largest modulus first) give, and
+    what the analyses (continuation, robustness, control) ask of any orbit instead of its
+    type: ``kind`` (``"joint"`` or ``"walker"``), ``plant`` (the Joint or the walker),
+    ``pulse``, and the map's parameter vector and start on the section."""
 
     multipliers: np.ndarray
+    kind = "orbit"  # each kind of orbit names its plant's kind
+
+    @property
+    def plant(self):
+        raise NotImplementedError
+
+    def map_vector(self, rtol: float):
+        """The kernels' parameter vector of this orbit's return map."""
+        raise NotImplementedError
+
+    def section_point(self, rtol: float) -> np.ndarray:
+        """The orbit's point on the map's section (its coordinates there)."""
+        raise NotImplementedError
 
     @property
     def dominant_multiplier(self) -> complex:

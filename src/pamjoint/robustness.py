@@ -39,10 +39,8 @@ from ._numerics.pack import (
     after_one_period,
     base_size,
     integrated_size,
-    pack_one,
     pack_simplest,
     period_slopes,
-    section_of,
     section_scale,
     set_setting,
     setting,
@@ -50,7 +48,8 @@ from ._numerics.pack import (
 from .branch import map_once
 from .errors import NoLimitCycle, ParameterError
 from .joint import Joint, Pulse
-from .limit_cycle import LimitCycle, find_limit_cycle
+from .limit_cycle import find_limit_cycle
+from .periodic import PeriodicOrbit
 from .simulate import Impulse, SimulationStopped, simulate
 from .sweep import default_workers
 from .validate import check_count, check_number
@@ -74,20 +73,13 @@ class _Model:
     """The cycle's map, from Python: (status, next section coordinates) from y."""
 
     def __init__(self, cycle, rtol=1e-10):
-        from .walking import Gait
-
+        if not isinstance(cycle, PeriodicOrbit):
+            raise ParameterError(f"expected a LimitCycle or a Gait, got {type(cycle).__name__}")
         self.cycle = cycle
         self.work = _cycles.new_workspaces()
-        if isinstance(cycle, LimitCycle):
-            self.walker = None
-            self.par = pack_one(cycle.joint, cycle.pulse, rtol=rtol)
-            self.y = np.array([cycle.amplitude_rad, cycle.p_activation])
-        elif isinstance(cycle, Gait):
-            self.walker = cycle.walker
-            self.par = cycle.walker._par(cycle.pulse, rtol)
-            self.y = section_of(self.par, cycle.state)
-        else:
-            raise ParameterError(f"expected a LimitCycle or a Gait, got {type(cycle).__name__}")
+        self.walker = cycle.plant if cycle.kind == "walker" else None
+        self.par = cycle.map_vector(rtol)
+        self.y = cycle.section_point(rtol)
         self.m = self.y.size
         self.scale = section_scale(self.par)
 

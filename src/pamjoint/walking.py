@@ -27,6 +27,7 @@ from ._numerics.pack import (
     integrated_size,
     pack_compass,
     pack_simplest,
+    section_of,
     section_size,
     set_width,
     state_size,
@@ -288,6 +289,18 @@ class Gait(PeriodicOrbit):
     iterations: int = field(repr=False, default=0)
     jacobian: np.ndarray = field(repr=False, default=None)  # d y_{n+1} / d y_n
     width_column: np.ndarray = field(repr=False, default=None)  # d y_{n+1} / d(width)
+
+    kind = "walker"
+
+    @property
+    def plant(self):
+        return self.walker
+
+    def map_vector(self, rtol: float):
+        return self.walker._par(self.pulse, rtol)
+
+    def section_point(self, rtol: float) -> np.ndarray:
+        return section_of(self.map_vector(rtol), self.state)
 
     @property
     def speed(self) -> float:
