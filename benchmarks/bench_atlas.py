@@ -29,9 +29,8 @@ from _common import best_of, reference_cycle, save
 import pamjoint as pj
 from pamjoint import status as S
 from pamjoint import sweep as _sweep
-from pamjoint._numerics import cycles as _cycles
 from pamjoint._numerics import layout as L
-from pamjoint._numerics.pack import pack_one
+from pamjoint._numerics.pack import cycles_for, new_workspaces, pack_one
 
 
 @contextlib.contextmanager
@@ -59,7 +58,7 @@ def per_valid_point(ds, wall):
 def steps_per_period(joint, pulses):
     """Mean (accepted, rejected, switches) of one period at the cycle of each pulse, with
     the variational columns Newton integrates."""
-    ws, out, _, _, tally, rec0, _ = _cycles.new_workspaces()
+    ws, out, _, _, tally, rec0, _ = new_workspaces()
     counts = []
     for pulse in pulses:
         cycle = pj.find_limit_cycle(pulse, joint=joint)
@@ -68,7 +67,7 @@ def steps_per_period(joint, pulses):
         y0[:2] = cycle.amplitude_rad, cycle.p_activation
         tally[:] = 0.0
         n = int(par[L.P_NBASE]) + 5 * int(par[L.P_ND])
-        _cycles.return_map(y0, par, n, ws, out, tally, rec0)
+        cycles_for(par).return_map(y0, par, n, ws, out, tally, rec0)
         counts.append((out[L.O_STEPS], out[L.O_REJECTED], out[L.O_SWITCHES]))
     return np.mean(counts, axis=0)
 

@@ -22,10 +22,11 @@ _ENTRY = """
 import json, time
 import numpy as np, pamjoint as pj
 from numba.core import event
+from pamjoint._numerics import entry_name
 first = []
 class L(event.Listener):
     def on_start(self, e):
-        first.append(e.data["dispatcher"].py_func.__name__)
+        first.append(entry_name(e.data["dispatcher"].py_func))
     def on_end(self, e):
         pass
 event.register("numba:compile", L())
@@ -38,7 +39,28 @@ ENTRIES = {  # a first call of each way into the kernels
     "limit cycle": "pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))",
     "simulate": "pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0)",
     "damping fit": "pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)",
+    "gait of Garcia's walker": "pj.walking.find_gait(pj.walking.SimplestWalker(0.009))",
+    "gait of the pneumatic walker": "pj.walking.find_gait(pj.walking.PneumaticWalker())",
 }
+# each plant's kernel set is compiled on its own: its first call alone is its compile time
+PLANTS = {"the joint": "limit cycle", "Garcia's walker": "gait of Garcia's walker",
+          "the pneumatic walker": "gait of the pneumatic walker"}  # fmt: skip
+# a submodel is compiled into its plant's set: after the paper's cycle, none compiles again
+_SUBMODEL = """
+import json, time
+import pamjoint as pj
+pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
+t = {{}}
+for name, joint in {{"the paper's joint": pj.Joint(), **{submodels}}}.items():
+    s = time.perf_counter()
+    pj.find_limit_cycle(pulse, joint=joint)
+    t[name] = time.perf_counter() - s
+print(json.dumps(t))
+"""
+SUBMODELS = """{
+    "ISO 6358 valve and geometric volume": pj.Joint(valve="iso6358", volume_model="geometric"),
+    "the Tondu-Lopez muscle law": pj.Joint(muscle_model="tondu-lopez"),
+}"""
 
 _PATHS = """
 import json, time
@@ -75,7 +97,15 @@ def main():
         entries[name] = {"kernel": r["entry"], "seconds": r["seconds"]}
     print("each way in alone, empty cache, fresh process (the kernel compiled first):")
     for name, e in entries.items():
-        print(f"  {name:<12} {e['seconds']:>7.1f} s  by {e['kernel']:<14} {ENTRIES[name]}")
+        print(f"  {name:<28} {e['seconds']:>7.1f} s  by {e['kernel']}")
+    print("each plant's kernel set, compiled alone (its first call, empty cache):")
+    for plant, entry in PLANTS.items():
+        print(f"  {plant:<28} {entries[entry]['seconds']:>7.1f} s")
+    with tempfile.TemporaryDirectory() as cache:
+        sub = fresh_process(_SUBMODEL.format(submodels=SUBMODELS), cache)
+    print("submodels, each first cycle after the paper's in one process (empty cache):")
+    for name, seconds in sub.items():
+        print(f"  {name:<36} {seconds:>7.2f} s")
     with tempfile.TemporaryDirectory() as cache:
         cold = fresh_process(_PATHS, cache)
         warm = fresh_process(_PATHS, cache)
@@ -84,7 +114,7 @@ def main():
     for name in cold:
         print(f"  {name:<30} {cold[name]:>9.2f}s {warm[name]:>9.2f}s")
     if "--save" in sys.argv:
-        save("compile", {"entries": entries, "cold": cold, "warm": warm})
+        save("compile", {"entries": entries, "submodels": sub, "cold": cold, "warm": warm})
         sys.path.insert(0, str(ROOT / "src"))
         from pamjoint._numerics import kernel_stamp
 

@@ -12,10 +12,13 @@ import pytest
 import pamjoint as pj
 
 BOARD_ONLY = {"pamjoint.rig.firmware.hal_board", "pamjoint.rig.firmware.main"}  # MicroPython
+TEMPLATE = "pamjoint._numerics.engine."  # loaded per plant by the registry, never as itself
 MODULES = sorted(
     m.name
     for m in pkgutil.walk_packages(pj.__path__, "pamjoint.")
-    if m.name not in BOARD_ONLY and not m.name.split(".")[-1].startswith("_")
+    if m.name not in BOARD_ONLY
+    and not m.name.split(".")[-1].startswith("_")
+    and not m.name.startswith(TEMPLATE)
 )
 PUBLIC = sorted(
     name

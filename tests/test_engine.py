@@ -196,17 +196,19 @@ def test_bounded_cost(wide, report):
 def test_grazing_is_continuous():
     """The map is continuous where the valley grazes the slack surface (a shallow excursion
     into the slack region inside one step is located in the right order)."""
-    from pamjoint._numerics import cycles, layout
-    from pamjoint._numerics.pack import pack_one
+    from pamjoint._numerics import layout
+    from pamjoint._numerics.pack import cycles_for, new_workspaces, pack_one
 
     pulse = pj.Pulse(187692.3076923077, 121538.46153846153, 0.1)
     par = pack_one(pj.Joint(), pulse)
-    ws, out, y, _, tally, rec0, _ = cycles.new_workspaces()
+    ws, out, y, _, tally, rec0, _ = new_workspaces()
     thetas = np.linspace(0.5108, 0.5120, 25)
     d = []
     for th in thetas:
         y[:2] = th, pulse.p_nominal
-        assert cycles.return_map(y, par, int(par[layout.P_NBASE]), ws, out, tally, rec0) == 0
+        assert (
+            cycles_for(par).return_map(y, par, int(par[layout.P_NBASE]), ws, out, tally, rec0) == 0
+        )
         d.append(out[layout.O_Y] - th)
     assert np.max(np.abs(np.diff(d))) < 2e-5  # smooth: about 1e-5 per step of 5e-5 rad
     c = pj.find_limit_cycle(pulse)
@@ -236,28 +238,34 @@ def test_one_signature_per_kernel(tmp_path):
     pj.atlas([1.4e5, 1.5e5], [3e4, 4e4], 0.1)
     pj.fit_damping(pj.synthetic.free_swing(seed=1, duration=3.0), p_nominal=1.5e5)
     import pamjoint._numerics as numerics
+    from pamjoint._numerics.engine import kernels
+    from pamjoint._numerics.layout import PLANT_JOINT
 
+    joint = kernels(PLANT_JOINT)  # the joint's kernel set: its plants, integrator, cycles
+    modules = [importlib.import_module(f"pamjoint._numerics.{info.name}") for info in
+               pkgutil.iter_modules(numerics.__path__)]  # fmt: skip
+    modules += [joint.plants, joint.integrator, joint.cycles]
     many = {}
-    for info in pkgutil.iter_modules(numerics.__path__):
-        mod = importlib.import_module(f"pamjoint._numerics.{info.name}")
+    for mod in modules:
         for name, obj in vars(mod).items():
             sigs = getattr(obj, "signatures", None)
             if sigs is not None and len(sigs) > 1:
-                many[f"{info.name}.{name}"] = len(sigs)
+                many[f"{mod.__name__}.{name}"] = len(sigs)
     assert not many
+    assert joint.integrator.segment.signatures and joint.cycles.solve_path.signatures
 
 
 def _one_period(joint, pulse):
     """(accepted, rejected) steps of one period at the cycle, with Newton's columns."""
-    from pamjoint._numerics import cycles, layout
-    from pamjoint._numerics.pack import pack_one
+    from pamjoint._numerics import layout
+    from pamjoint._numerics.pack import cycles_for, new_workspaces, pack_one
 
     cycle = pj.find_limit_cycle(pulse, joint=joint)
     par = pack_one(joint, pulse)
-    ws, out, y, _, tally, rec0, _ = cycles.new_workspaces()
+    ws, out, y, _, tally, rec0, _ = new_workspaces()
     y[:2] = cycle.amplitude_rad, cycle.p_activation
     n = int(par[layout.P_NBASE]) + 5 * int(par[layout.P_ND])
-    assert cycles.return_map(y, par, n, ws, out, tally, rec0) == 0
+    assert cycles_for(par).return_map(y, par, n, ws, out, tally, rec0) == 0
     return out[layout.O_STEPS], out[layout.O_REJECTED]
 
 
@@ -290,7 +298,8 @@ def test_the_stability_guard_as_the_model_page_states_it():
     and an ISO valve with the hose's rise time relaxes at about 160 /s."""
     from scipy.optimize import brentq
 
-    from pamjoint._numerics import integrator, layout, tableau
+    from pamjoint._numerics import layout, tableau
+    from pamjoint._numerics.engine import kernels
     from pamjoint._numerics.pack import pack_one, pressure_time_constant
 
     a = np.asarray(tableau.A)[: tableau.N_STAGES, : tableau.N_STAGES]
@@ -302,6 +311,7 @@ def test_the_stability_guard_as_the_model_page_states_it():
 
     edge = brentq(growth, -6.0, -7.0)
     assert abs(edge + 6.39) < 0.005
+    integrator = kernels(layout.PLANT_JOINT).integrator
     assert integrator.STABLE_H_RATE < abs(edge)
     joint = pj.Joint()
     window = pack_one(joint, pj.Pulse(1e5, 2e4, 0.1))[layout.P_HMAX]  # its slowest swing
@@ -317,7 +327,7 @@ def test_the_stability_guard_as_the_model_page_states_it():
 def test_every_orbit_answers_what_the_analyses_ask():
     """A LimitCycle and both walkers' Gaits: kind, plant, and a map vector and section point
     on which one period of the map returns to the point (so an analysis needs no type)."""
-    from pamjoint._numerics import cycles
+    from pamjoint._numerics.pack import new_workspaces
     from pamjoint.branch import map_once
     from pamjoint.periodic import PeriodicOrbit
     from pamjoint.walking import PneumaticWalker, SimplestWalker, find_gait
@@ -332,6 +342,6 @@ def test_every_orbit_answers_what_the_analyses_ask():
         assert orbit.kind in ("joint", "walker")
         assert orbit.plant is (orbit.joint if orbit.kind == "joint" else orbit.walker)
         par, y = orbit.map_vector(1e-10), orbit.section_point(1e-10)
-        st, y1, *_ = map_once(cycles.new_workspaces(), y.size, par, y, base_size(par))
+        st, y1, *_ = map_once(new_workspaces(), y.size, par, y, base_size(par))
         assert st == 0
         np.testing.assert_allclose(y1, y, rtol=1e-7, atol=1e-9)

@@ -102,16 +102,18 @@ def test_fixed_point_is_a_fixed_point(paper_cycle):
 def test_sensitivities_match_finite_differences(paper_cycle, joint):
     """One-step sensitivities from the variational equations vs. central differences of
     the return map, and fixed-point sensitivities vs. differences of whole solves."""
-    from pamjoint._numerics import cycles, layout
-    from pamjoint._numerics.pack import pack_one
+    from pamjoint._numerics import layout
+    from pamjoint._numerics.pack import cycles_for, new_workspaces, pack_one
 
     c = paper_cycle
-    ws, out, y, _, tally, rec0, _ = cycles.new_workspaces()
+    ws, out, y, _, tally, rec0, _ = new_workspaces()
 
     def theta1(pulse):
         par = pack_one(joint, pulse)
         y[:2] = c.amplitude_rad, c.p_activation
-        assert cycles.return_map(y, par, int(par[layout.P_NBASE]), ws, out, tally, rec0) == 0
+        assert (
+            cycles_for(par).return_map(y, par, int(par[layout.P_NBASE]), ws, out, tally, rec0) == 0
+        )
         return out[layout.O_Y]
 
     p = PAPER_PULSE

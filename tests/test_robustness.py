@@ -77,11 +77,10 @@ def test_ctrl_c_stops_the_threaded_first_passage_within_a_second():
 def test_a_point_has_a_step_budget():
     """A setting that would need endless steps ends with a status instead (here: a pulse
     width of 1 ms with the step limited to 1 us makes one cycle cost 8e5 steps)."""
-    from pamjoint._numerics import cycles
-    from pamjoint._numerics.pack import pack_one
+    from pamjoint._numerics.pack import cycles_for, pack_one
 
     par = pack_one(pj.Joint(), PULSE, max_step=1e-6)
-    res = cycles.solve_one(par, [-1.0, 0, 0, 0, 0, 0], 1, 1e-10, 40, 200)
+    res = cycles_for(par).solve_one(par, [-1.0, 0, 0, 0, 0, 0], 1, 1e-10, 40, 200)
     assert pj.status.by_code(int(res[0])).name == "step-budget"
     assert res[2] <= 12  # map evaluations before the budget ended the point
 

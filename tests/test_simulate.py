@@ -193,7 +193,11 @@ def test_bad_inputs():
 def test_double_crossing_inside_one_step_is_found():
     """The event search looks inside a step when the event's slope changes sign in it: a
     dip below zero between two positive end values is a crossing."""
-    from pamjoint._numerics.integrator import first_down_crossing, hermite
+    from pamjoint._numerics.engine import kernels
+    from pamjoint._numerics.layout import PLANT_JOINT
+
+    first_down_crossing = kernels(PLANT_JOINT).integrator.first_down_crossing
+    hermite = kernels(PLANT_JOINT).integrator.hermite
 
     h, w0, w1, d0, d1 = 0.1, 0.01, 0.01, -1.0, 1.0  # dips to about -0.015
     s = first_down_crossing(h, w0, w1, d0, d1)
@@ -291,7 +295,11 @@ def test_animation_poses_the_run(tmp_path, joint):
 def test_kernels_cached_asks_the_kernel_itself():
     """A cached kernel reads cached, a never-compiled one does not, and a plain Python
     function is refused rather than answered (it once read "cached" in silence)."""
-    from pamjoint._numerics import integrator, kernel, kernels_cached
+    from pamjoint._numerics import kernel, kernels_cached
+    from pamjoint._numerics.engine import kernels
+    from pamjoint._numerics.layout import PLANT_JOINT
+
+    integrator = kernels(PLANT_JOINT).integrator
 
     pj.simulate(PAPER_PULSE, 0.1)
     assert kernels_cached(integrator.segment)

@@ -46,9 +46,11 @@ def test_the_first_compile_times_are_measured_for_these_kernels():
         "src/pamjoint/first_compile.json is missing or was measured for other kernel "
         "sources: run `python benchmarks/bench_compile.py --save` on a 2-core machine"
     )
-    assert "solve_path" in data["seconds"]  # the way in of a limit cycle, an atlas, a gait
-    seconds = data["seconds"]["solve_path"]
-    assert f"about {seconds:.0f} s (measured on {data['machine']})" in compile_notice("solve_path")
+    entry = "solve_path (joint_plant)"  # the way in of a limit cycle, an atlas
+    assert entry in data["seconds"]
+    assert {"solve_path (simplest_walker)", "solve_path (compass_walker)"} <= set(data["seconds"])
+    seconds = data["seconds"][entry]
+    assert f"about {seconds:.0f} s (measured on {data['machine']})" in compile_notice(entry)
 
 
 @pytest.mark.parametrize("name", KERNEL_BENCHMARKS)

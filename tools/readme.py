@@ -136,6 +136,13 @@ def table_timings() -> str:
             f"| first simulation of a process (`pj.simulate`, no cycle before it) | "
             f"{comp['entries']['simulate']['seconds']:.0f} s | | | |"
         )
+        for walker in ("Garcia's walker", "the pneumatic walker"):
+            entry = comp["entries"].get(f"gait of {walker}")
+            if entry:
+                lines.append(
+                    f"| first gait of {walker} in a process (compiles its own kernels) | "
+                    f"{entry['seconds']:.0f} s | | | |"
+                )
         steps = [k for k in cold if k not in ("import", "total")]
         lines.append(
             f"| in one process: import, then {', '.join(steps)} | {cold['total']:.0f} s | "

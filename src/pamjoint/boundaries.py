@@ -18,8 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import status as S
-from ._numerics import cycles as _cycles
-from ._numerics.pack import base_size, integrated_size, pack_one
+from ._numerics.pack import base_size, integrated_size, new_workspaces, pack_one
 from .branch import (
     _MAX_TURN,
     _correct,
@@ -57,7 +56,7 @@ class _BoundaryProblem:
         self.joint, self.width, self.kind, self.rtol = joint, width, kind, rtol
         self.m = 2
         self.yscale = np.array([1.0, joint.p_max])
-        self.work = _cycles.new_workspaces()
+        self.work = new_workspaces()
         self.inside = inside.get(kind, 0.0)
         self.backtrack = kind == "run-away"
         self._grad = None

@@ -36,7 +36,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from . import status as S
-from ._numerics import cycles as _cycles
+from ._numerics import pack as _pack
 from ._numerics.pack import (
     RESULT_SIZE,
     SECTION_SIZE,
@@ -70,6 +70,7 @@ SPECIAL_KINDS = {  # the one table of special points: kind -> what happens there
 PULSE_COLUMNS = {"width": 0, "p_nominal": 1, "delta_p": 2}  # the kernels' parameter columns
 _RUN_AWAY = (S.OVERSTRETCHED, S.OVER_TOP)
 _NEWTON_TOL = 1e-12  # scaled step that ends the corrector (quadratic: the error is far below)
+_OK = np.int64(S.OK)  # typed: the kernels' status argument is an int64
 _NEWTON_ITER = 10
 _MAX_TURN = 0.2  # rad between successive tangents
 _MAX_CORRECTION = 0.3  # corrector displacement over the step
@@ -98,7 +99,7 @@ def map_once(work, m, par, y, n):
     y0 = np.zeros(SECTION_SIZE)
     y0[:m] = y
     tally[:] = 0.0
-    st = int(_cycles.return_map(y0, par, n, ws, out, tally, rec0))
+    st = int(_pack.cycles_for(par).return_map(y0, par, n, ws, out, tally, rec0))
     y1, jac, cols, period = after_one_period(out, m)
     return st, y1, jac, cols, period, out.copy()
 
@@ -133,7 +134,7 @@ class _Problem:
         self.m = section_size(par)
         self.yscale = section_scale(par)
         self.lscale = abs(self.lam0) if self.lam0 != 0.0 else 1.0
-        self.work = _cycles.new_workspaces()
+        self.work = _pack.new_workspaces()
 
     # the model at lambda
     def _get(self, name):
@@ -209,7 +210,7 @@ class _Problem:
         res = np.zeros(RESULT_SIZE)
         yy = np.zeros(SECTION_SIZE)
         yy[: self.m] = y
-        _cycles.summarize(_cycles._OK, 0, par, yy, ev.out, nw, res, self.nparam)
+        _pack.cycles_for(par).summarize(_OK, 0, par, yy, ev.out, nw, res, self.nparam)
         if self.iterate > 1:  # the multipliers of the iterated map
             eig = np.linalg.eigvals(ev.jac)
             summary = Summary(res)
@@ -221,15 +222,15 @@ class _Problem:
         return res
 
     def cycle(self, y, lam, ev):
-        """The LimitCycle or Gait at a point of the branch."""
+        """The orbit at a point of the branch: a LimitCycle, or what the model makes of
+        the kernels' summary (a walker's Gait)."""
         from .limit_cycle import LimitCycle
-        from .walking import _gait_from
 
         res = self.result(y, lam, ev)
         model, pulse = self.models(lam)
         if self.kind == "joint":
             return LimitCycle.from_result(pulse, model, res)
-        return _gait_from(model, pulse, self.par(lam), res)
+        return model.orbit_from(pulse, self.par(lam), res)
 
     # test functions
     def tests(self, y, lam, ev):
@@ -763,7 +764,7 @@ def _period_two(branch, point, stop, *, step=None, max_step=None, max_points=200
     problem = _Problem.__new__(_Problem)
     problem.__dict__.update(base.__dict__)
     problem.iterate = 2
-    problem.work = _cycles.new_workspaces()
+    problem.work = _pack.new_workspaces()
     problem._cache = (None, None)
     y, lam = point.state, point.value
     w0 = problem.w(y, lam)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._numerics import cycles as _cycles
+from ._numerics import pack as _pack
 from ._numerics.pack import (
     after_one_period,
     integrated_size,
@@ -167,7 +167,7 @@ class ExactPulseWidthController(PulseWidthController):
         )
         self.cycle = cycle
         self._joint = cycle.joint if joint is None else joint
-        self._ws, self._out, self._y, _, self._tally, self._rec0, _ = _cycles.new_workspaces()
+        self._ws, self._out, self._y, _, self._tally, self._rec0, _ = _pack.new_workspaces()
         self._par = pack_one(self._joint, cycle.pulse)
         columns = section_size(self._par) + 1  # the section and the width
         self._n = integrated_size(self._par, columns)
@@ -181,7 +181,7 @@ class ExactPulseWidthController(PulseWidthController):
         set_width(self._par, max(width, 1e-6))
         self._y[0] = theta
         self._y[1] = self.cycle.p_activation
-        st = _cycles.return_map(
+        st = _pack.cycles_for(self._par).return_map(
             self._y, self._par, self._n, self._ws, self._out, self._tally, self._rec0
         )
         if st != 0:

@@ -11,8 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._numerics import cycles as _cycles
-from ._numerics import integrator as _int
+from ._numerics import pack as _pack
 from ._numerics.pack import pack_one
 from .errors import ParameterError
 from .joint import FIELDS, SAROSI, Joint, Pulse
@@ -65,11 +64,11 @@ def free_response(p_nominal: float, times, theta0: float, omega0: float = 0.0, *
     check_number("p_nominal", p_nominal, "Pa", high=joint.p_max)
     pulse = Pulse(p_nominal, 1.0, 1e-3)  # dP and dt unused: no pulse is ever started
     par = pack_one(joint, pulse)
-    ws, _, _, _, tally, rec0, _ = _cycles.new_workspaces()
+    ws, _, _, _, tally, rec0, _ = _pack.new_workspaces()
     x = np.zeros(ws.shape[1])
     x[0], x[1], x[2] = theta0, omega0, p_nominal
     out = np.empty((times.size, 3))
-    st = _int.free_run(x, times, par, ws, out, tally, rec0)
+    st = _pack.integrator_for(par).free_run(x, times, par, ws, out, tally, rec0)
     if st != 0:
         from .status import by_code
 

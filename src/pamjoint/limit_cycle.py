@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import status as S
-from ._numerics import cycles as _cycles
+from ._numerics import pack as _pack
 from ._numerics.pack import (
     SECTION_SIZE,
     Summary,
@@ -298,11 +298,9 @@ def _guess_vector(guess, pulse):
     return g
 
 
-def solve(
-    par, guess, *, xtol=1e-10, max_iter=_cycles.NEWTON_ITER, swing_budget=_cycles.SWING_BUDGET
-):
+def solve(par, guess, *, xtol=1e-10, max_iter=_pack.NEWTON_ITER, swing_budget=_pack.SWING_BUDGET):
     """Run the compiled solver at one setting; returns the result vector (read it with Summary)."""
-    return _cycles.solve_one(par, guess, 3, xtol, max_iter, swing_budget)
+    return _pack.cycles_for(par).solve_one(par, guess, 3, xtol, max_iter, swing_budget)
 
 
 def find_limit_cycle(
@@ -312,8 +310,8 @@ def find_limit_cycle(
     guess: tuple[float, float] | float | None = None,
     rtol: float = 1e-10,
     xtol: float = 1e-10,
-    max_iter: int = _cycles.NEWTON_ITER,
-    swing_budget: int = _cycles.SWING_BUDGET,
+    max_iter: int = _pack.NEWTON_ITER,
+    swing_budget: int = _pack.SWING_BUDGET,
     gradients: bool = False,
 ) -> LimitCycle:
     """Find the limit cycle of the pulsed joint.

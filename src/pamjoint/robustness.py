@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import status as S
-from ._numerics import cycles as _cycles
+from ._numerics import pack as _pack
 from ._numerics.pack import (
     after_one_period,
     base_size,
@@ -76,7 +76,7 @@ class _Model:
         if not isinstance(cycle, PeriodicOrbit):
             raise ParameterError(f"expected a LimitCycle or a Gait, got {type(cycle).__name__}")
         self.cycle = cycle
-        self.work = _cycles.new_workspaces()
+        self.work = _pack.new_workspaces()
         self.walker = cycle.plant if cycle.kind == "walker" else None
         self.par = cycle.map_vector(rtol)
         self.y = cycle.section_point(rtol)
@@ -99,7 +99,7 @@ class _Model:
 
         def run(part):
             local = copy.copy(self)
-            local.work = _cycles.new_workspaces()
+            local.work = _pack.new_workspaces()
             out = []
             for task in part:
                 if stop.is_set():

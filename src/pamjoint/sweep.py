@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import status as S
-from ._numerics import cycles as _cycles
+from ._numerics import pack as _pack
 from ._numerics.pack import (
     RESULT_SIZE,
     SECTION_SIZE,
@@ -205,14 +205,16 @@ def _solve_chunk(
     predict,
     stop=None,
     xtol=1e-10,
-    maxit=_cycles.NEWTON_ITER,
-    swing_budget=_cycles.SWING_BUDGET,
+    maxit=_pack.NEWTON_ITER,
+    swing_budget=_pack.SWING_BUDGET,
 ):
     """Run the compiled path solver on one chunk (also the Dask task). ``stop``: a
     one-element array another thread sets to stop it between two points."""
     results = empty_results(pars.shape[0])
     stop = np.zeros(1) if stop is None else stop
-    _cycles.solve_path(pars, predict, 1, xtol, maxit, swing_budget, results, _NO_GUESS, stop)
+    _pack.cycles_for(pars).solve_path(
+        pars, predict, 1, xtol, maxit, swing_budget, results, _NO_GUESS, stop
+    )
     return results
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from . import status as S
-from ._numerics import cycles as _cycles
+from ._numerics import pack as _pack
 from ._numerics import walkers as _w
 from ._numerics.pack import (
     SECTION_SIZE,
@@ -95,6 +95,10 @@ class SimplestWalker:
 
     def _par(self, pulse, rtol, mass_flows=False, guess=None):
         return pack_simplest(self.slope, rtol=rtol)
+
+    def orbit_from(self, pulse, par, res) -> Gait:
+        """The gait a summary of the kernels (at the vector ``par``) describes."""
+        return _gait_from(self, pulse, par, res)
 
     def to_dict(self) -> dict:
         return {"walker": "simplest", "slope": self.slope}
@@ -244,6 +248,10 @@ class PneumaticWalker:
             mass_flows=mass_flows,
             guess=guess,
         )[0]
+
+    def orbit_from(self, pulse, par, res) -> Gait:
+        """The gait a summary of the kernels (at the vector ``par``) describes."""
+        return _gait_from(self, pulse, par, res)
 
     def to_dict(self) -> dict:
         d = {"walker": "pneumatic"}
@@ -443,7 +451,7 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
     else:
         g[0] = -1.0
     nparam = _NPARAM_PULSE if pulse is not None else 0
-    res = _cycles.solve_one(par, g, nparam, 1e-10, max_iter, swing_budget)
+    res = _pack.cycles_for(par).solve_one(par, g, nparam, 1e-10, max_iter, swing_budget)
     code = int(Summary(res).status)
     if S.by_code(code).kind != "cycle":
         raise error_for_status(code, "for " + _where(walker, pulse), NoGait, "gait")
@@ -689,7 +697,7 @@ def _step_map(par, y, ws_tuple, jacobian=True):
     y0 = np.zeros(SECTION_SIZE)
     y0[:m] = y
     tally[:] = 0.0
-    st = _cycles.return_map(y0, par, n, ws, out, tally, rec0)
+    st = _pack.cycles_for(par).return_map(y0, par, n, ws, out, tally, rec0)
     y1, jac, _, period = after_one_period(out, m)
     return int(st), y1, jac, period
 
@@ -720,7 +728,7 @@ def find_period_two(walker, pulse=None, *, guess, rtol=1e-10, max_iter=30, tol=1
     y = np.asarray(guess, float).copy()
     if y.shape != (m,):
         raise ParameterError(f"guess must be {m} numbers, got {y.tolist()}")
-    work = _cycles.new_workspaces()
+    work = _pack.new_workspaces()
     for _ in range(max_iter):
         st1, y1, j1, t1 = _step_map(par, y, work)
         st2, y2, j2, t2 = _step_map(par, y1, work) if st1 == 0 else (st1, y1, j1, 0.0)

@@ -17,8 +17,15 @@ from numba.core import caching as _caching
 from numba.core import event as _event
 
 _PACKAGE = Path(__file__).resolve().parent.parent
-_KERNEL_SOURCES = ("_numerics/*.py", "muscle.py", "valve.py", "status.py")
-_NOT_COMPILED = ("pack.py",)  # Python only: an edit there needs no recompilation
+_KERNEL_SOURCES = (
+    "_numerics/*.py",
+    "_numerics/engine/*.py",
+    "muscle.py",
+    "valve.py",
+    "status.py",
+)
+# Python only: an edit there needs no recompilation
+_NOT_COMPILED = ("_numerics/pack.py", "_numerics/engine/__init__.py")
 
 
 @functools.lru_cache(maxsize=1)
@@ -27,9 +34,10 @@ def kernel_stamp() -> str:
     h = hashlib.sha256()
     for pattern in _KERNEL_SOURCES:
         for path in sorted(_PACKAGE.glob(pattern)):
-            if path.name in _NOT_COMPILED:
+            relative = path.relative_to(_PACKAGE).as_posix()
+            if relative in _NOT_COMPILED:
                 continue
-            h.update(path.name.encode())
+            h.update(relative.encode())
             h.update(path.read_bytes())
     return h.hexdigest()
 
@@ -41,31 +49,43 @@ def _ours(py_file) -> bool:
         return False
 
 
-class _UserProvidedLocator(_caching.UserProvidedCacheLocator):  # NUMBA_CACHE_DIR set
+class _KernelSetLocator:
+    """Our cache locators: the stamp of all the kernels' sources; a function of a plant's
+    kernel set (the machinery loaded once per plant, see :mod:`.engine`) is filed under
+    its set's name, and its stamp adds the plant's source."""
+
+    _set = ""
+
     def get_source_stamp(self):
-        return kernel_stamp()
+        from .engine import set_stamp
+
+        plant = set_stamp(self._set) if self._set else None
+        return kernel_stamp() if plant is None else f"{kernel_stamp()}:{plant}"
+
+    def get_disambiguator(self):
+        base = super().get_disambiguator()
+        return f"{base}.{self._set.split('.')[2]}" if self._set else base
 
     @classmethod
     def from_function(cls, py_func, py_file):
-        return super().from_function(py_func, py_file) if _ours(py_file) else None
+        if not _ours(py_file):
+            return None
+        locator = super().from_function(py_func, py_file)
+        if locator is not None and py_func.__module__.startswith("pamjoint._numerics.engine_"):
+            locator._set = py_func.__module__
+        return locator
 
 
-class _InTreeLocator(_caching.InTreeCacheLocator):
-    def get_source_stamp(self):
-        return kernel_stamp()
-
-    @classmethod
-    def from_function(cls, py_func, py_file):
-        return super().from_function(py_func, py_file) if _ours(py_file) else None
+class _UserProvidedLocator(_KernelSetLocator, _caching.UserProvidedCacheLocator):
+    """NUMBA_CACHE_DIR set."""
 
 
-class _UserWideLocator(_caching.UserWideCacheLocator):
-    def get_source_stamp(self):
-        return kernel_stamp()
+class _InTreeLocator(_KernelSetLocator, _caching.InTreeCacheLocator):
+    pass
 
-    @classmethod
-    def from_function(cls, py_func, py_file):
-        return super().from_function(py_func, py_file) if _ours(py_file) else None
+
+class _UserWideLocator(_KernelSetLocator, _caching.UserWideCacheLocator):
+    pass
 
 
 _TIMES = _PACKAGE / "first_compile.json"  # written by benchmarks/bench_compile.py --save
@@ -97,6 +117,15 @@ def first_compile_times() -> dict | None:
     return data if data.get("stamp") == kernel_stamp() else None
 
 
+def entry_name(py_func) -> str:
+    """How the first-compile times name a way into the kernels: the function, and for a
+    function of a plant's kernel set that plant's module (``"solve_path (joint_plant)"``)."""
+    module = py_func.__module__
+    if module.startswith("pamjoint._numerics.engine_"):
+        return f"{py_func.__name__} ({module.split('.')[2].split('_', 2)[2]})"
+    return py_func.__name__
+
+
 def compile_notice(entry: str) -> str:
     """The line said before the first compilation of a process, which enters by the
     kernel named ``entry``."""
@@ -122,7 +151,7 @@ class _CompileNotice(_event.Listener):
         if fn is None or _noticed.is_set() or not _ours(fn.__code__.co_filename):
             return
         _noticed.set()
-        print(compile_notice(fn.__name__), file=sys.stderr, flush=True)
+        print(compile_notice(entry_name(fn)), file=sys.stderr, flush=True)
 
     def on_end(self, event):
         pass

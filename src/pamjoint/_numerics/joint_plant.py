@@ -61,6 +61,7 @@ from .pneumatic import (
     cable_events,
     cable_parts,
     chamber,
+    either_slack,
     laminar_events,
     laminar_flow,
     mass_flow,
@@ -77,6 +78,7 @@ NEV = 10
 X_THETA, X_OMEGA, X_P = 0, 1, 2
 
 _CLOSED = np.int64(0)  # the valve closed (typed: a literal would compile again)
+is_slack = either_slack  # the plant's hook: a muscle slack in this mode
 
 
 @kernel(inline="always")
@@ -217,11 +219,23 @@ def events(x, f, par, mode, g, gd):
 
 
 @kernel
-def section_gradient(grad):
+def section_gradient(grad, nd):
     """d g_0 / d x of the section event (omega)."""
-    for i in range(ND):
+    for i in range(nd):
         grad[i] = 0.0
     grad[X_OMEGA] = 1.0
+
+
+@kernel
+def leaves_section(x, f, gd0):
+    """A period starts where the rate falls (the section event goes down)."""
+    return gd0 < 0.0
+
+
+@kernel
+def reset(x, par, nbase, ncols):
+    """No jump at the section: the joint's state runs on."""
+    return
 
 
 @kernel

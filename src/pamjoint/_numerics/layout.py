@@ -252,3 +252,8 @@ VALVE_RC = 0
 VALVE_ISO6358 = 1
 VOLUME_CONSTANT = 0
 VOLUME_GEOMETRIC = 1
+
+# --- the cycle solver's budgets ---------------------------------------------------------
+SWING_BUDGET = 200  # periods of the physical swing before a setting is not-converged
+POINT_MAX_STEPS = 200_000  # steps for one setting in all (about 0.2 s): then step-budget
+NEWTON_ITER = 40  # Newton iterations of the first attempt

@@ -12,6 +12,10 @@ import numpy as np
 from .. import valve
 from . import joint_plant
 from . import layout as L
+from .engine import kernels_for
+
+NEWTON_ITER = L.NEWTON_ITER  # Newton iterations of a cycle's first attempt
+SWING_BUDGET = L.SWING_BUDGET  # periods of the swing before a setting is not-converged
 
 # a step of a tenth of the natural period holds at most one crossing of each event in a
 # normal swing; the in-step check of the event's slope catches the others
@@ -22,7 +26,33 @@ COLD_SHARE = 0.5  # of the muscles' limit angle, where that is nearer than COLD_
 MAX_STEPS = 20000  # the step budget of one kernel call (a cycle takes 30-300 steps)
 
 
-def _header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):
+def cycles_for(par):
+    """The cycle kernels compiled for the plant ``par`` (a vector or rows of them) names."""
+    return kernels_for(par).cycles
+
+
+def integrator_for(par):
+    """The integrator compiled for the plant ``par`` names."""
+    return kernels_for(par).integrator
+
+
+def new_workspaces():
+    """(ws, out, y, res, tally, rec0, nw) for the kernels, allocated once per caller."""
+    return (
+        np.zeros((L.NWS, L.NFULL)),
+        np.zeros(L.NOUT),
+        np.zeros(L.MMAX),
+        np.zeros(L.NRES),
+        np.zeros(L.NTALLY),
+        np.empty((0, L.REC_COLS)),
+        np.zeros((L.NNW, L.MMAX)),
+    )
+
+
+def header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):
+    """The common header of parameter vectors (rows of ``par``): the plant's tag, its
+    dynamic dimension, section size and number of events, tolerance, step budget, and
+    with ``mass_flows`` the full quadratures (else the lean three)."""
     par[:, L.P_PLANT] = plant
     par[:, L.P_ND] = nd
     par[:, L.P_NBASE] = nd + (L.NQUAD if mass_flows else L.NQUAD_LEAN)
@@ -86,7 +116,7 @@ def pack_joint(
 def _joint_template(joint, rtol, max_steps, mass_flows):
     """The entries of a joint's parameter vector that do not depend on the setting."""
     par = np.zeros((1, L.NPAR))
-    _header(par, L.PLANT_JOINT, joint_plant.ND, 2, joint_plant.NEV, rtol, max_steps, mass_flows)
+    header(par, L.PLANT_JOINT, joint_plant.ND, 2, joint_plant.NEV, rtol, max_steps, mass_flows)
     par[:, L.P_H0] = 0.25 * pressure_time_constant(joint)
     par[:, L.P_YLIMIT] = min(joint.braid_angle, math.pi)
     mass_scale = joint.capacitance * joint.p_max
@@ -178,7 +208,7 @@ def pack_one(joint, pulse, **kw):
 
 # --- walkers --------------------------------------------------------------------------------
 def _walker_header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):
-    _header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows)
+    header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows)
     par[:, L.P_RESET] = 1.0  # the heel strike
     par[:, L.P_YLIMIT] = 0.0
 

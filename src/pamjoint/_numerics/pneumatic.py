@@ -243,6 +243,12 @@ def chamber(p_line, p, length, dlength, par, laminar):
     )
 
 
+@kernel
+def either_slack(mode):
+    """True when a muscle of the pair is slack in this mode (a plant's ``is_slack``)."""
+    return (mode & (MODE_TAUT1 | MODE_TAUT2)) != (MODE_TAUT1 | MODE_TAUT2)
+
+
 @kernel(inline="always")
 def muscle_events(angle, rate, par, mode, g, gd, k):
     """Events k .. k+3 of a joint's two muscles at the joint's angle and its rate: muscle 1

@@ -181,6 +181,12 @@ def _leg_events(x, f, mode, g, gd):
 
 
 @kernel
+def leaves_section(x, f, gd0):
+    """A step starts with the stance leg rotating forward."""
+    return f[X_TH] < 0.0
+
+
+@kernel
 def walker_action(k):
     """(what event k does, its argument) for both walkers."""
     if k == 0:

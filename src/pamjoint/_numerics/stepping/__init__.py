@@ -7,9 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import integrator as _int
 from .. import layout as L
-from .. import plants as _plants
+from ..engine import kernels_for
 
 # how a segment ended (beside the statuses of pamjoint.status)
 SECTION = L.SEG_SECTION  # on the section: a peak (the joint), a heel strike (a walker)
@@ -23,7 +22,7 @@ def state_on_section(par, y) -> np.ndarray:
     y0 = np.zeros(L.MMAX)
     y0[: len(y)] = y
     x = np.zeros(L.NFULL)
-    _plants.lift(y0, x, par, 0)
+    kernels_for(par).plants.lift(y0, x, int(par[L.P_NBASE]), 0)
     return x
 
 
@@ -45,6 +44,9 @@ class Stepper:
         self.t = 0.0
         self.h = h
         self.mode = 0
+        kernels = kernels_for(par)
+        self._plant = kernels.plants
+        self._segment = kernels.integrator.segment
 
     @property
     def max_step(self) -> float:
@@ -62,15 +64,15 @@ class Stepper:
 
     def reset(self) -> None:
         """The plant's jump at the section (a walker's heel strike) on the state."""
-        _plants.reset(self.x, self.par, 0)
+        self._plant.reset(self.x, self.par, self.nbase, 0)
 
     def start(self) -> None:
         """The mode the state is in with the valve closed."""
-        self.mode = int(_plants.initial_mode(self.x, self.par))
+        self.mode = int(self._plant.initial_mode(self.x, self.par))
 
     def valve(self, on: bool) -> None:
         """The mode with the valve opened or closed at the current state."""
-        self.mode = int(_plants.valve_mode(self.x, self.par, self.mode, int(on)))
+        self.mode = int(self._plant.valve_mode(self.x, self.par, self.mode, int(on)))
 
     def set_torque(self, torque: float) -> None:
         """An external torque on the joint from now on [N m]."""
@@ -79,14 +81,14 @@ class Stepper:
     def rate(self) -> np.ndarray:
         """dx/dt of the base state now."""
         f = np.zeros(L.NFULL)
-        _plants.rhs(self.x, self.par, self.mode, self.nbase, f, self.ws[L.WS_JAC])
+        self._plant.rhs(self.x, self.par, self.mode, self.nbase, f, self.ws[L.WS_JAC])
         return f
 
     def advance(self, t_end: float) -> tuple[int, int]:
         """Integrate towards t_end: (how it ended: SECTION, FULL, END or a status code, rows
         recorded). A segment takes at most the step budget; then it ends FULL."""
         self.tally[L.T_STEPS] = 0.0
-        code, self.t, self.h, nrec, self.mode = _int.segment(
+        code, self.t, self.h, nrec, self.mode = self._segment(
             self.x, self.t, t_end, self.h, self.par, self.mode, self.nbase, self.ws, self.rec, 0,
             self.tally,
         )  # fmt: skip

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..status import (
+from ...status import (
     DIES_OUT,
     INVALID,
     NOT_CONVERGED,
@@ -23,9 +23,8 @@ from ..status import (
     STEP_BUDGET,
     UNSTABLE,
 )
-from . import kernel
-from .integrator import segment
-from .layout import (
+from .. import kernel
+from ..layout import (
     MMAX,
     NFULL,
     NJCOL,
@@ -71,6 +70,7 @@ from .layout import (
     P_YLIMIT,
     P_YPRES,
     P_YSCALE,
+    POINT_MAX_STEPS,
     R_DMAP,
     R_EVALS,
     R_GAIN,
@@ -109,7 +109,9 @@ from .layout import (
     WS_JAC,
     WS_X,
 )
-from .linalg import eigenvalues, lin_solve
+from ..linalg import eigenvalues, lin_solve
+from ..variational import columns
+from .integrator import segment
 from .plants import (
     events,
     initial_mode,
@@ -121,12 +123,8 @@ from .plants import (
     section_gradient,
     valve_mode,
 )
-from .variational import columns
 
 _NEWTON_MAX_HALVINGS = 5
-SWING_BUDGET = 200  # periods of the physical swing before a setting is not-converged
-POINT_MAX_STEPS = 200_000  # steps for one setting in all (about 0.2 s): then step-budget
-NEWTON_ITER = 40  # Newton iterations of the first attempt
 # typed constants: a literal at a call site would compile the callee once more for it
 _I0 = np.int64(0)
 _I1 = np.int64(1)
@@ -190,18 +188,18 @@ def return_map(y0, par, n, ws, out, tally, rec0):
     jw = ws[WS_JAC]
     for i in range(n):
         x[i] = 0.0
-    lift(y0, x, par, ncols)
+    lift(y0, x, nbase, ncols)
     width = par[P_WIDTH]
     mode = valve_mode(x, par, initial_mode(x, par), _I1 if width > 0.0 else _I0)
     rhs(x, par, mode, nbase, ws[0], jw)
     events(x, ws[0], par, mode, ws[WS_G0], ws[WS_GD0])
-    if not leaves_section(par, x, ws[0], ws[WS_GD0, 0]):  # the way a period starts
+    if not leaves_section(x, ws[0], ws[WS_GD0, 0]):  # the way a period starts
         return NOT_ON_SECTION
     tally[T_STEPS] = 0.0
     tally[T_REJECTED] = 0.0
     tally[T_VALLEY] = x[0]
     tally[T_SWITCHES] = 0.0
-    tally[T_SLACK] = 1.0 if is_slack(par, mode) else 0.0
+    tally[T_SLACK] = 1.0 if is_slack(mode) else 0.0
     if tally[T_TOTAL] >= POINT_MAX_STEPS:
         return STEP_BUDGET
     st, t, mode = _one_period(x, par, mode, n, ws, tally, rec0, width, nbase, nd, m, ncols)
@@ -216,7 +214,7 @@ def return_map(y0, par, n, ws, out, tally, rec0):
         f = ws[WS_FA]
         grad = ws[WS_GRAD]
         rhs(x, par, mode, nbase, f, jw)
-        section_gradient(par, grad)
+        section_gradient(grad, nd)
         gf = 0.0
         for i in range(nd):
             gf += grad[i] * f[i]
@@ -234,7 +232,7 @@ def return_map(y0, par, n, ws, out, tally, rec0):
             for q in range(nqs):  # d q(T)/d(...) = S_q + (d q/dt) dT/d(...)
                 out[O_QJAC + q * NJCOL + _jcol(c, m)] = x[qoff + q] + f[nd + q] * dt
     if par[P_RESET] != 0.0:  # the jump at the section: S+ = D Delta (S + f dT/dq)
-        reset(x, par, ncols)
+        reset(x, par, nbase, ncols)
     for i in range(m):
         idx = int(par[P_PROJ + i])
         out[O_Y + i] = x[idx]
@@ -558,19 +556,6 @@ def solve_one(par, guess, nparam, xtol, maxit, swing_budget):
         predict[0] = 4  # start from guess
     solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess, _NO_STOP)
     return results[0]
-
-
-def new_workspaces():
-    """(ws, out, y, res, tally, rec0, nw) for the kernels, allocated once per caller."""
-    return (
-        np.zeros((NWS, NFULL)),
-        np.zeros(NOUT),
-        np.zeros(MMAX),
-        np.zeros(NRES),
-        np.zeros(NTALLY),
-        np.empty((0, REC_COLS)),
-        np.zeros((NNW, MMAX)),
-    )
 
 
 @kernel

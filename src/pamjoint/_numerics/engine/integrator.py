@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 
-from ..status import INTEGRATION, STEP_BUDGET
-from . import kernel
-from .layout import (
+from ...status import INTEGRATION, STEP_BUDGET
+from .. import kernel
+from ..layout import (
     ACT_LIMIT,
     ACT_SECTION,
     ACT_TOGGLE,
@@ -47,6 +47,13 @@ from .layout import (
     WS_XNEW,
     WS_XS,
 )
+from ..tableau import A_DENSE as _AD
+from ..tableau import E3 as _E3
+from ..tableau import E5 as _E5
+from ..tableau import N_STAGES as _NS
+from ..tableau import A as _A
+from ..tableau import B as _B
+from ..tableau import D as _D
 from .plants import (
     action,
     events,
@@ -57,13 +64,6 @@ from .plants import (
     rhs,
     rhs_inline,
 )
-from .tableau import A_DENSE as _AD
-from .tableau import E3 as _E3
-from .tableau import E5 as _E5
-from .tableau import N_STAGES as _NS
-from .tableau import A as _A
-from .tableau import B as _B
-from .tableau import D as _D
 
 _A = np.ascontiguousarray(_A)
 # h times the plant's fastest relaxation rate stays below this: DOP853 is stable on the
@@ -342,11 +342,11 @@ def _where_events(x, h, par, mode, n, nd, nev, ws, tally):
     for k in range(nev):
         if sev[k] == -1.0:
             sev[k] = dense_root(k, x, par, mode, nd, ws, g0[k])
-            act, arg = action(par, k)
+            act, arg = action(k)
             if act != ACT_VALLEY and sev[k] < srestart:
                 srestart = sev[k]
     for k in range(nev):  # extrema on the way are recorded without a restart
-        if sev[k] <= srestart and action(par, k)[0] == ACT_VALLEY:
+        if sev[k] <= srestart and action(k)[0] == ACT_VALLEY:
             dense_state(sev[k], x, ws, nd, ws[WS_XS])
             tally[T_VALLEY] = min(tally[T_VALLEY], ws[WS_XS, 0])
     return srestart
@@ -362,12 +362,12 @@ def _act_on_events(srestart, par, mode, nev, sev, tally):
     for k in range(nev):
         if not (sev[k] <= srestart + 1e-12):
             continue
-        act, arg = action(par, k)
+        act, arg = action(k)
         if act == ACT_TOGGLE:
             sev[k] = -3.0
             mode ^= arg
             tally[T_SWITCHES] += 1
-            if is_slack(par, mode):
+            if is_slack(mode):
                 tally[T_SLACK] = 1.0
         elif act == ACT_SECTION or act == ACT_LIMIT:
             if terminal < 0 or (act == ACT_LIMIT and terminal == ACT_SECTION):
@@ -464,7 +464,7 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
             continue
         kfirst = 0
         for k in range(nev):
-            if sev[k] == srestart and action(par, k)[0] != ACT_VALLEY:
+            if sev[k] == srestart and action(k)[0] != ACT_VALLEY:
                 kfirst = k
                 break
         hs = locate(x, srestart * h, h, kfirst, par, mode, n, ws)  # land on it exactly

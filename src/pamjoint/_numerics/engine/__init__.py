@@ -1,0 +1,157 @@
+"""The plants the kernels know, and the kernel set compiled for each one in use.
+
+A plant is one module that defines every hook of :data:`HOOKS` as a compiled function
+(``@kernel``) with the signature given there, and is registered once under an integer
+tag (the ``par[P_PLANT]`` its parameter vectors carry). The machinery in this directory
+(``plants.py``, ``integrator.py``, ``cycles.py``) is a template: :func:`kernels` loads it
+once more for each plant asked for, as the package ``pamjoint._numerics.engine_<name>``
+whose ``model`` module is the plant's, so numba types, optimises and caches the machinery
+with that plant's functions and no other's. A set is compiled on its first call and
+cached on its own (the cache locator adds the set's name to numba's file names and the
+plant's source to its stamp).
+
+Import the machinery through :func:`kernels` / :func:`kernels_for`, never directly:
+``pamjoint._numerics.engine.integrator`` has no plant to call.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import re
+import sys
+import threading
+import types
+from pathlib import Path
+
+import numpy as np
+
+from ..layout import P_PLANT, PLANT_JOINT, PLANT_PNEUMATIC_WALKER, PLANT_SIMPLEST_WALKER
+
+_TEMPLATE = Path(__file__).resolve().parent
+_PREFIX = "pamjoint._numerics.engine_"
+
+# name: (signature, what it does); the machinery calls each hook this way
+HOOKS = {
+    "rhs": (
+        "(x, par, mode, n, dx, jw)",
+        "dx/dt of x[:n]; n > nbase: Jacobian in jw and the variational columns",
+    ),
+    "events": ("(x, f, par, mode, g, gd)", "every event's g (fires falling through 0) and dg/dt"),
+    "action": (
+        "(k) -> (act, arg)",
+        "what event k does: an ACT_* code of the layout and its argument",
+    ),
+    "initial_mode": ("(x, par) -> int", "the mode at x with the valve closed"),
+    "valve_mode": (
+        "(x, par, mode, on) -> int",
+        "the mode at x with the valve opened (on) or closed",
+    ),
+    "lift": (
+        "(y, x, nbase, ncols)",
+        "the state at section coordinates y, d x / d y as the first ncols columns",
+    ),
+    "reset": (
+        "(x, par, nbase, ncols)",
+        "the jump at the section on x and its columns (run when par[P_RESET])",
+    ),
+    "leaves_section": (
+        "(x, f, gd0) -> bool",
+        "True where the flow leaves the section the way a period starts",
+    ),
+    "section_gradient": ("(grad, nd)", "d g_0 / d x of the section event"),
+    "relaxation_rate": (
+        "(x, par, mode) -> float",
+        "the fastest relaxation rate at x [1/s] (0: nothing stiff)",
+    ),
+    "is_slack": ("(mode) -> bool", "True when a muscle of the plant is slack in this mode"),
+}
+
+_PLANTS: dict[int, str] = {  # tag: the plant's module
+    PLANT_JOINT: "pamjoint._numerics.joint_plant",
+    PLANT_SIMPLEST_WALKER: "pamjoint._numerics.simplest_walker",
+    PLANT_PNEUMATIC_WALKER: "pamjoint._numerics.compass_walker",
+}
+_SETS: dict[int, types.ModuleType] = {}
+_STAMPS: dict[str, str] = {}  # a set's name: the sha256 of its plant module's source
+_LOCK = threading.RLock()
+
+
+class PlantError(TypeError):
+    """A plant module that does not implement the protocol, or a tag nobody registered."""
+
+
+def missing_hooks(module) -> list[str]:
+    """The hooks of :data:`HOOKS` that ``module`` does not define as a compiled function."""
+    return [h for h in HOOKS if not hasattr(getattr(module, h, None), "py_func")]
+
+
+def register(tag: int, module: str | types.ModuleType) -> int:
+    """Register the plant ``module`` (a module or its import name) under ``tag``; returns
+    the tag. Refused: a module missing a hook, a tag taken by another module."""
+    name = module if isinstance(module, str) else module.__name__
+    mod = importlib.import_module(name)
+    missing = missing_hooks(mod)
+    if missing:
+        raise PlantError(f"plant module {name} lacks the hooks {', '.join(missing)}")
+    with _LOCK:
+        if _PLANTS.get(tag, name) != name:
+            raise PlantError(f"plant tag {tag} is taken by {_PLANTS[tag]}")
+        _PLANTS[tag] = name
+    return tag
+
+
+def plants() -> dict[int, str]:
+    """{tag: plant module name} of every registered plant."""
+    return dict(_PLANTS)
+
+
+def _set_name(tag: int, module_name: str) -> str:
+    return f"{_PREFIX}{tag}_{re.sub(r'[^0-9A-Za-z]', '_', module_name.rsplit('.', 1)[-1])}"
+
+
+def kernels(tag: int) -> types.ModuleType:
+    """The kernel set compiled for the plant registered under ``tag``: a package with
+    ``plants``, ``integrator`` and ``cycles`` (compiled on first call, then cached)."""
+    tag = int(tag)
+    found = _SETS.get(tag)
+    if found is not None:
+        return found
+    with _LOCK:
+        if tag in _SETS:
+            return _SETS[tag]
+        if tag not in _PLANTS:
+            known = ", ".join(f"{t} ({m})" for t, m in sorted(_PLANTS.items()))
+            raise PlantError(f"no plant is registered under tag {tag} (known: {known})")
+        model = importlib.import_module(_PLANTS[tag])
+        missing = missing_hooks(model)
+        if missing:
+            raise PlantError(f"plant module {model.__name__} lacks the hooks {', '.join(missing)}")
+        name = _set_name(tag, model.__name__)
+        _STAMPS[name.rsplit(".", 1)[-1]] = hashlib.sha256(
+            f"{model.__name__}\n{model.__file__}\n".encode() + Path(model.__file__).read_bytes()
+        ).hexdigest()
+        package = types.ModuleType(name, f"The kernel set of the plant {model.__name__}.")
+        package.__path__ = [str(_TEMPLATE)]
+        package.__package__ = name
+        package.model = model
+        package.tag = tag
+        sys.modules[name] = package
+        sys.modules[f"{name}.model"] = model
+        for part in ("plants", "integrator", "cycles"):
+            setattr(package, part, importlib.import_module(f"{name}.{part}"))
+        _SETS[tag] = package
+        return package
+
+
+def kernels_for(par) -> types.ModuleType:
+    """The kernel set of the plant a parameter vector (or the first of its rows) names."""
+    return kernels(np.asarray(par).reshape(-1)[P_PLANT])
+
+
+def set_stamp(module_name: str) -> str | None:
+    """The plant source's hash of the kernel set a compiled function belongs to (by its
+    module's name), or None for a function of no set."""
+    if not module_name.startswith(_PREFIX):
+        return None
+    return _STAMPS.get(module_name[len("pamjoint._numerics.") :].split(".", 1)[0])

@@ -1,0 +1,44 @@
+"""Garcia's simplest walker as a plant of the kernels: its hooks (the equations, events,
+reset and lift are in :mod:`.walkers`, beside the compass walker's)."""
+
+from . import kernel
+from .walkers import leaves_section as leaves_section  # the hook as it is
+from .walkers import (
+    simplest_events,
+    simplest_lift,
+    simplest_reset,
+    simplest_rhs,
+    walker_action,
+    walker_gradient,
+)
+
+rhs = simplest_rhs
+events = simplest_events
+action = walker_action
+lift = simplest_lift
+reset = simplest_reset
+section_gradient = walker_gradient
+
+
+@kernel
+def initial_mode(x, par):
+    """One mode: no valve, no muscle, the heel strike not yet armed."""
+    return 0
+
+
+@kernel
+def valve_mode(x, par, mode, on):
+    """No valve: the mode stays."""
+    return mode
+
+
+@kernel
+def relaxation_rate(x, par, mode):
+    """No pressure: nothing stiff."""
+    return 0.0
+
+
+@kernel
+def is_slack(mode):
+    """No muscle to be slack."""
+    return False

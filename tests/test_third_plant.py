@@ -1,0 +1,105 @@
+"""A third plant added in one file (``spring_pendulum.py``): the registry finds it, the
+kernels' Newton solves it, the atlas's chunk solver maps it and continuation follows it,
+each checked against a scipy integration of its equation written here again."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+import pamjoint as pj
+from pamjoint._numerics.engine import kernels, missing_hooks, plants
+from pamjoint._numerics.pack import Summary
+from pamjoint.sweep import _solve_chunk
+
+from . import spring_pendulum as spring
+
+MODEL = spring.SpringPendulum()
+PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+
+
+def _reference_map(model, pulse, theta0):
+    """(theta at the next peak, the time to it) from the peak theta0, by scipy."""
+    a = model.stiffness_per_pa
+
+    def field(pulsed):
+        def f(t, s):
+            th, om = s
+            return [
+                om,
+                -model.gravity_per_length * math.sin(th)
+                - model.damping * om
+                - a * pulse.p_nominal * th
+                - pulsed * (th - model.rest_angle),
+            ]
+
+        return f
+
+    tol = {"method": "DOP853", "rtol": 1e-12, "atol": 1e-12}
+    on = solve_ivp(field(a * pulse.delta_p), (0, pulse.width), [theta0, 0.0], **tol)
+
+    def peak(t, s):
+        return s[1]
+
+    peak.terminal, peak.direction = True, -1
+    off = solve_ivp(field(0.0), (pulse.width, 30.0), on.y[:, -1], events=peak, **tol)
+    return off.y_events[0][0][0], off.t_events[0][0]
+
+
+def _reference_cycle(model, pulse):
+    """(amplitude, period, multiplier) of the reference's fixed point."""
+    theta = brentq(lambda th: _reference_map(model, pulse, th)[0] - th, 0.05, 1.5, xtol=1e-13)
+    h = 1e-5
+    slope = (
+        _reference_map(model, pulse, theta + h)[0] - _reference_map(model, pulse, theta - h)[0]
+    ) / (2 * h)
+    return theta, _reference_map(model, pulse, theta)[1], slope
+
+
+def test_the_registry_finds_the_plant_of_one_file():
+    assert plants()[spring.TAG] == spring.__name__
+    assert missing_hooks(spring) == []
+    assert kernels(spring.TAG).model is spring
+
+
+def test_newton_solves_it_as_the_reference_does():
+    cycle = spring.find_cycle(MODEL, PULSE)
+    theta, period, slope = _reference_cycle(MODEL, PULSE)
+    print(f"spring pendulum at {PULSE}: amplitude {cycle.amplitude:.10f} rad (reference "
+          f"{theta:.10f}), period {cycle.period:.10f} s ({period:.10f}), multiplier "
+          f"{cycle.multiplier:.8f} ({slope:.8f})")  # fmt: skip
+    assert cycle.status == "ok" and cycle.stable
+    assert 0.2 < theta < 1.0  # a swing worth the name
+    assert abs(cycle.amplitude - theta) < 1e-8
+    assert abs(cycle.period - period) < 1e-8
+    assert abs(cycle.multiplier - slope) < 1e-6
+
+
+def test_the_atlas_engine_maps_it():
+    """Rows of settings through the atlas's chunk solver (each warm-started from its
+    neighbour), two of them against the reference."""
+    dps = np.linspace(0.2e5, 0.8e5, 4)
+    pars = np.array([MODEL._par(PULSE.replace(delta_p=dp), 1e-10, mass_flows=True) for dp in dps])
+    predict = np.array([0, 1, 2, 3])
+    res = Summary(_solve_chunk(pars, predict))
+    assert list(res.status) == [0, 0, 0, 0]
+    amplitudes = res.fixed_point(0)
+    assert np.all(np.diff(amplitudes) > 0.0)  # a stronger pulse, a larger swing
+    for k in (0, 3):
+        theta, _, _ = _reference_cycle(MODEL, PULSE.replace(delta_p=dps[k]))
+        assert abs(amplitudes[k] - theta) < 1e-8
+
+
+def test_continuation_follows_it():
+    start = spring.find_cycle(MODEL, PULSE)
+    branch = pj.continuation(start, "delta_p", 0.8e5)
+    assert branch.end == "reached stop" and len(branch) >= 3
+    lam = branch["delta_p"].values
+    for i in (0, len(branch) // 2, len(branch) - 1):
+        theta, period, _ = _reference_cycle(MODEL, PULSE.replace(delta_p=float(lam[i])))
+        assert abs(branch["y"].values[i, 0] - theta) < 1e-7
+        assert abs(branch["period"].values[i] - period) < 1e-7
+    orbit = branch.cycle_at(len(branch) - 1)
+    assert isinstance(orbit, spring.SpringCycle) and orbit.pulse.delta_p == pytest.approx(0.8e5)
