@@ -39,8 +39,10 @@ ENTRIES = {  # a first call of each way into the kernels
     "limit cycle": "pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))",
     "simulate": "pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0)",
     "damping fit": "pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)",
-    "gait of Garcia's walker": "pj.walking.find_gait(pj.walking.SimplestWalker(0.009))",
-    "gait of the pneumatic walker": "pj.walking.find_gait(pj.walking.PneumaticWalker())",
+    "gait of Garcia's walker": "from pamjoint import walking\n"
+    "walking.find_gait(walking.SimplestWalker(0.009))",
+    "gait of the pneumatic walker": "from pamjoint import walking\n"
+    "walking.find_gait(walking.PneumaticWalker())",
 }
 # each plant's kernel set is compiled on its own: its first call alone is its compile time
 PLANTS = {"the joint": "limit cycle", "Garcia's walker": "gait of Garcia's walker",
@@ -105,7 +107,7 @@ def main():
         sub = fresh_process(_SUBMODEL.format(submodels=SUBMODELS), cache)
     print("submodels, each first cycle after the paper's in one process (empty cache):")
     for name, seconds in sub.items():
-        print(f"  {name:<36} {seconds:>7.2f} s")
+        print(f"  {name:<36} {seconds:>8.3f} s")
     with tempfile.TemporaryDirectory() as cache:
         cold = fresh_process(_PATHS, cache)
         warm = fresh_process(_PATHS, cache)

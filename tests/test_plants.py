@@ -23,7 +23,8 @@ from pamjoint._numerics.engine import (
 
 def test_every_registered_plant_implements_every_hook():
     registered = plants()
-    assert set(registered) == {L.PLANT_JOINT, L.PLANT_SIMPLEST_WALKER, L.PLANT_PNEUMATIC_WALKER}
+    builtin = {L.PLANT_JOINT, L.PLANT_SIMPLEST_WALKER, L.PLANT_PNEUMATIC_WALKER}
+    assert builtin <= set(registered)  # and any a test registered (the spring pendulum)
     for tag, name in registered.items():
         module = __import__(name, fromlist=["rhs"])
         assert missing_hooks(module) == [], name
