@@ -32,6 +32,7 @@ TAG = 7  # any tag no other plant has
 ND, NEV = 2, 3
 X_THETA, X_OMEGA = 0, 1
 S_GL, S_DAMP, S_A, S_REST = range(L.P_BLOCK, L.P_BLOCK + 4)  # the plant's own block
+_CLOSED = np.int64(0)  # the valve closed (typed: a literal would type the mode twice)
 
 
 # --- the hooks ---------------------------------------------------------------------------
@@ -85,7 +86,7 @@ def action(k):
 
 @kernel
 def initial_mode(x, par):
-    return 0
+    return _CLOSED
 
 
 @kernel

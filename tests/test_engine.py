@@ -238,13 +238,18 @@ def test_one_signature_per_kernel(tmp_path):
     pj.atlas([1.4e5, 1.5e5], [3e4, 4e4], 0.1)
     pj.fit_damping(pj.synthetic.free_swing(seed=1, duration=3.0), p_nominal=1.5e5)
     import pamjoint._numerics as numerics
-    from pamjoint._numerics.engine import kernels
+    from pamjoint._numerics.engine import kernels, plants
     from pamjoint._numerics.layout import PLANT_JOINT
+    from pamjoint.walking import PneumaticWalker, SimplestWalker, find_gait, simulate_walk
 
+    for walker in (SimplestWalker(0.009), PneumaticWalker()):  # each walker's set too
+        find_gait(walker)
+        simulate_walk(walker, steps=2)
     joint = kernels(PLANT_JOINT)  # the joint's kernel set: its plants, integrator, cycles
     modules = [importlib.import_module(f"pamjoint._numerics.{info.name}") for info in
                pkgutil.iter_modules(numerics.__path__)]  # fmt: skip
-    modules += [joint.plants, joint.integrator, joint.cycles]
+    for tag in plants():
+        modules += [kernels(tag).plants, kernels(tag).integrator, kernels(tag).cycles]
     many = {}
     for mod in modules:
         for name, obj in vars(mod).items():

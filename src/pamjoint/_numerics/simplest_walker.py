@@ -1,6 +1,8 @@
 """Garcia's simplest walker as a plant of the kernels: its hooks (the equations, events,
 reset and lift are in :mod:`.walkers`, beside the compass walker's)."""
 
+import numpy as np
+
 from . import kernel
 from .walkers import leaves_section as leaves_section  # the hook as it is
 from .walkers import (
@@ -20,10 +22,13 @@ reset = simplest_reset
 section_gradient = walker_gradient
 
 
+_UNARMED = np.int64(0)  # typed: a literal would give the callers' mode a second type
+
+
 @kernel
 def initial_mode(x, par):
     """One mode: no valve, no muscle, the heel strike not yet armed."""
-    return 0
+    return _UNARMED
 
 
 @kernel
