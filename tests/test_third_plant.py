@@ -16,6 +16,9 @@ from pamjoint.sweep import _solve_chunk
 
 from . import spring_pendulum as spring
 
+# its kernel set compiles on first use (half a minute or more): with the long tests
+pytestmark = pytest.mark.slow
+
 MODEL = spring.SpringPendulum()
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 
