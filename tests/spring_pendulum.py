@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 
@@ -142,6 +143,12 @@ class SpringPendulum:
     damping: float = 0.2
     stiffness_per_pa: float = 1e-4
     rest_angle: float = -1.0
+    units: ClassVar[dict] = {  # the atlas's axis units
+        "gravity_per_length": "1/s^2",
+        "damping": "1/s",
+        "stiffness_per_pa": "1/(s^2 Pa)",
+        "rest_angle": "rad",
+    }
 
     def replace(self, **changes) -> SpringPendulum:
         return replace(self, **changes)

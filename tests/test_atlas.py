@@ -18,6 +18,9 @@ from pamjoint.cli import main
 from pamjoint.errors import ParameterError
 
 from .reference.joint_model import reference_cycle
+from .spring_pendulum import SpringPendulum
+
+SPRING = SpringPendulum()
 
 PN = np.linspace(1e5, 3e5, 9)
 DP = np.linspace(2e4, 1e5, 7)
@@ -249,6 +252,21 @@ def test_killed_cli_run_resumes(tmp_path):
         ),
         (dict(p_nominal=1e5, delta_p=4e4, width=0.1, workers=0), "workers must be an integer"),
         (dict(p_nominal=1e5, delta_p=4e4, width=0.1, store="x.txt"), "store must end in .nc"),
+        (dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=pj.Joint.paper()), "as joint="),
+        (dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=object()), "without _par, replace"),
+        (dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=SpringPendulum), "an instance"),
+        (
+            dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=SPRING, joint=pj.Joint.paper()),
+            "a joint or a model, not both",
+        ),
+        (
+            dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=SPRING, axes={"dampng": [0.1]}),
+            r"unknown axis 'dampng' \(did you mean 'damping'\?\); expected a SpringPendulum",
+        ),
+        (
+            dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=SPRING, axes={"damping": ["x"]}),
+            "damping must be a finite number, got .x.",
+        ),
     ],
 )
 def test_bad_input(kwargs, match):

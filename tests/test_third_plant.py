@@ -1,5 +1,5 @@
 """A third plant added in one file (``spring_pendulum.py``): the registry finds it, the
-kernels' Newton solves it, the atlas's chunk solver maps it and continuation follows it,
+kernels' Newton solves it, ``pj.atlas`` maps it and continuation follows it,
 each checked against a scipy integration of its equation written here again."""
 
 import math
@@ -11,8 +11,6 @@ from scipy.optimize import brentq
 
 import pamjoint as pj
 from pamjoint._numerics.engine import kernels, missing_hooks, plants
-from pamjoint._numerics.pack import Summary
-from pamjoint.sweep import _solve_chunk
 
 from . import spring_pendulum as spring
 
@@ -80,19 +78,26 @@ def test_newton_solves_it_as_the_reference_does():
     assert abs(cycle.multiplier - slope) < 1e-6
 
 
-def test_the_atlas_engine_maps_it():
-    """Rows of settings through the atlas's chunk solver (each warm-started from its
-    neighbour), two of them against the reference."""
-    dps = np.linspace(0.2e5, 0.8e5, 4)
-    pars = np.array([MODEL._par(PULSE.replace(delta_p=dp), 1e-10, mass_flows=True) for dp in dps])
-    predict = np.array([0, 1, 2, 3])
-    res = Summary(_solve_chunk(pars, predict))
-    assert list(res.status) == [0, 0, 0, 0]
-    amplitudes = res.fixed_point(0)
-    assert np.all(np.diff(amplitudes) > 0.0)  # a stronger pulse, a larger swing
-    for k in (0, 3):
-        theta, _, _ = _reference_cycle(MODEL, PULSE.replace(delta_p=dps[k]))
-        assert abs(amplitudes[k] - theta) < 1e-8
+def test_the_atlas_maps_it(tmp_path):
+    """``pj.atlas`` over the pulse's rise and width and a field of the model, each row
+    warm-started from its neighbour, stored and read back; points against the reference."""
+    dps, widths = np.linspace(0.2e5, 0.8e5, 4), np.array([0.08, 0.1])
+    args = (1.5e5, dps, widths)
+    kw = {"model": MODEL, "axes": {"damping": [0.15, 0.2]}, "store": tmp_path / "spring.nc"}
+    ds = pj.atlas(*args, **kw)
+    assert dict(ds.sizes) == {"damping": 2, "width": 2, "delta_p": 4}
+    assert int((ds.status == 0).sum()) == 16
+    assert "power_mW" not in ds and ds.damping.attrs["units"] == "1/s"
+    amplitudes = ds.amplitude_deg.values
+    assert np.all(np.diff(amplitudes, axis=-1) > 0.0)  # a stronger pulse, a larger swing
+    for damping, width, dp in ((0.15, 0.08, dps[0]), (0.2, 0.1, dps[3])):
+        pulse = PULSE.replace(delta_p=float(dp), width=width)
+        theta, period, slope = _reference_cycle(MODEL.replace(damping=damping), pulse)
+        point = ds.sel(damping=damping, width=width, delta_p=dp)
+        assert abs(math.radians(float(point.amplitude_deg)) - theta) < 1e-8
+        assert abs(float(point.period) - period) < 1e-8
+        assert abs(float(point.multiplier) - slope) < 1e-6
+    assert pj.atlas(*args, **kw).identical(ds)  # read back from the store
 
 
 def test_continuation_follows_it():

@@ -3,6 +3,7 @@ cores or on a Dask cluster, resumable from a store of finished chunks."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -26,7 +27,7 @@ from ._numerics.pack import (
 )
 from .cluster import run_on_dask
 from .errors import ParameterError
-from .joint import FIELDS, JOINT_FIELDS, JOINT_UNITS, PULSE_FIELDS, Joint
+from .joint import FIELDS, PULSE_FIELDS, Field, Joint, Pulse
 from .periodic import air_figures
 from .store import AtlasStore
 from .validate import check_instance, check_path, check_rtol, format_value
@@ -47,26 +48,32 @@ _PULSE_UNITS = {k: v.unit for k, v in PULSE_FIELDS.items()}
 _LONG_NAMES = {k: v.description for k, v in PULSE_FIELDS.items()}
 
 
-def _cycle_variables(r, s, joint):
+def _cycle_variables(r, s, plant):
     """Dataset variables from kernel results r (rows, see Summary) at settings s (which
-    hold the joint fields that are axes; the others come from ``joint``)."""
+    hold the plant fields that are axes; the others come from ``plant``). The muscles'
+    power and air only for a joint."""
     r = Summary(r)
     period = r.period
-    power = r.quadrature("work") / period
-    gas = {k: s.get(k, getattr(joint, k)) for k in _AIR_FIELDS}
-    air = air_figures(s["p_nominal"], s["delta_p"], r.quadrature("air_high"), period, power, **gas)
-    return {
+    out = {
         "amplitude_deg": np.degrees(r.fixed_point(0)),
         "period": period,
         "multiplier": r.leading_multiplier(),
-        "power_mW": 1e3 * power,
         "dmap_dwidth": r.map_slopes()[:, 0],
         "deadbeat_gain": r.deadbeat_gain,
         "theta_min_deg": np.degrees(r.valley),
-        **air,
         "iterations": r.iterations,
         "evaluations": r.evaluations,
     }
+    if isinstance(plant, Joint):
+        power = r.quadrature("work") / period
+        gas = {k: s.get(k, getattr(plant, k)) for k in _AIR_FIELDS}
+        out["power_mW"] = 1e3 * power
+        out.update(
+            air_figures(
+                s["p_nominal"], s["delta_p"], r.quadrature("air_high"), period, power, **gas
+            )
+        )
+    return out
 
 
 # dataset variables: name -> (unit, long name)
@@ -85,14 +92,33 @@ _VARIABLES = {
     "iterations": ("1", "Newton iterations"),
     "evaluations": ("1", "return-map evaluations"),
 }
+_JOINT_ONLY = (
+    "power_mW",
+    "air_mg_per_cycle",
+    "free_air_nl_min",
+    "pneumatic_power_mW",
+    "efficiency",
+)  # the muscles' work and air: a model of another plant has neither
 _POINTS_PER_CHUNK = 256
 _AIR_FIELDS = ("gas_constant", "gas_temperature", "ambient_pressure")
 
 
-def _as_values(name: str, value) -> np.ndarray:
+def _plant_fields(plant) -> dict[str, Field]:
+    """The fields an atlas may vary of a plant: a Joint's table, or a model's dataclass
+    fields (numbers; their units from the model's ``units`` mapping where it has one)."""
+    if isinstance(plant, Joint):
+        return FIELDS
+    units = getattr(plant, "units", {})
+    return {
+        f.name: Field(f.name, units.get(f.name, ""), f.name, f.name, low=None)
+        for f in dataclasses.fields(plant)
+    }
+
+
+def _as_values(name: str, value, fields=FIELDS) -> np.ndarray:
     """A setting or axis as a 1-D array, each value checked like the field itself,
     strictly increasing (numbers) and without repeats."""
-    spec = PULSE_FIELDS.get(name) or FIELDS[name]
+    spec = PULSE_FIELDS.get(name) or fields[name]
     vals = [value] if np.ndim(value) == 0 else list(np.asarray(value, dtype=object).ravel())
     if np.ndim(value) > 1 or not vals:
         raise ParameterError(f"{name} must be a value or a non-empty 1-D sequence, got {value!r}")
@@ -118,8 +144,14 @@ class _Grid:
     dims: list[str]
     coords: dict[str, np.ndarray]
     fixed: dict[str, float]
-    joint: Joint
-    joint_dims: list[str]
+    plant: object  # the Joint, or a model of another plant (see atlas)
+    plant_dims: list[str]
+
+    @property
+    def variables(self) -> list[str]:
+        """The dataset's variables (a model of another plant has no muscles' air)."""
+        joint = isinstance(self.plant, Joint)
+        return [n for n in _VARIABLES if joint or n not in _JOINT_ONLY]
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -166,19 +198,24 @@ class _Grid:
         s = self.settings(flat)
         pars = empty_parameters(flat.size)
         valid = np.ones(flat.size, dtype=bool)
-        # one Joint per distinct combination of joint-field values in the chunk
-        keys = [tuple(s[n][i] for n in self.joint_dims) for i in range(flat.size)]
+        # one plant per distinct combination of its field values in the chunk
+        keys = [tuple(s[n][i] for n in self.plant_dims) for i in range(flat.size)]
         for combo in dict.fromkeys(keys):
-            sel = np.array([k == combo for k in keys])
-            joint = self.joint.replace(
+            sel = np.flatnonzero([k == combo for k in keys])
+            plant = self.plant.replace(
                 **{
                     n: (v if isinstance(v, str) else float(v))
-                    for n, v in zip(self.joint_dims, combo, strict=True)
+                    for n, v in zip(self.plant_dims, combo, strict=True)
                 }
             )
-            pn, dp, w = s["p_nominal"][sel], s["delta_p"][sel], s["width"][sel]
-            pars[sel] = pack_joint(joint, pn, dp, w, rtol=rtol)
-            valid[sel] = joint.settings_allowed(pn, dp, w)
+            if isinstance(plant, Joint):
+                pn, dp, w = s["p_nominal"][sel], s["delta_p"][sel], s["width"][sel]
+                pars[sel] = pack_joint(plant, pn, dp, w, rtol=rtol)
+                valid[sel] = plant.settings_allowed(pn, dp, w)
+            else:  # a model packs one pulse at a time
+                for i in sel:
+                    pulse = Pulse(*(float(s[n][i]) for n in ("p_nominal", "delta_p", "width")))
+                    pars[i] = plant._par(pulse, rtol, mass_flows=True)
         # along a row: extrapolate from up to three previous points; a new row starts from
         # the end of the previous one (the serpentine path)
         pos = np.arange(flat.size) % self.inner
@@ -187,14 +224,6 @@ class _Grid:
         predict[0] = 0
         predict[~valid] = -1
         return pars, predict, flat
-
-    def joint_at(self, flat_index: int) -> Joint:
-        s = self.settings(np.array([flat_index]))
-        return (
-            self.joint.replace(**{n: s[n][0] for n in self.joint_dims})
-            if (self.joint_dims)
-            else self.joint
-        )
 
 
 _NO_GUESS = np.zeros(SECTION_SIZE)
@@ -234,10 +263,11 @@ def grid_points(p_nominal, delta_p, width, axes=None) -> int:
     return n
 
 
-def _build_grid(p_nominal, delta_p, width, joint, axes) -> _Grid:
+def _build_grid(p_nominal, delta_p, width, plant, axes) -> _Grid:
     axes = dict(axes or {})
     grid_points(p_nominal, delta_p, width, axes)
     given = {"p_nominal": p_nominal, "delta_p": delta_p, "width": width}
+    fields = _plant_fields(plant)
     for name in list(axes):
         if name in PULSE_SETTINGS:
             if given[name] is not None:
@@ -245,20 +275,20 @@ def _build_grid(p_nominal, delta_p, width, joint, axes) -> _Grid:
                     f"{name} is given both as an argument and in axes; give it once"
                 )
             given[name] = axes.pop(name)
-        elif name not in JOINT_FIELDS:
+        elif name not in fields:
             import difflib
 
-            close = difflib.get_close_matches(name, [*JOINT_FIELDS, *PULSE_SETTINGS], n=1)
+            close = difflib.get_close_matches(name, [*fields, *PULSE_SETTINGS], n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise ParameterError(
-                f"unknown axis {name!r}{hint}; expected a Joint field "
-                f"({', '.join(JOINT_FIELDS)}) or a pulse setting ({', '.join(PULSE_SETTINGS)})"
+                f"unknown axis {name!r}{hint}; expected a {type(plant).__name__} field "
+                f"({', '.join(fields)}) or a pulse setting ({', '.join(PULSE_SETTINGS)})"
             )
-    coords, fixed, dims, joint_dims = {}, {}, [], []
+    coords, fixed, dims = {}, {}, []
     for name, value in axes.items():
-        coords[name] = _as_values(name, value)
+        coords[name] = _as_values(name, value, fields)
         dims.append(name)
-        joint_dims.append(name)
+    plant_dims = list(dims)
     for name in PULSE_SETTINGS:
         arr = _as_values(name, given[name])
         if np.ndim(given[name]) == 0:
@@ -266,26 +296,31 @@ def _build_grid(p_nominal, delta_p, width, joint, axes) -> _Grid:
         else:
             coords[name] = arr
             dims.append(name)
-    for name in joint_dims:  # every value must make a valid joint (clear error up front)
+    for name in plant_dims:  # every value must make a valid plant (clear error up front)
         for v in coords[name]:
-            joint.replace(**{name: v})
-    return _Grid(dims=dims, coords=coords, fixed=fixed, joint=joint, joint_dims=joint_dims)
+            plant.replace(**{name: v})
+    return _Grid(dims=dims, coords=coords, fixed=fixed, plant=plant, plant_dims=plant_dims)
 
 
 def _signature(grid: _Grid, rtol: float) -> str:
     from . import __version__
 
     h = hashlib.sha256()
-    joint = grid.joint.to_dict()
-    if grid.joint.muscle_model == "tabulated":  # the file's curves, not only its path
-        t = grid.joint.table
-        joint["muscle_table"] = [t.shortest, t.longest, t.g, t.h]
+    if isinstance(grid.plant, Joint):
+        plant = {"joint": grid.plant.to_dict()}
+        if grid.plant.muscle_model == "tabulated":  # the file's curves, not only its path
+            t = grid.plant.table
+            plant["joint"]["muscle_table"] = [t.shortest, t.longest, t.g, t.h]
+    else:
+        model = dataclasses.asdict(grid.plant)
+        plant = {"model": f"{type(grid.plant).__module__}.{type(grid.plant).__qualname__}"}
+        plant["fields"] = model
     h.update(
         json.dumps(
             {
                 "dims": grid.dims,
                 "fixed": grid.fixed,
-                "joint": joint,
+                **plant,
                 "rtol": rtol,
                 "version": __version__,
                 "chunk": grid.rows_per_chunk(),
@@ -314,13 +349,16 @@ def atlas(
     rtol: float = 1e-10,
     overwrite: bool = False,
     walker=None,
+    model=None,
     wait: bool = False,
 ):
     """Limit-cycle properties over a grid of settings, as an ``xarray.Dataset``.
 
     With ``walker`` (a :mod:`pamjoint.walking` walker) the grid is of gaits instead: the
     pulse settings and the walker's fields in ``axes`` (see
-    :func:`pamjoint.walking.gait_atlas`).
+    :func:`pamjoint.walking.gait_atlas`). With ``model`` (a plant added through the model
+    protocol, ``docs/internals.md``) the grid is of that plant's cycles, solved, stored
+    and distributed as a joint's.
 
     Parameters
     ----------
@@ -349,6 +387,11 @@ def atlas(
     walker : SimplestWalker or PneumaticWalker, optional
         Map gaits of this walker instead (:func:`pamjoint.walking.gait_atlas`, with
         ``store``, ``client`` and ``progress`` as here; no ``joint``).
+    model : dataclass, optional
+        A registered plant's model (a frozen dataclass of numbers with ``replace`` and
+        ``_par(pulse, rtol, mass_flows)``, ``docs/internals.md``): map its cycles instead
+        of a joint's; ``axes`` may name its fields. Its dataset has no muscle power or
+        air (those are a joint's).
     wait : bool
         When another process is writing ``store``, wait for it (and then read back what
         it wrote) instead of refusing.
@@ -387,10 +430,15 @@ def atlas(
             overwrite=overwrite,
             wait=wait,
         )
-    joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
+    if model is not None:
+        if joint is not None:
+            raise ParameterError("give a joint or a model, not both")
+        plant = _check_model(model)
+    else:
+        plant = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     if axes is not None and not isinstance(axes, Mapping):
-        raise ParameterError(f"axes must be a dict of Joint field -> values, got {axes!r}")
-    grid = _build_grid(p_nominal, delta_p, width, joint, axes)
+        raise ParameterError(f"axes must be a dict of field name -> values, got {axes!r}")
+    grid = _build_grid(p_nominal, delta_p, width, plant, axes)
     workers = _check_workers(workers)
     rtol = check_rtol(rtol)
     signature = _signature(grid, rtol)
@@ -407,15 +455,35 @@ def atlas(
             cstore.close()
 
 
+def _check_model(model):
+    """``model`` if it keeps the model protocol the atlas uses, else a ParameterError."""
+    from .walking import PneumaticWalker, SimplestWalker
+
+    if isinstance(model, Joint | SimplestWalker | PneumaticWalker):
+        kind = "joint" if isinstance(model, Joint) else "walker"
+        raise ParameterError(f"model: give a {type(model).__name__} as {kind}=, not model=")
+    lacking = [n for n in ("_par", "replace") if not callable(getattr(model, n, None))] + (
+        [] if dataclasses.is_dataclass(model) else ["dataclass fields"]
+    )
+    if isinstance(model, type):
+        raise ParameterError(f"model must be an instance, got the class {model.__name__}")
+    if lacking:
+        raise ParameterError(
+            f"model must be a plant's model (a dataclass instance with replace and _par: "
+            f"docs/internals.md), got {type(model).__name__} without {', '.join(lacking)}"
+        )
+    return model
+
+
 def _compute(grid, signature, rtol, workers, client, progress, cstore):
     """The atlas's chunks (those the store has not kept), on threads or Dask."""
     chunks = grid.chunks()
-    out = {name: np.full(grid.size, np.nan) for name in _VARIABLES}
+    out = {name: np.full(grid.size, np.nan) for name in grid.variables}
     status = np.full(grid.size, INVALID, dtype=np.int8)
 
     def absorb(k: int, results: np.ndarray) -> None:
         flat = grid.path(chunks[k])
-        for name, v in _cycle_variables(results, grid.settings(flat), grid.joint).items():
+        for name, v in _cycle_variables(results, grid.settings(flat), grid.plant).items():
             out[name][flat] = v
         status[flat] = Summary(results).status.astype(np.int8)
 
@@ -566,7 +634,8 @@ def _dataset(grid, out, status, signature, rtol):
     for name in out:  # values only where a cycle was found
         out[name] = np.where(cycle | (name in ("iterations", "evaluations")), out[name], np.nan)
     data = {}
-    for name, (unit, long_name) in _VARIABLES.items():
+    for name in grid.variables:
+        unit, long_name = _VARIABLES[name]
         data[name] = (dims, out[name].reshape(shape), {"units": unit, "long_name": long_name})
     data["in_working_area"] = (
         dims,
@@ -588,20 +657,26 @@ def _dataset(grid, out, status, signature, rtol):
         },
     )
     coords = {}
+    fields = _plant_fields(grid.plant)
     for d in dims:
-        unit = _PULSE_UNITS.get(d) or JOINT_UNITS[d]
+        unit = _PULSE_UNITS.get(d) or fields[d].unit
         coords[d] = (d, grid.coords[d], {"units": unit, "long_name": _LONG_NAMES.get(d, d)})
     for name, v in grid.fixed.items():
         coords[name] = ((), v, {"units": _PULSE_UNITS[name], "long_name": _LONG_NAMES[name]})
-    attrs = {f"joint_{k}": v for k, v in grid.joint.to_dict().items()}
+    if isinstance(grid.plant, Joint):
+        kind, title = "joint", "the phasic McKibben joint"
+        attrs = {f"joint_{k}": v for k, v in grid.plant.to_dict().items()}
+    else:
+        kind, title = "model", f"a {type(grid.plant).__name__}"
+        attrs = {f"model_{k}": v for k, v in dataclasses.asdict(grid.plant).items()}
     attrs.update(
         {
-            "title": "pamjoint atlas: limit cycles of the phasic McKibben joint",
+            "title": f"pamjoint atlas: limit cycles of {title}",
             "pamjoint_version": __version__,
             "status_meanings": S.meanings(),
             "rtol": rtol,
             "signature": signature,
-            "joint_axes": ", ".join(grid.joint_dims),
+            f"{kind}_axes": ", ".join(grid.plant_dims),
         }
     )
     return xr.Dataset(data, coords=coords, attrs=attrs)
