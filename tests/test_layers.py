@@ -1,5 +1,6 @@
 """The package's layers: plotting draws what it is given (it imports no analysis), and
-checks of output paths live with the other output checks."""
+checks of output paths live with the other output checks; importing the package loads no
+heavy library."""
 
 import ast
 from pathlib import Path
@@ -126,3 +127,27 @@ def test_the_layout_check_can_fail(tmp_path):
         (tmp_path / "m.py").write_text(text)
         assert _reads_the_layout(tmp_path / "m.py")
     assert not _reads_the_layout(SRC / "limit_cycle.py")
+
+
+# what `import pamjoint` must not load: each costs a start-up a cached first cycle can't
+# spare (scipy.optimize alone 0.4 s), and is imported where it is used
+HEAVY = ("scipy.optimize", "scipy.linalg", "xarray", "matplotlib", "dask", "distributed")
+
+
+def _loaded_by_import(*names: str) -> list[str]:
+    import subprocess
+    import sys
+
+    code = (
+        f"import sys, {', '.join(names)}; print(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return out.stdout.split()
+
+
+def test_importing_pamjoint_loads_no_heavy_library():
+    assert _loaded_by_import("pamjoint") == []
+
+
+def test_the_heavy_library_check_can_fail():
+    assert "scipy.optimize" in _loaded_by_import("pamjoint", "scipy.optimize")

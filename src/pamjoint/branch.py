@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import status as S
 from ._numerics import pack as _pack
@@ -638,7 +637,7 @@ def _trace(problem, first, stop, h, hmax, max_points, special=None):
         limit = None
         y, lam = problem.unscale(b.w)
         if (lam - stop) * sign > 0.0:  # passed the stop: end exactly there
-            sig = brentq(_parameter_offset, 0.0, h, args=(problem, a, lam_stop), xtol=1e-14)
+            sig = _brentq(_parameter_offset, 0.0, h, args=(problem, a, lam_stop), xtol=1e-14)
             b, _ = _along(problem, a, sig)
             b.tangent = _tangent(problem, b.ev, a.tangent)
             _special_between(problem, a, b, sig, tests_prev, special, len(points) - 1)
@@ -650,6 +649,14 @@ def _trace(problem, first, stop, h, hmax, max_points, special=None):
         points.append(b)
         h = min(hmax, h * (1.6 if b.iterations <= 3 else 1.0 if b.iterations <= 5 else 0.5))
     return _branch(problem, points, special, end)
+
+
+def _brentq(*args, **kwargs):
+    """scipy's brentq, imported when a branch first needs it (importing scipy.optimize
+    with pamjoint would add 0.4 s to every process's start)."""
+    from scipy.optimize import brentq
+
+    return brentq(*args, **kwargs)
 
 
 def _parameter_offset(s, problem, a, lam_scaled):
@@ -672,7 +679,7 @@ def _special_between(problem, a, b, sigma, tests_a, special, index):
             return problem.tests(*problem.unscale(p.w), p.ev)[kind]
 
         try:
-            s0 = brentq(f, 0.0, sigma, xtol=1e-12 * max(sigma, 1e-12), rtol=1e-14)
+            s0 = _brentq(f, 0.0, sigma, xtol=1e-12 * max(sigma, 1e-12), rtol=1e-14)
         except (_Unlocatable, ValueError):
             continue
         p, _ = _along(problem, a, s0)
@@ -703,7 +710,7 @@ def _locate_run_away(problem, a, h, index):
     fa, fb = f(0.0), f(h)
     if not (fa < 0.0 < fb):
         return None
-    s0 = brentq(f, 0.0, h, xtol=1e-13 * max(h, 1e-12), rtol=1e-15)
+    s0 = _brentq(f, 0.0, h, xtol=1e-13 * max(h, 1e-12), rtol=1e-15)
     p, _ = _along(problem, a, s0)
     if p is None:
         return None
