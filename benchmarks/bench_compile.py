@@ -6,6 +6,8 @@
    a simulation, a damping fit); the kernel numba compiles first names the way in, and the
    call's wall time is what the first-compile notice states when a call goes in by that
    kernel (``--save`` writes ``src/pamjoint/first_compile.json`` with the kernels' stamp).
+   Each is measured REPEATS times, the passes interleaved (a shared machine's speed swings
+   by 1.5x within minutes): the median is what is printed and saved, with the range.
 2. The README's main paths one after another (a limit cycle, simulate with a push, a
    dead-beat and an exact controller, a 10 x 10 atlas, a damping fit, one gait of each
    walker), in a fresh process with an empty cache (compiling), then in another fresh
@@ -13,6 +15,7 @@
 """
 
 import json
+import statistics
 import sys
 import tempfile
 
@@ -91,15 +94,30 @@ print(json.dumps(t))
 """
 
 
+REPEATS = 3
+
+
 def main():
-    entries = {}
-    for name, call in ENTRIES.items():
-        with tempfile.TemporaryDirectory() as cache:
-            r = fresh_process(_ENTRY.format(call=call), cache)
-        entries[name] = {"kernel": r["entry"], "seconds": r["seconds"]}
-    print("each way in alone, empty cache, fresh process (the kernel compiled first):")
+    runs = {name: [] for name in ENTRIES}
+    for _ in range(REPEATS):
+        for name, call in ENTRIES.items():
+            with tempfile.TemporaryDirectory() as cache:
+                runs[name].append(fresh_process(_ENTRY.format(call=call), cache))
+    entries = {
+        name: {
+            "kernel": r[0]["entry"],
+            "seconds": statistics.median(x["seconds"] for x in r),
+            "runs": [x["seconds"] for x in r],
+        }
+        for name, r in runs.items()
+    }
+    print(f"each way in alone, empty cache, fresh process (median of {REPEATS}, range; the")
+    print("kernel compiled first):")
     for name, e in entries.items():
-        print(f"  {name:<28} {e['seconds']:>7.1f} s  by {e['kernel']}")
+        print(
+            f"  {name:<28} {e['seconds']:>7.1f} s  ({min(e['runs']):.0f}-{max(e['runs']):.0f} s)"
+            f"  by {e['kernel']}"
+        )
     print("each plant's kernel set, compiled alone (its first call, empty cache):")
     for plant, entry in PLANTS.items():
         print(f"  {plant:<28} {entries[entry]['seconds']:>7.1f} s")

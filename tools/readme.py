@@ -202,13 +202,15 @@ def table_timings() -> str:
     machines = sorted({r["machine"] for r in runs})
     dates = sorted({r["date"] for r in runs})
     stamps = sorted({r.get("kernel_stamp", "?")[:12] for r in runs})
+    runs_each = len(next(iter(comp["entries"].values())).get("runs", [0])) if comp else 1
+    repeats = f" (each first call alone: the median of {runs_each} runs)" if runs_each > 1 else ""
     lines.append("")
     lines.append(
         f"Measured on {', '.join(machines)}, {dates[0]}"
         + (f" to {dates[-1]}" if len(dates) > 1 else "")
         + f", kernels {', '.join(stamps)} (the stamp of their sources; a test fails when the "
         "kernels change until they are measured again); wall times, a first run in a fresh "
-        "process with an empty numba cache; `python benchmarks/bench_*.py --save`."
+        f"process with an empty numba cache{repeats}; `python benchmarks/bench_*.py --save`."
     )
     return "\n".join(lines)
 
