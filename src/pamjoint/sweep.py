@@ -312,9 +312,9 @@ def _signature(grid: _Grid, rtol: float) -> str:
             t = grid.plant.table
             plant["joint"]["muscle_table"] = [t.shortest, t.longest, t.g, t.h]
     else:
-        model = dataclasses.asdict(grid.plant)
-        plant = {"model": f"{type(grid.plant).__module__}.{type(grid.plant).__qualname__}"}
-        plant["fields"] = model
+        kind = type(grid.plant)
+        plant = {"model": f"{kind.__module__}.{kind.__qualname__}"}
+        plant["fields"] = dataclasses.asdict(grid.plant)
     h.update(
         json.dumps(
             {
@@ -326,6 +326,7 @@ def _signature(grid: _Grid, rtol: float) -> str:
                 "chunk": grid.rows_per_chunk(),
             },
             sort_keys=True,
+            default=repr,  # a model's field that is not a JSON number (its repr names it)
         ).encode()
     )
     for d in grid.dims:  # every coordinate with its name, length and type
