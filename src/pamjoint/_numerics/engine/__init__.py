@@ -144,9 +144,13 @@ def kernels(tag: int) -> types.ModuleType:
         return package
 
 
-def kernels_for(par) -> types.ModuleType:
-    """The kernel set of the plant a parameter vector (or the first of its rows) names."""
-    return kernels(np.asarray(par).reshape(-1)[P_PLANT])
+def kernels_for(par):
+    """The kernel set of the plant a parameter vector (or the first of its rows) names, as
+    the Python side calls it: tiered (:mod:`pamjoint._numerics.tiers`: interpreted until
+    numba has compiled it, in a background process)."""
+    from ..tiers import tiered
+
+    return tiered(kernels(np.asarray(par).reshape(-1)[P_PLANT]))
 
 
 def set_stamp(module_name: str) -> str | None:

@@ -1,0 +1,411 @@
+"""Two tiers of one kernel set: its kernels' own source run by Python answers a call
+while a background process has numba compile them; once compiled (or found in numba's
+cache) the compiled kernels answer.
+
+numba needs 15-50 s to compile a plant's machinery (its typing and lowering alone are
+most of it), while the same source run by Python finds the paper's cycle in about 0.1 s:
+a kernel set is a few hundred steps of a Runge-Kutta scheme, not a hot loop yet. So the
+first call of a process whose kernels numba has not cached runs the kernels'
+*interpreted twins* (:func:`interpreted`: the same code objects, calling each other's
+twins instead of the compiled functions) and asks one background process per process
+(``python -m pamjoint._numerics.tiers``) to compile that kernel for the argument types
+of the call, into numba's cache. A later call whose kernel the background has compiled
+loads it from the cache and runs compiled. One source, two ways to run it: the two
+tiers give the same numbers (``tests/test_tiers.py`` holds them to it, kernel by
+kernel and plant by plant).
+
+A twin that fails where the compiled kernel would not (Python raises on a division by
+zero, a ``math`` domain error or an overflow, which numba's numpy error model turns
+into inf or NaN) is not trusted: the call's arrays are put back as they were and the
+call waits for the compiled kernel. ``PAMJOINT_BACKGROUND_COMPILE=0`` turns the
+interpreted tier off: every call compiles in the calling process and waits, as numba
+does (the benchmarks measure compile times that way).
+
+Only the Python side's calls into a kernel set go through here (:func:`tiered`, which
+:func:`pamjoint._numerics.engine.kernels_for` returns); a kernel called directly
+compiles as numba does. This package is Python only and outside the kernels' stamp.
+"""
+
+from __future__ import annotations
+
+import atexit
+import base64
+import json
+import os
+import pickle
+import subprocess
+import sys
+import threading
+import types
+
+import numpy as np
+from numba.core.dispatcher import Dispatcher
+
+ENV = "PAMJOINT_BACKGROUND_COMPILE"  # "0": no interpreted tier, compile in the caller
+
+_LOCK = threading.RLock()
+_TWINS: dict = {}  # a kernel's Python function: its interpreted twin
+_TWIN_GLOBALS: dict[int, tuple[dict, dict]] = {}  # id(module dict): (it, its twin)
+_TIERED: dict = {}  # a kernel: its Tiered
+_noticed = threading.Event()
+
+
+def background_enabled() -> bool:
+    """Whether calls into a kernel set that numba has not compiled run interpreted while a
+    background process compiles it (``PAMJOINT_BACKGROUND_COMPILE``, default on)."""
+    return os.environ.get(ENV, "1").strip().lower() not in ("0", "no", "off", "false")
+
+
+# --- the interpreted twins -----------------------------------------------------------
+
+
+def interpreted(fn):
+    """The interpreted twin of a compiled function (or of a Python function that calls
+    compiled ones): its own code object run by Python, with every compiled function it
+    reaches (through its module's globals, a module's attributes or its closure)
+    replaced by that function's twin."""
+    py = getattr(fn, "py_func", fn)
+    with _LOCK:
+        twin = _TWINS.get(py)
+        if twin is None:
+            twin = types.FunctionType(
+                py.__code__, _twin_globals(py.__globals__), py.__name__, py.__defaults__,
+                _twin_closure(py.__closure__),
+            )  # fmt: skip
+            twin.__kwdefaults__ = py.__kwdefaults__
+            twin.__qualname__ = py.__qualname__
+            twin.__doc__ = py.__doc__
+            _TWINS[py] = twin
+        return twin
+
+
+def _twin_value(value):
+    if isinstance(value, Dispatcher):
+        return interpreted(value)
+    if isinstance(value, types.ModuleType) and any(
+        isinstance(v, Dispatcher) for v in vars(value).values()
+    ):
+        twin = types.ModuleType(value.__name__, value.__doc__)
+        vars(twin).update(_twin_globals(vars(value)))
+        return twin
+    return value
+
+
+def _twin_globals(namespace: dict) -> dict:
+    """A copy of a module's namespace with its compiled functions' twins (made once per
+    module; filled after it is registered, so modules that import each other close)."""
+    found = _TWIN_GLOBALS.get(id(namespace))
+    if found is not None:
+        return found[1]
+    twin = dict(namespace)
+    _TWIN_GLOBALS[id(namespace)] = (namespace, twin)
+    for name, value in namespace.items():
+        twin[name] = _twin_value(value)
+    return twin
+
+
+def _twin_closure(cells):
+    if cells is None:
+        return None
+    return tuple(types.CellType(_twin_value(c.cell_contents)) for c in cells)
+
+
+def _as_compiled(value):
+    """What the compiled kernel returns for the twin's value: numbers as Python's."""
+    if isinstance(value, tuple):
+        return tuple(_as_compiled(v) for v in value)
+    if isinstance(value, np.generic) and np.ndim(value) == 0:
+        return value.item()
+    return value
+
+
+# --- a kernel as the Python side calls it --------------------------------------------
+
+
+def _load_cached(kernel, sig) -> bool:
+    """Load ``kernel`` for the argument types ``sig`` from numba's cache, if it is there
+    (numba's own Dispatcher.compile, without its fallback of compiling)."""
+    if sig in kernel.overloads:
+        return True
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock:
+        cres = kernel._cache.load_overload(sig, kernel.targetctx)
+        if cres is None:
+            return False
+        if not cres.objectmode:
+            kernel.targetctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
+        kernel.add_overload(cres)
+    return True
+
+
+class Tiered:
+    """A compiled function of a kernel set, called from Python: compiled when numba has
+    it, else interpreted while the background compiles it (``where`` is (module,
+    attribute), how the background finds it)."""
+
+    def __init__(self, kernel, where: tuple[str, str]):
+        self.kernel = kernel
+        self.where = where
+        self._through = False  # compiled for the call's types: call it directly
+        self._jobs: dict = {}  # argument types: the background's job
+
+    def __call__(self, *args):
+        if self._through:
+            return self.kernel(*args)
+        return self._first_calls(args)
+
+    def _first_calls(self, args):
+        kernel = self.kernel
+        sig = tuple(kernel.typeof_pyval(a) for a in args)
+        with _LOCK:
+            job = self._jobs.get(sig)
+            if job is None and not self._through:
+                if not background_enabled() or _load_cached(kernel, sig):
+                    self._through = True
+                else:
+                    job = self._jobs[sig] = _background().request(self.where, sig)
+        if job is None or job.done.is_set():
+            return self._compiled(sig, job, args)
+        saved = [a.copy() if isinstance(a, np.ndarray) else None for a in args]
+        try:
+            with np.errstate(all="ignore"):
+                return _as_compiled(interpreted(kernel)(*args))
+        except Exception:  # a Python error the compiled kernel does not raise: wait for it
+            for a, s in zip(args, saved, strict=True):
+                if s is not None:
+                    a[...] = s
+            job.done.wait()
+            return self._compiled(sig, job, args)
+
+    def _compiled(self, sig, job, args):
+        if job is not None:
+            with _LOCK:
+                if job.ok:
+                    _load_cached(self.kernel, sig)
+                self._through = True
+        return self.kernel(*args)  # compiles here if the cache still lacks it
+
+
+def _tiered_kernel(kernel, where):
+    with _LOCK:
+        found = _TIERED.get(kernel)
+        if found is None:
+            found = _TIERED[kernel] = Tiered(kernel, where)
+        return found
+
+
+class _Part:
+    """A module of a kernel set as the Python side calls it: its compiled functions
+    tiered, its Python functions calling the tiered ones."""
+
+    def __init__(self, module):
+        self._module = module
+        self._calls = None
+
+    def __getattr__(self, name):
+        value = getattr(self._module, name)
+        if isinstance(value, Dispatcher):
+            value = _tiered_kernel(value, (self._module.__name__, name))
+        elif isinstance(value, types.FunctionType) and value.__module__ == self._module.__name__:
+            if self._calls is None:
+                self._calls = {
+                    k: _tiered_kernel(v, (self._module.__name__, k))
+                    if isinstance(v, Dispatcher)
+                    else v
+                    for k, v in vars(self._module).items()
+                }
+            value = types.FunctionType(
+                value.__code__, self._calls, value.__name__, value.__defaults__, value.__closure__
+            )
+        setattr(self, name, value)
+        return value
+
+
+class TieredSet:
+    """A plant's kernel set (:func:`pamjoint._numerics.engine.kernels`) as the Python
+    side calls it: ``plants``, ``integrator`` and ``cycles`` tiered."""
+
+    def __init__(self, package):
+        self.package = package
+        self.plants = _Part(package.plants)
+        self.integrator = _Part(package.integrator)
+        self.cycles = _Part(package.cycles)
+
+    def __getattr__(self, name):
+        return getattr(self.package, name)
+
+
+_SETS: dict[str, TieredSet] = {}
+
+
+def tiered(package) -> TieredSet:
+    """The tiered form of a kernel set (one per set)."""
+    found = _SETS.get(package.__name__)
+    if found is None:
+        with _LOCK:
+            found = _SETS.setdefault(package.__name__, TieredSet(package))
+    return found
+
+
+# --- the background ------------------------------------------------------------------
+
+
+class _Job:
+    def __init__(self):
+        self.done = threading.Event()
+        self.ok = False
+
+
+class _Background:
+    """The process compiling this process's kernels, fed one request per line."""
+
+    def __init__(self):
+        # the same pamjoint and the same plant modules as this process
+        env = {**os.environ, ENV: "0", "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", __name__],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            env=env,
+            text=True,
+            bufsize=1,
+        )
+        self.jobs: dict[int, _Job] = {}
+        self.pid = os.getpid()
+        self.reader = threading.Thread(target=self._replies, daemon=True, name="pamjoint-compile")
+        self.reader.start()
+
+    def _send(self, obj) -> bool:
+        try:
+            self.proc.stdin.write(base64.b64encode(pickle.dumps(obj)).decode() + "\n")
+            self.proc.stdin.flush()
+            return True
+        except (OSError, ValueError):  # the background is gone
+            return False
+
+    def request(self, where, sig) -> _Job:
+        from ..engine import plants
+
+        job = _Job()
+        with _LOCK:
+            number = len(self.jobs)
+            self.jobs[number] = job
+        _notice()
+        if not self._send((number, plants(), where, sig)):
+            job.done.set()
+        return job
+
+    def _replies(self):
+        for line in self.proc.stdout:
+            number, _, word = line.strip().partition(" ")
+            job = self.jobs.get(int(number)) if number.isdigit() else None
+            if job is not None:
+                job.ok = word == "ok"
+                job.done.set()
+        self.proc.stdout.close()
+        for job in list(self.jobs.values()):  # the background ended: nothing more comes
+            job.done.set()
+
+
+_BACKGROUND: list[_Background] = []
+
+
+def _background() -> _Background:
+    with _LOCK:
+        if not _BACKGROUND or _BACKGROUND[0].pid != os.getpid():  # none yet, or forked
+            _BACKGROUND[:] = [_Background()]
+        return _BACKGROUND[0]
+
+
+def _notice():
+    if _noticed.is_set():
+        return
+    _noticed.set()
+    from .. import first_compile_times
+
+    data = first_compile_times()
+    how_long = (
+        "" if data is None else f", about {max(data['seconds'].values()):.0f} s at most"
+        f" (measured on {data['machine']})"
+    )
+    print(
+        "pamjoint: compiling the numerical kernels in the background (once: later runs "
+        f"load them from the cache{how_long}); until then they run as Python, slower",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+@atexit.register
+def _let_it_finish():
+    """At exit the background finishes the kernel it is compiling (for the next run's
+    cache) and skips the rest; its end is not waited for."""
+    for b in _BACKGROUND:
+        if b.pid == os.getpid():
+            try:
+                b.proc.stdin.close()
+            except OSError:
+                pass
+            b.proc.returncode = 0  # not ours to wait for: no ResourceWarning at exit
+
+
+def compile_request(where, sig, plants: dict[int, str]) -> None:
+    """Compile the kernel ``where`` = (module, attribute) names for the argument types
+    ``sig`` into numba's cache (the background process's work)."""
+    import importlib
+
+    from .. import engine
+
+    for tag, module in plants.items():
+        if engine.plants().get(tag) != module:
+            engine.register(tag, module)
+    module, name = where
+    if module.startswith(engine._PREFIX):  # a set's module: load the set first
+        engine.kernels(int(module[len(engine._PREFIX) :].split("_", 1)[0]))
+    getattr(importlib.import_module(module), name).compile(sig)
+
+
+def _serve():
+    """The background process: compile each request, one at a time on the machine, and
+    answer ``<number> ok`` or ``<number> failed``; requests that come after the caller
+    has ended are not started."""
+    parent = os.getppid()
+    for line in sys.stdin:
+        if os.getppid() != parent:
+            return
+        number, plants, where, sig = pickle.loads(base64.b64decode(line))
+        try:
+            with _machine_lock():
+                compile_request(where, sig, plants)
+            word = "ok"
+        except Exception as e:  # said to the caller, who then compiles it itself
+            word = f"failed {type(e).__name__}: {e}".replace("\n", " ")
+        print(f"{number} {word}", flush=True)
+
+
+class _machine_lock:
+    """One background compilation at a time on this machine (for this user)."""
+
+    def __enter__(self):
+        import tempfile
+
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock
+            self.file = None
+            return self
+        user = os.environ.get("USER") or str(os.getuid())
+        path = os.path.join(tempfile.gettempdir(), f"pamjoint-compile-{user}.lock")
+        self.file = open(path, "a")  # noqa: SIM115 (held until __exit__)
+        fcntl.flock(self.file, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc):
+        if self.file is not None:
+            self.file.close()  # releases the lock
+        return False
+
+
+__all__ = ["ENV", "Tiered", "TieredSet", "background_enabled", "interpreted", "tiered"]

@@ -1,0 +1,183 @@
+"""The two tiers of a kernel set: the kernels' own source run by Python (while a background
+process compiles them) gives the compiled kernels' numbers, plant by plant; a twin that
+fails where numba would not is not trusted; the background compiles into numba's cache;
+``PAMJOINT_BACKGROUND_COMPILE=0`` turns the interpreted tier off."""
+
+import os
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+import pamjoint as pj
+from pamjoint import walking
+from pamjoint._numerics import kernel, tiers
+from pamjoint._numerics.engine import kernels
+from pamjoint._numerics.layout import MMAX, NRES, P_PLANT
+from pamjoint._numerics.pack import NEWTON_ITER, SWING_BUDGET, new_workspaces, pack_joint, pack_one
+
+PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+PLANTS = {  # (parameter vector, nparam)
+    "the paper's joint": lambda: (pack_one(pj.Joint.paper(), PULSE), 3),
+    "a joint with the ISO 6358 valve and the Tondu-Lopez law": lambda: (
+        pack_one(
+            pj.Joint(valve="iso6358", volume_model="geometric", muscle_model="tondu-lopez"),
+            PULSE,
+        ),
+        3,
+    ),
+    "Garcia's walker": lambda: (walking.SimplestWalker(0.009)._par(None, 1e-10), 0),
+    "the pneumatic walker": lambda: (
+        walking.PneumaticWalker()._par(walking.LEVEL_GROUND_PULSE, 1e-10, mass_flows=True),
+        3,
+    ),
+}
+
+
+def _both(fn, *args):
+    """fn's compiled and interpreted answers, each on its own copies of the arrays."""
+    copies = [[a.copy() if isinstance(a, np.ndarray) else a for a in args] for _ in range(2)]
+    compiled = fn(*copies[0])
+    with np.errstate(all="ignore"):
+        twin = tiers.interpreted(fn)(*copies[1])
+    return (compiled, copies[0]), (twin, copies[1])
+
+
+@pytest.mark.parametrize("plant", PLANTS)
+def test_the_interpreted_cycle_solver_gives_the_compiled_numbers(plant):
+    par, nparam = PLANTS[plant]()
+    guess = np.array([-1.0])  # the cold start
+    cycles = kernels(par[P_PLANT]).cycles
+    (compiled, _), (twin, _) = _both(
+        cycles.solve_one, par, guess, nparam, 1e-10, NEWTON_ITER, SWING_BUDGET
+    )
+    assert compiled[0] == 0.0  # a cycle, not a status
+    np.testing.assert_allclose(twin, compiled, rtol=1e-12, atol=0.0)
+
+
+def test_the_interpreted_path_solver_and_integrator_give_the_compiled_numbers():
+    pars = pack_joint(pj.Joint.paper(), np.linspace(1e5, 3e5, 6), 0.5e5, 0.1)
+    s = kernels(pars[0, P_PLANT])
+    predict = np.array([0, 1, 2, 3, 3, 3])
+    results = np.zeros((6, NRES))
+    (_, compiled), (_, twin) = _both(
+        s.cycles.solve_path, pars, predict, 3, 1e-10, NEWTON_ITER, SWING_BUDGET,
+        results, np.zeros(MMAX), np.zeros(1),
+    )  # fmt: skip
+    np.testing.assert_allclose(twin[6], compiled[6], rtol=1e-12, atol=0.0)  # the results
+    ws, _, _, _, tally, rec0, _ = new_workspaces()
+    x = np.zeros(ws.shape[1])
+    x[:3] = 0.2, 0.0, 1.5e5
+    times = np.linspace(0.0, 3.0, 40)
+    (st, compiled), (st_twin, twin) = _both(
+        s.integrator.free_run, x, times, pars[0], ws, np.empty((40, 3)), tally, rec0
+    )
+    assert st == st_twin == 0
+    np.testing.assert_allclose(twin[4], compiled[4], rtol=1e-12, atol=0.0)  # the swing
+
+
+def _reciprocal_source(x, out):
+    out[0] = 7.0
+    return 1.0 / x  # numba's numpy error model: inf at 0; Python: ZeroDivisionError
+
+
+def _reciprocal():
+    """A kernel of its own, compiled nowhere yet and cached nowhere."""
+    return kernel(_reciprocal_source, cache=False)
+
+
+class _Job(tiers._Job):
+    def __init__(self, kernel, sig):  # compiled in this process, as the background would
+        super().__init__()
+        self.compile = threading.Thread(target=self._run, args=(kernel, sig))
+        self.compile.start()
+
+    def _run(self, kernel, sig):
+        kernel.compile(sig)
+        self.ok = True
+        self.done.set()
+
+
+class _Background:
+    def __init__(self, kernel):
+        self.kernel = kernel
+        self.requests = []
+
+    def request(self, where, sig):
+        self.requests.append(where)
+        return _Job(self.kernel, sig)
+
+
+def test_a_twin_that_fails_where_numba_would_not_waits_for_the_compiled_kernel(monkeypatch):
+    reciprocal = _reciprocal()
+    background = _Background(reciprocal)
+    monkeypatch.setattr(tiers, "_background", lambda: background)
+    monkeypatch.setenv(tiers.ENV, "1")
+    entry = tiers.Tiered(reciprocal, ("tests.test_tiers", "_reciprocal"))
+    out = np.zeros(1)
+    assert entry(0.0, out) == np.inf  # the compiled kernel's answer
+    assert out[0] == 7.0 and background.requests == [("tests.test_tiers", "_reciprocal")]
+    assert entry._through  # from now on straight to the compiled kernel
+    with pytest.raises(ZeroDivisionError):  # what the twin alone would have done
+        tiers.interpreted(reciprocal)(0.0, out)
+
+
+def test_with_the_background_off_a_call_compiles_in_the_caller(monkeypatch):
+    monkeypatch.setenv(tiers.ENV, "0")
+    monkeypatch.setattr(tiers, "_background", lambda: pytest.fail("asked the background"))
+    entry = tiers.Tiered(_reciprocal(), ("tests.test_tiers", "_reciprocal"))
+    assert entry(4.0, np.zeros(1)) == 0.25 and entry._through
+
+
+_CACHED = """
+from pamjoint._numerics import kernels_cached, linalg
+print(kernels_cached(linalg.lin_solve))
+"""
+
+
+def test_the_background_compiles_a_kernel_into_numbas_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    from numba import typeof
+
+    a, b = np.eye(2), np.ones(2)
+    sig = (typeof(a), typeof(b), typeof(2), typeof(b))
+    background = tiers._Background()
+    try:
+        job = background.request(("pamjoint._numerics.linalg", "lin_solve"), sig)
+        assert job.done.wait(timeout=300) and job.ok
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+        out = subprocess.run(
+            [sys.executable, "-c", _CACHED], env=env, capture_output=True, text=True, check=True
+        )
+        assert out.stdout.strip() == "True"
+        failed = background.request(("pamjoint._numerics.linalg", "no_such_kernel"), sig)
+        assert failed.done.wait(timeout=60) and not failed.ok
+    finally:
+        background.proc.stdin.close()
+        background.proc.wait(timeout=60)
+        background.reader.join(timeout=60)
+
+
+_FIRST_CYCLE = """
+import pamjoint as pj
+from pamjoint._numerics import tiers
+c = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
+entry = next(t for t in tiers._TIERED.values() if t.where[1] == "solve_path")
+print(repr(c.amplitude_rad), repr(c.period), entry._through)
+"""
+
+
+def test_a_first_cycle_on_an_empty_cache_is_answered_before_it_is_compiled(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), tiers.ENV: "1"}
+    out = subprocess.run(
+        [sys.executable, "-c", _FIRST_CYCLE], env=env, capture_output=True, text=True,
+        check=True, timeout=60,
+    )  # fmt: skip
+    amplitude, period, through = out.stdout.split()
+    assert through == "False"  # answered interpreted: the background was still compiling
+    assert "compiling the numerical kernels in the background" in out.stderr
+    here = pj.find_limit_cycle(PULSE)
+    assert float(amplitude) == pytest.approx(here.amplitude_rad, rel=1e-12)
+    assert float(period) == pytest.approx(here.period, rel=1e-12)
