@@ -27,13 +27,28 @@ def best_of(fn, repeat):
     return best
 
 
-def fresh_process(code: str, cache_dir: str) -> dict:
+def fresh_process(code: str, cache_dir: str, background: bool = False) -> dict:
     """Run ``code`` in a new Python process with numba's cache in ``cache_dir``; the code
-    prints one JSON object on its last line, which is returned."""
+    prints one JSON object on its last line, which is returned. ``background``: with the
+    interpreted tier on (the first calls answered by the kernels run as Python while a
+    background process compiles them, as a user's process does); off, every call
+    compiles in the process. Whatever the process leaves running (its background
+    compilation) is stopped when it ends, so it cannot slow the next measurement."""
+    import signal
+
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run(
-        [sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True
-    ).stdout
+    env["PAMJOINT_BACKGROUND_COMPILE"] = "1" if background else "0"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    out, _ = proc.communicate()
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, proc.args, out)
     return json.loads(out.strip().splitlines()[-1])
 
 

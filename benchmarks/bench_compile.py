@@ -1,17 +1,22 @@
-"""What a user waits for the first time: numba compiling the kernels.
+"""What a user waits for the first time: the first answers on an empty numba cache, and
+numba compiling the kernels.
 
     python benchmarks/bench_compile.py [--save]
 
 1. Each way in alone: a fresh process with an empty cache makes one call (a limit cycle,
-   a simulation, a damping fit); the kernel numba compiles first names the way in, and the
-   call's wall time is what the first-compile notice states when a call goes in by that
-   kernel (``--save`` writes ``src/pamjoint/first_compile.json`` with the kernels' stamp).
-   Each is measured REPEATS times, the passes interleaved (a shared machine's speed swings
-   by 1.5x within minutes): the median is what is printed and saved, with the range.
+   a simulation, a damping fit, a gait of each walker), twice: as a user's process does
+   it (answered by the kernels run as Python while a background process compiles them,
+   ``pamjoint._numerics.tiers``), and with that tier off (``PAMJOINT_BACKGROUND_COMPILE=0``:
+   the call compiles, which is how long the background takes). The kernel numba compiles
+   first names the way in, and the compile time is what the first-compile notice states
+   (``--save`` writes ``src/pamjoint/first_compile.json`` with the kernels' stamp). Each is
+   measured REPEATS times, the passes interleaved (a shared machine's speed swings by 1.5x
+   within minutes): the median is what is printed and saved, with the range.
 2. The README's main paths one after another (a limit cycle, simulate with a push, a
    dead-beat and an exact controller, a 10 x 10 atlas, a damping fit, one gait of each
-   walker), in a fresh process with an empty cache (compiling), then in another fresh
-   process with the cache that run wrote (loading): the wall time of each step in both.
+   walker) in a fresh process with an empty cache, as a user's process runs them; then
+   with the interpreted tier off (compiling each plant's kernels in the process); then in
+   another fresh process with the cache that run wrote (loading): each step's wall time.
 """
 
 import json
@@ -35,7 +40,7 @@ class L(event.Listener):
 event.register("numba:compile", L())
 s = time.perf_counter()
 {call}
-print(json.dumps({{"seconds": time.perf_counter() - s, "entry": first[0]}}))
+print(json.dumps({{"seconds": time.perf_counter() - s, "entry": (first or [None])[0]}}))
 """
 
 ENTRIES = {  # a first call of each way into the kernels
@@ -99,23 +104,30 @@ REPEATS = 3
 
 def main():
     runs = {name: [] for name in ENTRIES}
+    answers = {name: [] for name in ENTRIES}
     for _ in range(REPEATS):
         for name, call in ENTRIES.items():
-            with tempfile.TemporaryDirectory() as cache:
-                runs[name].append(fresh_process(_ENTRY.format(call=call), cache))
+            for background, out in ((False, runs), (True, answers)):
+                with tempfile.TemporaryDirectory() as cache:
+                    out[name].append(fresh_process(_ENTRY.format(call=call), cache, background))
     entries = {
         name: {
             "kernel": r[0]["entry"],
             "seconds": statistics.median(x["seconds"] for x in r),
             "runs": [x["seconds"] for x in r],
+            "first_answer": statistics.median(x["seconds"] for x in answers[name]),
+            "first_answer_runs": [x["seconds"] for x in answers[name]],
         }
         for name, r in runs.items()
     }
-    print(f"each way in alone, empty cache, fresh process (median of {REPEATS}, range; the")
-    print("kernel compiled first):")
+    print(f"each way in alone, empty cache, fresh process (median of {REPEATS}, range): the")
+    print("first answer (kernels run as Python, compiled in the background), then compiling")
+    print("them in the call (the kernel compiled first):")
     for name, e in entries.items():
+        a = e["first_answer_runs"]
         print(
-            f"  {name:<28} {e['seconds']:>7.1f} s  ({min(e['runs']):.0f}-{max(e['runs']):.0f} s)"
+            f"  {name:<28} {e['first_answer']:>6.2f} s ({min(a):.2f}-{max(a):.2f})"
+            f"  {e['seconds']:>6.1f} s ({min(e['runs']):.0f}-{max(e['runs']):.0f})"
             f"  by {e['kernel']}"
         )
     print("each plant's kernel set, compiled alone (its first call, empty cache):")
@@ -127,14 +139,20 @@ def main():
     for name, seconds in sub.items():
         print(f"  {name:<36} {seconds:>8.3f} s")
     with tempfile.TemporaryDirectory() as cache:
+        first = fresh_process(_PATHS, cache, background=True)
+    with tempfile.TemporaryDirectory() as cache:
         cold = fresh_process(_PATHS, cache)
         warm = fresh_process(_PATHS, cache)
-    print("the README's paths in one process: first run (empty cache), later run (cache warm):")
-    print(f"  {'step':<30} {'first run':>10} {'later':>10}")
+    print("the README's paths in one process: first run (empty cache, as a user's process")
+    print("runs; compiling in the process instead), later run (cache warm):")
+    print(f"  {'step':<30} {'first run':>10} {'compiling':>10} {'later':>10}")
     for name in cold:
-        print(f"  {name:<30} {cold[name]:>9.2f}s {warm[name]:>9.2f}s")
+        print(f"  {name:<30} {first[name]:>9.2f}s {cold[name]:>9.2f}s {warm[name]:>9.2f}s")
     if "--save" in sys.argv:
-        save("compile", {"entries": entries, "submodels": sub, "cold": cold, "warm": warm})
+        save(
+            "compile",
+            {"entries": entries, "submodels": sub, "first": first, "cold": cold, "warm": warm},
+        )
         sys.path.insert(0, str(ROOT / "src"))
         from pamjoint._numerics import kernel_stamp
 

@@ -225,11 +225,15 @@ def test_simulation_through_slack_matches_reference(joint):
     np.testing.assert_allclose(traj.peaks, peaks_ref, atol=1e-9)
 
 
-def test_one_signature_per_kernel(tmp_path):
+def test_one_signature_per_kernel(tmp_path, monkeypatch):
     """Every compiled kernel has exactly one type signature after the README's paths
     (literal arguments would compile a kernel again)."""
     import importlib
     import pkgutil
+
+    from numba.core.dispatcher import Dispatcher
+
+    monkeypatch.setenv("PAMJOINT_BACKGROUND_COMPILE", "0")  # every call compiled, here
 
     pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
     pj.find_limit_cycle(pulse)
@@ -253,7 +257,7 @@ def test_one_signature_per_kernel(tmp_path):
     many = {}
     for mod in modules:
         for name, obj in vars(mod).items():
-            sigs = getattr(obj, "signatures", None)
+            sigs = obj.signatures if isinstance(obj, Dispatcher) else None
             if sigs is not None and len(sigs) > 1:
                 many[f"{mod.__name__}.{name}"] = len(sigs)
     assert not many

@@ -292,7 +292,7 @@ def test_animation_poses_the_run(tmp_path, joint):
         traj.animate(tmp_path / "run.avi")
 
 
-def test_kernels_cached_asks_the_kernel_itself():
+def test_kernels_cached_asks_the_kernel_itself(monkeypatch):
     """A cached kernel reads cached, a never-compiled one does not, and a plain Python
     function is refused rather than answered (it once read "cached" in silence)."""
     from pamjoint._numerics import kernel, kernels_cached
@@ -301,6 +301,7 @@ def test_kernels_cached_asks_the_kernel_itself():
 
     integrator = kernels(PLANT_JOINT).integrator
 
+    monkeypatch.setenv("PAMJOINT_BACKGROUND_COMPILE", "0")  # compiled here, not interpreted
     pj.simulate(PAPER_PULSE, 0.1)
     assert kernels_cached(integrator.segment)
 

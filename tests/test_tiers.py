@@ -3,7 +3,9 @@ process compiles them) gives the compiled kernels' numbers, plant by plant; a tw
 fails where numba would not is not trusted; the background compiles into numba's cache;
 ``PAMJOINT_BACKGROUND_COMPILE=0`` turns the interpreted tier off."""
 
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -15,7 +17,7 @@ import pamjoint as pj
 from pamjoint import walking
 from pamjoint._numerics import kernel, tiers
 from pamjoint._numerics.engine import kernels
-from pamjoint._numerics.layout import MMAX, NRES, P_PLANT
+from pamjoint._numerics.layout import MMAX, NRES, P_NBASE, P_PLANT, REC_COLS
 from pamjoint._numerics.pack import NEWTON_ITER, SWING_BUDGET, new_workspaces, pack_joint, pack_one
 
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
@@ -76,6 +78,17 @@ def test_the_interpreted_path_solver_and_integrator_give_the_compiled_numbers():
     )
     assert st == st_twin == 0
     np.testing.assert_allclose(twin[4], compiled[4], rtol=1e-12, atol=0.0)  # the swing
+    # a segment of a simulation: the pulse's valve open from a swing's peak
+    x[:] = 0.0
+    x[:3] = 0.15, 0.0, 1.5e5
+    mode = s.plants.valve_mode(x, pars[0], s.plants.initial_mode(x, pars[0]), 1)
+    rec = np.empty((4000, REC_COLS))
+    args = (x, 0.0, 2.0, 1e-3, pars[0], mode, int(pars[0, P_NBASE]), ws, rec, 0, tally)
+    (ended, compiled), (ended_twin, twin) = _both(s.integrator.segment, *args)
+    np.testing.assert_allclose(ended_twin, ended, rtol=1e-12, atol=0.0)  # code, t, h, rows
+    rows = ended[3]
+    assert rows > 10
+    np.testing.assert_allclose(twin[8][:rows], compiled[8][:rows], rtol=1e-12, atol=1e-300)
 
 
 def _reciprocal_source(x, out):
@@ -128,7 +141,7 @@ def test_with_the_background_off_a_call_compiles_in_the_caller(monkeypatch):
     monkeypatch.setenv(tiers.ENV, "0")
     monkeypatch.setattr(tiers, "_background", lambda: pytest.fail("asked the background"))
     entry = tiers.Tiered(_reciprocal(), ("tests.test_tiers", "_reciprocal"))
-    assert entry(4.0, np.zeros(1)) == 0.25 and entry._through
+    assert entry(4.0, np.zeros(1)) == 0.25 and not entry._jobs
 
 
 _CACHED = """
@@ -165,7 +178,7 @@ import pamjoint as pj
 from pamjoint._numerics import tiers
 c = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
 entry = next(t for t in tiers._TIERED.values() if t.where[1] == "solve_path")
-print(repr(c.amplitude_rad), repr(c.period), entry._through)
+print(repr(c.amplitude_rad), repr(c.period), entry._through, tiers._BACKGROUND[0].proc.pid)
 """
 
 
@@ -175,9 +188,11 @@ def test_a_first_cycle_on_an_empty_cache_is_answered_before_it_is_compiled(tmp_p
         [sys.executable, "-c", _FIRST_CYCLE], env=env, capture_output=True, text=True,
         check=True, timeout=60,
     )  # fmt: skip
-    amplitude, period, through = out.stdout.split()
+    amplitude, period, through, background = out.stdout.split()
+    with contextlib.suppress(ProcessLookupError):  # it compiles for a cache thrown away
+        os.kill(int(background), signal.SIGTERM)
     assert through == "False"  # answered interpreted: the background was still compiling
-    assert "compiling the numerical kernels in the background" in out.stderr
+    assert "run as Python (slower) while a background process compiles them" in out.stderr
     here = pj.find_limit_cycle(PULSE)
     assert float(amplitude) == pytest.approx(here.amplitude_rad, rel=1e-12)
     assert float(period) == pytest.approx(here.period, rel=1e-12)

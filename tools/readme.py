@@ -121,31 +121,29 @@ def _result(name):
 def table_timings() -> str:
     """What a user waits for, from the benchmarks' saved results (run them with --save)."""
     lines = [
-        "| what | first run (compiling) | later runs | scipy reference | ratio |",
+        "| what | first run (empty cache) | later runs | scipy reference | ratio |",
         "|---|---|---|---|---|",
     ]
     comp = _result("compile")
     if comp:
-        cold, warm = comp["cold"], comp["warm"]
-        lines.append(f"| import pamjoint | {cold['import']:.1f} s | {warm['import']:.1f} s | | |")
+        first, cold, warm, entries = comp["first"], comp["cold"], comp["warm"], comp["entries"]
+        lines.append(f"| import pamjoint | {first['import']:.1f} s | {warm['import']:.1f} s | | |")
+        rows = {
+            "limit cycle": ("first limit cycle of a process", f"{warm['limit cycle']:.2f} s"),
+            "simulate": ("first simulation of a process (`pj.simulate`, no cycle before it)", ""),
+            "gait of Garcia's walker": ("first gait of Garcia's walker in a process", ""),
+            "gait of the pneumatic walker": ("first gait of the pneumatic walker", ""),
+        }
+        for name, (what, later) in rows.items():
+            e = entries[name]
+            lines.append(
+                f"| {what} | {e['first_answer']:.1f} s (compiling its kernels in the "
+                f"background: {e['seconds']:.0f} s) | {later} | | |"
+            )
+        steps = [k for k in first if k not in ("import", "total")]
         lines.append(
-            f"| first limit cycle of a process (compiles the kernels, or loads them) | "
-            f"{comp['entries']['limit cycle']['seconds']:.0f} s | {warm['limit cycle']:.2f} s | | |"
-        )
-        lines.append(
-            f"| first simulation of a process (`pj.simulate`, no cycle before it) | "
-            f"{comp['entries']['simulate']['seconds']:.0f} s | | | |"
-        )
-        for walker in ("Garcia's walker", "the pneumatic walker"):
-            entry = comp["entries"].get(f"gait of {walker}")
-            if entry:
-                lines.append(
-                    f"| first gait of {walker} in a process (compiles its own kernels) | "
-                    f"{entry['seconds']:.0f} s | | | |"
-                )
-        steps = [k for k in cold if k not in ("import", "total")]
-        lines.append(
-            f"| in one process: import, then {', '.join(steps)} | {cold['total']:.0f} s | "
+            f"| in one process: import, then {', '.join(steps)} | {first['total']:.0f} s "
+            f"(compiling in the process instead: {cold['total']:.0f} s) | "
             f"{warm['total']:.1f} s | | |"
         )
     cyc = _result("cycle")
@@ -210,7 +208,9 @@ def table_timings() -> str:
         + (f" to {dates[-1]}" if len(dates) > 1 else "")
         + f", kernels {', '.join(stamps)} (the stamp of their sources; a test fails when the "
         "kernels change until they are measured again); wall times, a first run in a fresh "
-        f"process with an empty numba cache{repeats}; `python benchmarks/bench_*.py --save`."
+        f"process with an empty numba cache{repeats}, where the first calls run the kernels "
+        "as Python while a background process compiles them (`PAMJOINT_BACKGROUND_COMPILE=0` "
+        "compiles in the call instead, and waits); `python benchmarks/bench_*.py --save`."
     )
     return "\n".join(lines)
 

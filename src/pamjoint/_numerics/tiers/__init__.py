@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import atexit
 import base64
-import json
 import os
 import pickle
 import subprocess
@@ -151,7 +150,7 @@ class Tiered:
         self._jobs: dict = {}  # argument types: the background's job
 
     def __call__(self, *args):
-        if self._through:
+        if self._through or not background_enabled():
             return self.kernel(*args)
         return self._first_calls(args)
 
@@ -161,10 +160,11 @@ class Tiered:
         with _LOCK:
             job = self._jobs.get(sig)
             if job is None and not self._through:
-                if not background_enabled() or _load_cached(kernel, sig):
+                if _load_cached(kernel, sig):
                     self._through = True
                 else:
                     job = self._jobs[sig] = _background().request(self.where, sig)
+                    _notice(kernel)
         if job is None or job.done.is_set():
             return self._compiled(sig, job, args)
         saved = [a.copy() if isinstance(a, np.ndarray) else None for a in args]
@@ -292,7 +292,6 @@ class _Background:
         with _LOCK:
             number = len(self.jobs)
             self.jobs[number] = job
-        _notice()
         if not self._send((number, plants(), where, sig)):
             job.done.set()
         return job
@@ -319,20 +318,21 @@ def _background() -> _Background:
         return _BACKGROUND[0]
 
 
-def _notice():
+def _notice(kernel):
+    """Said once per process, when its first call runs interpreted."""
     if _noticed.is_set():
         return
     _noticed.set()
-    from .. import first_compile_times
+    from .. import entry_name, first_compile_times
 
     data = first_compile_times()
-    how_long = (
-        "" if data is None else f", about {max(data['seconds'].values()):.0f} s at most"
-        f" (measured on {data['machine']})"
-    )
+    how_long = ""
+    if data is not None:
+        seconds = data["seconds"].get(entry_name(kernel.py_func), max(data["seconds"].values()))
+        how_long = f": about {seconds:.0f} s, measured on {data['machine']}"
     print(
-        "pamjoint: compiling the numerical kernels in the background (once: later runs "
-        f"load them from the cache{how_long}); until then they run as Python, slower",
+        "pamjoint: the numerical kernels run as Python (slower) while a background process "
+        f"compiles them (once{how_long}; later runs load them from the cache)",
         file=sys.stderr,
         flush=True,
     )
@@ -386,9 +386,11 @@ def _serve():
 
 
 class _machine_lock:
-    """One background compilation at a time on this machine (for this user)."""
+    """One background compilation at a time into one numba cache (for this user): a
+    second process asking for the same kernels waits, then loads what the first wrote."""
 
     def __enter__(self):
+        import hashlib
         import tempfile
 
         try:
@@ -396,8 +398,9 @@ class _machine_lock:
         except ImportError:  # not POSIX: no lock
             self.file = None
             return self
+        cache = hashlib.sha256(os.environ.get("NUMBA_CACHE_DIR", "").encode()).hexdigest()
         user = os.environ.get("USER") or str(os.getuid())
-        path = os.path.join(tempfile.gettempdir(), f"pamjoint-compile-{user}.lock")
+        path = os.path.join(tempfile.gettempdir(), f"pamjoint-compile-{user}-{cache[:12]}.lock")
         self.file = open(path, "a")  # noqa: SIM115 (held until __exit__)
         fcntl.flock(self.file, fcntl.LOCK_EX)
         return self

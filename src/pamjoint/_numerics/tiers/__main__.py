@@ -2,4 +2,5 @@
 
 from . import _serve
 
-_serve()
+if __name__ == "__main__":
+    _serve()
