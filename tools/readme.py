@@ -132,7 +132,7 @@ def table_timings() -> str:
             "limit cycle": ("first limit cycle of a process", f"{warm['limit cycle']:.2f} s"),
             "simulate": ("first simulation of a process (`pj.simulate`, no cycle before it)", ""),
             "gait of Garcia's walker": ("first gait of Garcia's walker in a process", ""),
-            "gait of the pneumatic walker": ("first gait of the pneumatic walker", ""),
+            "gait of the pneumatic walker": ("first gait of the pneumatic walker in a process", ""),
         }
         for name, (what, later) in rows.items():
             e = entries[name]
@@ -140,8 +140,16 @@ def table_timings() -> str:
                 f"| {what} | {e['first_answer']:.1f} s (compiling its kernels in the "
                 f"background: {e['seconds']:.0f} s) | {later} | | |"
             )
-        steps = [k for k in first if k not in ("import", "total")]
+        main = ["limit cycle", "simulate with a push", "dead-beat control", "atlas 10 x 10"]
+        main += ["gait of Garcia's walker", "gait of the pneumatic walker"]
         lines.append(
+            f"| of the run above: its import, {', '.join(main)} (without its other steps) | "
+            f"{first['import'] + sum(first[k] for k in main):.0f} s | "
+            f"{warm['import'] + sum(warm[k] for k in main):.1f} s | | |"
+        )
+        steps = [k for k in first if k not in ("import", "total")]
+        lines.insert(
+            -1,
             f"| in one process: import, then {', '.join(steps)} | {first['total']:.0f} s "
             f"(compiling in the process instead: {cold['total']:.0f} s) | "
             f"{warm['total']:.1f} s | | |"

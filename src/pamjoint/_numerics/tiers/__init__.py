@@ -2,9 +2,10 @@
 while a background process has numba compile them; once compiled (or found in numba's
 cache) the compiled kernels answer.
 
-numba needs 15-50 s to compile a plant's machinery (its typing and lowering alone are
-most of it), while the same source run by Python finds the paper's cycle in about 0.1 s:
-a kernel set is a few hundred steps of a Runge-Kutta scheme, not a hot loop yet. So the
+numba needs tens of seconds to compile a plant's machinery (its typing and lowering alone
+are most of it), while the same source run by Python answers the paper's cycle in a
+fraction of a second (a cycle is a few hundred steps of a Runge-Kutta scheme; the
+README's "Speed" table has both, measured). So the
 first call of a process whose kernels numba has not cached runs the kernels'
 *interpreted twins* (:func:`interpreted`: the same code objects, calling each other's
 twins instead of the compiled functions) and asks one background process per process
@@ -263,21 +264,27 @@ class _Background:
     def __init__(self):
         # the same pamjoint and the same plant modules as this process
         env = {**os.environ, ENV: "0", "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", __name__],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            env=env,
-            text=True,
-            bufsize=1,
-        )
         self.jobs: dict[int, _Job] = {}
         self.pid = os.getpid()
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", __name__],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                env=env,
+                text=True,
+                bufsize=1,
+            )
+        except OSError:  # no process to be had: every call compiles in the caller
+            self.proc = None
+            return
         self.reader = threading.Thread(target=self._replies, daemon=True, name="pamjoint-compile")
         self.reader.start()
 
     def _send(self, obj) -> bool:
+        if self.proc is None:
+            return False
         try:
             self.proc.stdin.write(base64.b64encode(pickle.dumps(obj)).decode() + "\n")
             self.proc.stdin.flush()
@@ -343,7 +350,7 @@ def _let_it_finish():
     """At exit the background finishes the kernel it is compiling (for the next run's
     cache) and skips the rest; its end is not waited for."""
     for b in _BACKGROUND:
-        if b.pid == os.getpid():
+        if b.pid == os.getpid() and b.proc is not None:
             try:
                 b.proc.stdin.close()
             except OSError:
