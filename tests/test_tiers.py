@@ -173,26 +173,77 @@ def test_the_background_compiles_a_kernel_into_numbas_cache(tmp_path, monkeypatc
         background.reader.join(timeout=60)
 
 
+def _fresh(code, cache):
+    """(stdout, stderr) of ``code`` in a new process with an empty numba cache; whatever it
+    leaves running (its background compiling for a cache thrown away) is stopped."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), tiers.ENV: "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, start_new_session=True,
+    )  # fmt: skip
+    try:
+        out, err = proc.communicate(timeout=600)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, err
+    return out, err
+
+
 _FIRST_CYCLE = """
 import pamjoint as pj
 from pamjoint._numerics import tiers
 c = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
 entry = next(t for t in tiers._TIERED.values() if t.where[1] == "solve_path")
-print(repr(c.amplitude_rad), repr(c.period), entry._through, tiers._BACKGROUND[0].proc.pid)
+print(repr(c.amplitude_rad), repr(c.period), entry._through)
 """
 
 
 def test_a_first_cycle_on_an_empty_cache_is_answered_before_it_is_compiled(tmp_path):
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), tiers.ENV: "1"}
-    out = subprocess.run(
-        [sys.executable, "-c", _FIRST_CYCLE], env=env, capture_output=True, text=True,
-        check=True, timeout=60,
-    )  # fmt: skip
-    amplitude, period, through, background = out.stdout.split()
-    with contextlib.suppress(ProcessLookupError):  # it compiles for a cache thrown away
-        os.kill(int(background), signal.SIGTERM)
+    out, err = _fresh(_FIRST_CYCLE, tmp_path)
+    amplitude, period, through = out.split()
     assert through == "False"  # answered interpreted: the background was still compiling
-    assert "run as Python (slower) while a background process compiles them" in out.stderr
+    assert "run as Python (slower) while a background process compiles them" in err
     here = pj.find_limit_cycle(PULSE)
     assert float(amplitude) == pytest.approx(here.amplitude_rad, rel=1e-12)
     assert float(period) == pytest.approx(here.period, rel=1e-12)
+
+
+class _Never(tiers._Job):
+    """A compilation that never ends."""
+
+
+def test_a_long_call_waits_for_the_compiled_kernel_and_a_stop_ends_the_wait(monkeypatch):
+    monkeypatch.setenv(tiers.ENV, "1")
+    reciprocal = _reciprocal()
+    background = _Background(reciprocal)
+    monkeypatch.setattr(tiers, "_background", lambda: background)
+    monkeypatch.setattr(tiers, "interpreted", lambda fn: pytest.fail("ran interpreted"))
+    entry = tiers.Tiered(reciprocal, ("tests.test_tiers", "_reciprocal"))
+    assert entry.compiled(0.0, np.zeros(1)) == np.inf and entry._through
+    never = _reciprocal()
+    monkeypatch.setattr(background, "request", lambda where, sig: _Never())
+    waiting = tiers.Tiered(never, ("tests.test_tiers", "_reciprocal"))
+    stop = np.zeros(1)
+    threading.Timer(0.3, lambda: stop.__setitem__(0, 1.0)).start()
+    assert waiting.compiled(2.0, np.zeros(1), stop=stop) is None  # stopped, not compiled
+    assert not never.signatures
+
+
+_ATLAS = """
+import numpy as np, pamjoint as pj
+ds = pj.atlas(np.linspace(1e5, 3e5, {n}), np.linspace(2e4, 1e5, {n}), 0.1)
+np.save({path!r}, ds.amplitude_deg.values)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [10, 20])  # one chunk, two chunks
+def test_an_atlas_of_one_chunk_runs_interpreted_one_of_more_waits_for_the_compiler(tmp_path, n):
+    path = tmp_path / "amplitude.npy"
+    _, err = _fresh(_ATLAS.format(n=n, path=str(path)), tmp_path / "cache")
+    interpreted = "run as Python (slower)" in err
+    assert interpreted == (n == 10), err
+    assert interpreted or "compiling the numerical kernels" in err
+    here = pj.atlas(np.linspace(1e5, 3e5, n), np.linspace(2e4, 1e5, n), 0.1)
+    np.testing.assert_allclose(np.load(path), here.amplitude_deg.values, rtol=1e-12)

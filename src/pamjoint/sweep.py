@@ -229,21 +229,21 @@ class _Grid:
 _NO_GUESS = np.zeros(SECTION_SIZE)
 
 
-def _solve_chunk(
-    pars,
-    predict,
-    stop=None,
-    xtol=1e-10,
-    maxit=_pack.NEWTON_ITER,
-    swing_budget=_pack.SWING_BUDGET,
-):
-    """Run the compiled path solver on one chunk (also the Dask task). ``stop``: a
-    one-element array another thread sets to stop it between two points."""
+def _solve_chunk(pars, predict, stop=None, interpret=True):
+    """Run the path solver on one chunk (also the Dask task). ``stop``: a one-element
+    array another thread sets to stop it between two points. ``interpret``: a chunk may
+    run interpreted while its kernels are compiled in the background (an atlas of one
+    chunk); otherwise it waits for them (many chunks take longer interpreted than the
+    compilation)."""
     results = empty_results(pars.shape[0])
     stop = np.zeros(1) if stop is None else stop
-    _pack.cycles_for(pars).solve_path(
-        pars, predict, 1, xtol, maxit, swing_budget, results, _NO_GUESS, stop
-    )
+    solve = _pack.cycles_for(pars).solve_path
+    args = (pars, predict, 1, 1e-10, _pack.NEWTON_ITER, _pack.SWING_BUDGET)
+    args += (results, _NO_GUESS, stop)
+    if interpret:
+        solve(*args)
+    else:
+        solve.compiled(*args, stop=stop)
     return results
 
 
@@ -590,13 +590,14 @@ def _run_local(grid, chunks, pending, rtol, workers, finish):
     flight. On Ctrl-C the running chunks stop at their next point and are discarded."""
     todo = iter(pending)
     stop = np.zeros(1)
+    interpret = len(pending) <= 1
     pool = ThreadPoolExecutor(max_workers=workers)
     running = {}
 
     def submit():
         for k in itertools.islice(todo, 2 * workers - len(running)):
             pars, predict, _ = grid.chunk_inputs(chunks[k], rtol)
-            running[pool.submit(_solve_chunk, pars, predict, stop)] = k
+            running[pool.submit(_solve_chunk, pars, predict, stop, interpret)] = k
 
     try:
         submit()
@@ -619,7 +620,7 @@ def _run_dask(client, grid, chunks, pending, rtol, finish):
 
     def task(k):
         pars, predict, _ = grid.chunk_inputs(chunks[k], rtol)
-        return _solve_chunk, (pars, predict)
+        return _solve_chunk, (pars, predict, None, len(pending) <= 1)
 
     run_on_dask(client, pending, task, finish)
 

@@ -155,7 +155,9 @@ class Tiered:
             return self.kernel(*args)
         return self._first_calls(args)
 
-    def _first_calls(self, args):
+    def _job(self, args):
+        """(the call's argument types, the background's job compiling the kernel for them,
+        or None when numba has it: compiled or in its cache)."""
         kernel = self.kernel
         sig = tuple(kernel.typeof_pyval(a) for a in args)
         with _LOCK:
@@ -165,19 +167,37 @@ class Tiered:
                     self._through = True
                 else:
                     job = self._jobs[sig] = _background().request(self.where, sig)
-                    _notice(kernel)
+        return sig, job
+
+    def _first_calls(self, args):
+        sig, job = self._job(args)
         if job is None or job.done.is_set():
             return self._compiled(sig, job, args)
+        _notice(self.kernel, interpreted=True)
         saved = [a.copy() if isinstance(a, np.ndarray) else None for a in args]
         try:
             with np.errstate(all="ignore"):
-                return _as_compiled(interpreted(kernel)(*args))
+                return _as_compiled(interpreted(self.kernel)(*args))
         except Exception:  # a Python error the compiled kernel does not raise: wait for it
             for a, s in zip(args, saved, strict=True):
                 if s is not None:
                     a[...] = s
             job.done.wait()
             return self._compiled(sig, job, args)
+
+    def compiled(self, *args, stop=None):
+        """Call the compiled kernel, waiting for the background to compile it if it must
+        (for work that is long even compiled, like an atlas of many chunks). ``stop``: a
+        one-element array; once another thread sets it, stop waiting and return None."""
+        if self._through or not background_enabled():
+            return self.kernel(*args)
+        sig, job = self._job(args)
+        if job is not None and not job.done.is_set():
+            _notice(self.kernel, interpreted=False)
+            while not job.done.wait(0.1):
+                if stop is not None and stop[0] != 0.0:
+                    return None
+        return self._compiled(sig, job, args)
 
     def _compiled(self, sig, job, args):
         if job is not None:
@@ -325,13 +345,16 @@ def _background() -> _Background:
         return _BACKGROUND[0]
 
 
-def _notice(kernel):
-    """Said once per process, when its first call runs interpreted."""
+def _notice(kernel, interpreted: bool):
+    """Said once per process: the first call that runs interpreted, or waits."""
     if _noticed.is_set():
         return
     _noticed.set()
-    from .. import entry_name, first_compile_times
+    from .. import compile_notice, entry_name, first_compile_times
 
+    if not interpreted:
+        print(compile_notice(entry_name(kernel.py_func)), file=sys.stderr, flush=True)
+        return
     data = first_compile_times()
     how_long = ""
     if data is not None:
@@ -375,9 +398,14 @@ def compile_request(where, sig, plants: dict[int, str]) -> None:
 
 
 def _serve():
-    """The background process: compile each request, one at a time on the machine, and
+    """The background process: compile each request, one at a time per cache, and
     answer ``<number> ok`` or ``<number> failed``; requests that come after the caller
-    has ended are not started."""
+    has ended are not started. Ctrl-C (which stops the caller) lets it finish the kernel
+    it is compiling, for the next run's cache, as the caller's exit does: a caller that
+    stays (a notebook) then finds it compiled, and one that waits is not left without."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()
     for line in sys.stdin:
         if os.getppid() != parent:
