@@ -218,6 +218,19 @@ def test_end_to_end_deadbeat_holds_the_cycle_and_corrects_a_push(session_run, re
     assert out["widths_out_of_range"] == 0
 
 
+@pytest.mark.slow
+def test_a_session_repeats_exactly_with_the_same_seed(session_run):
+    """The host answers in real time, but its lines draw on the link's own random stream:
+    the gyro's noise, and so every peak, are the same in a second run."""
+    first, _ = session_run
+    again = simulate_session(
+        PULSE, controller="deadbeat", duration=12.0, sample_rate=1000, gyro_noise=0.01,
+        dead_time=0.005, latency=0.016, jitter=0.005, push=0.28, push_time=6.0,
+    )  # fmt: skip
+    for key in ("steady_error_deg", "cycles_to_recover", "peaks", "widths_out_of_range"):
+        assert again[key] == first[key], key
+
+
 def test_a_session_log_round_trips_through_compare(session_run):
     _, d = session_run
     cmp = pj.compare(d / "log.csv", PULSE)

@@ -78,7 +78,7 @@ class SimulatedHAL:
     def read(self):
         r, x = self.rig, self.rig.plant.x
         theta = round(x[0] / r.encoder_step) * r.encoder_step
-        omega = x[1] + r.rng.normal(0.0, r.gyro_noise) if r.gyro_noise > 0 else x[1]
+        omega = x[1] + r.sensor_rng.normal(0.0, r.gyro_noise) if r.gyro_noise > 0 else x[1]
         return theta, omega, x[2]
 
     def valve(self, on):
@@ -102,7 +102,8 @@ class RigSimulator:
     firmware's ``sample_rate`` [Hz], ``gyro_noise`` [rad/s], the angle encoder's
     ``encoder_bits`` per turn, the valve's ``dead_time`` [s], the link's ``latency`` and
     ``jitter`` [s] each way, ``drop`` and ``corrupt`` (probability per line), a ``push``
-    (a change of the rate [rad/s]) at ``push_time`` [s], and a ``seed``."""
+    (a change of the rate [rad/s]) at ``push_time`` [s], and a ``seed`` (a run repeats
+    exactly for its seed: the gyro and each way of the link have their own stream)."""
 
     def __init__(
         self,
@@ -144,7 +145,11 @@ class RigSimulator:
         self.encoder_step = 2 * math.pi / 2**encoder_bits
         self.latency, self.jitter, self.drop, self.corrupt = latency, jitter, drop, corrupt
         self.push, self.push_time, self.pushed_at = push, push_time, None
-        self.rng = np.random.default_rng(seed)
+        # one stream each for the gyro and the link's two ways: the host answers in real
+        # time, so its lines' draws must not shift the samples' (a run repeats exactly)
+        self.sensor_rng, self.up_rng, self.down_rng = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
+        )
         self.valve_commands = deque()
         self.to_device = deque()  # (delivery time, line)
         self.to_host = deque()
@@ -164,16 +169,16 @@ class RigSimulator:
         self.error = None
 
     # --- the link -------------------------------------------------------------------
-    def _delay(self):
-        return self.latency + self.rng.uniform(-self.jitter, self.jitter)
+    def _delay(self, rng):
+        return self.latency + rng.uniform(-self.jitter, self.jitter)
 
-    def _damage(self, text):
+    def _damage(self, text, rng):
         """(text or None): the line dropped or one character changed, sometimes."""
-        if self.drop and self.rng.random() < self.drop:
+        if self.drop and rng.random() < self.drop:
             self.lines_dropped += 1
             return None
-        if self.corrupt and self.rng.random() < self.corrupt and len(text) > 3:
-            i = int(self.rng.integers(1, len(text) - 1))
+        if self.corrupt and rng.random() < self.corrupt and len(text) > 3:
+            i = int(rng.integers(1, len(text) - 1))
             text = text[:i] + chr(ord(text[i]) ^ 0x04) + text[i + 1 :]
             self.lines_corrupted += 1
         return text
@@ -181,9 +186,9 @@ class RigSimulator:
     def send_to_host(self, t, text):
         if text.startswith("$" + "PK,"):
             self.reported_peak_times.append(t)
-        text = self._damage(text)
+        text = self._damage(text, self.up_rng)
         if text is not None:
-            when = max(t + self._delay(), self.to_host[-1][0] if self.to_host else 0.0)
+            when = max(t + self._delay(self.up_rng), self.to_host[-1][0] if self.to_host else 0.0)
             self.to_host.append((when, text))  # a serial link keeps the lines' order
 
     def _pump(self, t):
@@ -199,9 +204,11 @@ class RigSimulator:
             self._inbuf += chunk
         while b"\n" in self._inbuf:
             line, self._inbuf = self._inbuf.split(b"\n", 1)
-            text = self._damage(line.decode(errors="replace") + "\n")
+            text = self._damage(line.decode(errors="replace") + "\n", self.down_rng)
             if text is not None:
-                when = max(t + self._delay(), self.to_device[-1][0] if self.to_device else 0.0)
+                when = max(
+                    t + self._delay(self.down_rng), self.to_device[-1][0] if self.to_device else 0.0
+                )
                 self.to_device.append((when, text))
 
     # --- the rig in time ------------------------------------------------------------
