@@ -72,6 +72,33 @@ SUBMODELS = """{
     "the Tondu-Lopez muscle law": pj.Joint(muscle_model="tondu-lopez"),
 }"""
 
+# each submodel module's compiled functions compiled alone, in a fresh process (empty cache)
+_SUBMODEL_ALONE = """
+import json, time
+import numpy as np, pamjoint as pj
+from pamjoint._numerics import chambers, muscle_laws, valve_laws
+from pamjoint._numerics.pack import pack_one
+par = pack_one(pj.Joint(), pj.Pulse(1.5e5, 0.4e5, 0.1))
+g, gd, mode, u = np.zeros(12), np.zeros(12), np.int64(3), 0.01
+calls = {
+    "muscle laws": lambda: (
+        muscle_laws.muscle_area(u, par), muscle_laws.cable_parts(u, par),
+        muscle_laws.cable_events(0.1, 0.2, 1e5, 0.0, 1e5, par, mode, g, gd, 2),
+        muscle_laws.muscle_events(0.1, 0.2, par, mode, g, gd, 2),
+        muscle_laws.either_slack(mode)),
+    "valve laws": lambda: (
+        valve_laws.mass_flow(2e5, 1e5, par, False), valve_laws.laminar_flow(2e5, 1e5, par),
+        valve_laws.laminar_events(2e5, 1e5, 0.0, par, False, g, gd, 8)),
+    "chamber": lambda: chambers.chamber(2e5, 1e5, 0.2, 0.0, par, False),
+}
+t = {}
+for name, call in calls.items():
+    s = time.perf_counter()
+    call()
+    t[name] = time.perf_counter() - s
+print(json.dumps(t))
+"""
+
 _PATHS = """
 import json, time
 t = {}
@@ -139,6 +166,11 @@ def main():
     for name, seconds in sub.items():
         print(f"  {name:<36} {seconds:>8.3f} s")
     with tempfile.TemporaryDirectory() as cache:
+        alone = fresh_process(_SUBMODEL_ALONE, cache)
+    print("each submodel module's compiled functions compiled alone (empty cache):")
+    for name, seconds in alone.items():
+        print(f"  {name:<36} {seconds:>8.2f} s")
+    with tempfile.TemporaryDirectory() as cache:
         first = fresh_process(_PATHS, cache, background=True)
     with tempfile.TemporaryDirectory() as cache:
         cold = fresh_process(_PATHS, cache)
@@ -151,7 +183,14 @@ def main():
     if "--save" in sys.argv:
         save(
             "compile",
-            {"entries": entries, "submodels": sub, "first": first, "cold": cold, "warm": warm},
+            {
+                "entries": entries,
+                "submodels": sub,
+                "submodels_alone": alone,
+                "first": first,
+                "cold": cold,
+                "warm": warm,
+            },
         )
         sys.path.insert(0, str(ROOT / "src"))
         from pamjoint._numerics import kernel_stamp

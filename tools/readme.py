@@ -140,6 +140,14 @@ def table_timings() -> str:
                 f"| {what} | {e['first_answer']:.1f} s (compiling its kernels in the "
                 f"background: {e['seconds']:.0f} s) | {later} | | |"
             )
+        alone = comp.get("submodels_alone")
+        if alone:
+            lines.append(
+                "| of the joint's kernels, each submodel module compiled alone ("
+                + ", ".join(f"{k} {v:.0f} s" for k, v in alone.items())
+                + "; in the kernel set the joint's first cycle compiles, so a joint with "
+                "other submodels compiles nothing more) | | | | |"
+            )
         main = ["limit cycle", "simulate with a push", "dead-beat control", "atlas 10 x 10"]
         main += ["gait of Garcia's walker", "gait of the pneumatic walker"]
         lines.append(
@@ -152,7 +160,7 @@ def table_timings() -> str:
             -1,
             f"| in one process: import, then {', '.join(steps)} | {first['total']:.0f} s "
             f"(compiling in the process instead: {cold['total']:.0f} s) | "
-            f"{warm['total']:.1f} s | | |"
+            f"{warm['total']:.1f} s | | |",
         )
     cyc = _result("cycle")
     atl = _result("atlas")

@@ -1,7 +1,7 @@
 """The compass-gait biped with the phasic McKibben hip as a plant of the kernels: its
 hooks (the physics is in :mod:`.walkers`, beside Garcia's simplest walker)."""
 
-from .pneumatic import either_slack
+from .muscle_laws import either_slack
 from .walkers import (
     compass_events,
     compass_initial_mode,

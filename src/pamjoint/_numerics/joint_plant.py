@@ -20,6 +20,7 @@ import numpy as np
 
 from ..status import OVER_TOP, OVERSTRETCHED
 from . import kernel
+from .chambers import chamber, volume_dlength, volume_dlength2
 from .layout import (
     ACT_LIMIT,
     ACT_SECTION,
@@ -37,7 +38,6 @@ from .layout import (
     J_RADIUS,
     J_TH_SLACK,
     J_U0,
-    J_VALVE,
     J_VCOEF,
     MODE_LAMINAR,
     MODE_TAUT1,
@@ -55,22 +55,16 @@ from .layout import (
     Q_MIN,
     Q_MOUT,
     Q_WORK,
-    VALVE_RC,
 )
-from .pneumatic import (
+from .muscle_laws import (
     cable_events,
     cable_parts,
-    chamber,
     either_slack,
-    laminar_events,
-    laminar_flow,
-    mass_flow,
     muscle_area,
     muscle_events,
     on_cable,
-    volume_dlength,
-    volume_dlength2,
 )
+from .valve_laws import laminar_events, laminar_flow, mass_flow
 from .variational import columns
 
 ND = 3
@@ -210,10 +204,6 @@ def events(x, f, par, mode, g, gd):
     gd[6] = -omega
     g[7] = math.pi + theta
     gd[7] = omega
-    if par[J_VALVE] == VALVE_RC:  # no kink in the flow law
-        g[8] = g[9] = 1.0
-        gd[8] = gd[9] = 0.0
-        return
     line = par[P_PN] + (par[P_DP] if mode & MODE_VALVE else 0.0)
     laminar_events(line, x[X_P], f[X_P], par, (mode & MODE_LAMINAR) != 0, g, gd, 8)
 

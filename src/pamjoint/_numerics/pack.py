@@ -9,8 +9,7 @@ import math
 
 import numpy as np
 
-from .. import valve
-from . import joint_plant
+from . import chambers, joint_plant, muscle_laws, valve_laws
 from . import layout as L
 from .engine import kernels_for
 
@@ -62,19 +61,13 @@ def header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):
     par[:, L.P_MAXSTEPS] = max_steps
 
 
-def laminar_slope(joint) -> float:
-    """d mdot / d(pressure drop) [kg/(s Pa)] of the joint's ISO 6358 valve near equal
-    pressures."""
-    return valve.laminar_slope(joint.iso_flow_coefficient, joint.critical_ratio)
-
-
 def pressure_time_constant(joint) -> float:
     """The shortest time constant of the pulsed muscle's pressure [s] (it sets the first
     step after a valve switch): tau = R C_M for the paper's hose; for an ISO 6358 valve
     C_M over its laminar slope (the flow near equal pressures, its steepest)."""
     if joint.valve == "rc":
         return joint.time_constant
-    return joint.capacitance / laminar_slope(joint)
+    return joint.capacitance / valve_laws.laminar_slope(joint)
 
 
 def pack_joint(
@@ -136,7 +129,8 @@ def _joint_template(joint, rtol, max_steps, mass_flows):
 
 
 def _joint_block(par, joint):
-    """The joint's own entries (J_*) but the damping, which depends on P_N."""
+    """The joint's own entries (J_*) but the damping, which depends on P_N; each submodel
+    (muscle law, valve law, chamber) packs its own."""
     par[:, L.J_MGL] = joint.mass * joint.gravity * joint.com_distance
     par[:, L.J_INERTIA] = joint.inertia
     par[:, L.J_INV_INERTIA] = 1.0 / joint.inertia
@@ -144,61 +138,12 @@ def _joint_block(par, joint):
     par[:, L.J_U0] = joint.pre_elongation
     par[:, L.J_L0] = joint.rest_length
     par[:, L.J_B] = joint.thread_length
-    if joint.muscle_model == "chou-hannaford":
-        par[:, L.J_MUSCLE] = L.MUSCLE_CHOU_HANNAFORD
-        par[:, L.J_M_AREA] = joint.force_coefficient
-    elif joint.muscle_model == "sarosi":
-        par[:, L.J_MUSCLE] = L.MUSCLE_SAROSI
-        for slot, name in (
-            (L.J_SA_A, "a"),
-            (L.J_SA_B, "b"),
-            (L.J_SA_C, "c"),
-            (L.J_SA_D, "d"),
-            (L.J_SA_E, "e"),
-            (L.J_SA_F, "f"),
-        ):
-            par[:, slot] = getattr(joint, f"sarosi_{name}")
-        par[:, L.J_SA_LN] = joint.nominal_length
-    elif joint.muscle_model == "tabulated":
-        par[:, L.J_MUSCLE] = L.MUSCLE_TABULATED
-        t = joint.table
-        par[:, L.T_LO] = t.shortest
-        par[:, L.T_HI] = t.longest
-        par[:, L.T_COUNT] = t.count
-        curves = (L.T_G, t.g), (L.T_GD, t.g_derivative), (L.T_GE, t.g_ends)
-        curves += (L.T_H, t.h), (L.T_HD, t.h_derivative), (L.T_HE, t.h_ends)
-        for slot, values in curves:
-            par[:, slot : slot + len(values)] = values
-    else:
-        area, a, c = joint.tondu_lopez_constants
-        par[:, L.J_MUSCLE] = L.MUSCLE_TONDU_LOPEZ
-        par[:, L.J_M_AREA] = area
-        par[:, L.J_TL_A] = a
-        par[:, L.J_TL_C] = c
-        par[:, L.J_TL_K] = joint.end_effect
-        par[:, L.J_TL_L0] = joint.mounted_length
     par[:, L.J_VCOEF] = joint.volume_coefficient
     par[:, L.J_TH_SLACK] = -joint.slack_angle
     par[:, L.J_TH_BRAID] = joint.braid_angle
-    par[:, L.J_PAPER] = 1.0 if joint.is_paper_model else 0.0
-    par[:, L.J_VALVE] = L.VALVE_RC if joint.valve == "rc" else L.VALVE_ISO6358
-    par[:, L.J_TAU] = joint.time_constant
-    par[:, L.J_INV_TAU] = 1.0 / joint.time_constant
-    par[:, L.J_INV_R] = 1.0 / joint.hose_resistance
-    par[:, L.J_CQ] = joint.iso_flow_coefficient
-    par[:, L.J_BCRIT] = joint.critical_ratio
-    par[:, L.J_XLAM] = valve.ISO_LAMINAR_RATIO
-    par[:, L.J_INV_XLAM] = 1.0 / valve.ISO_LAMINAR_RATIO
-    par[:, L.J_INV_1MBC] = 1.0 / (1.0 - joint.critical_ratio)
-    par[:, L.J_KLAM] = laminar_slope(joint)  # continuous with the subsonic law at x_lam
     par[:, L.J_PATM] = joint.ambient_pressure
-    par[:, L.J_KAPPA] = joint.polytropic_index
-    par[:, L.J_VOLUME] = (
-        L.VOLUME_CONSTANT if joint.volume_model == "constant" else (L.VOLUME_GEOMETRIC)
-    )
-    par[:, L.J_VM] = joint.muscle_volume
-    par[:, L.J_VDEAD] = joint.dead_volume
-    par[:, L.J_RT] = joint.gas_constant * joint.gas_temperature
+    for submodel in (muscle_laws, valve_laws, chambers):
+        submodel.pack(par, joint)
 
 
 def pack_one(joint, pulse, **kw):

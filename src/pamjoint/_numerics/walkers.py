@@ -44,6 +44,7 @@ import numpy as np
 
 from ..status import FALLS, OVERSTRETCHED
 from . import kernel
+from .chambers import chamber
 from .layout import (
     ACT_LIMIT,
     ACT_SECTION,
@@ -52,7 +53,6 @@ from .layout import (
     J_RADIUS,
     J_TH_SLACK,
     J_U0,
-    J_VALVE,
     MODE_ARMED,
     MODE_LAMINAR,
     MODE_LAMINAR2,
@@ -68,7 +68,6 @@ from .layout import (
     Q_MIN,
     Q_MOUT,
     Q_WORK,
-    VALVE_RC,
     W_A,
     W_B,
     W_DAMP,
@@ -83,7 +82,8 @@ from .layout import (
     W_K,
     W_SLOPE,
 )
-from .pneumatic import chamber, laminar_events, laminar_flow, muscle_area, muscle_events
+from .muscle_laws import muscle_area, muscle_events
+from .valve_laws import laminar_events, laminar_flow
 from .variational import variational
 
 _CLOSED = np.int64(0)  # the valve closed (typed: a literal would compile again)
@@ -329,11 +329,6 @@ def compass_events(x, f, par, mode, g, gd):
     ph = x[X_PH]
     phd = f[X_PH]
     muscle_events(ph, phd, par, mode, g, gd, 3)  # 3-6, in the hip angle phi
-    if par[J_VALVE] == VALVE_RC:
-        for k in range(7, 11):
-            g[k] = 1.0
-            gd[k] = 0.0
-        return
     line1, line2 = _lines(par, mode)
     laminar_events(line1, x[X_P1], f[X_P1], par, (mode & MODE_LAMINAR) != 0, g, gd, 7)
     laminar_events(line2, x[X_P2], f[X_P2], par, (mode & MODE_LAMINAR2) != 0, g, gd, 9)

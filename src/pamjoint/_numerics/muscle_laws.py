@@ -1,34 +1,21 @@
-"""Compiled pneumatic parts shared by every plant with muscles: the muscle laws (compiled
-from :mod:`pamjoint.muscle`), the valve's mass flow (linear resistance or ISO 6358), the
-chamber's pressure equation, and the events they bring: the muscles' slack and braid
-surfaces and the edges of the ISO law's laminar piece.
+"""The muscle's force law as a submodel of the kernels: the four laws of
+:mod:`pamjoint.muscle` compiled, their packing into the joint's block, and the events a
+muscle brings (slack, at its thread length).
 
-Pressures in ``par`` and in the state are gauge; the flow laws work on absolute
-pressures ``p + p_atm``.
+A braid law (Chou-Hannaford, Tondu-Lopez) gives F = P g(u); a law on a cable (Sarosi, a
+tabulated law) gives F = P g(u) + h(u) and is slack wherever F <= 0. ``u`` is the muscle's
+stretch beyond its rest length L_0 (u = U_0 +- r theta, eq. 6).
 """
 
 import numpy as np
 
 from .. import muscle as _m
-from .. import valve as _v
 from . import kernel
 from .layout import (
-    J_B,
-    J_BCRIT,
-    J_CQ,
-    J_INV_1MBC,
-    J_INV_R,
-    J_INV_TAU,
-    J_INV_XLAM,
-    J_KAPPA,
-    J_KLAM,
     J_L0,
     J_M_AREA,
     J_MUSCLE,
-    J_PAPER,
-    J_PATM,
     J_RADIUS,
-    J_RT,
     J_SA_A,
     J_SA_B,
     J_SA_C,
@@ -43,17 +30,12 @@ from .layout import (
     J_TL_K,
     J_TL_L0,
     J_U0,
-    J_VALVE,
-    J_VCOEF,
-    J_VDEAD,
-    J_VM,
-    J_VOLUME,
-    J_XLAM,
     MODE_TAUT1,
     MODE_TAUT2,
     MUSCLE_CHOU_HANNAFORD,
     MUSCLE_SAROSI,
     MUSCLE_TABULATED,
+    MUSCLE_TONDU_LOPEZ,
     T_COUNT,
     T_G,
     T_GD,
@@ -63,8 +45,6 @@ from .layout import (
     T_HE,
     T_HI,
     T_LO,
-    VALVE_RC,
-    VOLUME_CONSTANT,
 )
 
 ch_area = kernel(_m.chou_hannaford_area)
@@ -76,16 +56,48 @@ sa_area_dcontraction = kernel(_m.sarosi_area_dcontraction)
 sa_rubber = kernel(_m.sarosi_rubber)
 sa_rubber_dcontraction = kernel(_m.sarosi_rubber_dcontraction)
 tabulated_curve = kernel(_m.tabulated_curve)
-volume = kernel(_m.volume)
-volume_dlength = kernel(_m.volume_dlength)
-volume_dlength2 = kernel(_m.volume_dlength2)
-iso6358_piece = kernel(_v.iso6358_piece)
+
+
+def pack(par, joint) -> None:
+    """The law's tag and coefficients into the joint's block of ``par`` (rows)."""
+    if joint.muscle_model == "chou-hannaford":
+        par[:, J_MUSCLE] = MUSCLE_CHOU_HANNAFORD
+        par[:, J_M_AREA] = joint.force_coefficient
+    elif joint.muscle_model == "sarosi":
+        par[:, J_MUSCLE] = MUSCLE_SAROSI
+        for slot, name in (
+            (J_SA_A, "a"),
+            (J_SA_B, "b"),
+            (J_SA_C, "c"),
+            (J_SA_D, "d"),
+            (J_SA_E, "e"),
+            (J_SA_F, "f"),
+        ):
+            par[:, slot] = getattr(joint, f"sarosi_{name}")
+        par[:, J_SA_LN] = joint.nominal_length
+    elif joint.muscle_model == "tabulated":
+        par[:, J_MUSCLE] = MUSCLE_TABULATED
+        t = joint.table
+        par[:, T_LO] = t.shortest
+        par[:, T_HI] = t.longest
+        par[:, T_COUNT] = t.count
+        curves = (T_G, t.g), (T_GD, t.g_derivative), (T_GE, t.g_ends)
+        curves += (T_H, t.h), (T_HD, t.h_derivative), (T_HE, t.h_ends)
+        for slot, values in curves:
+            par[:, slot : slot + len(values)] = values
+    else:
+        area, a, c = joint.tondu_lopez_constants
+        par[:, J_MUSCLE] = MUSCLE_TONDU_LOPEZ
+        par[:, J_M_AREA] = area
+        par[:, J_TL_A] = a
+        par[:, J_TL_C] = c
+        par[:, J_TL_K] = joint.end_effect
+        par[:, J_TL_L0] = joint.mounted_length
 
 
 @kernel
 def muscle_area(u, par):
-    """(g, dg/du) of a taut muscle stretched by u beyond its rest length L_0 (u = U_0 +- r theta,
-    eq. 6): F = P g."""
+    """(g, dg/du) of a taut muscle on a braid law stretched by u: F = P g."""
     if par[J_MUSCLE] == MUSCLE_CHOU_HANNAFORD:
         l0 = par[J_L0]
         e = u / l0
@@ -160,90 +172,6 @@ def cable_events(angle, rate, p1, pdot1, p2, par, mode, g, gd, k):
 
 
 @kernel
-def valve_flow(p_line, p, par, laminar):
-    """Mass flow [kg/s] from a supply line at gauge p_line into the chamber at gauge p, and
-    its derivatives (d/d p_line, d/d p); ``laminar``: the ISO 6358 law's laminar piece.
-    Reversed flow is negative."""
-    if par[J_VALVE] == VALVE_RC:
-        inv_r = par[J_INV_R]
-        return (p_line - p) * inv_r, inv_r, -inv_r
-    pa = par[J_PATM]
-    cq, bc, inv, klam = par[J_CQ], par[J_BCRIT], par[J_INV_1MBC], par[J_KLAM]
-    if p_line >= p:
-        m, du, dd = iso6358_piece(p_line + pa, p + pa, cq, bc, inv, klam, laminar)
-        return m, du, dd
-    m, du, dd = iso6358_piece(p + pa, p_line + pa, cq, bc, inv, klam, laminar)
-    return -m, -dd, -du
-
-
-@kernel
-def mass_flow(p_line, p, par, laminar):
-    """The pulsed muscle's mass flow [kg/s] from p_line and its derivatives (d/d p_line,
-    d/d p), as ``chamber`` takes it: the paper's hose or the valve's law."""
-    if par[J_PAPER] == 1.0:
-        inv_r = par[J_INV_R]
-        return (p_line - p) * inv_r, inv_r, -inv_r
-    return valve_flow(p_line, p, par, laminar)
-
-
-@kernel
-def laminar_flow(p_line, p, par):
-    """True where the ISO 6358 valve's flow between p_line and p (gauge) is on its laminar
-    piece (the pressure ratio above x_lam)."""
-    if par[J_VALVE] == VALVE_RC:
-        return False
-    pa = par[J_PATM]
-    a = p_line + pa
-    b = p + pa
-    ratio = b / a if b <= a else a / b
-    return ratio > par[J_XLAM]
-
-
-@kernel
-def chamber(p_line, p, length, dlength, par, laminar):
-    """dp/dt of the pulsed muscle fed from p_line, with its length and rate of length.
-
-    Returns (dp/dt, d/dp, d/d length, d/d rate of length, d/d p_line, mass flow);
-    ``laminar`` selects the ISO valve's laminar piece.
-    The paper's model (RC valve, constant volume, isothermal) is eq. (1) exactly;
-    otherwise dp/dt = kappa (R T mdot - p_abs dV/dt)/V with V = V_M or V(L) + V_dead.
-    """
-    if par[J_PAPER] == 1.0:
-        inv_tau = par[J_INV_TAU]
-        return (
-            (p_line - p) * inv_tau,
-            -inv_tau,
-            0.0,
-            0.0,
-            inv_tau,
-            (p_line - p) * par[J_INV_R],
-        )
-    mdot, dm_line, dm_p = valve_flow(p_line, p, par, laminar)
-    kappa = par[J_KAPPA]
-    rt = par[J_RT]
-    pabs = p + par[J_PATM]
-    if par[J_VOLUME] == VOLUME_CONSTANT:
-        v = par[J_VM]
-        rate = kappa * rt * mdot / v
-        return rate, kappa * rt * dm_p / v, 0.0, 0.0, kappa * rt * dm_line / v, mdot
-    b = par[J_B]
-    c = par[J_VCOEF]
-    kv = kappa / (volume(length, b, c) + par[J_VDEAD])  # kappa / V
-    dv = volume_dlength(length, b, c)
-    vdot = dv * dlength
-    rate = kv * (rt * mdot - pabs * vdot)
-    d_len = -kv * (pabs * volume_dlength2(length, b, c) * dlength) - rate * dv * (kv / kappa)
-    return (
-        rate,
-        kv * (rt * dm_p - vdot),
-        d_len,
-        -kv * pabs * dv,
-        kv * rt * dm_line,
-        mdot,
-    )
-
-
-@kernel
 def either_slack(mode):
     """True when a muscle of the pair is slack in this mode (a plant's ``is_slack``)."""
     return (mode & (MODE_TAUT1 | MODE_TAUT2)) != (MODE_TAUT1 | MODE_TAUT2)
@@ -266,19 +194,3 @@ def muscle_events(angle, rate, par, mode, g, gd, k):
     gd[k + 2] = -rate
     g[k + 3] = tb + angle
     gd[k + 3] = rate
-
-
-@kernel(inline="always")
-def laminar_events(line, p, pdot, par, laminar, g, gd, k):
-    """Events k, k+1 of the ISO valve's laminar piece between a line and a muscle (gauge
-    pressures, pdot the muscle's dp/dt): the ratio is above x_lam between the surfaces
-    p_abs = x_lam a (the muscle below its line) and p_abs = a / x_lam (above it), a the
-    line's absolute pressure; oriented by ``laminar``."""
-    pa = par[J_PATM]
-    a = line + pa
-    b = p + pa
-    s = 1.0 if laminar else -1.0
-    g[k] = s * (b - par[J_XLAM] * a)
-    gd[k] = s * pdot
-    g[k + 1] = s * (a * par[J_INV_XLAM] - b)
-    gd[k + 1] = -s * pdot
