@@ -1,6 +1,7 @@
 """The plant protocol: every registered plant implements every hook, an incomplete plant
 or an unknown tag is refused, and each plant's kernel set is compiled and cached on its
-own (a joint's cycle compiles no walker)."""
+own and stamped by its own sources (a joint's cycle compiles no walker, an edit of a
+walker leaves the joint's kernels cached)."""
 
 import subprocess
 import sys
@@ -72,16 +73,71 @@ def test_a_tag_taken_by_another_plant_is_refused():
 def test_each_kernel_set_is_cached_under_its_own_name():
     """Two plants' copies of one function share its file and line: numba's cache would
     hand one plant the other's code unless each set is filed apart (and stamped with its
-    plant's source)."""
-    names = set()
+    plant's sources)."""
+    names, stamps = set(), set()
     for tag in (L.PLANT_JOINT, L.PLANT_SIMPLEST_WALKER):
         segment = kernels(tag).integrator.segment
         locator = _UserWideLocator.from_function(
             segment.py_func, segment.py_func.__code__.co_filename
         )
         names.add(locator.get_disambiguator())
-        assert ":" in locator.get_source_stamp()  # the kernels' stamp, then the plant's
-    assert len(names) == 2
+        stamps.add(locator.get_source_stamp())
+    assert len(names) == 2 and len(stamps) == 2
+
+
+_WALKER_FILES = {"_numerics/walkers.py", "_numerics/simplest_walker.py"}
+_WALKER_FILES.add("_numerics/compass_walker.py")
+
+
+def test_each_kernel_set_is_stamped_by_its_own_sources(tmp_path):
+    """A set's cache is invalidated by the sources it is compiled from, found by following
+    its imports: the machinery, its plant, the submodels and tables they import; an edit
+    of a walker's file leaves the joint's kernels cached, an edit of the layout none. The
+    three sets read every kernel source between them."""
+    import shutil
+    from pathlib import Path
+
+    from pamjoint._numerics import _PACKAGE, kernel_sources, sources_of, sources_stamp
+    from pamjoint._numerics.engine import set_origins
+
+    tags = (L.PLANT_JOINT, L.PLANT_SIMPLEST_WALKER, L.PLANT_PNEUMATIC_WALKER)
+    origins = {tag: set_origins(kernels(tag).cycles.__name__) for tag in tags}
+
+    def files(tag):
+        return {p.relative_to(_PACKAGE).as_posix() for p in sources_of(origins[tag])}
+
+    joint = files(L.PLANT_JOINT)
+    assert {
+        "_numerics/joint_plant.py", "_numerics/muscle_laws.py", "_numerics/valve_laws.py",
+        "_numerics/chambers.py", "_numerics/engine/integrator.py", "_numerics/tableau.py",
+        "_numerics/layout.py", "muscle.py", "valve.py", "status.py",
+    } <= joint  # fmt: skip
+    assert not joint & _WALKER_FILES
+    assert "_numerics/joint_plant.py" not in files(L.PLANT_PNEUMATIC_WALKER)
+    every = {p.relative_to(_PACKAGE).as_posix() for p in kernel_sources()}
+    assert set().union(*(files(tag) for tag in tags)) == every
+
+    root = tmp_path / "pamjoint"  # a copy of the package to edit
+    shutil.copytree(_PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__", "data"))
+
+    def stamps():
+        sources_stamp.cache_clear()
+        moved = {
+            tag: tuple((str(root / Path(f).relative_to(_PACKAGE)), m) for f, m in o)
+            for tag, o in origins.items()
+        }
+        return {tag: sources_stamp(o, root) for tag, o in moved.items()}
+
+    before = stamps()
+    assert before[L.PLANT_JOINT] == sources_stamp(origins[L.PLANT_JOINT])  # as the original
+    with open(root / "_numerics" / "walkers.py", "a") as f:
+        f.write("\n# an edit\n")
+    after = stamps()
+    assert after[L.PLANT_JOINT] == before[L.PLANT_JOINT]
+    assert all(after[t] != before[t] for t in tags[1:])
+    with open(root / "_numerics" / "layout.py", "a") as f:
+        f.write("\n# an edit\n")
+    assert all(a != b for a, b in zip(stamps().values(), after.values(), strict=True))
 
 
 _JOINT_ONLY = """

@@ -3,12 +3,15 @@
 numba caches each compiled function keyed on its own source file only, so a cached
 kernel would survive a change of a function it calls from another file (an edit, or an
 upgrade of the package that changes one module). Every kernel here is therefore cached
-under one stamp: the hash of all the sources the kernels are built from.
+under the hash of its own sources: its file and every kernel source it imports,
+transitively (a plant's kernel set: the machinery's and its plant's), so an edit of one
+plant invalidates that plant's kernels only.
 """
 
 import functools
 import hashlib
 import json
+import re
 import sys
 import threading
 from pathlib import Path
@@ -28,18 +31,103 @@ _KERNEL_SOURCES = (
 _NOT_COMPILED = ("_numerics/pack.py", "_numerics/engine/__init__.py")
 
 
+def kernel_sources(root: Path = _PACKAGE) -> list[Path]:
+    """Every source file the compiled kernels may depend on (under the package ``root``)."""
+    found = []
+    for pattern in _KERNEL_SOURCES:
+        for path in sorted(root.glob(pattern)):
+            if path.relative_to(root).as_posix() not in _NOT_COMPILED:
+                found.append(path)
+    return found
+
+
+def _stamp(paths, root) -> str:
+    h = hashlib.sha256()
+    for path in paths:
+        relative = path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name
+        h.update(relative.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
 @functools.lru_cache(maxsize=1)
 def kernel_stamp() -> str:
-    """sha256 over every source file the compiled kernels depend on."""
-    h = hashlib.sha256()
-    for pattern in _KERNEL_SOURCES:
-        for path in sorted(_PACKAGE.glob(pattern)):
-            relative = path.relative_to(_PACKAGE).as_posix()
-            if relative in _NOT_COMPILED:
-                continue
-            h.update(relative.encode())
-            h.update(path.read_bytes())
-    return h.hexdigest()
+    """sha256 over every source file the compiled kernels depend on (what the benchmarks'
+    results are stamped with)."""
+    return _stamp(kernel_sources(), _PACKAGE)
+
+
+_IMPORT = re.compile(
+    r"^[ \t]*(?:from[ \t]+(\.*)([\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n]*)|import[ \t]+([^\n]*))",
+    re.M,
+)
+
+
+def _imported(path: Path, module: str) -> set[str]:
+    """The names of the modules (and of the names in them) that the source ``path`` of
+    ``module`` imports anywhere, relative imports resolved. Read by a pattern (a parse of
+    every source would add a tenth of a second to each process's start): text that only
+    looks like an import adds a file to a stamp, never takes one away."""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    names = set()
+    for dots, base, what, plain in _IMPORT.findall(path.read_text()):
+        if plain:
+            names.update(n.split()[0] for n in _names(plain))
+            continue
+        if dots:
+            up = package.rsplit(".", len(dots) - 1)[0] if len(dots) > 1 else package
+            base = f"{up}.{base}" if base else up
+        names.add(base)
+        names.update(f"{base}.{n.split()[0]}" for n in _names(what))
+    return names
+
+
+def _names(text: str) -> list[str]:
+    """The names of an import's list (parentheses, comments and ``as`` dropped)."""
+    text = re.sub(r"#[^\n]*", "", text).strip("() \t\n")
+    return [n.strip() for n in text.split(",") if n.strip()]
+
+
+def _file_of(name: str, root: Path) -> Path | None:
+    """The source of the module ``pamjoint.<...>`` under ``root``, if there is one."""
+    head, _, rest = name.partition(".")
+    if head != "pamjoint" or not rest:
+        return None  # other packages, and pamjoint's own __init__ (Python only)
+    base = root.joinpath(*rest.split("."))
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _module_of(path: Path, root: Path) -> str:
+    parts = path.relative_to(root).with_suffix("").parts
+    return ".".join(("pamjoint", *(parts[:-1] if parts[-1] == "__init__" else parts)))
+
+
+def sources_of(origins, root: Path = _PACKAGE) -> list[Path]:
+    """The kernel sources compiled functions defined in ``origins`` ((source file, module
+    name) pairs) depend on: those files, and every kernel source (:func:`kernel_sources`)
+    they import, transitively."""
+    allowed = set(kernel_sources(root))
+    seen, todo = set(), [(Path(f), m) for f, m in origins]
+    while todo:
+        path, module = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        for name in _imported(path, module):
+            found = _file_of(name, root)
+            if found is not None and found in allowed and found not in seen:
+                todo.append((found, _module_of(found, root)))
+    return sorted(seen)
+
+
+@functools.cache
+def sources_stamp(origins: tuple, root: Path = _PACKAGE) -> str:
+    """sha256 over :func:`sources_of` ``origins``: what a compiled function's cache is
+    stamped with, so that it is invalidated by its own sources and no others."""
+    return _stamp(sources_of(origins, root), root)
 
 
 def _ours(py_file) -> bool:
@@ -55,12 +143,13 @@ class _KernelSetLocator:
     its set's name, and its stamp adds the plant's source."""
 
     _set = ""
+    _origin = ()
 
     def get_source_stamp(self):
-        from .engine import set_stamp
+        from .engine import set_origins
 
-        plant = set_stamp(self._set) if self._set else None
-        return kernel_stamp() if plant is None else f"{kernel_stamp()}:{plant}"
+        origins = set_origins(self._set) if self._set else None
+        return sources_stamp(self._origin if origins is None else origins)
 
     def get_disambiguator(self):
         base = super().get_disambiguator()
@@ -71,8 +160,10 @@ class _KernelSetLocator:
         if not _ours(py_file):
             return None
         locator = super().from_function(py_func, py_file)
-        if locator is not None and py_func.__module__.startswith("pamjoint._numerics.engine_"):
-            locator._set = py_func.__module__
+        if locator is not None:
+            locator._origin = ((str(Path(py_file).resolve()), py_func.__module__),)
+            if py_func.__module__.startswith("pamjoint._numerics.engine_"):
+                locator._set = py_func.__module__
         return locator
 
 

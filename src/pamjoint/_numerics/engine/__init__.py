@@ -16,7 +16,6 @@ Import the machinery through :func:`kernels` / :func:`kernels_for`, never direct
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import re
 import sys
@@ -73,7 +72,9 @@ _PLANTS: dict[int, str] = {  # tag: the plant's module
     PLANT_PNEUMATIC_WALKER: "pamjoint._numerics.compass_walker",
 }
 _SETS: dict[int, types.ModuleType] = {}
-_STAMPS: dict[str, str] = {}  # a set's name: the sha256 of its plant module's source
+_PARTS = ("plants", "integrator", "cycles")  # the machinery, loaded once for each plant
+# a set's name: the (source file, module) its functions' cache stamps are made from
+_ORIGINS: dict[str, tuple] = {}
 _LOCK = threading.RLock()
 
 
@@ -128,9 +129,10 @@ def kernels(tag: int) -> types.ModuleType:
         if missing:
             raise PlantError(f"plant module {model.__name__} lacks the hooks {', '.join(missing)}")
         name = _set_name(tag, model.__name__)
-        _STAMPS[name.rsplit(".", 1)[-1]] = hashlib.sha256(
-            f"{model.__name__}\n{model.__file__}\n".encode() + Path(model.__file__).read_bytes()
-        ).hexdigest()
+        _ORIGINS[name.rsplit(".", 1)[-1]] = (
+            *((str(_TEMPLATE / f"{part}.py"), f"{__name__}.{part}") for part in _PARTS),
+            (str(Path(model.__file__).resolve()), model.__name__),
+        )
         package = types.ModuleType(name, f"The kernel set of the plant {model.__name__}.")
         package.__path__ = [str(_TEMPLATE)]
         package.__package__ = name
@@ -138,7 +140,7 @@ def kernels(tag: int) -> types.ModuleType:
         package.tag = tag
         sys.modules[name] = package
         sys.modules[f"{name}.model"] = model
-        for part in ("plants", "integrator", "cycles"):
+        for part in _PARTS:
             setattr(package, part, importlib.import_module(f"{name}.{part}"))
         _SETS[tag] = package
         return package
@@ -153,9 +155,10 @@ def kernels_for(par):
     return tiered(kernels(np.asarray(par).reshape(-1)[P_PLANT]))
 
 
-def set_stamp(module_name: str) -> str | None:
-    """The plant source's hash of the kernel set a compiled function belongs to (by its
-    module's name), or None for a function of no set."""
+def set_origins(module_name: str) -> tuple | None:
+    """The (source file, module) pairs whose sources, with the kernel sources they import,
+    stamp the cache of the kernel set a compiled function belongs to (by its module's
+    name): the machinery's and the plant's; None for a function of no set."""
     if not module_name.startswith(_PREFIX):
         return None
-    return _STAMPS.get(module_name[len("pamjoint._numerics.") :].split(".", 1)[0])
+    return _ORIGINS.get(module_name[len("pamjoint._numerics.") :].split(".", 1)[0])
