@@ -143,10 +143,10 @@ def table_timings() -> str:
         alone = comp.get("submodels_alone")
         if alone:
             lines.append(
-                "| of the joint's kernels, each submodel module compiled alone ("
-                + ", ".join(f"{k} {v:.0f} s" for k, v in alone.items())
-                + "; in the kernel set the joint's first cycle compiles, so a joint with "
-                "other submodels compiles nothing more) | | | | |"
+                f"| a submodel module's functions compiled alone: {', '.join(alone)} | "
+                + ", ".join(f"{v:.1f} s" for v in alone.values())
+                + " (parts of the joint's kernel set: a joint with other submodels compiles "
+                "nothing more) | | | |"
             )
         main = ["limit cycle", "simulate with a push", "dead-beat control", "atlas 10 x 10"]
         main += ["gait of Garcia's walker", "gait of the pneumatic walker"]
