@@ -433,10 +433,8 @@ def simulate(
     par = pack_one(joint, pulse, rtol=rtol, max_step=max_step, t_max=np.inf)
     run = _Run(par, pulse, controller, noises, max_samples, sample_rate)
     run.start(theta0, omega0, p0, impulses, torques)
-    run.go(
-        duration, impulses, torques, 0.25 * pressure_time_constant(joint),
-        Progress("simulate", duration, "s", progress),
-    )  # fmt: skip
+    with Progress("simulate", duration, "s", progress) as report:
+        run.go(duration, impulses, torques, 0.25 * pressure_time_constant(joint), report)
     cols = np.ascontiguousarray(run.recorder.array().T)  # one row a quantity
     stride, run.recorder = run.recorder.stride, None
     if run.status != "ok":

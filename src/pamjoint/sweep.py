@@ -29,6 +29,7 @@ from .cluster import run_on_dask
 from .errors import ParameterError
 from .joint import FIELDS, PULSE_FIELDS, Field, Joint, Pulse
 from .periodic import air_figures
+from .progress import Progress
 from .store import AtlasStore
 from .validate import check_instance, check_path, check_rtol, format_value
 
@@ -373,7 +374,10 @@ def atlas(
     client : dask.distributed.Client, optional
         Run the chunks as Dask tasks on this cluster instead of local threads.
     progress : bool or callable(done, total), optional
-        True prints a progress bar on stderr; a callable is called after each chunk.
+        True shows progress on stderr once the atlas has run for two seconds (a bar on a
+        terminal, else a line at each tenth of the chunks), as every long run does
+        (:class:`pamjoint.progress.Progress`); a callable ``progress(chunks done,
+        chunks)`` is called after each chunk.
     store : path, optional
         A ``.nc`` (or ``.zarr``) file. Finished chunks are kept next to it as they complete,
         so the same call after an interruption continues where it stopped; the finished
@@ -497,22 +501,22 @@ def _compute(grid, signature, rtol, workers, client, progress, cstore):
         else:
             pending.append(k)
 
-    report = _progress(progress, len(chunks))
-    report(len(chunks) - len(pending))
+    done = [len(chunks) - len(pending)]
 
     def finish(k, res):
         if cstore:
             cstore.save_chunk(k, res)
         absorb(k, res)
-        report(1)
+        done[0] += 1
+        report(done[0])
 
-    try:
+    with Progress("atlas", len(chunks), "chunks", progress) as report:
+        if done[0]:
+            report(done[0])
         if client is not None:
             _run_dask(client, grid, chunks, pending, rtol, finish)
         else:
             _run_local(grid, chunks, pending, rtol, workers, finish)
-    finally:
-        report(None)
 
     ds = _dataset(grid, out, status, signature, rtol)
     if cstore is not None:
@@ -540,49 +544,6 @@ def _check_workers(workers) -> int:
     ):
         raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
     return int(workers or default_workers())
-
-
-def _progress(progress, total):
-    """A function report(n): n more chunks done (None closes). ``True``: a bar on a
-    terminal, a line per tenth of the chunks otherwise (both on stderr)."""
-    if callable(progress):
-        count = [0]
-
-        def report(n):
-            if n:
-                count[0] += n
-                progress(count[0], total)
-
-        return report
-    if not progress:
-        return lambda n: None
-    import sys
-
-    import click
-
-    err = sys.stderr
-    if err.isatty():
-        bar = click.progressbar(length=total, label="atlas", file=err)
-        bar.__enter__()
-
-        def report(n):
-            if n is None:
-                bar.__exit__(None, None, None)
-            elif n:
-                bar.update(n)
-
-        return report
-    state = {"done": 0, "shown": -1}
-
-    def report(n):
-        if n:
-            state["done"] += n
-        tenth = (10 * state["done"]) // max(total, 1)
-        if n and tenth > state["shown"]:
-            state["shown"] = tenth
-            click.echo(f"atlas: {state['done']} of {total} chunks done", err=True)
-
-    return report
 
 
 def _run_local(grid, chunks, pending, rtol, workers, finish):

@@ -614,26 +614,26 @@ def simulate_walk(
     strikes, strike_states, widths = array("d"), array("d"), array("d")  # compact
     t0 = 0.0
     status = "ok"
-    report = Progress("walk", steps, "steps", progress)
-    for k in range(steps):
-        report(k)
-        if k in pushes:
-            x[_w.X_THD] += pushes[k]
-        width = pulse.width if pulse is not None else 0.0
-        if controller is not None and pulse is not None:
-            width = float(controller.on_peak(float(x[_w.X_TH])))
-            width = min(max(width, 0.0), 10.0)
-        widths.append(width)
-        set_width(par, width)
-        run.start()
-        code, t = _step(run, width, samples, t0)
-        if code != SECTION:
-            status = S.by_code(code).name if code < 100 else "falls"
-            break
-        run.reset()
-        t0 = t
-        strikes.append(t)
-        strike_states.extend(x[:nd])
+    with Progress("walk", steps, "steps", progress) as report:
+        for k in range(steps):
+            report(k)
+            if k in pushes:
+                x[_w.X_THD] += pushes[k]
+            width = pulse.width if pulse is not None else 0.0
+            if controller is not None and pulse is not None:
+                width = float(controller.on_peak(float(x[_w.X_TH])))
+                width = min(max(width, 0.0), 10.0)
+            widths.append(width)
+            set_width(par, width)
+            run.start()
+            code, t = _step(run, width, samples, t0)
+            if code != SECTION:
+                status = S.by_code(code).name if code < 100 else "falls"
+                break
+            run.reset()
+            t0 = t
+            strikes.append(t)
+            strike_states.extend(x[:nd])
     if status != "ok":
         warnings.warn(
             f"the walker stopped after {len(strikes)} steps: {status}", WalkerFell, stacklevel=2
@@ -807,7 +807,8 @@ def gait_atlas(
         if done is not None:
             return done
     try:
-        results = _walk_the_grid(grid, cstore, progress, client)
+        with Progress("gait atlas", grid.size, "points", progress) as report:
+            results = _walk_the_grid(grid, cstore, report, client)
         ds = grid.dataset(results)
         if cstore is not None:
             cstore.finish(ds)
@@ -921,7 +922,7 @@ def _gait_row(g):
     ]
 
 
-def _walk_the_grid(grid, cstore, progress, client=None):
+def _walk_the_grid(grid, cstore, report, client=None):
     """Every point of the grid, in the walk's order, warm-started from the last gait found
     and from the computed neighbours; stretches of GAIT_CHUNK points are kept in the store
     (with the gaits' section coordinates, so a resumed walk starts from the same guesses).
@@ -935,7 +936,6 @@ def _walk_the_grid(grid, cstore, progress, client=None):
         list(range(start, min(start + GAIT_CHUNK, grid.size)))
         for start in range(0, grid.size, GAIT_CHUNK)
     ]
-    report = Progress("gait atlas", grid.size, "points", progress)
 
     def place(c, kept):
         for r, k in enumerate(stretches[c]):
