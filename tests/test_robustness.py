@@ -20,6 +20,8 @@ def test_ctrl_c_stops_an_atlas_within_a_second(tmp_path):
     kept for the next run."""
     args = [
         sys.executable,
+        "-X",
+        "faulthandler",  # SIGABRT prints every thread's stack
         "-m",
         "pamjoint",
         "atlas",
@@ -38,9 +40,15 @@ def test_ctrl_c_stops_an_atlas_within_a_second(tmp_path):
     deadline = time.time() + 120
     while time.time() < deadline and len(list(partial.glob("chunk_*.npy"))) < 2:
         time.sleep(0.01)
+    chunks = len(list(partial.glob("chunk_*.npy")))
     t0 = time.time()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        _, err = proc.communicate(timeout=30)
+        pytest.fail(f"still running 30 s after SIGINT ({chunks} chunks before it):\n{err}")
     took = time.time() - t0
     assert proc.returncode == 130, err
     assert took < 1.0, took

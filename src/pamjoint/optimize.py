@@ -1386,12 +1386,13 @@ def _run_all(problems, max_iter, workers, client) -> list:
     if client is not None:
         futures = [client.submit(_solve_problem, p, c, max_iter, pure=False) for c, p in problems]
         return client.gather(futures)
-    from concurrent.futures import ThreadPoolExecutor
-
+    from .interrupts import run_on_threads
     from .sweep import _check_workers
 
-    with ThreadPoolExecutor(max_workers=_check_workers(workers)) as pool:
-        return list(pool.map(lambda cp: _solve_problem(cp[1], cp[0], max_iter), problems))
+    def solve(problem):
+        return _solve_problem(problem[1], problem[0], max_iter)
+
+    return run_on_threads(solve, problems, _check_workers(workers))
 
 
 def _best(outcomes) -> _Outcome:

@@ -28,7 +28,6 @@ import copy
 import math
 import threading
 import warnings
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +46,7 @@ from ._numerics.pack import (
 )
 from .branch import map_once
 from .errors import NoLimitCycle, ParameterError
+from .interrupts import run_on_threads
 from .joint import Joint, Pulse
 from .limit_cycle import find_limit_cycle
 from .periodic import PeriodicOrbit
@@ -108,14 +108,7 @@ class _Model:
             return out
 
         parts = [tasks[k::workers] for k in range(workers)]
-        pool = ThreadPoolExecutor(max_workers=workers)
-        try:
-            done = list(pool.map(run, parts))
-        except BaseException:
-            stop.set()
-            raise
-        finally:
-            pool.shutdown(wait=True)
+        done = run_on_threads(run, parts, workers, stop)
         results = [None] * len(tasks)
         for k, part in enumerate(done):
             results[k::workers] = part

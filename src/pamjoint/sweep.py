@@ -27,6 +27,7 @@ from ._numerics.pack import (
 )
 from .cluster import run_on_dask
 from .errors import ParameterError
+from .interrupts import POLL_S, deferred
 from .joint import FIELDS, PULSE_FIELDS, Field, Joint, Pulse
 from .periodic import air_figures
 from .progress import Progress
@@ -548,7 +549,8 @@ def _check_workers(workers) -> int:
 
 def _run_local(grid, chunks, pending, rtol, workers, finish):
     """Chunks on local threads (the compiled solver releases the GIL), a bounded number in
-    flight. On Ctrl-C the running chunks stop at their next point and are discarded."""
+    flight. On Ctrl-C the running chunks stop at their next point and are discarded (the
+    interrupt is raised between two waits: :mod:`pamjoint.interrupts`)."""
     todo = iter(pending)
     stop = np.zeros(1)
     interpret = len(pending) <= 1
@@ -560,20 +562,22 @@ def _run_local(grid, chunks, pending, rtol, workers, finish):
             pars, predict, _ = grid.chunk_inputs(chunks[k], rtol)
             running[pool.submit(_solve_chunk, pars, predict, stop, interpret)] = k
 
-    try:
-        submit()
-        while running:
-            finished, _ = wait(running, timeout=0.2, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                finish(running.pop(fut), fut.result())
+    with deferred(lambda: stop.__setitem__(0, 1.0)) as interrupts:
+        try:
             submit()
-    except BaseException:
-        stop[0] = 1.0
-        for fut in running:
-            fut.cancel()
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+            while running:
+                finished, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                interrupts.check()
+                for fut in finished:
+                    finish(running.pop(fut), fut.result())
+                submit()
+        except BaseException:
+            stop[0] = 1.0
+            for fut in running:
+                fut.cancel()
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_dask(client, grid, chunks, pending, rtol, finish):

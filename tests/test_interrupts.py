@@ -1,0 +1,65 @@
+"""Ctrl-C during work on threads is raised by the main thread between two waits, never
+inside a thread pool's locks (where it can leave one held and the pool's shutdown hung)."""
+
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from pamjoint.interrupts import POLL_S, deferred, run_on_threads
+
+
+def test_a_ctrl_c_inside_the_block_is_raised_where_it_is_checked():
+    told = []
+    with deferred(lambda: told.append(1)) as interrupts:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler runs; nothing is raised here
+        assert told == [1] and interrupts.interrupted
+        with pytest.raises(KeyboardInterrupt):
+            interrupts.check()
+        interrupts.check()  # raised once
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_one_just_before_the_end_is_raised_at_the_end():
+    with pytest.raises(KeyboardInterrupt):
+        with deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_ctrl_c_stops_work_on_threads_and_leaves_no_thread():
+    stop, started = threading.Event(), threading.Event()
+
+    def slow(k):
+        started.set()
+        while not stop.is_set():
+            time.sleep(0.01)
+        return k
+
+    threading.Timer(0.0, lambda: (started.wait(), os.kill(os.getpid(), signal.SIGINT))).start()
+    before = threading.active_count()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        run_on_threads(slow, range(6), workers=2, stop=stop)
+    assert stop.is_set() and time.perf_counter() - t0 < 1.0 + POLL_S
+    time.sleep(0.05)  # the timer's own thread ends
+    assert threading.active_count() <= before
+    assert run_on_threads(lambda k: k * k, range(5), workers=2) == [0, 1, 4, 9, 16]
+
+
+def test_outside_the_main_thread_nothing_changes():
+    seen = []
+
+    def body():
+        with deferred() as interrupts:
+            seen.append(signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+            interrupts.check()
+
+    t = threading.Thread(target=body)
+    t.start()
+    t.join()
+    assert seen == [True]
