@@ -336,7 +336,7 @@ def test_gait_atlas_store_is_read_back_and_resumed_with_the_same_numbers(tmp_pat
     resumed = pj.atlas(
         None, *_GAIT_GRID.values(), walker=walker, store=path, progress=lambda d, t: seen.append(d)
     )
-    assert min(seen) > 64  # the first stretch was not computed again
+    assert seen[0] == 64 and min(seen[1:]) > 64  # the first stretch was read back
     _same(resumed, plain)
     again = pj.atlas(None, *_GAIT_GRID.values(), walker=walker, store=path)
     assert again.encoding.get("pamjoint_store") == "read"

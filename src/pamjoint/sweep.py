@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import atlas_engine
 from . import status as S
 from ._numerics import pack as _pack
 from ._numerics.pack import (
@@ -25,14 +26,11 @@ from ._numerics.pack import (
     empty_results,
     pack_joint,
 )
-from .cluster import run_on_dask
 from .errors import ParameterError
 from .interrupts import POLL_S, deferred
 from .joint import FIELDS, PULSE_FIELDS, Field, Joint, Pulse
 from .periodic import air_figures
-from .progress import Progress
-from .store import AtlasStore
-from .validate import check_instance, check_path, check_rtol, format_value
+from .validate import check_instance, check_rtol, format_value
 
 __all__ = [
     "MAX_POINTS",
@@ -445,20 +443,10 @@ def atlas(
     if axes is not None and not isinstance(axes, Mapping):
         raise ParameterError(f"axes must be a dict of field name -> values, got {axes!r}")
     grid = _build_grid(p_nominal, delta_p, width, plant, axes)
-    workers = _check_workers(workers)
-    rtol = check_rtol(rtol)
-    signature = _signature(grid, rtol)
-    cstore = None
-    if store is not None:
-        cstore = AtlasStore(check_path("store", store), signature, overwrite=overwrite, wait=wait)
-        done = cstore.open()
-        if done is not None:
-            return done
-    try:
-        return _compute(grid, signature, rtol, workers, client, progress, cstore)
-    finally:
-        if cstore is not None:
-            cstore.close()
+    run = _CycleAtlas(grid, check_rtol(rtol), _check_workers(workers))
+    return atlas_engine.run(
+        run, store=store, overwrite=overwrite, wait=wait, client=client, progress=progress
+    )
 
 
 def _check_model(model):
@@ -479,50 +467,6 @@ def _check_model(model):
             f"docs/internals.md), got {type(model).__name__} without {', '.join(lacking)}"
         )
     return model
-
-
-def _compute(grid, signature, rtol, workers, client, progress, cstore):
-    """The atlas's chunks (those the store has not kept), on threads or Dask."""
-    chunks = grid.chunks()
-    out = {name: np.full(grid.size, np.nan) for name in grid.variables}
-    status = np.full(grid.size, INVALID, dtype=np.int8)
-
-    def absorb(k: int, results: np.ndarray) -> None:
-        flat = grid.path(chunks[k])
-        for name, v in _cycle_variables(results, grid.settings(flat), grid.plant).items():
-            out[name][flat] = v
-        status[flat] = Summary(results).status.astype(np.int8)
-
-    pending = []
-    for k in range(len(chunks)):
-        rows = (len(grid.path(chunks[k])), RESULT_SIZE)
-        res = cstore.load_chunk(k, rows) if cstore else None
-        if res is not None:
-            absorb(k, res)
-        else:
-            pending.append(k)
-
-    done = [len(chunks) - len(pending)]
-
-    def finish(k, res):
-        if cstore:
-            cstore.save_chunk(k, res)
-        absorb(k, res)
-        done[0] += 1
-        report(done[0])
-
-    with Progress("atlas", len(chunks), "chunks", progress) as report:
-        if done[0]:
-            report(done[0])
-        if client is not None:
-            _run_dask(client, grid, chunks, pending, rtol, finish)
-        else:
-            _run_local(grid, chunks, pending, rtol, workers, finish)
-
-    ds = _dataset(grid, out, status, signature, rtol)
-    if cstore is not None:
-        cstore.finish(ds)
-    return ds
 
 
 THREADS_VARIABLE = "PAMJOINT_THREADS"
@@ -547,106 +491,123 @@ def _check_workers(workers) -> int:
     return int(workers or default_workers())
 
 
-def _run_local(grid, chunks, pending, rtol, workers, finish):
-    """Chunks on local threads (the compiled solver releases the GIL), a bounded number in
-    flight. On Ctrl-C the running chunks stop at their next point and are discarded (the
-    interrupt is raised between two waits: :mod:`pamjoint.interrupts`)."""
-    todo = iter(pending)
-    stop = np.zeros(1)
-    interpret = len(pending) <= 1
-    pool = ThreadPoolExecutor(max_workers=workers)
-    running = {}
+class _CycleAtlas(atlas_engine.GridRun):
+    """An atlas of cycles being computed: chunks of rows of the grid, each solved by the
+    path kernel, on local threads or as Dask tasks."""
 
-    def submit():
-        for k in itertools.islice(todo, 2 * workers - len(running)):
-            pars, predict, _ = grid.chunk_inputs(chunks[k], rtol)
-            running[pool.submit(_solve_chunk, pars, predict, stop, interpret)] = k
+    def __init__(self, grid: _Grid, rtol: float, workers: int):
+        self.grid, self.rtol, self.workers = grid, rtol, workers
+        self.chunks = grid.chunks()
+        self.out = {name: np.full(grid.size, np.nan) for name in grid.variables}
+        self.status = np.full(grid.size, INVALID, dtype=np.int8)
 
-    with deferred(lambda: stop.__setitem__(0, 1.0)) as interrupts:
-        try:
-            submit()
-            while running:
-                finished, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
-                interrupts.check()
-                for fut in finished:
-                    finish(running.pop(fut), fut.result())
-                submit()
-        except BaseException:
-            stop[0] = 1.0
-            for fut in running:
-                fut.cancel()
-            raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+    def signature(self) -> str:
+        return _signature(self.grid, self.rtol)
 
+    def chunk_shapes(self) -> list[tuple[int, int]]:
+        return [(len(self.grid.path(rows)), RESULT_SIZE) for rows in self.chunks]
 
-def _run_dask(client, grid, chunks, pending, rtol, finish):
-    """Chunks as Dask tasks, a bounded number in flight; identical to the local run."""
+    def absorb(self, k: int, rows: np.ndarray) -> None:
+        flat = self.grid.path(self.chunks[k])
+        for name, v in _cycle_variables(rows, self.grid.settings(flat), self.grid.plant).items():
+            self.out[name][flat] = v
+        self.status[flat] = Summary(rows).status.astype(np.int8)
 
-    def task(k):
-        pars, predict, _ = grid.chunk_inputs(chunks[k], rtol)
+    def task(self, k: int, pending: list[int]) -> tuple:
+        pars, predict, _ = self.grid.chunk_inputs(self.chunks[k], self.rtol)
         return _solve_chunk, (pars, predict, None, len(pending) <= 1)
 
-    run_on_dask(client, pending, task, finish)
+    def solve_here(self, pending, finish, report) -> None:
+        """The chunks on local threads (the compiled solver releases the GIL), a bounded
+        number in flight. On Ctrl-C the running chunks stop at their next point and are
+        discarded (the interrupt is raised between two waits: :mod:`pamjoint.interrupts`)."""
+        todo, workers = iter(pending), self.workers
+        stop = np.zeros(1)
+        interpret = len(pending) <= 1
+        pool = ThreadPoolExecutor(max_workers=workers)
+        running = {}
 
+        def submit():
+            for k in itertools.islice(todo, 2 * workers - len(running)):
+                pars, predict, _ = self.grid.chunk_inputs(self.chunks[k], self.rtol)
+                running[pool.submit(_solve_chunk, pars, predict, stop, interpret)] = k
 
-def _dataset(grid, out, status, signature, rtol):
-    import xarray as xr
+        with deferred(lambda: stop.__setitem__(0, 1.0)) as interrupts:
+            try:
+                submit()
+                while running:
+                    finished, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                    interrupts.check()
+                    for fut in finished:
+                        finish(running.pop(fut), fut.result())
+                    submit()
+            except BaseException:
+                stop[0] = 1.0
+                for fut in running:
+                    fut.cancel()
+                raise
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
 
-    from . import __version__
+    def dataset(self):
+        import xarray as xr
 
-    shape = grid.shape
-    dims = grid.dims
-    cycle = np.isin(status, S.CYCLE_CODES)
-    for name in out:  # values only where a cycle was found
-        out[name] = np.where(cycle | (name in ("iterations", "evaluations")), out[name], np.nan)
-    data = {}
-    for name in grid.variables:
-        unit, long_name = _VARIABLES[name]
-        data[name] = (dims, out[name].reshape(shape), {"units": unit, "long_name": long_name})
-    data["in_working_area"] = (
-        dims,
-        (status == OK).reshape(shape),
-        {"long_name": "a stable cycle inside the muscles' working area"},
-    )
-    data["stable"] = (
-        dims,
-        np.isin(status, (S.OK, S.OUTSIDE, S.SLACK)).reshape(shape),
-        {"long_name": "a stable cycle (every multiplier inside the unit circle)"},
-    )
-    data["status"] = (
-        dims,
-        status.reshape(shape),
-        {
-            "long_name": "status of the grid point",
-            "flag_values": np.array([st.code for st in S.STATUSES], dtype=np.int8),
-            "flag_meanings": " ".join(st.name.replace("-", "_") for st in S.STATUSES),
-        },
-    )
-    coords = {}
-    fields = _plant_fields(grid.plant)
-    for d in dims:
-        unit = _PULSE_UNITS.get(d) or fields[d].unit
-        coords[d] = (d, grid.coords[d], {"units": unit, "long_name": _LONG_NAMES.get(d, d)})
-    for name, v in grid.fixed.items():
-        coords[name] = ((), v, {"units": _PULSE_UNITS[name], "long_name": _LONG_NAMES[name]})
-    if isinstance(grid.plant, Joint):
-        kind, title = "joint", "the phasic McKibben joint"
-        attrs = {f"joint_{k}": v for k, v in grid.plant.to_dict().items()}
-    else:
-        kind, title = "model", f"a {type(grid.plant).__name__}"
-        attrs = {f"model_{k}": v for k, v in dataclasses.asdict(grid.plant).items()}
-    attrs.update(
-        {
-            "title": f"pamjoint atlas: limit cycles of {title}",
-            "pamjoint_version": __version__,
-            "status_meanings": S.meanings(),
-            "rtol": rtol,
-            "signature": signature,
-            f"{kind}_axes": ", ".join(grid.plant_dims),
-        }
-    )
-    return xr.Dataset(data, coords=coords, attrs=attrs)
+        from . import __version__
+
+        grid, status, rtol, out = self.grid, self.status, self.rtol, self.out
+        signature = self.signature()
+        shape = grid.shape
+        dims = grid.dims
+        cycle = np.isin(status, S.CYCLE_CODES)
+        for name in out:  # values only where a cycle was found
+            out[name] = np.where(cycle | (name in ("iterations", "evaluations")), out[name], np.nan)
+        data = {}
+        for name in grid.variables:
+            unit, long_name = _VARIABLES[name]
+            data[name] = (dims, out[name].reshape(shape), {"units": unit, "long_name": long_name})
+        data["in_working_area"] = (
+            dims,
+            (status == OK).reshape(shape),
+            {"long_name": "a stable cycle inside the muscles' working area"},
+        )
+        data["stable"] = (
+            dims,
+            np.isin(status, (S.OK, S.OUTSIDE, S.SLACK)).reshape(shape),
+            {"long_name": "a stable cycle (every multiplier inside the unit circle)"},
+        )
+        data["status"] = (
+            dims,
+            status.reshape(shape),
+            {
+                "long_name": "status of the grid point",
+                "flag_values": np.array([st.code for st in S.STATUSES], dtype=np.int8),
+                "flag_meanings": " ".join(st.name.replace("-", "_") for st in S.STATUSES),
+            },
+        )
+        coords = {}
+        fields = _plant_fields(grid.plant)
+        for d in dims:
+            unit = _PULSE_UNITS.get(d) or fields[d].unit
+            coords[d] = (d, grid.coords[d], {"units": unit, "long_name": _LONG_NAMES.get(d, d)})
+        for name, v in grid.fixed.items():
+            coords[name] = ((), v, {"units": _PULSE_UNITS[name], "long_name": _LONG_NAMES[name]})
+        if isinstance(grid.plant, Joint):
+            kind, title = "joint", "the phasic McKibben joint"
+            attrs = {f"joint_{k}": v for k, v in grid.plant.to_dict().items()}
+        else:
+            kind, title = "model", f"a {type(grid.plant).__name__}"
+            attrs = {f"model_{k}": v for k, v in dataclasses.asdict(grid.plant).items()}
+        attrs.update(
+            {
+                "title": f"pamjoint atlas: limit cycles of {title}",
+                "pamjoint_version": __version__,
+                "status_meanings": S.meanings(),
+                "rtol": rtol,
+                "signature": signature,
+                f"{kind}_axes": ", ".join(grid.plant_dims),
+            }
+        )
+        return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
 _SUMMARY_UNITS = {

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from . import atlas_engine
 from . import status as S
 from ._numerics import pack as _pack
 from ._numerics import walkers as _w
@@ -795,27 +796,10 @@ def gait_atlas(
     (deterministic, so a run again or resumed gives the same numbers; they agree with the
     walk's to the solver's tolerance, and the two never share a store)."""
     grid = _GaitGrid(walker, p_nominal, delta_p, width, axes, own_stretches=client is not None)
-    cstore = None
-    if store is not None:
-        from .store import AtlasStore
-        from .validate import check_path
-
-        cstore = AtlasStore(
-            check_path("store", store), grid.signature(), overwrite=overwrite, wait=wait
-        )
-        done = cstore.open()
-        if done is not None:
-            return done
-    try:
-        with Progress("gait atlas", grid.size, "points", progress) as report:
-            results = _walk_the_grid(grid, cstore, report, client)
-        ds = grid.dataset(results)
-        if cstore is not None:
-            cstore.finish(ds)
-        return ds
-    finally:
-        if cstore is not None:
-            cstore.close()
+    return atlas_engine.run(
+        _GaitWalk(grid), store=store, overwrite=overwrite, wait=wait, client=client,
+        progress=progress,
+    )  # fmt: skip
 
 
 class _GaitGrid:
@@ -922,61 +906,63 @@ def _gait_row(g):
     ]
 
 
-def _walk_the_grid(grid, cstore, report, client=None):
-    """Every point of the grid, in the walk's order, warm-started from the last gait found
-    and from the computed neighbours; stretches of GAIT_CHUNK points are kept in the store
-    (with the gaits' section coordinates, so a resumed walk starts from the same guesses).
-    With a Dask ``client`` the stretches are its tasks, each on its own from the cold
-    start. Returns the rows in grid order."""
-    ncol = len(_GAIT_NUMBERS) + 1 + _GUESS
-    results = np.full((grid.size, ncol), np.nan)
-    found, guess = {}, None
-    flat = [np.ravel_multi_index(idx, grid.shape) if grid.shape else 0 for idx in grid.order]
-    stretches = [
-        list(range(start, min(start + GAIT_CHUNK, grid.size)))
-        for start in range(0, grid.size, GAIT_CHUNK)
-    ]
+class _GaitWalk(atlas_engine.GridRun):
+    """A gait atlas being computed (an ``atlas_engine.GridRun``): the walk through the
+    grid cut into stretches of GAIT_CHUNK points, each point warm-started from the last
+    gait found and from the computed neighbours; a stretch keeps the gaits' section
+    coordinates, so that a resumed walk starts from the same guesses. With Dask, each
+    stretch is a task on its own from the cold start."""
 
-    def place(c, kept):
-        for r, k in enumerate(stretches[c]):
-            results[flat[k]] = kept[r]
-            y = kept[r, len(_GAIT_NUMBERS) + 1 :]
-            found.pop(grid.order[k], None)
-            if np.isfinite(y[0]):
-                found[grid.order[k]] = y[np.isfinite(y)]
+    label, unit = "gait atlas", "points"
 
-    if client is not None:
-        kept = [
-            cstore.load_chunk(c, (len(st), ncol)) if cstore else None
-            for c, st in enumerate(stretches)
+    def __init__(self, grid):
+        self.grid = grid
+        self.columns = len(_GAIT_NUMBERS) + 1 + _GUESS
+        self.results = np.full((grid.size, self.columns), np.nan)  # rows in grid order
+        self.flat = [
+            np.ravel_multi_index(idx, grid.shape) if grid.shape else 0 for idx in grid.order
         ]
-        done = [0]
+        self.stretches = [
+            list(range(start, min(start + GAIT_CHUNK, grid.size)))
+            for start in range(0, grid.size, GAIT_CHUNK)
+        ]
+        self.kept = {}
 
-        def finish(c, rows):
-            if cstore:
-                cstore.save_chunk(c, rows)
-            place(c, rows)
-            done[0] += len(stretches[c])
-            report(done[0])
+    def signature(self) -> str:
+        return self.grid.signature()
 
-        for c, rows in enumerate(kept):
-            if rows is not None:
-                finish(c, rows)
-        pending = [c for c, rows in enumerate(kept) if rows is None]
-        from .cluster import run_on_dask
+    def chunk_shapes(self):
+        return [(len(stretch), self.columns) for stretch in self.stretches]
 
-        run_on_dask(client, pending, lambda c: (_gait_stretch, (grid, stretches[c])), finish)
-        return results
-    for c, stretch in enumerate(stretches):
-        kept = cstore.load_chunk(c, (len(stretch), ncol)) if cstore else None
-        if kept is None:
-            kept = _gait_stretch(grid, stretch, guess, found, report)
-            if cstore:
-                cstore.save_chunk(c, kept)
-        place(c, kept)
-        last = kept[-1, len(_GAIT_NUMBERS) + 1 :]
-        guess = last[np.isfinite(last)] if np.isfinite(last[0]) else None
-    return results
+    def weight(self, c: int) -> int:
+        return len(self.stretches[c])
+
+    def absorb(self, c, rows) -> None:
+        self.kept[c] = rows
+        for r, k in enumerate(self.stretches[c]):
+            self.results[self.flat[k]] = rows[r]
+
+    def task(self, c, pending):
+        return _gait_stretch, (self.grid, self.stretches[c])
+
+    def solve_here(self, pending, finish, report) -> None:
+        """The walk, stretch by stretch: each computed one warm-started from those before
+        it (read back or computed)."""
+        found, guess, pending = {}, None, set(pending)
+        for c, stretch in enumerate(self.stretches):
+            if c in pending:
+                finish(c, _gait_stretch(self.grid, stretch, guess, found, report))
+            rows = self.kept[c]
+            for r, k in enumerate(stretch):
+                y = rows[r, len(_GAIT_NUMBERS) + 1 :]
+                found.pop(self.grid.order[k], None)
+                if np.isfinite(y[0]):
+                    found[self.grid.order[k]] = y[np.isfinite(y)]
+            last = rows[-1, len(_GAIT_NUMBERS) + 1 :]
+            guess = last[np.isfinite(last)] if np.isfinite(last[0]) else None
+
+    def dataset(self):
+        return self.grid.dataset(self.results)
 
 
 def _gait_stretch(grid, stretch, guess=None, found=None, report=None):
