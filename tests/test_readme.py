@@ -61,3 +61,25 @@ def test_readme_numbers_hold_on_one_thread():
         text=True,
     )
     assert res.returncode == 0, "on one thread the README reads:\n" + res.stdout[-4000:]
+
+
+def test_readme_command_synopsis_names_only_options_that_exist():
+    """Each line of the README's command synopsis is a command and options it takes."""
+    import re
+
+    from pamjoint.cli import main
+
+    text = (ROOT / "README.md").read_text()
+    start = text.index("```bash\npamjoint params")
+    block = text[start + len("```bash\n") : text.index("```", start + 8)]
+    lines = [ln.split("  #")[0] for ln in block.replace("\\\n", " ").splitlines() if ln.strip()]
+    seen = set()
+    for line in lines:
+        words = line.split()
+        assert words[0] == "pamjoint" and words[1] in main.commands, line
+        command = main.commands[words[1]]
+        known = {o for p in command.params for o in (*p.opts, *p.secondary_opts)}
+        for option in re.findall(r"(?<![\w-])(--[a-z][a-z-]*|-o)(?![\w-])", line):
+            assert option in known, f"`pamjoint {words[1]}` has no {option}: {line}"
+        seen.add(words[1])
+    assert {"atlas", "walk", "reproduce", "design"} <= seen

@@ -380,3 +380,66 @@ def test_gait_atlas_on_a_dask_cluster(tmp_path):
         np.testing.assert_allclose(ds[name].values, plain[name].values, rtol=1e-8, equal_nan=True)
     with pytest.raises(pj.errors.ParameterError, match="already holds another atlas"):
         pj.atlas(None, *_GAIT_GRID.values(), walker=walker, store=path)
+
+
+# --- the gait atlas on the command line -----------------------------------------------------
+def test_cli_gait_atlas_of_the_simplest_walker_against_the_reference(tmp_path):
+    """`pamjoint atlas --walker simplest --axis slope=...`: each slope's step period and
+    multiplier are the scipy reference's; the speeds in the walker's own units."""
+    res = CliRunner().invoke(
+        main, ["atlas", "--walker", "simplest", "--axis", "slope=0.004:0.012:3", "-o",
+               str(tmp_path / "s.nc")],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "Gait atlas over slope (3)" in res.stdout and "sqrt(g l)" in res.stdout
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "s.nc") as ds:
+        assert ds.slope.attrs["units"] == "rad" and ds.speed.attrs["units"] == "sqrt(g l)"
+        for slope, period, modulus in zip(
+            ds.slope.values, ds.step_period.values, ds.multiplier_modulus.values, strict=True
+        ):  # the reference's fsolve started from the gait's state, its residual checked
+            guess = w.find_gait(w.SimplestWalker(slope)).state[[0, 2]]
+            _, eig, ref_period = reference_simplest_gait(slope, guess)
+            assert abs(period - ref_period) < 1e-8
+            assert abs(modulus - np.abs(eig).max()) < 1e-6
+
+
+def test_cli_gait_atlas_of_the_pneumatic_walker_is_the_api_s(tmp_path):
+    """`pamjoint atlas --walker pneumatic`: the dataset pj.atlas gives, stored (read back by
+    a rerun), its map drawn, its summary the dataset's ranges over the stable gaits."""
+    dps, widths = np.linspace(4e4, 1.6e5, 4), np.linspace(0.04, 0.16, 3)
+    args = ["atlas", "--walker", "pneumatic", "--delta-p", "40kPa:160kPa:4", "--width",
+            "40ms:160ms:3", "-o", str(tmp_path / "g.nc")]  # fmt: skip
+    res = CliRunner().invoke(main, [*args, "--plot", str(tmp_path / "g.png"), "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    api = pj.atlas(None, dps, widths, walker=w.PneumaticWalker())
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "g.nc") as stored:
+        _same(stored, api)
+    ok = api.status.values == 0
+    for name, (lo, hi) in d["ranges_of_stable_gaits"].items():
+        assert (lo, hi) == (float(api[name].values[ok].min()), float(api[name].values[ok].max()))
+    assert d["units"]["speed"] == "m/s" and d["fixed"] == {"p_nominal": 2e5}
+    assert (tmp_path / "g.png").stat().st_size > 10_000
+    again = CliRunner().invoke(main, args)
+    assert again.exit_code == 0 and "read the finished atlas back" in again.stdout
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--walker", "simplest", "--delta-p", "1bar"], "the simplest walker has no pulse"),
+        (["--walker", "simplest", "--axis", "mass=1:2:3"], "--axis mass: not a field"),
+        (["--walker", "pneumatic", "--workers", "2"], "--workers: a gait atlas walks"),
+        (["--walker", "pneumatic", "--plot", "x.png"], "--plot: a map of gaits"),
+        (["--walker", "pneumatic", "--walker-set", "hip_mass=-3"], "hip_mass must be >= 0"),
+        (["--walker-set", "slope=0.01", *["--delta-p", "1bar"]], "--walker-set needs --walker"),
+        (["--delta-p", "1bar", "--width", "0.1"], "needs --p-nominal"),
+    ],
+)
+def test_cli_gait_atlas_refuses_bad_input_in_one_line(tmp_path, args, says):
+    res = CliRunner().invoke(main, ["atlas", *args])
+    assert res.exit_code == 2 and says in res.stderr and len(res.stderr.splitlines()) == 1

@@ -72,7 +72,13 @@ class LinearMap:
     def settings_for(self, amplitude_deg: float, period: float) -> tuple[float, float]:
         """Eq. (12): the (P_N, dP) [Pa] at which the plane has the wanted swing."""
         target = np.array([math.radians(amplitude_deg), period])
-        pn, dp = np.linalg.solve(self.gradient, target - self.offset)
+        try:
+            pn, dp = np.linalg.solve(self.gradient, target - self.offset)
+        except np.linalg.LinAlgError:
+            raise Unreachable(
+                "the plane of eq. (11) is singular here (the amplitude and the period do not "
+                "move apart with P_N and dP): no settings give the wanted swing by eq. (12)"
+            ) from None
         return float(pn), float(dp)
 
     def error(self, ds):
@@ -263,7 +269,12 @@ def _newton(joint, width, target, cycle, tol, iterations=40):
         r = np.array([cycle.amplitude_rad, cycle.period]) - target
         if np.all(np.abs(r) < tol):
             return (cycle if cycle.in_working_area else None), best
-        step = np.linalg.solve(_gradient(cycle), -r)
+        try:
+            step = np.linalg.solve(_gradient(cycle), -r)
+        except np.linalg.LinAlgError:  # the cycle does not move with (P_N, dP) here
+            return None, best
+        if not np.all(np.isfinite(step)):
+            return None, best
         new = _clip(joint, *(x + step))
         for _ in range(8):  # halve the step until the setting has a cycle
             try:

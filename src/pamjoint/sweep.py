@@ -619,15 +619,28 @@ _SUMMARY_UNITS = {
 }
 
 
+_GAIT_SUMMARY = ("speed", "step_length", "step_period", "multiplier_modulus",
+                 "cost_of_transport", "free_air_nl_min")  # fmt: skip
+
+
 def summary(ds) -> dict:
     """What an atlas holds, for a report: its dimensions, fixed settings, counts of the
     statuses that occur (in the order of the status table), and the range of the main
-    variables over its working area (plain types)."""
+    variables where the status is ok (plain types): over the working area for an atlas of
+    cycles (``ranges_in_working_area``), over the stable gaits for a gait atlas
+    (``ranges_of_stable_gaits``)."""
     status = ds["status"].values
     ok = status == OK
+    gaits = "speed" in ds
+    units = (  # a dimensionless "1" said as the cycles' are: nothing
+        {n: _no_one(ds[n].attrs.get("units", "")) for n in _GAIT_SUMMARY}
+        if gaits
+        else _SUMMARY_UNITS
+    )
     ranges = {}
-    for name in _SUMMARY_UNITS:
+    for name in units:
         v = ds[name].values[ok]
+        v = v[np.isfinite(v)]
         ranges[name] = [float(v.min()), float(v.max())] if v.size else [None, None]
     return {
         "dims": {d: int(n) for d, n in ds.sizes.items()},
@@ -638,9 +651,13 @@ def summary(ds) -> dict:
             for st in S.STATUSES
             if (status == st.code).any()
         },
-        "ranges_in_working_area": ranges,
-        "units": dict(_SUMMARY_UNITS),
+        "ranges_of_stable_gaits" if gaits else "ranges_in_working_area": ranges,
+        "units": dict(units),
     }
+
+
+def _no_one(unit: str) -> str:
+    return "" if unit == "1" else unit
 
 
 def _plain(v):

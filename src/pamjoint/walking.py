@@ -35,7 +35,7 @@ from ._numerics.pack import (
 )
 from ._numerics.stepping import END, FULL, SECTION, Stepper, state_on_section
 from .errors import NoGait, ParameterError, error_for_status
-from .joint import CABLE_LAWS, Joint, Pulse
+from .joint import CABLE_LAWS, PULSE_FIELDS, Joint, Pulse
 from .limit_cycle import where
 from .periodic import PeriodicOrbit, multipliers_json
 from .progress import Progress
@@ -751,13 +751,17 @@ def find_period_two(walker, pulse=None, *, guess, rtol=1e-10, max_iter=30, tol=1
 
 # --- maps of gaits ----------------------------------------------------------------------------
 _GAIT_VARIABLES = {
-    "speed": ("m/s", "walking speed (leg lengths per sqrt(l/g) for the simplest walker)"),
+    "speed": ("m/s", "walking speed"),  # units: WALK_UNITS
     "step_length": ("m", "step length"),
     "step_period": ("s", "step time"),
     "multiplier_modulus": ("1", "modulus of the step map's dominant multiplier"),
     "cost_of_transport": ("1", "mechanical cost of transport"),
     "air_mg_per_step": ("mg", "air taken from the high line per step"),
     "free_air_nl_min": ("NL/min", "free air consumption"),
+}
+WALK_UNITS = {  # (length, time, speed) as each walker reports them
+    "pneumatic": ("m", "s", "m/s"),
+    "simplest": ("l", "sqrt(l/g)", "sqrt(g l)"),  # dimensionless: legs of length l = 1
 }
 MAX_GAIT_POINTS = 200_000
 
@@ -873,16 +877,22 @@ class _GaitGrid:
 
         dims, shape = self.dims, self.shape
         status = results[:, len(_GAIT_NUMBERS)].astype(np.int8)
+        length, time, speed = WALK_UNITS[self.walker.kind]
+        units = {"speed": speed, "step_length": length, "step_period": time}
         data = {
-            name: (dims, results[:, k].reshape(shape), {"units": u, "long_name": ln})
+            name: (
+                dims,
+                results[:, k].reshape(shape),
+                {"units": units.get(name, u), "long_name": ln},
+            )
             for k, (name, (u, ln)) in enumerate(_GAIT_VARIABLES.items())
         }
         data["stable"] = (dims, (status == S.OK).reshape(shape), {"long_name": "a stable gait"})
         data["status"] = (dims, status.reshape(shape), {"long_name": "status of the grid point"})
-        ds_coords = {d: (d, self.coords[d]) for d in dims}
+        ds_coords = {}
         for name, vals in self.coords.items():
-            if name not in dims:
-                ds_coords[name] = ((), float(vals[0]))
+            value = (name, vals) if name in dims else ((), float(vals[0]))
+            ds_coords[name] = (*value, _coordinate_attrs(name))
         attrs = {
             "title": f"pamjoint gaits of the {self.walker.kind} walker",
             "status_meanings": S.meanings(),
@@ -890,6 +900,15 @@ class _GaitGrid:
             **{f"walker_{k}": v for k, v in self.walker.to_dict().items()},
         }
         return xr.Dataset(data, coords=ds_coords, attrs=attrs)
+
+
+def _coordinate_attrs(name) -> dict:
+    """Units and long name of a gait atlas's coordinate: a pulse setting, a walker field
+    (the simplest walker's one field, its slope, is in rad)."""
+    if name in PULSE_FIELDS:
+        return {"units": PULSE_FIELDS[name].unit, "long_name": PULSE_FIELDS[name].description}
+    unit, _, _, description = _PNEUMATIC_BOUNDS[name]
+    return {"units": unit, "long_name": description}
 
 
 def _gait_row(g):

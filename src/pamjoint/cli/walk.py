@@ -121,7 +121,7 @@ def walk_cmd(
             f"Gait of the {kind} walker on slope {walker.slope:g} rad"
             + (f", {_pulse_text(pulse)}" if pulse else _DIMENSIONLESS)
         )
-        length, time_, speed = _WALK_UNITS[kind]
+        length, time_, speed = w.WALK_UNITS[kind]
         rows = [
             ("stance angle after heel strike", gait.state[0], "rad"),
             ("step length", gait.step_length, length),
@@ -148,10 +148,6 @@ def walk_cmd(
 
 
 _DIMENSIONLESS = " (dimensionless: lengths in leg lengths l, time in sqrt(l/g))"
-_WALK_UNITS = {  # length, time, speed as each walker reports them
-    "pneumatic": ("m", "s", "m/s"),
-    "simplest": ("l", "sqrt(l/g)", "sqrt(g l)"),
-}
 
 
 def _push_item(item):
