@@ -371,6 +371,15 @@ _COMMANDS = {
     ],
     "inverse": ["--amplitude", "--period", "--width", "--around"],
     "params": ["--p-nominal"],
+    "walk": ["--walker", "--slope", "--p-nominal", "--delta-p", "--width", "--walker-set"],
+    "atlas": ["--p-nominal", "--delta-p", "--width", "--walker", "--axis", "--walker-set"],
+}
+_OPTION_VALUES = {  # options whose values are mostly words: those, or any value
+    "--walker": st.sampled_from(["simplest", "pneumatic"]) | _VALUE,
+    "--walker-set": st.sampled_from(["hip_mass=12kg", "slope=0.5deg", "leg_length=-1"])
+    | _VALUE.map(lambda v: f"hip_damping={v}"),
+    "--axis": st.sampled_from(["slope=0.004:0.01:2", "beta=0.02,0.03", "hip_mass=8kg,10kg"])
+    | _VALUE.map(lambda v: f"slope={v}"),
 }
 
 
@@ -389,7 +398,7 @@ def _invocation(draw):
     }
     args = dict((k, v) for k, v in base.items() if k in _COMMANDS[cmd])
     for opt in draw(st.lists(st.sampled_from(_COMMANDS[cmd]), max_size=2, unique=True)):
-        args[opt] = draw(_VALUE)
+        args[opt] = draw(_OPTION_VALUES.get(opt, _VALUE))
     if draw(st.booleans()):
         name = draw(st.sampled_from(["beta", "radius", "turns", "valve", "inertia", "bogus"]))
         args["--set"] = f"{name}={draw(_VALUE)}"
