@@ -66,17 +66,17 @@ def _axes(items, walker=None):
         if spec is not None and spec.is_choice:
             axes[name] = list(np.atleast_1d(parse_choices(rng, spec.options, name)))
         else:
-            axes[name] = parse_range(rng, _unit_of(name, walker), name)
+            axes[name] = parse_range(rng, _unit_of(name, walker is not None), name)
     return axes
 
 
-def _unit_of(name, walker=None) -> str:
-    """The SI unit of an axis: a Joint field's, a pulse setting's or a walker field's."""
+def _unit_of(name, of_walker=False) -> str:
+    """The SI unit of an axis: a pulse setting's, a Joint field's or a walker field's."""
     from ..walking import _PNEUMATIC_BOUNDS
 
     if name in PULSE_FIELDS:
         return PULSE_FIELDS[name].unit
-    if walker is not None:
+    if of_walker:
         return _PNEUMATIC_BOUNDS[name][0] if name in _PNEUMATIC_BOUNDS else ""
     return FIELDS[name].unit if name in FIELDS else ""
 
@@ -97,12 +97,12 @@ def _at(items, ds):
                 f"--plot-at takes NAME=VALUE for a dimension of the atlas "
                 f"({', '.join(ds.dims)}), got {item!r}"
             )
-        walker = _kind(ds) == "gaits" or None
-        spec = None if walker else FIELDS.get(name)
+        gaits = _kind(ds) == "gaits"
+        spec = None if gaits else FIELDS.get(name)
         sel[name] = (
             value
             if spec is not None and spec.is_choice
-            else parse_quantity(value, _unit_of(name, walker), name)
+            else parse_quantity(value, _unit_of(name, gaits), name)
         )
     return sel
 
