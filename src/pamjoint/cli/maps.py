@@ -157,7 +157,7 @@ def _at(items, ds):
     help="Write the atlas to F.nc (or F.zarr); a rerun resumes an interrupted one, and reads a "
     "finished one back.",
 )
-@plot_option("the four panels of Fig. 2")
+@plot_option("the four panels of Fig. 2 (of gaits: speed and multipliers over dP and width)")
 @click.option(
     "--plot-at",
     "plot_at",
