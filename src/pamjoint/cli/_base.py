@@ -20,6 +20,7 @@ import numpy as np
 from ..errors import OutcomeError, PamjointError, ParameterError
 from ..joint import FIELDS, Joint
 from ..units import parse_quantity
+from ..validate import check_number
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_ANSWER = 1
@@ -331,3 +332,15 @@ def _multiplier_text(m) -> str:
 
 def _pulse_text(p):
     return f"P_N = {p.p_nominal:g} Pa, dP = {p.delta_p:g} Pa, dt = {p.width:g} s"
+
+
+def _connect(scheduler, timeout):
+    from distributed import Client
+
+    timeout = check_number("connect-timeout", timeout, "s", high=3600.0)
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ParameterError(
+            f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {_one_line(exc)}"
+        ) from None

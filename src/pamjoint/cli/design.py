@@ -225,7 +225,7 @@ def design(
     }
     client = None
     if scheduler is not None:
-        from .maps import _connect
+        from ._base import _connect
 
         client = _connect(scheduler, 10.0)
     d = solve_design(
