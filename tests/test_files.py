@@ -89,7 +89,9 @@ def test_atlas_store_feeds_the_scheduled_controller_and_plots(tmp_path):
     )
     with xr.open_dataset(nc, engine="h5netcdf") as ds:
         table = ds.load()
-    assert len(table.attrs.pop("data_sha256")) == 64  # the file's checksum of its data
+    assert nc.read_bytes()[-96:-65] == b"\npamjoint atlas store 1 sha256="  # its checksum
+    with xr.open_dataset(nc) as plain:  # xarray finds the format by itself
+        xr.testing.assert_identical(plain.load(), table)
     ctl = pj.ScheduledPulseWidthController(table, 1.5e5, 4e4)
     assert ctl.gain == pytest.approx(pj.find_limit_cycle(PULSE).deadbeat_gain, rel=0.02)
     again = pj.atlas(np.linspace(1.2e5, 2e5, 5), np.linspace(3e4, 6e4, 4), 0.1, store=nc)
@@ -136,7 +138,7 @@ def test_python_writers_do_not_replace_a_users_file(tmp_path):
         with pytest.raises(ParameterError, match="exists and was not written by pamjoint"):
             write()
         assert mine.read_text() == "a user's notes\n"
-    with pytest.raises(ParameterError, match="log .* exists and was not written by pamjoint"):
+    with pytest.raises(ParameterError, match="log .* exists: a measurement is never replaced"):
         RigSession("/dev/nonexistent", pj.find_limit_cycle(pulse), log=mine)
     run = tmp_path / "run.csv"
     traj.to_csv(run)
@@ -152,3 +154,92 @@ def test_python_writers_do_not_replace_a_users_file(tmp_path):
                                     str(record)])  # fmt: skip
     assert res.exit_code == 2 and "was not written by pamjoint" in res.stderr
     assert record.read_text().startswith("time_s,theta_rad\n0,0.1")
+
+
+# --- ownership is proved by what pamjoint wrote; measurements and folders are never lost --
+def _invoke(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_a_file_that_merely_looks_like_pamjoints_is_the_users(tmp_path):
+    """An SVG or PDF of the user's that carries the word "pamjoint", and a CSV with
+    pamjoint's mark copied in: refused (one line, exit 2, before any work), untouched."""
+    svg = tmp_path / "notes.svg"
+    svg.write_text('<svg xmlns="http://www.w3.org/2000/svg"><!-- pamjoint notes --></svg>')
+    pdf = tmp_path / "paper.pdf"
+    pdf.write_bytes(b"%PDF-1.4 ... /Creator (pamjoint) ...")
+    csv = tmp_path / "mine.csv"
+    csv.write_text("# written by pamjoint 0.1.0: a copy\ntime_s,theta_rad\n0,0.1\n")
+    run = ["simulate", *PULSE_ARGS, "--duration", "1"]
+    for opt, path in (("--plot", svg), ("--plot", pdf), ("--csv", csv)):
+        before = path.read_bytes()
+        res = _invoke(*run, opt, path)
+        assert res.exit_code == 2 and res.stderr.count("\n") == 1, res.stderr
+        assert f"{opt} '{path}' exists and was not written by pamjoint" in res.stderr
+        assert path.read_bytes() == before
+
+
+def test_a_file_pamjoint_wrote_is_written_again_until_someone_edits_it(tmp_path):
+    fig = tmp_path / "run.svg"
+    run = ["simulate", *PULSE_ARGS, "--duration", "1", "--plot", fig]
+    assert _invoke(*run).exit_code == 0
+    assert _invoke(*run).exit_code == 0  # its own, unchanged: replaced without asking
+    fig.write_text(fig.read_text().replace("</svg>", "<!-- my note --></svg>"))
+    edited = fig.read_bytes()
+    res = _invoke(*run)
+    assert res.exit_code == 2 and "was changed since pamjoint wrote it" in res.stderr
+    assert fig.read_bytes() == edited
+    assert _invoke(*run, "--overwrite").exit_code == 0 and fig.read_bytes() != edited
+
+
+def test_overwrite_never_removes_a_folder(tmp_path):
+    """A folder given as an output file, with a user's file in it: refused even with
+    --overwrite, and nothing in it is touched."""
+    for opt, name in (("--csv", "out.csv"), ("--plot", "out.png")):
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "data.txt").write_text("keep")
+        res = _invoke("simulate", *PULSE_ARGS, "--duration", "1", opt, folder, "--overwrite")
+        assert res.exit_code == 2 and res.stderr.count("\n") == 1
+        assert "never replaces a folder" in res.stderr or "is a directory" in res.stderr
+        assert (folder / "data.txt").read_text() == "keep"
+
+
+def test_a_rig_log_is_never_lost(tmp_path):
+    """An existing log (a measurement, even one pamjoint wrote) is refused without
+    --overwrite; with it, a session that never connects leaves the file as it was (the
+    log is written beside it and moved in place only once something was recorded)."""
+    log = tmp_path / "session.csv"
+    pj.synthetic.free_swing(seed=1, path=log)  # a measurement pamjoint wrote
+    before = log.read_bytes()
+    base = ["rig", "run", *PULSE_ARGS, "--port", "/dev/nonexistent", "--log", log, "--quiet"]
+    res = _invoke(*base)
+    assert res.exit_code == 2 and "a measurement is never replaced unasked" in res.stderr
+    res = _invoke(*base, "--overwrite")
+    assert res.exit_code != 0 and log.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".pamjoint-written.json", "session.csv"]
+
+
+def test_fit_damping_refuses_a_pulsed_run_unless_told_which_stretch_is_free(tmp_path):
+    """A pulsed run (the valve's pulses in p_activation_pa) is no free swing: one line,
+    exit 2. A record that swings free and then is pulsed fits on its free stretch."""
+    run = tmp_path / "run.csv"
+    pj.synthetic.pulsed_run(PULSE, seed=1, path=run)
+    res = _invoke("fit-damping", run, "--p-nominal", "1.5e5")
+    assert res.exit_code == 2 and res.stderr.count("\n") == 1
+    assert "a pulsed run, not a free swing" in res.stderr and "--free-from" in res.stderr
+    swing = pj.synthetic.free_swing(seed=1)
+    t_free = swing["time_s"]
+    pulsed = pj.synthetic.pulsed_run(PULSE, seed=1)
+    cols = {
+        "time_s": np.concatenate([t_free, t_free[-1] + 0.01 + pulsed["time_s"]]),
+        "theta_rad": np.concatenate([swing["theta_rad"], pulsed["theta_rad"]]),
+        "p_activation_pa": np.concatenate([np.full(t_free.size, 1.5e5), pulsed["p_activation_pa"]]),
+    }
+    both = tmp_path / "both.csv"
+    pj.Measurement("free_swing", cols).to_csv(both)
+    res = _invoke("fit-damping", both, "--p-nominal", "1.5e5")
+    assert res.exit_code == 2 and "a pulsed run" in res.stderr
+    d = json.loads(cli("fit-damping", both, "--p-nominal", "1.5e5", "--free-to",
+                       f"{t_free[-1]}s", "--json"))  # fmt: skip
+    assert d["beta"] == pytest.approx(pj.fit_damping(swing, 1.5e5).beta, rel=1e-9)

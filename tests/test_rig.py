@@ -308,7 +308,8 @@ def test_cli_rig_firmware(tmp_path):
     res = CliRunner().invoke(main, ["rig", "firmware", str(tmp_path / "fw")])
     assert res.exit_code == 0, res.stderr
     names = sorted(p.name for p in (tmp_path / "fw").iterdir())
-    assert names == ["device.py", "hal_board.py", "main.py", "protocol.py"]
+    assert names == [".pamjoint-written.json", "device.py", "hal_board.py", "main.py",
+                     "protocol.py"]  # fmt: skip
     # the device logic runs as copied (no pamjoint on the board)
     import subprocess
     import sys
@@ -330,6 +331,18 @@ def test_cli_rig_firmware(tmp_path):
     res = CliRunner().invoke(main, ["rig", "firmware", str(other)])
     assert res.exit_code == 2 and "main.py" in res.stderr
     assert sorted(p.name for p in other.iterdir()) == ["main.py"]
+    # its own files are written again; one edited since (the user's wiring) is the user's
+    fw = tmp_path / "fw"
+    assert CliRunner().invoke(main, ["rig", "firmware", str(fw)]).exit_code == 0
+    wiring = (fw / "hal_board.py").read_text().replace("VALVE_PIN = 15", "VALVE_PIN = 16")
+    (fw / "hal_board.py").write_text(wiring)
+    before = {p.name: p.read_bytes() for p in fw.glob("*.py")}
+    res = CliRunner().invoke(main, ["rig", "firmware", str(fw)])
+    assert res.exit_code == 2 and res.stderr.count("\n") == 1
+    assert "hal_board.py' exists and was changed since pamjoint wrote it" in res.stderr
+    assert {p.name: p.read_bytes() for p in fw.glob("*.py")} == before
+    assert CliRunner().invoke(main, ["rig", "firmware", str(fw), "--overwrite"]).exit_code == 0
+    assert "VALVE_PIN = 15" in (fw / "hal_board.py").read_text()
 
 
 @pytest.mark.slow
@@ -446,19 +459,20 @@ def test_echoed_device_lines_never_feed_the_watchdog():
 
 @pytest.mark.parametrize("key", sorted(RANGES))
 def test_every_setting_out_of_its_range_is_refused_with_the_range(key):
-    low, high = RANGES[key]
-    for value in (low - 1, high + 1, "1.5", "+5", "07"):
-        if value == "07" and low > 7:
-            continue
+    for value in ("1.5", "+5", "07", "low - 1", "high + 1"):
         hal = ScriptedHAL()
         dev = Device(hal)
+        low, high = dev.allowed(key)
+        value = {"low - 1": low - 1, "high + 1": high + 1}.get(value, value)
+        if value == "07" and low > 7:
+            continue
         before = dict(dev.cfg)
         dev.receive(P.encode(P.CONFIG, key, value), 0)
         assert dev.cfg == before and dev.rejected == 1, (key, value)
         kind, f = hal.out[-1][1]
-        assert kind == P.ERROR and f == ["rejected", f"CFG {key} {low}..{high}"]
+        assert kind == P.ERROR and f == ["refused", key, f"{low}..{high}", str(value)]
     dev.receive(P.encode(P.CONFIG, key, high), 0)
-    assert dev.cfg[key] == high
+    assert dev.cfg[key] == high and hal.out[-1][1] == (P.SET, [key, str(high)])
 
 
 def test_a_width_arriving_once_its_pulse_has_started_is_never_fired():

@@ -13,7 +13,7 @@ import pamjoint as pj
 from pamjoint import sweep as A
 from pamjoint.cli import main
 from pamjoint.errors import ParameterError
-from pamjoint.store import StoreBusy, StoreWarning, data_digest
+from pamjoint.store import AtlasStore, StoreBusy, StoreWarning
 
 PN = np.linspace(1e5, 3e5, 6)
 DP = np.linspace(2e4, 1e5, 5)
@@ -48,7 +48,7 @@ def test_a_file_that_is_not_an_atlas_is_refused_before_computing(tmp_path, conte
 
 def test_a_folder_or_a_missing_folder_is_refused_at_once(tmp_path):
     (tmp_path / "d.nc").mkdir()
-    with pytest.raises(ParameterError, match="already holds a folder"):
+    with pytest.raises(ParameterError, match="is a folder; pamjoint never replaces a folder"):
         pj.atlas(PN, DP, 0.1, store=tmp_path / "d.nc")
     with pytest.raises(ParameterError, match="does not exist"):
         pj.atlas(PN, DP, 0.1, store=tmp_path / "nowhere" / "a.nc")
@@ -171,7 +171,6 @@ def test_two_writers_never_publish_a_wrong_store(tmp_path):
                 assert "is being written by process" in err and len(err.splitlines()) == 1
         with xr.open_dataset(store, engine="h5netcdf") as ds:
             ds = ds.load()
-        assert ds.attrs.pop("data_sha256") == data_digest(direct)
         xr.testing.assert_identical(ds, direct)
         assert not list(tmp_path.glob(f".t{trial}.nc.*.tmp"))
         assert not (tmp_path / f"t{trial}.nc.lock").exists()
@@ -185,21 +184,30 @@ def test_a_second_writer_is_refused_or_waits(tmp_path):
     import time
 
     store = tmp_path / "busy.nc"
-    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
-    try:  # a live process holds the store
-        (tmp_path / "busy.nc.lock").write_text(
-            _json.dumps({"pid": sleeper.pid, "host": __import__("socket").gethostname()})
-        )
+    lock = tmp_path / "busy.nc.lock"
+    hold = (  # a live process holds the store's lock as a writer does
+        "import fcntl, json, os, socket, sys, time\n"
+        f"fd = os.open({str(lock)!r}, os.O_CREAT | os.O_RDWR)\n"
+        "fcntl.flock(fd, fcntl.LOCK_EX)\n"
+        "os.write(fd, json.dumps({'pid': os.getpid(), 'host': socket.gethostname()}).encode())\n"
+        "print('held', flush=True)\n"
+        "time.sleep(30)\n"
+    )
+    sleeper = subprocess.Popen([sys.executable, "-c", hold], stdout=subprocess.PIPE, text=True)
+    try:
+        assert sleeper.stdout.readline() == "held\n"
         with pytest.raises(StoreBusy, match=f"being written by process {sleeper.pid}"):
             pj.atlas(PN, DP, 0.1, store=store)
-        threading.Timer(1.0, sleeper.kill).start()  # it dies: the lock is stale
+        threading.Timer(1.0, sleeper.kill).start()  # it dies: the system lets go of its lock
         t0 = time.monotonic()
         ds = pj.atlas(PN, DP, 0.1, store=store, wait=True)
         assert time.monotonic() - t0 >= 0.9 and ds.sizes == {"p_nominal": 6, "delta_p": 5}
     finally:
         sleeper.kill()
         sleeper.wait()
+        sleeper.stdout.close()
     assert not (tmp_path / "busy.nc.lock").exists()
+    assert _json  # noqa: B018
 
 
 def test_a_flipped_bit_in_a_finished_store_is_refused(tmp_path):
@@ -210,7 +218,7 @@ def test_a_flipped_bit_in_a_finished_store_is_refused(tmp_path):
     assert i > 0
     raw[i + 3] ^= 0x10  # one bit of one amplitude
     store.write_bytes(bytes(raw))
-    with pytest.raises(ParameterError, match="a damaged copy of this atlas.*--overwrite"):
+    with pytest.raises(ParameterError, match="a damaged atlas store.*--overwrite"):
         pj.atlas(PN, DP, 0.1, store=store)
     again = pj.atlas(PN, DP, 0.1, store=store, overwrite=True)
     xr.testing.assert_identical(again, ds)
@@ -232,3 +240,132 @@ def test_every_atlas_runs_through_the_one_engine(monkeypatch, tmp_path):
     assert [type(g).__name__ for g in runs] == ["_CycleAtlas", "_GaitWalk"]
     assert all(isinstance(g, atlas_engine.GridRun) for g in runs)
     assert runs[0].signature() != runs[1].signature()
+
+
+# --- damage found in bounded time, one OS lock, no folder removed ---------------------------
+def _flip_cases(store, bits, sig):
+    """Open a copy of ``store`` with each bit in ``bits`` flipped, each under a 5 s alarm:
+    (accepted, hung) counts; every refusal is one line naming the file, the lock let go."""
+    import signal
+
+    raw = store.read_bytes()
+    case = store.with_name("case.nc")
+    accepted = hung = 0
+
+    def alarm(*_):
+        raise TimeoutError
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    try:
+        for bit in bits:
+            data = bytearray(raw)
+            data[bit // 8] ^= 1 << (bit % 8)
+            case.write_bytes(bytes(data))
+            signal.setitimer(signal.ITIMER_REAL, 5.0)
+            try:
+                s = AtlasStore(case, sig)
+                accepted += s.open() is not None
+            except ParameterError as exc:
+                assert "\n" not in str(exc) and str(case) in str(exc)
+                assert "damaged" in str(exc) or "not a pamjoint atlas store" in str(exc)
+            except TimeoutError:
+                hung += 1
+            finally:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+            assert not case.with_name("case.nc.lock").exists()
+    finally:
+        signal.signal(signal.SIGALRM, old)
+    return accepted, hung
+
+
+def _small_store(tmp_path):
+    store = tmp_path / "small.nc"
+    ds = pj.atlas(PN[:3], DP[:2], 0.1, store=store)
+    return store, ds.attrs["signature"]
+
+
+@pytest.mark.parametrize("n", [3000, pytest.param(None, marks=pytest.mark.slow)])
+def test_any_flipped_bit_of_a_finished_store_is_refused_in_bounded_time(tmp_path, n):
+    """3000 sampled bits (the slow run: every bit) of a small finished store, each flipped
+    alone: 0 accepted, 0 hangs (a bit in an attribute, in the padding, in the checksum
+    itself counts as much as one in the data)."""
+    import random
+
+    store, sig = _small_store(tmp_path)
+    nbits = 8 * store.stat().st_size
+    bits = range(nbits) if n is None else random.Random(0).sample(range(nbits), n)
+    assert _flip_cases(store, bits, sig) == (0, 0)
+
+
+def test_a_damaged_store_is_one_line_at_the_command_line_and_lets_go(tmp_path):
+    store = tmp_path / "a.nc"
+    args = ["atlas", "--p-nominal", "1e5:3e5:3", "--delta-p", "2e4:1e5:2", "--width", "0.1",
+            "-o", str(store), "--quiet"]  # fmt: skip
+    assert CliRunner().invoke(main, args).exit_code == 0
+    raw = bytearray(store.read_bytes())
+    raw[len(raw) // 2] ^= 0x01
+    store.write_bytes(bytes(raw))
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 2 and res.stderr.count("\n") == 1
+    assert "damaged atlas store" in res.stderr and str(store) in res.stderr
+    assert not (tmp_path / "a.nc.lock").exists()
+
+
+def test_the_lock_of_a_dead_writer_goes_to_one_waiter_at_a_time(tmp_path):
+    """10 races: a writer dies holding the lock; three waiters start at once, on a loaded
+    machine (every file removal paused 30 ms). Each takes the lock in turn, never two at
+    once (each logs its stay; the stays never overlap)."""
+    import signal
+    import time
+    from pathlib import Path
+
+    from pamjoint.store import _Lock
+
+    def child(store, log, dead=False):
+        pid = os.fork()
+        if pid:
+            return pid
+        try:
+            unlink = Path.unlink
+            Path.unlink = lambda self, *a, **kw: time.sleep(0.03) or unlink(self, *a, **kw)
+            lock = _Lock(store.with_name(store.name + ".lock"))
+            lock.acquire(store, wait=True)
+            if dead:
+                os.kill(os.getpid(), signal.SIGKILL)  # dies holding it
+            with open(log, "a") as fh:
+                fh.write(f"in {os.getpid()}\n")
+                fh.flush()
+                time.sleep(0.02)
+                fh.write(f"out {os.getpid()}\n")
+            lock.release()
+        finally:
+            os._exit(0)
+
+    for k in range(10):
+        store, log = tmp_path / f"r{k}.nc", tmp_path / f"r{k}.log"
+        os.waitpid(child(store, log, dead=True), 0)
+        assert (tmp_path / f"r{k}.nc.lock").exists()  # left behind by the dead writer
+        for pid in [child(store, log) for _ in range(3)]:
+            os.waitpid(pid, 0)
+        lines = log.read_text().split()
+        assert lines[0::2] == ["in", "out"] * 3, (k, lines)
+
+
+def test_overwrite_never_removes_a_folder_it_did_not_write(tmp_path):
+    """A folder at the store path (.nc or .zarr) and a chunk folder holding a user's file
+    are refused even with --overwrite; nothing in them is touched."""
+    base = ["atlas", "--p-nominal", "1e5:3e5:3", "--delta-p", "2e4:1e5:2", "--width", "0.1",
+            "--quiet", "--overwrite"]  # fmt: skip
+    mine = tmp_path / "mine.nc"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    res = CliRunner().invoke(main, [*base, "-o", str(mine)])
+    assert res.exit_code == 2 and "never replaces a folder" in res.stderr
+    assert (mine / "notes.txt").read_text() == "keep"
+    partial = tmp_path / "b.nc.partial"
+    partial.mkdir()
+    (partial / "manifest.json").write_text('{"signature": "another"}')
+    (partial / "data.csv").write_text("keep")
+    res = CliRunner().invoke(main, [*base, "-o", str(tmp_path / "b.nc")])
+    assert res.exit_code == 2 and "holds files pamjoint did not write" in res.stderr
+    assert (partial / "data.csv").read_text() == "keep"

@@ -22,6 +22,7 @@ from .measurement import (
     MeasurementError,
     _as_measurement,
     _check_force_unit,
+    free_stretch,
     load,
 )
 from .validate import check_instance, check_number, check_path, format_value
@@ -170,7 +171,7 @@ def _ci(fit, k, scale=1.0):
     return 1.96 * math.sqrt(max(cov[k, k], 0.0)) * scale
 
 
-def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> DampingFit:
+def fit_damping(data, p_nominal: float, *, joint: Joint | None = None, free=None) -> DampingFit:
     """Fit beta (and the initial state) so that the model's free swing at ``p_nominal``
     matches the record, by least squares started from the logarithmic decrement.
 
@@ -188,6 +189,11 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> Dampin
         The pressure both muscles held during the swing [Pa].
     joint : Joint, optional
         The joint whose ``beta`` is fitted; the paper's Table I when omitted.
+    free : (float, float), optional
+        The stretch of the record that swings free, ``(t0, t1)`` [s] in its ``time_s``
+        (None for either end: the record's); the whole record when omitted. A stretch
+        whose ``p_activation_pa`` shows the valve opening is refused (a pulsed run is no
+        free swing).
 
     Returns
     -------
@@ -205,8 +211,13 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None) -> Dampin
     from scipy.optimize import least_squares
 
     joint = Joint.paper() if joint is None else joint
-    m = _as_measurement(data, "free_swing")
     p_nominal = check_number("p_nominal", p_nominal, "Pa")
+    if free is not None:
+        if not isinstance(free, (tuple, list)) or len(free) != 2:
+            raise ParameterError(f"free must be (t0, t1) in seconds, got {format_value(free)}")
+        free = tuple(None if v is None else check_number(f"free[{i}]", v, "s", low=None)
+                     for i, v in enumerate(free))  # fmt: skip
+    m = free_stretch(_as_measurement(data, "free_swing"), free)
     t = m["time_s"] - m["time_s"][0]
     has_th, has_om = "theta_rad" in m, "omega_rad_s" in m
     th = m["theta_rad"] if has_th else None

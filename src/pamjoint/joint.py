@@ -12,10 +12,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import os
 import tomllib
 from dataclasses import dataclass, fields
-from pathlib import Path
 
 import numpy as np
 
@@ -687,20 +685,18 @@ class Joint:
     def to_toml(self, path, comment: str = "", *, overwrite: bool = False) -> None:
         """Write every field as ``name = value  # [unit] meaning`` to a TOML file,
         atomically (a failed write leaves no half-written file); an existing file pamjoint
-        did not write is replaced only with ``overwrite``."""
-        from .outputs import check_output
+        did not write (or one changed since) is replaced only with ``overwrite``."""
+        from .outputs import writing
 
-        check_output(check_path("path", path), "toml", overwrite=overwrite, option="toml")
+        path = check_path("path", path)
         lines = ["# pamjoint joint parameters, SI units"]
         lines += [f"# {c}" for c in comment.splitlines()]
         for name, spec in FIELDS.items():
             v = getattr(self, name)
             text = f'"{v}"' if spec.is_choice else repr(v)
             lines.append(f"{name} = {text}  # [{spec.unit or '-'}] {spec.description}")
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text("\n".join(lines) + "\n")
-        os.replace(tmp, path)
+        with writing(path, "toml", overwrite=overwrite, option="toml") as tmp:
+            tmp.write_text("\n".join(lines) + "\n")
 
 
 @functools.lru_cache(maxsize=1)

@@ -92,13 +92,14 @@ class Measurement:
     def to_csv(self, path, *, overwrite: bool = False) -> None:
         """Write in the file format :func:`load` reads; an existing file pamjoint did not
         write is replaced only with ``overwrite``."""
-        from .outputs import check_output, csv_header
+        from .outputs import csv_header, writing
 
-        path = check_output(check_path("path", path), "csv", overwrite=overwrite, option="csv")
+        path = check_path("path", path)
         names = list(self.columns)
         data = np.column_stack([self.columns[n] for n in names])
         header = csv_header(names, f"a {self.kind} measurement")
-        np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.12g")
+        with writing(path, "csv", overwrite=overwrite, option="csv") as tmp:
+            np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.12g")
 
 
 # column -> (lower bound, upper bound, lower bound open?): what a rig can measure
@@ -279,6 +280,45 @@ def _as_measurement(data, kind) -> Measurement:
             raise ParameterError(f"expected a {kind} measurement, got a {data.kind}")
         return data
     return load(data, kind)
+
+
+VALVE_SPREAD = 5e3  # Pa: a steadier activation pressure than this is a free swing's (noise)
+
+
+def free_stretch(m: Measurement, between=None) -> Measurement:
+    """The stretch of a record that is a free swing: all of it, or the samples with
+    ``between[0] <= time_s <= between[1]``; refused (one line) where the activation
+    pressure shows the valve opening (a pulsed run's pulses are no free swing)."""
+    t = m["time_s"]
+    keep = slice(None)
+    where = f"{m.source}"
+    if between is not None:
+        t0 = t[0] if between[0] is None else between[0]
+        t1 = t[-1] if between[1] is None else between[1]
+        if not t0 < t1:
+            raise ParameterError(
+                f"the free stretch must start before it ends, got {t0:g} s .. {t1:g} s"
+            )
+        keep = (t >= t0) & (t <= t1)
+        where = f"{m.source} between {t0:g} s and {t1:g} s"
+        if int(np.count_nonzero(keep)) < KINDS[m.kind]["min_rows"]:
+            raise MeasurementError(
+                f"{where}: {int(np.count_nonzero(keep))} samples, fewer than "
+                f"{KINDS[m.kind]['min_rows']} (the record runs from {t[0]:g} s to {t[-1]:g} s)"
+            )
+        m = Measurement(m.kind, {k: v[keep] for k, v in m.columns.items()}, where)
+    if "p_activation_pa" in m:
+        p = m["p_activation_pa"]
+        low, high = np.percentile(p, [0.5, 99.5])
+        if high - low > VALVE_SPREAD:
+            opened = m["time_s"][p > low + 0.5 * (high - low)]
+            raise MeasurementError(
+                f"{where}: a pulsed run, not a free swing: p_activation_pa varies by "
+                f"{high - low:.4g} Pa (the valve opened, first at t = {opened[0]:g} s); give "
+                f"the stretch that swings free with --free-from and --free-to (free=(t0, "
+                f"t1)), or compare the run with the model (pamjoint compare)"
+            )
+    return m
 
 
 def _check_force_unit(source, L, P, F):

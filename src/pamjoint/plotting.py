@@ -36,14 +36,18 @@ def _pyplot():
 
 def save_figure(axes, path, dpi=120, *, overwrite: bool = False) -> Path:
     """Save the figure that holds ``axes`` (one Axes or an array of them) to an image file
-    (marked as pamjoint's, so a later run may replace it) and close it."""
-    from .outputs import check_figure_path
+    (whole, and recorded as pamjoint's so that a later run may replace it while nobody
+    changed it: :mod:`pamjoint.outputs`) and close it."""
+    from .outputs import check_figure_path, writing
 
     path = check_figure_path(path, overwrite=overwrite)
     fig = np.ravel(axes)[0].figure
     key = {"png": "Software", "pdf": "Creator", "svg": "Creator"}.get(path.suffix.lower()[1:])
-    fig.savefig(path, dpi=dpi, metadata={key: "pamjoint"} if key else None)
-    _pyplot().close(fig)
+    try:
+        with writing(path, "figure", overwrite=overwrite, option="plot file") as tmp:
+            fig.savefig(tmp, dpi=dpi, metadata={key: "pamjoint"} if key else None)
+    finally:
+        _pyplot().close(fig)
     return path
 
 
@@ -558,7 +562,7 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
     run plays faster (the title shows its time)."""
     import warnings
 
-    from .outputs import check_animation_path
+    from .outputs import check_animation_path, writing
     from .validate import check_number
 
     path = check_animation_path(path, overwrite=overwrite)
@@ -570,15 +574,17 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
     fig, draw = figure(times)
     try:
         if ext == ".gif":
-            _write_gif(fig, draw, len(times), fps, path, blit=blit)
+            with writing(path, "animation", overwrite=overwrite, option="animation") as tmp:
+                _write_gif(fig, draw, len(times), fps, tmp, blit=blit)
             return path
         import matplotlib.animation as animation
 
         if animation.FFMpegWriter.isAvailable():
             writer = animation.FFMpegWriter(fps=fps, metadata={"comment": "pamjoint"})
-            animation.FuncAnimation(fig, draw, frames=len(times), blit=False).save(
-                path, writer=writer
-            )
+            with writing(path, "animation", overwrite=overwrite, option="animation") as tmp:
+                animation.FuncAnimation(fig, draw, frames=len(times), blit=False).save(
+                    tmp, writer=writer
+                )
             return path
     finally:
         _pyplot().close(fig)

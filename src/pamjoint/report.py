@@ -20,7 +20,7 @@ from .adjust import linearize
 from .boundaries import envelope
 from .control import PulseWidthController, push_response
 from .joint import FIELDS, TABLE_I, Joint, Pulse
-from .outputs import REPORT_MARKER, check_output
+from .outputs import check_folder, check_output, writing
 from .pneumatics import model_study
 from .robustness import largest_push, robustness_map
 from .sweep import OK, atlas
@@ -122,9 +122,17 @@ def paper_results(joint: Joint | None = None, step=None) -> PaperResults:
     return PaperResults(lin, ds, fig4_open, fig4_closed, ds5, rows, study, env, push, push_map)
 
 
-def _write_comparison(rows, out: Path):
-    (out / "comparison.json").write_text(json.dumps(rows, indent=2))
-    with open(out / "comparison.csv", "w", newline="") as fh:
+# what reproduce writes into its folder (each checked before any work, each written whole)
+REPORT_FILES = (
+    "table1.csv", "atlas.nc", "fig2.png", "fig4.png", "fig5.png", "comparison.json",
+    "comparison.csv", "pneumatics.png", "envelope.png", "report.html",
+)  # fmt: skip
+
+
+def _write_comparison(rows, put):
+    with put("comparison.json") as tmp:
+        tmp.write_text(json.dumps(rows, indent=2))
+    with put("comparison.csv") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         for r in rows:
@@ -153,8 +161,8 @@ def _derived(joint: Joint) -> list[tuple]:
     ]
 
 
-def _write_table1(joint: Joint, out: Path):
-    with open(out / "table1.csv", "w", newline="") as fh:
+def _write_table1(joint: Joint, put):
+    with put("table1.csv") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["name", "symbol", "value", "unit", "derived", "description"])
         for k in TABLE_I:
@@ -175,8 +183,9 @@ def reproduce(
 ):
     """Rebuild the paper's results into ``out_dir``; returns the comparison rows.
 
-    The folder is created; an existing folder with files pamjoint did not write is refused
-    unless ``overwrite``."""
+    The folder is created if need be; a file of the report's (``REPORT_FILES``) that is
+    there and that pamjoint did not write, or that was changed since, is refused before
+    any work unless ``overwrite`` (the folder's other files are left alone)."""
     from . import __version__
     from .plotting import (
         _pyplot,
@@ -188,9 +197,20 @@ def reproduce(
     )
 
     joint = Joint.paper() if joint is None else joint
-    out = check_output(out_dir, "folder", overwrite=overwrite, option="output folder")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / REPORT_MARKER).write_text("written by pamjoint reproduce\n")
+    out = check_folder(out_dir, option="output folder")
+    if out.is_dir():
+        for name in REPORT_FILES:
+            check_output(out / name, "data", overwrite=overwrite, option="output folder's file")
+    out.mkdir(exist_ok=True)
+
+    def put(name):
+        return writing(out / name, "data", overwrite=overwrite, option="output folder's file")
+
+    def save(fig, name):
+        with put(name) as tmp:
+            fig.savefig(tmp, dpi=110)
+        plt.close(fig)
+
     t_start = time.perf_counter()
     plt = _pyplot()
     echo(f"reproducing the paper into {out}/ in {_STEPS} steps, each said with its duration")
@@ -206,32 +226,25 @@ def reproduce(
             running.append((k, text, now))
 
     step(1, "Table I -> table1.csv")
-    _write_table1(joint, out)
+    _write_table1(joint, put)
     res = paper_results(joint, step)
-    (out / "atlas.nc").unlink(missing_ok=True)
-    res.ds.to_netcdf(out / "atlas.nc", engine="h5netcdf")
-    axs = plot_atlas(res.ds, envelope=res.envelope)
-    axs.ravel()[0].figure.savefig(out / "fig2.png", dpi=110)
-    plt.close(axs.ravel()[0].figure)
+    with put("atlas.nc") as tmp:
+        res.ds.to_netcdf(tmp, engine="h5netcdf")
+    save(plot_atlas(res.ds, envelope=res.envelope).ravel()[0].figure, "fig2.png")
     axs = plot_response(
         res.fig4_open.trajectory, res.fig4_closed.trajectory, res.cycle.amplitude_rad, PUSH_TIME
     )
-    axs[0].figure.savefig(out / "fig4.png", dpi=110)
-    plt.close(axs[0].figure)
-    ax = plot_amplitude_vs_width(res.ds5)
-    ax.figure.savefig(out / "fig5.png", dpi=110)
-    plt.close(ax.figure)
+    save(axs[0].figure, "fig4.png")
+    save(plot_amplitude_vs_width(res.ds5).figure, "fig5.png")
     rows = res.rows
-    _write_comparison(rows, out)
+    _write_comparison(rows, put)
     if res.study:
-        axs = plot_pneumatics(res.study, res.ds)
-        axs[0].figure.savefig(out / "pneumatics.png", dpi=110)
-        plt.close(axs[0].figure)
-    axs = plot_envelope_and_push(res.envelope, res.push_map)
-    axs[0].figure.savefig(out / "envelope.png", dpi=110)
-    plt.close(axs[0].figure)
+        save(plot_pneumatics(res.study, res.ds)[0].figure, "pneumatics.png")
+    save(plot_envelope_and_push(res.envelope, res.push_map)[0].figure, "envelope.png")
     step(_STEPS, "report.html")
-    (out / "report.html").write_text(_html(joint, res, out, __version__, command))
+    html = _html(joint, res, out, __version__, command)
+    with put("report.html") as tmp:
+        tmp.write_text(html)
     step()
     n_ok = sum(r["agrees"] for r in rows if r["expected_to_agree"])
     n_exp = sum(r["expected_to_agree"] for r in rows)

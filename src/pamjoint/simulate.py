@@ -236,15 +236,16 @@ class Trajectory:
         """Write time_s, theta_rad, omega_rad_s, p_activation_pa, p_supply_pa (the pulsed-run
         format :func:`pamjoint.compare` reads). At a push, the state after it is written.
         An existing file pamjoint did not write is replaced only with ``overwrite``."""
-        from .outputs import check_output, csv_header
+        from .outputs import csv_header, writing
 
-        path = check_output(check_path("path", path), "csv", overwrite=overwrite, option="csv")
+        path = check_path("path", path)
         keep = np.ones(self.t.size, dtype=bool)
         keep[:-1] = np.diff(self.t) > 0.0  # a push repeats a time: keep the later state
         data = np.column_stack([self.t, self.theta, self.omega, self.p_activation, self.p_supply])
         columns = ("time_s", "theta_rad", "omega_rad_s", "p_activation_pa", "p_supply_pa")
         header = csv_header(columns, "a simulated pulsed run")
-        np.savetxt(path, data[keep], delimiter=",", header=header, comments="", fmt="%.12g")
+        with writing(path, "csv", overwrite=overwrite, option="csv") as tmp:
+            np.savetxt(tmp, data[keep], delimiter=",", header=header, comments="", fmt="%.12g")
 
     def plot(self, ax=None, save=None, overwrite=False):
         """theta, omega and P_AM against time with the pulses shaded; returns the axes.

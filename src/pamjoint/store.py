@@ -12,17 +12,25 @@ tolerances and version is read back; anything else that is there (another atlas,
 that is not an atlas, a folder) is refused unless ``overwrite`` is given; the folder must
 exist and be writable.
 
-One writer at a time: ``<store>.lock`` holds the writer's process id and host while it
-works; a second writer is refused in one line (or, with ``wait``, waits for the first and
-then reads back what it wrote); the lock of a process that died is taken over. Temporary
-files are named per process. A finished store's file carries the SHA-256 of its data
-(``attrs["data_sha256"]``), checked when it is read back (and left out of the dataset
-returned, which is the one computed): a damaged store is refused.
+One writer at a time: ``<store>.lock`` is held with an operating-system lock (``flock``)
+while a process works, and holds its process id and host for the message a second writer
+gets (refused in one line, or, with ``wait``, waiting for the first and then reading back
+what it wrote); the system lets go of a lock whose process died, so no lock is ever taken
+over by hand. Temporary files are named per process.
+
+A finished store carries the SHA-256 of its whole content, checked before anything of it
+is parsed: a ``.nc`` store in a line after its HDF5 data (``pamjoint atlas store 1
+sha256=...``, the file's last 96 bytes, past the end HDF5 and netCDF readers read to), a
+``.zarr`` store in ``.pamjoint-sha256`` inside it. A store that does
+not match, by a single bit of its data or attributes, is refused in one line, in the time
+it takes to read it once. No folder is ever removed but a store or chunk folder of
+pamjoint's own.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import hashlib
 import io
 import json
@@ -30,7 +38,6 @@ import os
 import shutil
 import socket
 import sys
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -38,8 +45,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ParameterError
+from .outputs import _check_writable, _fsync_folder, _replace_with
 
-__all__ = ["AtlasStore", "StoreBusy", "StoreWarning", "data_digest"]
+__all__ = ["AtlasStore", "StoreBusy", "StoreWarning", "content_digest"]
 
 _SUFFIXES = (".nc", ".zarr")
 
@@ -52,99 +60,118 @@ class StoreBusy(ParameterError):
     """Another process is writing this store."""
 
 
-def data_digest(ds) -> str:
-    """SHA-256 over every variable's name, dtype, shape and values (NaNs made canonical,
-    text as text): what a finished store's checksum covers."""
+_MAGIC = b"\npamjoint atlas store 1 sha256="  # a .nc store's last line, with its checksum
+TRAILER = len(_MAGIC) + 65  # bytes: the magic, 64 hex digits, a newline
+_ZARR_SUM = ".pamjoint-sha256"
+
+
+def content_digest(path: Path) -> str:
+    """SHA-256 of a store's content: every byte of a .nc file but the 64 of its checksum
+    (the trailer's other bytes included); a .zarr folder's files (their paths, sizes and
+    bytes), its checksum file left out. Read once, in blocks: bounded in time and memory
+    by the store's size."""
     h = hashlib.sha256()
-    for name in sorted(ds.variables, key=str):
-        v = np.asarray(ds.variables[name].values)
-        h.update(f"{name}|{v.dtype.kind}|{v.shape}".encode())
-        if v.dtype.kind in "OUS":
-            h.update("\x00".join(map(str, v.ravel())).encode())
-        else:
-            if v.dtype.kind == "f":
-                v = np.where(np.isnan(v), np.nan, v)
-            h.update(np.ascontiguousarray(v).tobytes())
+
+    def feed(f, skip=False):
+        with open(f, "rb") as fh:
+            if not skip:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+                return
+            left = max(0, os.fstat(fh.fileno()).st_size - 65)  # up to the checksum
+            while left:
+                block = fh.read(min(left, 1 << 20))
+                h.update(block)
+                left -= len(block)
+            fh.seek(64, os.SEEK_CUR)
+            h.update(fh.read())
+
+    if path.is_dir():
+        for f in sorted(p for p in path.rglob("*") if p.is_file() and p.name != _ZARR_SUM):
+            h.update(f"{f.relative_to(path).as_posix()}\0{f.stat().st_size}\0".encode())
+            feed(f)
+    else:
+        feed(path, skip=True)
     return h.hexdigest()
 
 
-def _alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (a zombie, dead but not yet reaped, does not)."""
+def _stored_digest(path: Path):
+    """The checksum a finished store carries, or None if it carries none."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    with contextlib.suppress(OSError, IndexError):
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    return True
+        if path.is_dir():
+            text = (path / _ZARR_SUM).read_bytes()
+            return text.decode("ascii").strip() if len(text) < 100 else None
+        with open(path, "rb") as fh:
+            fh.seek(max(0, os.fstat(fh.fileno()).st_size - TRAILER))
+            tail = fh.read(TRAILER)
+    except (OSError, UnicodeDecodeError):
+        return None
+    if len(tail) != TRAILER or not tail.startswith(_MAGIC) or tail[-1:] != b"\n":
+        return None
+    return tail[len(_MAGIC) : -1].decode("latin-1")
 
 
 class _Lock:
-    """``<store>.lock``: created exclusively, holding the owner's pid and host."""
+    """``<store>.lock``: an OS lock (flock) on it while a writer works; its text (the
+    owner's pid, host and start) is for messages only."""
 
     def __init__(self, path: Path):
         self.path = path
-        self.held = False
+        self.fd = None
 
     def _owner(self):
         try:
             return json.loads(self.path.read_text())
         except (OSError, ValueError):
-            return None
+            return {}
+
+    def _try(self) -> bool:
+        fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            return False
+        try:  # the lock's file may have been removed by its last owner meanwhile
+            same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+        except FileNotFoundError:
+            same = False
+        if not same:
+            os.close(fd)
+            return False
+        since = time.strftime("%Y-%m-%d %H:%M:%S")
+        owner = {"pid": os.getpid(), "host": socket.gethostname(), "since": since}
+        os.ftruncate(fd, 0)
+        os.write(fd, json.dumps(owner).encode())
+        self.fd = fd
+        return True
 
     def acquire(self, store: Path, wait: bool) -> None:
         said = False
-        while True:
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                owner = self._owner()
-                if owner is None:  # being written this instant, or unreadable: look again
-                    time.sleep(0.05)
-                    owner = self._owner()
-                mine = owner and owner.get("host") == socket.gethostname()
-                if owner is None or (mine and not _alive(int(owner.get("pid", -1)))):
-                    with contextlib.suppress(OSError):  # a dead writer's lock: taken over
-                        self.path.unlink()
-                    continue
-                if not wait:
-                    raise StoreBusy(
-                        f"store {str(store)!r} is being written by process {owner['pid']} on "
-                        f"{owner['host']} (since {owner.get('since', '?')}); wait for it "
-                        f"(--wait, wait=True) or choose another output (if no such process "
-                        f"runs there, remove {str(self.path)!r})"
-                    ) from None
-                if not said:
-                    print(
-                        f"pamjoint: waiting for process {owner['pid']} to finish {store}",
-                        file=sys.stderr,
-                        flush=True,
-                    )
-                    said = True
-                time.sleep(0.5)
-                continue
-            since = time.strftime("%Y-%m-%d %H:%M:%S")
-            with os.fdopen(fd, "w") as fh:
-                json.dump({"pid": os.getpid(), "host": socket.gethostname(), "since": since}, fh)
-            self.held = True
-            return
+        while not self._try():
+            owner = self._owner()
+            who = f"process {owner.get('pid', '?')} on {owner.get('host', '?')}"
+            if not wait:
+                raise StoreBusy(
+                    f"store {str(store)!r} is being written by {who} (since "
+                    f"{owner.get('since', '?')}); wait for it (--wait, wait=True) or choose "
+                    f"another output"
+                )
+            if not said:
+                print(f"pamjoint: waiting for {who} to finish {store}", file=sys.stderr, flush=True)
+                said = True
+            time.sleep(0.2)  # short waits: Ctrl-C stops it at once
+
+    @property
+    def held(self) -> bool:
+        return self.fd is not None
 
     def release(self) -> None:
-        if self.held:
-            self.held = False
+        if self.fd is not None:
             with contextlib.suppress(OSError):
-                self.path.unlink()
-
-
-def _fsync_dir(path: Path) -> None:
-    with contextlib.suppress(OSError):  # not every file system syncs folders
-        fd = os.open(path, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+                self.path.unlink()  # while still held: a waiter sees a new file's inode
+            os.close(self.fd)
+            self.fd = None
 
 
 def _tmp(path: Path) -> Path:
@@ -152,14 +179,15 @@ def _tmp(path: Path) -> Path:
     return path.with_name(f".{path.name}.{os.getpid()}.tmp")
 
 
-def _write_atomically(path: Path, data: bytes) -> None:
-    tmp = _tmp(path)
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
+def _partial_is_ours(folder: Path) -> bool:
+    """A chunk folder pamjoint made: its manifest, chunks and temporary files only."""
+    names = [p.name for p in folder.iterdir()]
+    ok = all(
+        n == "manifest.json" or (n.startswith("chunk_") and n.endswith(".npy")) or
+        (n.startswith(".") and n.endswith(".tmp"))
+        for n in names
+    )  # fmt: skip
+    return ok and "manifest.json" in names
 
 
 class AtlasStore:
@@ -203,20 +231,19 @@ class AtlasStore:
             raise ParameterError(
                 f"store {str(self.path)!r}: the folder {str(folder)!r} does not exist"
             )
-        try:
-            with tempfile.TemporaryFile(dir=folder):
-                pass
-        except OSError as exc:
-            raise ParameterError(
-                f"store {str(self.path)!r}: cannot write in {str(folder)!r} ({exc.strerror})"
-            ) from None
+        _check_writable(folder, f"store {str(self.path)!r}")
         self._lock.acquire(self.path, self.wait)
         try:
             if self.path.exists() or self.path.is_symlink():
-                ds, what = self._inspect()
+                ds, what, replaceable = self._inspect()
                 if ds is not None:
                     self.close()
                     return ds
+                if not replaceable:
+                    raise ParameterError(
+                        f"store {str(self.path)!r} is {what}; pamjoint never replaces a "
+                        f"folder it did not write: choose another output"
+                    )
                 if not self.overwrite:
                     raise ParameterError(
                         f"store {str(self.path)!r} already holds {what}; use --overwrite "
@@ -233,33 +260,46 @@ class AtlasStore:
         self._lock.release()
 
     def _inspect(self):
-        """(the dataset, if it is this atlas; else a description of what is there)."""
+        """(the dataset if it is this atlas, else None; what is there; whether it may be
+        replaced). The content's checksum is checked before anything of it is parsed."""
         p = self.path
-        if p.is_dir() and p.suffix != ".zarr":
-            return None, "a folder"
+        is_store_folder = p.is_dir() and p.suffix == ".zarr"
+        if p.is_dir() and not is_store_folder:
+            return None, "a folder", False
+        stored = _stored_digest(p)
+        if stored is None:
+            if is_store_folder:
+                return None, "a folder that is not a pamjoint store", False
+            size = p.stat().st_size if p.is_file() else 0
+            return None, f"a file that is not a pamjoint atlas store ({size} bytes)", True
+        if stored != content_digest(p):
+            return None, "a damaged atlas store (its content does not match its checksum)", True
         try:
             ds = self._read()
-        except Exception:  # noqa: BLE001 - whatever it is, it is not an atlas we can read
-            size = p.stat().st_size if p.is_file() else 0
-            return None, f"a file that is not a pamjoint atlas ({size} bytes)"
+        except Exception:  # noqa: BLE001 - verified, yet unreadable: not ours to read
+            return None, "an atlas store this version cannot read", True
         if ds.attrs.get("signature") == self.signature:
-            if ds.attrs.pop("data_sha256", None) != data_digest(ds):
-                return None, "a damaged copy of this atlas (its data do not match its checksum)"
             ds.encoding["pamjoint_store"] = "read"  # the same dataset as computed
-            return ds, ""
+            return ds, "", True
         sizes = " x ".join(f"{d} ({n})" for d, n in ds.sizes.items()) or "one point"
         version = ds.attrs.get("pamjoint_version", "unknown")
-        return None, f"another atlas (over {sizes}, pamjoint {version})"
+        return None, f"another atlas (over {sizes}, pamjoint {version})", True
 
     def _open_partial(self):
         manifest = self.partial / "manifest.json"
-        if self.partial.exists():
+        if self.partial.is_dir():
             try:
                 old = json.loads(manifest.read_text())["signature"]
             except (OSError, ValueError, KeyError, TypeError):
                 old = None
             if old == self.signature:
                 return
+            if not _partial_is_ours(self.partial):
+                raise ParameterError(
+                    f"store {str(self.path)!r}: {str(self.partial)!r} holds files pamjoint "
+                    f"did not write; pamjoint never removes them: move it, or choose "
+                    f"another output"
+                )
             if not self.overwrite:
                 raise ParameterError(
                     f"store {str(self.path)!r}: {str(self.partial)!r} holds the chunks of "
@@ -267,8 +307,13 @@ class AtlasStore:
                     f"choose another output"
                 )
             shutil.rmtree(self.partial)
+        elif self.partial.exists():
+            raise ParameterError(
+                f"store {str(self.path)!r}: {str(self.partial)!r} is a file pamjoint did "
+                f"not write: move it, or choose another output"
+            )
         self.partial.mkdir()
-        _write_atomically(manifest, json.dumps({"signature": self.signature}).encode())
+        _replace_with(manifest, json.dumps({"signature": self.signature}).encode())
 
     # --- chunks -------------------------------------------------------------------------
     def _chunk_files(self, k: int):
@@ -304,7 +349,7 @@ class AtlasStore:
         data = buf.getvalue()
         name = f"chunk_{k:06d}_{hashlib.sha256(data).hexdigest()[:16]}.npy"
         old = self._chunk_files(k)
-        _write_atomically(self.partial / name, data)
+        _replace_with(self.partial / name, data)
         for f in old:
             if f.name != name:
                 with contextlib.suppress(OSError):
@@ -320,25 +365,35 @@ class AtlasStore:
             return ds.load()
 
     def finish(self, ds) -> None:
-        """Write the dataset (atomically, with the checksum of its data), remove the
-        chunks and let go of the store."""
-        stored = ds.assign_attrs(data_sha256=data_digest(ds))  # the file's checksum
+        """Write the dataset (atomically, with the checksum of its whole content), remove
+        the chunks and let go of the store."""
         tmp = _tmp(self.path)
         if self.path.suffix == ".zarr":
             shutil.rmtree(tmp, ignore_errors=True)
-            stored.to_zarr(tmp, mode="w")
-            if self.path.is_dir():
+            ds.to_zarr(tmp, mode="w")
+            (tmp / _ZARR_SUM).write_text(content_digest(tmp) + "\n")
+            if self.path.is_dir():  # a store of ours: open() refused any other folder
                 shutil.rmtree(self.path)
             elif self.path.exists():
                 self.path.unlink()
         else:
-            stored.to_netcdf(tmp, engine="h5netcdf")
-            with open(tmp, "rb") as fh:
-                os.fsync(fh.fileno())
-            if self.path.is_dir():
-                shutil.rmtree(self.path)
+            _write_netcdf(ds, tmp)
         os.replace(tmp, self.path)
-        _fsync_dir(self.path.parent)
+        _fsync_folder(self.path.parent)
         shutil.rmtree(self.partial, ignore_errors=True)
         ds.encoding["pamjoint_store"] = "written"
         self.close()
+
+
+def _write_netcdf(ds, path: Path) -> None:
+    """``ds`` as netCDF-4 (h5netcdf), then the line of the checksum of it all (HDF5 and
+    netCDF readers stop where the HDF5 data end), flushed to the disk."""
+    ds.to_netcdf(path, engine="h5netcdf")
+    with open(path, "ab") as fh:
+        fh.write(_MAGIC + b"0" * 64 + b"\n")
+    digest = content_digest(path).encode()
+    with open(path, "r+b") as fh:
+        fh.seek(-65, os.SEEK_END)
+        fh.write(digest)
+        fh.flush()
+        os.fsync(fh.fileno())

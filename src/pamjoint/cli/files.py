@@ -8,6 +8,7 @@ from ..joint import FIELDS, Pulse
 from ._base import (
     LENGTH,
     PRESSURE,
+    TIME,
     _check_outputs,
     _echo_json,
     _say_written,
@@ -69,17 +70,29 @@ def _toml_output(f):
     required=True,
     help="Nominal pressure of both muscles during the free swing [Pa].",
 )
+@click.option(
+    "--free-from",
+    type=TIME,
+    default=None,
+    help="Fit only the record from this time on [s] (the stretch that swings free).",
+)
+@click.option("--free-to", type=TIME, default=None, help="... up to this time [s].")
 @_toml_output
 @overwrite_option
 @joint_options
 @json_option
-def fit_damping_cmd(file, p_nominal, output, overwrite, params_file, sets, as_json):
-    """Fit the damping ratio beta to a free swing (time_s, theta_rad and/or omega_rad_s)."""
+def fit_damping_cmd(
+    file, p_nominal, free_from, free_to, output, overwrite, params_file, sets, as_json
+):
+    """Fit the damping ratio beta to a free swing (time_s, theta_rad and/or omega_rad_s).
+    A record whose p_activation_pa shows the valve opening (a pulsed run) is refused
+    unless --free-from / --free-to say which stretch swings free."""
     from ..identify import fit_damping
 
     joint = load_joint(params_file, sets)
     _check_outputs(overwrite, toml=output)
-    fit = fit_damping(file, p_nominal, joint=joint)
+    free = None if free_from is None and free_to is None else (free_from, free_to)
+    fit = fit_damping(file, p_nominal, joint=joint, free=free)
     _save_fitted(fit, output, f"fit-damping {file}", overwrite)
     if as_json:
         _echo_json({**fit.to_dict(), "output": output})

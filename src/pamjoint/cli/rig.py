@@ -75,7 +75,7 @@ def _check_logs(log, cycles_log, overwrite):
 
     for path, opt in ((log, "--log"), (cycles_log, "--cycles-log")):
         if path:
-            check_output(path, "csv", overwrite=overwrite, option=opt)
+            check_output(path, "measurement", overwrite=overwrite, option=opt)
 
 
 @rig.command("run", short_help="Serve a rig on a serial port, one width per swing.")
@@ -219,6 +219,7 @@ def _rig_report_text(r) -> str:
         ("peaks the firmware missed", r["peaks_missed"], ""),
         ("pulses at the nominal width (no answer in time)", r["stale_widths"], ""),
         ("pulses longer than T_F/2", r["widths_out_of_range"], ""),
+        ("pulses cut by the firmware's bound", r["cut_pulses"], ""),
         ("lines the firmware rejected", r["rejected_lines"], ""),
         ("lines lost / damaged on the link", f"{r['lines_dropped']} / {r['lines_corrupted']}", ""),
         ("status", r["status"], ""),
@@ -231,19 +232,20 @@ def _rig_report_text(r) -> str:
 @overwrite_option
 def rig_firmware(folder, overwrite):
     """protocol.py, device.py, hal_board.py and main.py, to copy to the board (e.g. with
-    mpremote cp)."""
+    mpremote cp). A file of these that was edited since pamjoint wrote it (your wiring in
+    hal_board.py) is the user's: replaced only with --overwrite."""
     from importlib import resources
-    from pathlib import Path
 
-    from ..outputs import check_output
+    from ..outputs import check_folder, check_output, writing
 
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_folder(folder, option="folder")
     src = resources.files("pamjoint.rig.firmware")
     names = ("protocol.py", "device.py", "hal_board.py", "main.py")
-    targets = [  # every file checked before any is written
-        check_output(out / name, "firmware", overwrite=overwrite, option="folder") for name in names
-    ]
-    for name, target in zip(names, targets, strict=True):
-        target.write_text(src.joinpath(name).read_text())
-        _say_written(("firmware", target))
+    if out.is_dir():  # every file checked before any is written
+        for name in names:
+            check_output(out / name, "firmware", overwrite=overwrite, option="firmware file")
+    out.mkdir(exist_ok=True)
+    for name in names:
+        with writing(out / name, "firmware", overwrite=overwrite, option="firmware file") as tmp:
+            tmp.write_text(src.joinpath(name).read_text())
+        _say_written(("firmware", out / name))

@@ -16,12 +16,11 @@ from __future__ import annotations
 import csv
 import math
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 from ..errors import OutcomeError
 from ..limit_cycle import LimitCycle
-from ..outputs import check_output, csv_header
+from ..outputs import Output, check_output, csv_header
 from ..validate import check_controller, check_count, check_instance, check_number
 from .firmware import protocol as P
 
@@ -49,15 +48,31 @@ class CycleRecord:
     saturated: bool
 
 
-@dataclass
 class _Log:
-    samples: object = None
-    cycles: object = None
-    files: list = field(default_factory=list)
+    """A session's CSV, written beside its target and moved in place when the session
+    ends (a session that never recorded a row leaves what was there as it was)."""
+
+    def __init__(self, path, columns, what, overwrite, option):
+        self.out = Output(path, "measurement", overwrite=overwrite, option=option)
+        self.file = open(self.out.tmp, "w", newline="")
+        self.file.write(csv_header(columns, what) + "\n")
+        self.writer = csv.writer(self.file)
+        self.rows = 0
+
+    def row(self, values, flush=False):
+        self.writer.writerow(values)
+        self.rows += 1
+        if flush:
+            self.file.flush()
 
     def close(self):
-        for f in self.files:
-            f.close()
+        if self.file.closed:
+            return
+        self.file.close()
+        if self.rows:
+            self.out.commit()
+        else:
+            self.out.discard()
 
 
 class RigSession:
@@ -65,9 +80,10 @@ class RigSession:
     limit cycle ``cycle``, with ``controller`` (None: the nominal width every pulse).
 
     ``log``: the measurement CSV of the samples (time_s, theta_rad, omega_rad_s,
-    p_activation_pa); ``cycles_log``: one row per cycle (an existing file pamjoint did not
-    write is replaced only with ``overwrite``). ``status(record)`` is called at every peak
-    (a live display)."""
+    p_activation_pa); ``cycles_log``: one row per cycle. Each is a measurement: an existing
+    file is replaced only with ``overwrite``, and only when the session has recorded
+    something (it is written beside the target and moved in place when the session
+    closes). ``status(record)`` is called at every peak (a live display)."""
 
     def __init__(
         self,
@@ -95,30 +111,23 @@ class RigSession:
         self.heartbeat, self.predict, self.dead_time = heartbeat, predict, dead_time
         for path, name in ((log, "log"), (cycles_log, "cycles_log")):  # before the port
             if path is not None:
-                check_output(path, "csv", overwrite=overwrite, option=name)
+                check_output(path, "measurement", overwrite=overwrite, option=name)
         self.ser = serial.serial_for_url(port, baudrate=baudrate, timeout=0.02)
         self.records: list[CycleRecord] = []
         self.errors: list[str] = []
         self.rejected = 0  # lines from the device that failed their checksum
-        self._log = _Log()
-        self._open_logs(log, cycles_log)
+        self._logs = {}
+        if log is not None:
+            columns = ["time_s", "theta_rad", "omega_rad_s", "p_activation_pa"]
+            self._logs["samples"] = _Log(log, columns, "a rig session's samples", overwrite, "log")
+        if cycles_log is not None:
+            columns = ["cycle", "time_s", "peak_rad", "width_fired_s", "next_width_s", "saturated"]
+            what = "a rig session's cycles"
+            self._logs["cycles"] = _Log(cycles_log, columns, what, overwrite, "cycles_log")
+        self.limits_us = (0, int(1e6 * 0.5 * cycle.period))  # what configure() sets
         self._hb = 0
         self._t_hb = self._t_heard = 0.0
         self._buf = b""
-
-    def _open_logs(self, log, cycles_log):
-        if log is not None:
-            f = open(Path(log), "w", newline="")
-            self._log.files.append(f)
-            columns = ["time_s", "theta_rad", "omega_rad_s", "p_activation_pa"]
-            f.write(csv_header(columns, "a rig session's samples") + "\n")
-            self._log.samples = csv.writer(f)
-        if cycles_log is not None:
-            f = open(Path(cycles_log), "w", newline="")
-            self._log.files.append(f)
-            columns = ["cycle", "time_s", "peak_rad", "width_fired_s", "next_width_s", "saturated"]
-            f.write(csv_header(columns, "a rig session's cycles") + "\n")
-            self._log.cycles = csv.writer(f)
 
     # --- lines --------------------------------------------------------------------
     def send(self, kind, *fields):
@@ -152,54 +161,84 @@ class RigSession:
                 )
             yield kind, f
 
-    def _ask(self, kind, fields, want, timeout=1.0):
-        """Send a command and wait for its answer ``want`` (an ER line that refuses it
-        ends the session), sending it again up to TRIES times over a lossy link."""
+    def _ask(self, kind, fields, answers, timeout=1.0):
+        """Send a command and wait for its answer, sending it again up to TRIES times over
+        a lossy link. ``answers(kind, fields)`` says of each line received: the answer
+        (its fields are returned), None (not the answer: wait on), or raises."""
         for _ in range(TRIES):
             self.send(kind, *fields)
             end = time.monotonic() + timeout
             while time.monotonic() < end:
                 for k, f in self._lines():
-                    if k == want:
+                    if answers(k, f):
                         return f
-                    if k == P.ERROR and f[:1] == ["rejected"] and kind == P.CONFIG:
-                        raise RigError(
-                            f"the device refused {kind} {fields[0]}={fields[1]}: {' '.join(f[1:])}",
-                            "refused",
-                        )
         raise RigError(
             f"the link failed: no answer to {kind} after {TRIES} tries of {timeout:g} s",
             "link-failed",
         )
 
+    def _status(self):
+        return self._ask(P.ASK, (), lambda k, f: k == P.STATUS)
+
+    def _set(self, key, value):
+        """CFG key value, confirmed by the device's SET with this key and this value (any
+        other line, a status included, confirms nothing); refused by ER,refused,key."""
+
+        def answer(k, f):
+            if k == P.ERROR and f[:2] == ["refused", key]:
+                raise RigError(f"the device refused {key}={value}: allowed {f[2]}", "refused")
+            return k == P.SET and f == [key, str(value)]
+
+        self._ask(P.CONFIG, (key, value), answer)
+
     # --- a session ----------------------------------------------------------------
     def configure(self, **settings):
-        """Send settings (the firmware's keys, integers) and the cycle's own: the nominal
-        width, the width limits [0, T_F/2] and the valve's dead time."""
+        """Stop the device (a session starts from its own settings), then send settings
+        (the firmware's keys, integers) and the cycle's own: the nominal width, the width
+        limits [0, T_F/2] and the valve's dead time. Each is confirmed by name and value,
+        or the session ends (RigError) before it starts."""
         c = self.cycle
         base = {
-            "nominal_width_us": round(1e6 * c.pulse.width),
             "min_width_us": 0,
-            "max_width_us": int(1e6 * 0.5 * c.period),
+            "max_width_us": int(1e6 * 0.5 * c.period),  # floored: inside T_F/2
+            "nominal_width_us": round(1e6 * c.pulse.width),
             "dead_time_us": round(1e6 * self.dead_time),
         }
         items = {**base, **settings}
-        self._ask(P.ASK, (), P.STATUS)  # the device is there (its HELLO may be long gone)
-        for key, value in items.items():  # each setting is answered by a status line
-            self._ask(P.CONFIG, (key, int(value)), P.STATUS)
+        self._status()  # the device is there (its HELLO may be long gone)
+        self._until(P.STOP, lambda state: state != "running", "stop")
+        # the device keeps min <= nominal <= max at every step, whatever it held before:
+        # open the limits to [0, 0 .. max], then narrow them to the session's
+        widths = [
+            ("min_width_us", 0),
+            ("nominal_width_us", 0),
+            ("max_width_us", items["max_width_us"]),
+            ("nominal_width_us", items["nominal_width_us"]),
+            ("min_width_us", items["min_width_us"]),
+        ]
+        for key, value in widths:
+            self._set(key, int(value))
+        for key, value in items.items():
+            if not key.endswith("width_us"):
+                self._set(key, int(value))
+        self.limits_us = (int(items["min_width_us"]), int(items["max_width_us"]))
+
+    def _until(self, command, done, what):
+        """Send ``command`` until the device's status says ``done(state)``."""
+        for _ in range(TRIES):
+            self.send(command)
+            st = self._status()
+            if done(st[0] if st else ""):
+                return
+        raise RigError(
+            f"the device did not {what} (status {','.join(st)} after {TRIES} {command}s)",
+            "link-failed",
+        )
 
     def start(self):
         """START, until the device's status says it runs."""
-        for _ in range(TRIES):
-            self.send(P.START)
-            st = self._ask(P.ASK, (), P.STATUS)
-            if st[:1] == ["running"]:
-                self._t_hb = self._t_heard = time.monotonic()
-                return
-        raise RigError(
-            f"the device did not start (status {','.join(st)} after {TRIES} STARTs)",
-            "link-failed",
-        )
+        self._until(P.START, lambda state: state == "running", "start")
+        self._t_hb = self._t_heard = time.monotonic()
 
     def stop(self):
         """Close the valve (the device stops firing) and stop."""
@@ -207,17 +246,20 @@ class RigSession:
             self.send(P.STOP)
             self.ser.flush()
         finally:
-            self._log.close()
+            for log in self._logs.values():
+                log.close()
 
     def close(self):
         self.stop()
         self.ser.close()
 
     def next_width(self, theta, width_fired):
-        """The width for the next pulse from this peak."""
+        """The width for the next pulse from this peak [s], and whether it saturated: in
+        the protocol's microseconds inside the limits configured (``clamp_us``)."""
         c = self.cycle
+        low, high = self.limits_us
         if self.controller is None:
-            return c.pulse.width, False
+            return P.clamp_us(c.pulse.width, low, high) * 1e-6, False
         guess = theta
         if self.predict:
             guess = (
@@ -226,9 +268,8 @@ class RigSession:
                 + c.dmap_dwidth * (width_fired - c.pulse.width)
             )
         width = self.controller.on_peak(guess)
-        limit = 0.5 * c.period
-        clipped = min(max(width, 0.0), limit)
-        return clipped, clipped != width or (width in (0.0, limit))
+        us = P.clamp_us(width, low, high)
+        return us * 1e-6, us in (low, high)
 
     def run(self, duration):
         """Serve the rig for ``duration`` seconds (or until Ctrl-C: the valve is closed
@@ -258,17 +299,17 @@ class RigSession:
             seq, t_us, peak_urad, width_us = f
             theta, fired = peak_urad * 1e-6, width_us * 1e-6
             width, saturated = self.next_width(theta, fired)
-            self.send(P.WIDTH, seq, round(1e6 * width))
+            self.send(P.WIDTH, seq, P.clamp_us(width, *self.limits_us))
             rec = CycleRecord(seq, t_us * 1e-6, theta, fired, width, saturated)
             self.records.append(rec)
-            if self._log.cycles is not None:
-                self._log.cycles.writerow([seq, rec.time_s, theta, fired, width, int(saturated)])
-                self._log.files[-1].flush()
+            if "cycles" in self._logs:
+                row = [seq, rec.time_s, theta, fired, width, int(saturated)]
+                self._logs["cycles"].row(row, flush=True)
             if self.status is not None:
                 self.status(rec)
-        elif kind == P.SAMPLE and self._log.samples is not None:
+        elif kind == P.SAMPLE and "samples" in self._logs:
             t_us, th, om, p = f
-            self._log.samples.writerow([t_us * 1e-6, th * 1e-6, om * 1e-6, p])
+            self._logs["samples"].row([t_us * 1e-6, th * 1e-6, om * 1e-6, p])
         elif kind == P.ERROR:
             self.errors.append(",".join(f))
             if f[:1] in (["watchdog"], ["limit"]):

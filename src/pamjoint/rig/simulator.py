@@ -219,6 +219,8 @@ class RigSimulator:
         t = t_us * 1e-6
         while self.valve_commands and self.valve_commands[0][0] <= t:
             when, on = self.valve_commands.popleft()
+            if on == plant.on:  # the pin driven as it is: the plant's steps do not split
+                continue
             plant.advance(when)
             if on != plant.on:
                 if on:
@@ -282,7 +284,8 @@ class RigSimulator:
         ``cycles_to_recover`` (peaks after the push until every later one is within
         ``within_deg``; None if never), ``peaks_missed`` (true peaks the firmware did not
         report within 50 ms), ``rejected_lines`` (by the firmware), ``widths_out_of_range``
-        (valve pulses longer than T_F/2), ``status``."""
+        (valve pulses longer than T_F/2), ``cut_pulses`` (ended early by the firmware's
+        bound on the open time), ``status``."""
         c = self.cycle
         t_start = math.inf if self.started_at is None else self.started_at
         gap = 1e-3 * self.device.cfg["min_interval_ms"]
@@ -314,6 +317,7 @@ class RigSimulator:
             "rejected_lines": int(self.device.rejected),
             "widths_out_of_range": int(out_of_range),
             "stale_widths": int(self.device.stale),
+            "cut_pulses": int(self.device.cut),
             "lines_dropped": int(self.lines_dropped),
             "lines_corrupted": int(self.lines_corrupted),
             "push_time": None if self.pushed_at is None else float(self.pushed_at),

@@ -1,24 +1,28 @@
-"""The pamjoint rig line protocol, version 2 (docs/rig.md), shared by the device firmware
+"""The pamjoint rig line protocol, version 3 (docs/rig.md), shared by the device firmware
 and the host. Plain ASCII lines ``$KIND,field,...*CRC\\n``: CRC is the CRC-16/CCITT-FALSE
 (polynomial 0x1021, start 0xFFFF) of every byte between ``$`` and ``*`` as four upper-case
 hex digits. It catches every error of one, two or three bits and every burst of up to 16
 bits (so every swap of two neighbouring characters), which version 1's XOR did not
 (``$W,1,010000*67`` passed for ``$W,1,100000*67``). Integers only (microseconds,
-microradians, micro-rad/s, pascals), so that a microcontroller never formats a float.
+microradians, micro-rad/s, pascals), so that a microcontroller never formats a float; a
+line is printable ASCII only. Version 3 confirms each setting by name and value (``SET``)
+and refuses one by name, range and value (``ER,refused,...``).
 
 Written for MicroPython and CPython alike: no imports, no f-strings.
 """
 
-VERSION = 2
+VERSION = 3
 MAX_LINE = 96  # bytes: a longer line is malformed
 _HEX = "0123456789ABCDEF"
+_DIGITS = "0123456789"
 
 # device -> host
 HELLO = "HELLO"  # HELLO,version,name
 PEAK = "PK"  # PK,seq,t_us,peak_urad,width_us (the pulse fired at this peak)
 SAMPLE = "SM"  # SM,t_us,theta_urad,omega_urad_s,p_pa
 STATUS = "ST"  # ST,state,peaks,rejected,faults
-ERROR = "ER"  # ER,code,detail
+SET = "SET"  # SET,key,value: a setting applied (the answer to CFG)
+ERROR = "ER"  # ER,code,detail... (ER,refused,key,low..high,value: a setting refused)
 # host -> device
 CONFIG = "CFG"  # CFG,key,value
 START = "START"
@@ -32,6 +36,7 @@ FIELDS = {  # kind: number of integer fields (None: text fields)
     PEAK: 4,
     SAMPLE: 4,
     STATUS: None,
+    SET: None,
     ERROR: None,
     CONFIG: None,
     START: 0,
@@ -41,7 +46,29 @@ FIELDS = {  # kind: number of integer fields (None: text fields)
     WIDTH: 2,
 }
 HOST_KINDS = (CONFIG, START, STOP, ASK, HEARTBEAT, WIDTH)  # what only a host sends
-DEVICE_KINDS = (HELLO, PEAK, SAMPLE, STATUS, ERROR)
+DEVICE_KINDS = (HELLO, PEAK, SAMPLE, STATUS, SET, ERROR)
+
+
+def integer(text):
+    """The integer a field writes plainly (ASCII digits, an optional leading minus, no
+    leading zero), else None: "+5", " 5", "05", "1_0" and non-ASCII digits are not."""
+    digits = text[1:] if text[:1] == "-" else text
+    if not digits or (len(digits) > 1 and digits[0] == "0"):
+        return None
+    for ch in digits:
+        if ch not in _DIGITS:
+            return None
+    return int(text)
+
+
+def clamp_us(seconds, low_us, high_us):
+    """A width in seconds as the protocol's integer microseconds inside [low_us, high_us]
+    (both inclusive): rounded to the nearest microsecond, then held to the limits. The
+    one conversion of a width: the host's answer never lands outside the limits it set
+    (a width saturated at T_F/2 rounds at most to the floored limit, never 1 us over),
+    and the device fires a width only where low_us <= width <= high_us."""
+    us = int(round(seconds * 1e6))
+    return low_us if us < low_us else high_us if us > high_us else us
 
 
 def crc16(body):
@@ -80,6 +107,9 @@ def decode(line):
     line = _strip_newline(line)
     if len(line) > MAX_LINE or len(line) < 7 or line[0] != "$":
         raise Malformed("framing")
+    for ch in line:
+        if not " " <= ch <= "~":
+            raise Malformed("characters")  # printable ASCII only
     star = len(line) - 5
     if line[star] != "*":
         raise Malformed("framing")
@@ -101,10 +131,10 @@ def decode(line):
         raise Malformed("fields")
     values = []
     for p in parts[1:]:
-        digits = p[1:] if p[:1] == "-" else p
-        if not digits or not digits.isdigit() or (len(digits) > 1 and digits[0] == "0"):
+        v = integer(p)
+        if v is None:
             raise Malformed("fields")  # plain integers only: no "+5", " 5", "05", "1_0"
-        values.append(int(p))
+        values.append(v)
     return kind, values
 
 
