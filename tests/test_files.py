@@ -207,16 +207,27 @@ def test_overwrite_never_removes_a_folder(tmp_path):
 
 def test_a_rig_log_is_never_lost(tmp_path):
     """An existing log (a measurement, even one pamjoint wrote) is refused without
-    --overwrite; with it, a session that never connects leaves the file as it was (the
-    log is written beside it and moved in place only once something was recorded)."""
+    --overwrite; with it, a session whose device never answers (a port that opens, a
+    silent board) leaves the file as it was: the log is written beside it and moved in
+    place only once something was recorded."""
+    import os
+    import tty
+
     log = tmp_path / "session.csv"
     pj.synthetic.free_swing(seed=1, path=log)  # a measurement pamjoint wrote
     before = log.read_bytes()
-    base = ["rig", "run", *PULSE_ARGS, "--port", "/dev/nonexistent", "--log", log, "--quiet"]
-    res = _invoke(*base)
-    assert res.exit_code == 2 and "a measurement is never replaced unasked" in res.stderr
-    res = _invoke(*base, "--overwrite")
-    assert res.exit_code != 0 and log.read_bytes() == before
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    try:
+        base = ["rig", "run", *PULSE_ARGS, "--port", os.ttyname(slave), "--log", log, "--quiet"]
+        res = _invoke(*base)
+        assert res.exit_code == 2 and "a measurement is never replaced unasked" in res.stderr
+        res = _invoke(*base, "--overwrite")
+        assert res.exit_code == 1 and "the link failed" in res.stderr
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert log.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == [".pamjoint-written.json", "session.csv"]
 
 
