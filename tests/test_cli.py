@@ -20,7 +20,14 @@ PAPER = ["--p-nominal", "1.5e5", "--delta-p", "0.4e5", "--width", "0.1"]
 
 
 def run(*args):
+    """(exit code, stdout, stderr); bad input (exit 2) must be refused before any call
+    into the kernels: on an empty cache, that is before any compile notice."""
+    from pamjoint._numerics.tiers import kernel_calls
+
+    before = kernel_calls()
     res = CliRunner().invoke(main, list(args))
+    if res.exit_code == 2:
+        assert kernel_calls() == before, f"{args}: refused after the work started"
     return res.exit_code, res.stdout, res.stderr
 
 
@@ -442,3 +449,111 @@ def test_cycle_animation(tmp_path):
     assert gif.read_bytes().startswith(b"GIF")
     code, _, err = run("cycle", *PAPER, "--animate", str(tmp_path / "c.avi"))
     assert code == 2 and "--animate must end in .gif or .mp4" in err
+
+
+# --- every option checked before any work (on an empty cache: before any notice) -----------
+_BASES = {  # valid arguments of each command, to which one option's bad value is added
+    "cycle": PAPER,
+    "simulate": PAPER,
+    "control": [*PAPER, "--push", "0.1"],
+    "inverse": ["--amplitude", "10deg", "--period", "0.75s", "--width", "0.1"],
+    "params": [],
+    "walk": [],
+    "atlas": ["--p-nominal", "1e5:3e5:3", "--delta-p", "4e4", "--width", "0.1"],
+    "design": ["--amplitude", "10deg"],
+    "continue": [*PAPER, "--parameter", "delta_p", "--to", "6e4"],
+    "envelope": ["--width", "0.1"],
+    "robustness": PAPER,
+    "rig simulate": PAPER,
+    "rig run": [*PAPER, "--port", "loop://"],
+    "fit-damping": ["{swing}", "--p-nominal", "1.5e5"],
+    "fit-muscle": ["{stretch}"],
+    "compare": ["{run}", *PAPER],
+}
+_BAD_VALUES = ["nan", "-1e300", "1e300", "abc", "-1", "0", "1e-320", "/proc/x.png", "1:2:0"]
+
+
+def _options(command):
+    import click
+
+    cmd = main
+    for word in command.split():
+        cmd = cmd.commands[word]
+    return [
+        max(p.opts, key=len)
+        for p in cmd.params
+        if isinstance(p, click.Option) and not p.is_flag and p.name not in ("params_file",)
+    ]
+
+
+@pytest.mark.parametrize("command", sorted(_BASES))
+def test_every_option_is_checked_before_any_work(command, tmp_path, monkeypatch):
+    """Each option of each command, given each of a set of bad values: either refused in
+    one line (exit 2) before the first call into the kernels, or taken (the work starts:
+    stopped there; or, work without the kernels, done). Never a second line, a notice, a
+    traceback or an answer of exit 1 before the work."""
+    from pamjoint._numerics.tiers import WorkStarted, stop_at_work
+
+    monkeypatch.chdir(tmp_path)  # "nan" is a file name too
+    files = {
+        "swing": pj.synthetic.free_swing(seed=1, path=tmp_path / "swing.csv"),
+        "stretch": pj.synthetic.stretch_test(seed=1, path=tmp_path / "stretch.csv"),
+        "run": pj.synthetic.pulsed_run(pj.Pulse(1.5e5, 4e4, 0.1), seed=1, path=tmp_path / "r.csv"),
+    }
+    base = [a.format(**{k: tmp_path / f"{k if k != 'run' else 'r'}.csv" for k in files})
+            for a in _BASES[command]]  # fmt: skip
+    for opt in _options(command):
+        for value in _BAD_VALUES:
+            args = [*command.split(), *base, opt, value]
+            try:
+                with stop_at_work():
+                    res = CliRunner().invoke(main, args)
+            except WorkStarted:
+                continue  # taken: the work started (here, stopped at once)
+            if isinstance(res.exception, WorkStarted) or res.exit_code == 0:
+                continue
+            err = res.stderr
+            assert res.exit_code == 2, (args, res.exit_code, err, res.exception)
+            assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, (args, err)
+
+
+_QUICK = {  # arguments that keep each command's work short, for the full runs below
+    "simulate": ["--duration", "0.5"],
+    "control": ["--cycles", "2"],
+    "rig simulate": ["--duration", "1"],
+    "continue": ["--max-points", "3"],
+    "atlas": ["--workers", "1"],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", sorted(set(_BASES) - {"design", "rig run", "robustness"}))
+def test_no_option_is_refused_after_the_work_started(command, tmp_path, monkeypatch):
+    """Each bad value that passes the checks before the work (above) run to its end: if it
+    is refused after all (exit 2), no call into the kernels came before the refusal."""
+    from pamjoint._numerics.tiers import WorkStarted, kernel_calls, stop_at_work
+
+    monkeypatch.chdir(tmp_path)
+    for name in ("swing", "stretch"):
+        getattr(pj.synthetic, {"swing": "free_swing", "stretch": "stretch_test"}[name])(
+            seed=1, path=tmp_path / f"{name}.csv"
+        )
+    pj.synthetic.pulsed_run(pj.Pulse(1.5e5, 4e4, 0.1), seed=1, path=tmp_path / "r.csv")
+    base = [a.format(swing="swing.csv", stretch="stretch.csv", run="r.csv")
+            for a in _BASES[command]]  # fmt: skip
+    quick = _QUICK.get(command, [])
+    late = []
+    for opt in _options(command):
+        for value in _BAD_VALUES:
+            args = [*command.split(), *base, *quick, opt, value]
+            try:
+                with stop_at_work():
+                    CliRunner().invoke(main, args)
+                continue  # refused or done before the work: the test above
+            except WorkStarted:
+                pass
+            before = kernel_calls()
+            res = CliRunner().invoke(main, args)
+            if res.exit_code == 2 and kernel_calls() > before:
+                late.append((args, res.stderr.strip()))
+    assert not late, late

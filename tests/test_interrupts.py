@@ -63,3 +63,25 @@ def test_outside_the_main_thread_nothing_changes():
     t.start()
     t.join()
     assert seen == [True]
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.6, 1.0])
+def test_ctrl_c_while_the_command_starts_is_one_line(delay):
+    """SIGINT while ``pamjoint`` imports its modules (the first second): the one line of a
+    later interrupt and exit 130, no traceback (Python's own start, the first ~0.1 s, is
+    before any of pamjoint's code can run)."""
+    import shutil
+    import signal
+    import subprocess
+    import time
+
+    exe = shutil.which("pamjoint") or pytest.skip("the pamjoint command is not installed")
+    args = [exe, "cycle", "--p-nominal", "1.5e5", "--delta-p", "4e4", "--width", "0.1"]
+    p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    if p.returncode == 0:
+        pytest.skip("the command had finished before the signal")
+    assert p.returncode == 130 and "Traceback" not in err, err
+    assert err.strip().splitlines() == ["pamjoint: interrupted (nothing was kept)"], err

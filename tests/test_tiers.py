@@ -117,10 +117,12 @@ class _Background:
     def __init__(self, kernel):
         self.kernel = kernel
         self.requests = []
+        self.jobs = []
 
     def request(self, where, sig):
         self.requests.append(where)
-        return _Job(self.kernel, sig)
+        self.jobs.append(_Job(self.kernel, sig))
+        return self.jobs[-1]
 
 
 def test_a_twin_that_fails_where_numba_would_not_waits_for_the_compiled_kernel(monkeypatch):
@@ -132,9 +134,69 @@ def test_a_twin_that_fails_where_numba_would_not_waits_for_the_compiled_kernel(m
     out = np.zeros(1)
     assert entry(0.0, out) == np.inf  # the compiled kernel's answer
     assert out[0] == 7.0 and background.requests == [("tests.test_tiers", "_reciprocal")]
-    assert entry._through  # from now on straight to the compiled kernel
+    assert entry._ready  # from now on straight to the compiled kernel
     with pytest.raises(ZeroDivisionError):  # what the twin alone would have done
         tiers.interpreted(reciprocal)(0.0, out)
+
+
+def _index_source(x, out):
+    out[0] = 7.0
+    return out[int(x)]  # numba reads past the end; Python raises IndexError
+
+
+def test_a_genuine_error_of_the_twin_surfaces_at_once(monkeypatch):
+    """Only the errors numba's compiled form is known not to raise (a division by zero,
+    an overflow, a math domain error) make a call wait for the compiled kernel; any
+    other error of the kernel's Python form is raised to the caller, who is not kept
+    waiting for a compilation."""
+    monkeypatch.setenv(tiers.ENV, "1")
+    never = kernel(_index_source, cache=False)
+    monkeypatch.setattr(tiers, "_background", lambda: _Background(never))
+    monkeypatch.setattr(_Background, "request", lambda self, where, sig: _Never())
+    entry = tiers.Tiered(never, ("tests.test_tiers", "_index_source"))
+    with pytest.raises(IndexError):
+        entry(5.0, np.zeros(1))
+    assert not never.signatures
+
+
+def test_the_tiers_keep_their_state_per_signature(monkeypatch):
+    """Compiled for float arguments, a call with integer arrays is another signature: it
+    goes through the tiers again (the background asked, the twin answers meanwhile),
+    never compiled inline and silently in the caller."""
+    monkeypatch.setenv(tiers.ENV, "1")
+    reciprocal = _reciprocal()
+    background = _Background(reciprocal)
+    monkeypatch.setattr(tiers, "_background", lambda: background)
+    entry = tiers.Tiered(reciprocal, ("tests.test_tiers", "_reciprocal"))
+    out = np.zeros(1)
+    assert entry(4.0, out) == 0.25 and len(background.requests) == 1
+    background.jobs[-1].compile.join()
+    assert entry(4.0, out) == 0.25 and len(background.requests) == 1  # compiled: direct
+    monkeypatch.setattr(background, "request", lambda where, sig: _Never())
+    ints = np.zeros(1, dtype=np.int64)
+    assert entry(4.0, ints) == 0.25  # the twin's answer: the new signature is not compiled
+    assert len(reciprocal.signatures) == 1
+
+
+def test_the_private_numba_entry_points_work_on_this_numba():
+    """Each use of numba's private API (tiers/numba_private.py) on the installed numba:
+    the type key tells signatures apart as numba's dispatch does; a signature not in the
+    cache is not loaded (nor compiled); one compiled is found."""
+    from pamjoint._numerics.numba_private import compiler_lock, load_cached, type_key
+
+    keys = {type_key(a) for a in [(1.0,), (1,), (np.zeros(2),), (np.zeros(2, np.int64),),
+                                  (np.zeros((2, 2)),), (np.zeros((2, 2))[:, 0],)]}  # fmt: skip
+    assert len(keys) == 6 and None not in keys
+    assert type_key((object(),)) is None
+    fn = _reciprocal()
+    from numba import typeof
+
+    sig = (typeof(1.0), typeof(np.zeros(1)))
+    assert not load_cached(fn, sig) and not fn.signatures  # cache=False: nothing to load
+    fn.compile(sig)
+    assert load_cached(fn, sig)
+    with compiler_lock:
+        pass
 
 
 def test_with_the_background_off_a_call_compiles_in_the_caller(monkeypatch):
@@ -145,8 +207,14 @@ def test_with_the_background_off_a_call_compiles_in_the_caller(monkeypatch):
 
 
 _CACHED = """
+import numpy as np
+from numba import typeof
 from pamjoint._numerics import kernels_cached, linalg
-print(kernels_cached(linalg.lin_solve))
+from pamjoint._numerics.numba_private import load_cached
+a, b = np.eye(2), np.ones(2)
+sig = (typeof(a), typeof(b), typeof(2), typeof(b))
+print(kernels_cached(linalg.lin_solve), load_cached(linalg.lin_solve, sig),
+      sig in linalg.lin_solve.overloads)
 """
 
 
@@ -164,7 +232,7 @@ def test_the_background_compiles_a_kernel_into_numbas_cache(tmp_path, monkeypatc
         out = subprocess.run(
             [sys.executable, "-c", _CACHED], env=env, capture_output=True, text=True, check=True
         )
-        assert out.stdout.strip() == "True"
+        assert out.stdout.split() == ["True", "True", "True"]  # loaded from the cache
         failed = background.request(("pamjoint._numerics.linalg", "no_such_kernel"), sig)
         assert failed.done.wait(timeout=60) and not failed.ok
     finally:
@@ -195,7 +263,7 @@ import pamjoint as pj
 from pamjoint._numerics import tiers
 c = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
 entry = next(t for t in tiers._TIERED.values() if t.where[1] == "solve_path")
-print(repr(c.amplitude_rad), repr(c.period), entry._through)
+print(repr(c.amplitude_rad), repr(c.period), bool(entry._ready))
 """
 
 
@@ -220,7 +288,7 @@ def test_a_long_call_waits_for_the_compiled_kernel_and_a_stop_ends_the_wait(monk
     monkeypatch.setattr(tiers, "_background", lambda: background)
     monkeypatch.setattr(tiers, "interpreted", lambda fn: pytest.fail("ran interpreted"))
     entry = tiers.Tiered(reciprocal, ("tests.test_tiers", "_reciprocal"))
-    assert entry.compiled(0.0, np.zeros(1)) == np.inf and entry._through
+    assert entry.compiled(0.0, np.zeros(1)) == np.inf and entry._ready
     never = _reciprocal()
     monkeypatch.setattr(background, "request", lambda where, sig: _Never())
     waiting = tiers.Tiered(never, ("tests.test_tiers", "_reciprocal"))
@@ -247,3 +315,73 @@ def test_an_atlas_of_one_chunk_runs_interpreted_one_of_more_waits_for_the_compil
     assert interpreted or "compiling the numerical kernels" in err
     here = pj.atlas(np.linspace(1e5, 3e5, n), np.linspace(2e4, 1e5, n), 0.1)
     np.testing.assert_allclose(np.load(path), here.amplitude_deg.values, rtol=1e-12)
+
+
+_FORKED = """
+import multiprocessing as mp, time
+import pamjoint as pj
+from pamjoint._numerics import tiers
+pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
+pj.find_limit_cycle(pulse)  # interpreted: the background compiles meanwhile
+def child(q):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 500:
+        pj.find_limit_cycle(pulse)
+        entry = next(t for t in tiers._TIERED.values() if t.where[1] == "solve_path")
+        if entry._ready:
+            q.put(time.monotonic() - t0)
+            return
+        time.sleep(0.2)
+    q.put(None)
+t0 = time.monotonic()
+ctx = mp.get_context("fork")
+q = ctx.Queue()
+p = ctx.Process(target=child, args=(q,))
+p.start()
+took = q.get()
+p.join()
+print(took)
+"""
+
+
+@pytest.mark.slow
+def test_a_forked_child_reaches_the_compiled_kernels(tmp_path):
+    """A child forked while the parent's background compiles (multiprocessing's fork,
+    Dask's local workers) runs compiled once the compilation is done: it forgets the
+    parent's jobs and asks again, so it finds the kernels in the cache."""
+    out, _ = _fresh(_FORKED, tmp_path)
+    took = out.split()[-1]
+    assert took != "None", "the child never ran compiled"
+    assert float(took) < 300  # within a compilation's time (30-60 s here)
+
+
+_SOLVE = """
+import numpy as np
+from pamjoint._numerics import linalg
+x = np.zeros(2)
+linalg.lin_solve(np.array([[2.0, 0.0], [0.0, 4.0]]), np.array([1.0, 1.0]), 2, x)
+print(x[0], x[1])
+"""
+
+
+@pytest.mark.parametrize("part", [".nbi", ".nbc"])
+def test_a_damaged_cache_file_is_set_aside_and_rebuilt(tmp_path, part):
+    """A truncated index or data file of numba's cache: one line says it is set aside,
+    the kernel compiles again and answers; the next run loads the rebuilt file quietly."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), tiers.ENV: "0"}
+
+    def solve():
+        r = subprocess.run([sys.executable, "-c", _SOLVE], env=env, capture_output=True,
+                           text=True, check=False)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        assert r.stdout.split() == ["0.5", "0.25"]
+        return [line for line in r.stderr.splitlines() if "numba's cache" in line]
+
+    assert solve() == []
+    damaged = next(p for p in tmp_path.rglob(f"linalg.lin_solve-*{part}"))
+    with open(damaged, "r+b") as fh:
+        fh.truncate(10)
+    said = solve()
+    assert len(said) == 1 and "could not be read" in said[0] and "set aside" in said[0]
+    assert damaged.with_name(damaged.name + ".damaged").exists()
+    assert solve() == []

@@ -4,6 +4,11 @@ A pendulum driven by two antagonistic pneumatic muscles; a pressure pulse trigge
 each peak of the swing keeps up a limit cycle (van der Linde, IEEE T-RA 1999).
 """
 
+from ._startup import quiet_interrupts_at_startup
+
+quiet_interrupts_at_startup()  # first: Ctrl-C during the imports below is one line
+# ruff: noqa: E402 (the imports below come after that line on purpose)
+
 from . import errors, identify, plotting, pneumatics, presets, status, synthetic, valve
 from .adjust import LinearMap, linearize, settings_for
 from .boundaries import Envelope, envelope

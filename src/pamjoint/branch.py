@@ -449,17 +449,44 @@ def _check_parameter(problem_kind, model, pulse, parameter):
         raise ParameterError(f"parameter must be one of {', '.join(names)}, got {parameter!r}")
 
 
-def _start(start, joint, guess, rtol):
-    from .limit_cycle import find_limit_cycle
+def _check_before_work(start, joint, parameter, stop, step, max_step) -> float:
+    """The parameter's name, ``stop`` inside its range and the steps, checked before the
+    start's cycle is solved; returns ``stop``."""
     from .periodic import PeriodicOrbit
 
     if isinstance(start, Pulse):
+        kind, model, pulse = "joint", Joint.paper() if joint is None else joint, start
+    elif isinstance(start, PeriodicOrbit):
+        kind, model, pulse = start.kind, start.plant, start.pulse
+    else:
+        raise ParameterError(
+            f"start must be a Pulse, a LimitCycle or a Gait, got {type(start).__name__}"
+        )
+    _check_parameter(kind, model, pulse, parameter)
+    stop = check_number("stop", stop, "", low=None)
+    holder = pulse if pulse is not None and parameter in PULSE_FIELDS else model
+    try:
+        holder.replace(**{parameter: stop})
+    except ParameterError as exc:
+        raise ParameterError(f"stop is outside {parameter}'s allowed range: {exc}") from None
+    lam0 = float(getattr(holder, parameter))
+    if stop == lam0:
+        raise ParameterError(
+            f"stop must differ from the start's {parameter} = {lam0:g}, got {stop:g}"
+        )
+    for name, value in (("step", step), ("max_step", max_step)):
+        if value is not None:
+            _magnitude(name, value)
+    return stop
+
+
+def _start(start, joint, guess, rtol):
+    """The start's cycle (``start`` checked by :func:`_check_before_work`)."""
+    from .limit_cycle import find_limit_cycle
+
+    if isinstance(start, Pulse):
         return find_limit_cycle(start, joint=joint, guess=guess, rtol=rtol)
-    if isinstance(start, PeriodicOrbit):  # a LimitCycle or a Gait
-        return start
-    raise ParameterError(
-        f"start must be a Pulse, a LimitCycle or a Gait, got {type(start).__name__}"
-    )
+    return start  # a LimitCycle or a Gait
 
 
 def continuation(
@@ -517,19 +544,10 @@ def continuation(
     rtol = check_rtol(rtol)
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise ParameterError(f"max_points must be an integer >= 2, got {max_points!r}")
+    stop = _check_before_work(start, joint, parameter, stop, step, max_step)
     cyc = _start(start, joint, guess, rtol)
-    _check_parameter(cyc.kind, cyc.plant, cyc.pulse, parameter)
     problem = _Problem(cyc, parameter, rtol)
     lam0 = problem.lam0
-    stop = check_number("stop", stop, "", low=None)
-    try:
-        problem.models(stop)
-    except ParameterError as exc:
-        raise ParameterError(f"stop is outside {parameter}'s allowed range: {exc}") from None
-    if stop == lam0:
-        raise ParameterError(
-            f"stop must differ from the start's {parameter} = {lam0:g}, got {stop:g}"
-        )
     span = abs(stop - lam0) / problem.lscale
     h = span / 50.0 if step is None else _magnitude("step", step) / problem.lscale
     hmax = span / 10.0 if max_step is None else _magnitude("max_step", max_step) / problem.lscale

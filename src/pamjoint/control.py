@@ -28,11 +28,12 @@ from .feedback import (
     ControlHistory,
     LoopStabilityWarning,
     PulseWidthController,
+    check_gain,
     closed_loop_multiplier,
 )
 from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
-from .validate import check_number
+from .validate import check_count, check_number
 
 __all__ = [
     "CONTROLLERS",
@@ -246,10 +247,9 @@ def push_response(
     """
     from .simulate import Impulse, simulate
 
-    cycle = find_limit_cycle(pulse, joint=joint)
-    push_time = check_number("push_time", push_time, "s", high=1e6)
-    push = check_number("push", push, "rad/s", low=-1e3, high=1e3)
+    push, push_time = _check_push(push, push_time)
     band = check_number("band", band, "", high=1.0)
+    cycle = find_limit_cycle(pulse, joint=joint)
     duration = push_time + 12.0 * cycle.period if duration is None else duration
     disturbances = [Impulse(push_time, push)] + ([noise] if noise is not None else [])
     traj = simulate(
@@ -277,6 +277,12 @@ def push_response(
 
 
 CONTROLLERS = ("none", "deadbeat", "scheduled", "exact")
+
+
+def _check_push(push, push_time):
+    """(push, push_time) checked: before any work."""
+    push = check_number("push", push, "rad/s", low=-1e3, high=1e3)
+    return push, check_number("push_time", push_time, "s", high=1e6)
 
 
 def controller_for(name: str, cycle: LimitCycle, *, joint: Joint | None = None, gain=None):
@@ -383,11 +389,16 @@ def push_experiment(
         raise ParameterError(
             f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}"
         )
+    push, push_time = _check_push(push, push_time)  # every setting before any work
+    noise = check_number("noise", noise, "rad", low=0.0, low_open=False, high=1.0)
+    seed = check_count("seed", seed, 0, 2**63 - 1)
+    cycles = check_count("cycles", cycles, 1, 10_000_000)
+    if gain is not None:
+        gain = check_gain(gain)
     cyc = find_limit_cycle(pulse, joint=joint)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", LoopStabilityWarning)
         ctl = controller_for(controller, cyc, joint=joint, gain=gain)
-    noise = check_number("noise", noise, "rad", low=0.0, low_open=False, high=1.0)
     peak_noise = PeakNoise(noise, seed) if noise > 0 else None
     duration = push_time + cycles * cyc.period
     kw = {"joint": joint, "duration": duration, "max_samples": max_samples, "progress": progress}

@@ -23,8 +23,14 @@ __all__ = [
     "ControlHistory",
     "LoopStabilityWarning",
     "PulseWidthController",
+    "check_gain",
     "closed_loop_multiplier",
 ]
+
+
+def check_gain(gain) -> float:
+    """A pulse-width feedback gain [s/rad], within what any joint could ask for."""
+    return check_number("gain", gain, "s/rad", low=-1e6, low_open=False, high=1e6)
 
 
 class LoopStabilityWarning(UserWarning):
@@ -110,7 +116,7 @@ class PulseWidthController:
         self.nominal_width = check_number(
             "nominal_width", nominal_width, "s", low=0.0, low_open=False, high=self.max_width
         )
-        self.gain = check_number("gain", gain, "s/rad", low=-1e6, low_open=False, high=1e6)
+        self.gain = check_gain(gain)
         self.target_peak = check_number("target_peak", target_peak, "rad", high=math.pi)
 
     def __repr__(self) -> str:

@@ -603,7 +603,7 @@ def simulate_walk(
     state = np.asarray(state, float)
     if state.shape != (nd,) or not np.all(np.isfinite(state)):
         raise ParameterError(f"state must be {nd} finite numbers, got {state.tolist()}")
-    pushes = _check_pushes(pushes, steps)
+    pushes = check_pushes(pushes, steps)
     check_controller(controller)
     run = Stepper(par, 0.0, record_rows=4096)
     x = run.x
@@ -651,7 +651,7 @@ def simulate_walk(
     )
 
 
-def _check_pushes(pushes, steps):
+def check_pushes(pushes, steps):
     """{step: change of the stance leg's rate} from (step, rate) pairs, each step one of
     the walk's (a push after its end would never happen)."""
     out = {}

@@ -16,8 +16,9 @@ import sys
 import threading
 from pathlib import Path
 
-from numba.core import caching as _caching
 from numba.core import event as _event
+
+from . import numba_private
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 _KERNEL_SOURCES = (
@@ -28,7 +29,11 @@ _KERNEL_SOURCES = (
     "status.py",
 )
 # Python only: an edit there needs no recompilation
-_NOT_COMPILED = ("_numerics/pack.py", "_numerics/engine/__init__.py")
+_NOT_COMPILED = (
+    "_numerics/pack.py",
+    "_numerics/engine/__init__.py",
+    "_numerics/numba_private.py",
+)
 
 
 def kernel_sources(root: Path = _PACKAGE) -> list[Path]:
@@ -167,18 +172,6 @@ class _KernelSetLocator:
         return locator
 
 
-class _UserProvidedLocator(_KernelSetLocator, _caching.UserProvidedCacheLocator):
-    """NUMBA_CACHE_DIR set."""
-
-
-class _InTreeLocator(_KernelSetLocator, _caching.InTreeCacheLocator):
-    pass
-
-
-class _UserWideLocator(_KernelSetLocator, _caching.UserWideCacheLocator):
-    pass
-
-
 _TIMES = _PACKAGE / "first_compile.json"  # written by benchmarks/bench_compile.py --save
 _noticed = threading.Event()
 
@@ -186,13 +179,9 @@ _noticed = threading.Event()
 def kernels_cached(entry) -> bool:
     """True when the compiled function ``entry`` is in numba's cache for the current
     sources. A plain Python function is refused (it has no cache to ask)."""
-    cache = getattr(entry, "_cache", None)
-    if cache is None:
+    if getattr(entry, "_cache", None) is None:
         raise TypeError(f"{entry!r} is not a compiled kernel")
-    try:
-        return bool(cache._cache_file._load_index())
-    except AttributeError:  # numba's internals moved: say nothing rather than guess
-        return True
+    return numba_private.has_cached(entry)
 
 
 @functools.lru_cache(maxsize=1)
@@ -260,7 +249,7 @@ def kernel(fn=None, **extra):
     return njit(**opts) if fn is None else njit(**opts)(fn)
 
 
-_impl = _caching.CacheImpl
-for _cls in (_UserWideLocator, _InTreeLocator, _UserProvidedLocator):
-    if _cls not in _impl._locator_classes:
-        _impl._locator_classes.insert(0, _cls)
+_UserProvidedLocator, _InTreeLocator, _UserWideLocator = numba_private.install_locators(
+    _KernelSetLocator
+)
+numba_private.guard_cache_files()

@@ -341,6 +341,11 @@ def _connect(scheduler, timeout):
     try:
         return Client(scheduler, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
+        import gc
+
+        # the client that failed to start is finalised now: left to a later collection, its
+        # __del__ can run inside the next Client's start and deadlock on dask's loop lock
+        gc.collect()
         raise ParameterError(
             f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {_one_line(exc)}"
         ) from None

@@ -97,11 +97,15 @@ def walk_cmd(
     elif any(v is not None for v in (p_nominal, delta_p, width)):
         raise ParameterError("the simplest walker has no pulse: drop --p-nominal/--delta-p/--width")
     _check_outputs(overwrite, plot=plot_path, animate=animate_path)
+    walks = bool(steps or plot_path or animate_path)
+    if pushes and not walks:
+        raise ParameterError("--push pushes a walk: add --steps N (or --plot, --animate)")
+    push = [_push_item(item) for item in pushes]
+    w.check_pushes(push, steps or 10)  # before any work
     gait = w.find_gait(walker, pulse)
     d = gait.to_dict()
     traj = None
-    if steps or plot_path or animate_path:
-        push = [_push_item(item) for item in pushes]
+    if walks:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", w.WalkerFell)
             traj = w.simulate_walk(  # its samples are only drawn: a figure's worth

@@ -41,6 +41,8 @@ import types
 import numpy as np
 from numba.core.dispatcher import Dispatcher
 
+from ..numba_private import load_cached, type_key
+
 ENV = "PAMJOINT_BACKGROUND_COMPILE"  # "0": no interpreted tier, compile in the caller
 
 _LOCK = threading.RLock()
@@ -48,6 +50,39 @@ _TWINS: dict = {}  # a kernel's Python function: its interpreted twin
 _TWIN_GLOBALS: dict[int, tuple[dict, dict]] = {}  # id(module dict): (it, its twin)
 _TIERED: dict = {}  # a kernel: its Tiered
 _noticed = threading.Event()
+_CALLS = [0]  # calls into a kernel set from Python, in this process
+_STOP_AT_WORK = [False]
+
+
+class WorkStarted(BaseException):
+    """Raised at the first call into the kernels inside :func:`stop_at_work` (a
+    BaseException, so that no handler of errors turns it into an answer)."""
+
+
+def kernel_calls() -> int:
+    """How many calls the Python side has made into the kernel sets in this process (the
+    tests check that bad input is refused before the first)."""
+    return _CALLS[0]
+
+
+class stop_at_work:
+    """``with stop_at_work():`` the first call into the kernels raises
+    :class:`WorkStarted` instead of working: what a command does before its work starts
+    (its checks, its notices) can be tried with any input, quickly (the tests do)."""
+
+    def __enter__(self):
+        _STOP_AT_WORK[0] = True
+        return self
+
+    def __exit__(self, *exc):
+        _STOP_AT_WORK[0] = False
+        return False
+
+
+def _count_call():
+    _CALLS[0] += 1
+    if _STOP_AT_WORK[0]:
+        raise WorkStarted
 
 
 def background_enabled() -> bool:
@@ -122,89 +157,98 @@ def _as_compiled(value):
 # --- a kernel as the Python side calls it --------------------------------------------
 
 
-def _load_cached(kernel, sig) -> bool:
-    """Load ``kernel`` for the argument types ``sig`` from numba's cache, if it is there
-    (numba's own Dispatcher.compile, without its fallback of compiling)."""
-    if sig in kernel.overloads:
-        return True
-    from numba.core.compiler_lock import global_compiler_lock
+# Python's errors that numba's compiled form does not raise (its numpy error model gives
+# inf or NaN, and an int of NaN is some integer): a twin that raises one of these waits for
+# the compiled kernel; any other error is the kernel's own and surfaces.
+_UNRAISED = (ZeroDivisionError, OverflowError, FloatingPointError)
+_UNRAISED_VALUE = ("math domain error", "cannot convert float NaN to integer")
 
-    with global_compiler_lock:
-        cres = kernel._cache.load_overload(sig, kernel.targetctx)
-        if cres is None:
-            return False
-        if not cres.objectmode:
-            kernel.targetctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
-        kernel.add_overload(cres)
-    return True
+
+def _compiled_would_not_raise(exc: BaseException) -> bool:
+    if isinstance(exc, _UNRAISED):
+        return True
+    return isinstance(exc, ValueError) and str(exc) in _UNRAISED_VALUE
 
 
 class Tiered:
     """A compiled function of a kernel set, called from Python: compiled when numba has
-    it, else interpreted while the background compiles it (``where`` is (module,
-    attribute), how the background finds it)."""
+    it for the call's argument types, else interpreted while the background compiles it
+    for them (``where`` is (module, attribute), how the background finds it). The state
+    is kept per signature: a call with new argument types goes through the tiers again."""
 
     def __init__(self, kernel, where: tuple[str, str]):
         self.kernel = kernel
         self.where = where
-        self._through = False  # compiled for the call's types: call it directly
+        self._ready: set = set()  # type keys numba has compiled: call the kernel directly
         self._jobs: dict = {}  # argument types: the background's job
 
     def __call__(self, *args):
-        if self._through or not background_enabled():
+        _count_call()
+        key = type_key(args)
+        if key in self._ready or not background_enabled():
             return self.kernel(*args)
-        return self._first_calls(args)
+        return self._first_calls(key, args)
 
-    def _job(self, args):
+    def _forget_jobs(self):
+        """After a fork: the parent's jobs are answered in the parent only."""
+        self._jobs = {}
+
+    def _job(self, key, args):
         """(the call's argument types, the background's job compiling the kernel for them,
         or None when numba has it: compiled or in its cache)."""
         kernel = self.kernel
         sig = tuple(kernel.typeof_pyval(a) for a in args)
         with _LOCK:
             job = self._jobs.get(sig)
-            if job is None and not self._through:
-                if _load_cached(kernel, sig):
-                    self._through = True
+            if job is None:
+                if load_cached(kernel, sig):
+                    if key is not None:
+                        self._ready.add(key)
                 else:
                     job = self._jobs[sig] = _background().request(self.where, sig)
         return sig, job
 
-    def _first_calls(self, args):
-        sig, job = self._job(args)
+    def _first_calls(self, key, args):
+        sig, job = self._job(key, args)
         if job is None or job.done.is_set():
-            return self._compiled(sig, job, args)
+            return self._compiled(key, sig, job, args)
         _notice(self.kernel, interpreted=True)
         saved = [a.copy() if isinstance(a, np.ndarray) else None for a in args]
         try:
             with np.errstate(all="ignore"):
                 return _as_compiled(interpreted(self.kernel)(*args))
-        except Exception:  # a Python error the compiled kernel does not raise: wait for it
-            for a, s in zip(args, saved, strict=True):
+        except Exception as exc:
+            if not _compiled_would_not_raise(exc):
+                raise  # the kernel's own error: the compiled kernel has it too
+            for a, s in zip(args, saved, strict=True):  # wait for the compiled kernel
                 if s is not None:
                     a[...] = s
             job.done.wait()
-            return self._compiled(sig, job, args)
+            return self._compiled(key, sig, job, args)
 
     def compiled(self, *args, stop=None):
         """Call the compiled kernel, waiting for the background to compile it if it must
         (for work that is long even compiled, like an atlas of many chunks). ``stop``: a
         one-element array; once another thread sets it, stop waiting and return None."""
-        if self._through or not background_enabled():
+        _count_call()
+        key = type_key(args)
+        if key in self._ready or not background_enabled():
             return self.kernel(*args)
-        sig, job = self._job(args)
+        sig, job = self._job(key, args)
         if job is not None and not job.done.is_set():
             _notice(self.kernel, interpreted=False)
             while not job.done.wait(0.1):
                 if stop is not None and stop[0] != 0.0:
                     return None
-        return self._compiled(sig, job, args)
+        return self._compiled(key, sig, job, args)
 
-    def _compiled(self, sig, job, args):
+    def _compiled(self, key, sig, job, args):
         if job is not None:
             with _LOCK:
                 if job.ok:
-                    _load_cached(self.kernel, sig)
-                self._through = True
+                    load_cached(self.kernel, sig)
+                if key is not None:
+                    self._ready.add(key)
         return self.kernel(*args)  # compiles here if the cache still lacks it
 
 
@@ -338,6 +382,21 @@ class _Background:
 _BACKGROUND: list[_Background] = []
 
 
+def _after_fork_in_child():
+    """A forked child (multiprocessing's fork, Dask's local workers) has no background
+    and no reader of its parent's: it forgets the parent's jobs, so that its next call
+    loads what the parent's background has compiled meanwhile, or asks a background of
+    its own (which waits for the parent's compilation, then finds it in the cache)."""
+    global _LOCK
+    _LOCK = threading.RLock()  # another thread may have held it at the fork
+    _BACKGROUND.clear()
+    for t in list(_TIERED.values()):
+        t._forget_jobs()
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 def _background() -> _Background:
     with _LOCK:
         if not _BACKGROUND or _BACKGROUND[0].pid != os.getpid():  # none yet, or forked
@@ -446,4 +505,14 @@ class _machine_lock:
         return False
 
 
-__all__ = ["ENV", "Tiered", "TieredSet", "background_enabled", "interpreted", "tiered"]
+__all__ = [
+    "ENV",
+    "Tiered",
+    "TieredSet",
+    "background_enabled",
+    "interpreted",
+    "kernel_calls",
+    "stop_at_work",
+    "tiered",
+    "WorkStarted",
+]
