@@ -30,6 +30,24 @@ def test_readme_examples_run_and_their_output_is_current(capsys):
     assert rc == 0, "README.md is out of date; run `python tools/readme.py`:\n" + diff[-4000:]
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(
+    shutil.which("pamjoint") is None, reason="the pamjoint command is not installed"
+)
+def test_readme_examples_print_the_same_on_an_empty_cache(tmp_path):
+    """Cold is warm: the README's generator rerun on an empty numba cache (every kernel
+    interpreted or compiled afresh, in the background or in the call) finds the same text
+    the warm run above finds."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty-cache")}
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "readme.py"), "--check"],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, "on an empty cache the README reads:\n" + res.stdout[-4000:]
+
+
 def test_readme_quick_start_is_two_commands():
     text = (ROOT / "README.md").read_text()
     quick = text[text.index("## Quick start") : text.index("## The reproduced figures")]

@@ -306,12 +306,12 @@ np.save({path!r}, ds.amplitude_deg.values)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n", [10, 20])  # one chunk, two chunks
-def test_an_atlas_of_one_chunk_runs_interpreted_one_of_more_waits_for_the_compiler(tmp_path, n):
+@pytest.mark.parametrize("n", [4, 10, 20])  # 16 points, 100 points in one chunk, two chunks
+def test_a_small_atlas_runs_interpreted_a_larger_one_waits_for_the_compiler(tmp_path, n):
     path = tmp_path / "amplitude.npy"
     _, err = _fresh(_ATLAS.format(n=n, path=str(path)), tmp_path / "cache")
     interpreted = "run as Python (slower)" in err
-    assert interpreted == (n == 10), err
+    assert interpreted == (n == 4), err
     assert interpreted or "compiling the numerical kernels" in err
     here = pj.atlas(np.linspace(1e5, 3e5, n), np.linspace(2e4, 1e5, n), 0.1)
     np.testing.assert_allclose(np.load(path), here.amplitude_deg.values, rtol=1e-12)

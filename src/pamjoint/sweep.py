@@ -229,18 +229,23 @@ class _Grid:
 _NO_GUESS = np.zeros(SECTION_SIZE)
 
 
+# the most points an atlas runs interpreted while its kernels compile (a cycle takes
+# about half a second interpreted: a few seconds in all); a larger one waits for them
+INTERPRETED_POINTS = 16
+
+
 def _solve_chunk(pars, predict, stop=None, interpret=True):
     """Run the path solver on one chunk (also the Dask task). ``stop``: a one-element
     array another thread sets to stop it between two points. ``interpret``: a chunk may
-    run interpreted while its kernels are compiled in the background (an atlas of one
-    chunk); otherwise it waits for them (many chunks take longer interpreted than the
-    compilation)."""
+    run interpreted while its kernels are compiled in the background (the only chunk of
+    an atlas, of at most INTERPRETED_POINTS points); otherwise it waits for them (a
+    larger atlas takes longer interpreted than the compilation)."""
     results = empty_results(pars.shape[0])
     stop = np.zeros(1) if stop is None else stop
     solve = _pack.cycles_for(pars).solve_path
     args = (pars, predict, 1, 1e-10, _pack.NEWTON_ITER, _pack.SWING_BUDGET)
     args += (results, _NO_GUESS, stop)
-    if interpret:
+    if interpret and pars.shape[0] <= INTERPRETED_POINTS:
         solve(*args)
     else:
         solve.compiled(*args, stop=stop)

@@ -339,7 +339,9 @@ def _connect(scheduler, timeout):
 
     timeout = check_number("connect-timeout", timeout, "s", high=3600.0)
     try:
-        return Client(scheduler, timeout=timeout)
+        # not the default scheduler: pamjoint hands the client over, and a client that
+        # fails to start would leave dask's global setting pointing at it
+        return Client(scheduler, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         import gc
 

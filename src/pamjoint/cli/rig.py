@@ -167,6 +167,13 @@ def rig_run(
     show_default=True,
     help="Seed of the sensor noise and the link's faults (the same seed, the same run).",
 )
+@click.option(
+    "--runtime",
+    type=click.Choice(["micropython", "cpython"]),
+    default=None,
+    help="The firmware's interpreter: MicroPython's unix port (the board's; the default "
+    "where it is installed) or CPython.",
+)
 @_rig_logs
 @click.option("--quiet", "-q", is_flag=True, help="No live status.")
 @overwrite_option
@@ -174,15 +181,19 @@ def rig_run(
 @json_option
 def rig_simulate(
     p_nominal, delta_p, width, controller, sample_rate, gyro_noise, dead_time, latency, jitter,
-    drop, corrupt, push, push_time, duration, seed, log, cycles_log, quiet, overwrite,
+    drop, corrupt, push, push_time, duration, seed, runtime, log, cycles_log, quiet, overwrite,
     params_file, sets, as_json,
 ):  # fmt: skip
-    """Run the host session and the device firmware against the joint model over a
-    pseudo-terminal, in real time, and report how well the cycle is held."""
+    """Run the host session and the device firmware (on MicroPython or CPython) against
+    the joint model over a pseudo-terminal, in real time, and report how well the cycle
+    is held."""
     from ..rig import simulate_session
+    from ..rig.runtime import check_runtime
+    from ..rig.simulator import BEHIND_S
 
     joint = load_joint(params_file, sets)
     _check_logs(log, cycles_log, overwrite)
+    runtime = check_runtime(runtime)
     out = simulate_session(
         Pulse(p_nominal, delta_p, width), controller=controller, duration=duration,
         joint=joint, log=log, cycles_log=cycles_log, status=_live(quiet or as_json),
@@ -190,8 +201,16 @@ def rig_simulate(
         sample_rate=sample_rate, gyro_noise=gyro_noise, dead_time=dead_time,
         latency=latency, jitter=jitter, drop=drop, corrupt=corrupt, push=push,
         push_time=0.5 * duration if push_time is None else push_time, seed=seed,
+        runtime=runtime,
     )  # fmt: skip
     out.pop("session")
+    if out["behind_real_time_s"] > BEHIND_S:
+        click.echo(
+            f"pamjoint: warning: the run fell behind real time by up to "
+            f"{out['behind_real_time_s']:.3g} s (simulated over real time "
+            f"{out['real_time_ratio']:.3g}): the link was slower than --latency says",
+            err=True,
+        )
     if as_json:
         _echo_json(out)
     else:
@@ -207,7 +226,9 @@ def _rig_report_text(r) -> str:
         recover = "never (within the run)"
     else:
         recover = f"{r['cycles_to_recover']} cycles after the push at {r['push_time']:.3g} s"
+    rt = r["runtime"]
     rows = [
+        ("firmware runtime", f"{rt['name']} {rt['version']}", ""),
         ("the model's cycle Theta_F", r["theta_f_deg"], "deg"),
         (
             "steady error of the peaks",
@@ -222,6 +243,7 @@ def _rig_report_text(r) -> str:
         ("pulses cut by the firmware's bound", r["cut_pulses"], ""),
         ("lines the firmware rejected", r["rejected_lines"], ""),
         ("lines lost / damaged on the link", f"{r['lines_dropped']} / {r['lines_corrupted']}", ""),
+        ("behind real time, at most", f"{r['behind_real_time_s']:.3g}", "s"),
         ("status", r["status"], ""),
     ]
     return _table(rows)
@@ -229,18 +251,29 @@ def _rig_report_text(r) -> str:
 
 @rig.command("firmware", short_help="Write the device firmware (MicroPython) to a folder.")
 @click.argument("folder", type=click.Path(file_okay=False))
+@click.option(
+    "--hal",
+    type=click.Choice(["board", "unix"]),
+    default="board",
+    show_default=True,
+    help="board: the Raspberry Pi Pico's (hal_board.py, main.py); unix: MicroPython's unix "
+    "port fed by the rig simulator (hal_unix.py, run as `micropython hal_unix.py`).",
+)
 @overwrite_option
-def rig_firmware(folder, overwrite):
-    """protocol.py, device.py, hal_board.py and main.py, to copy to the board (e.g. with
-    mpremote cp). A file of these that was edited since pamjoint wrote it (your wiring in
-    hal_board.py) is the user's: replaced only with --overwrite."""
+def rig_firmware(folder, hal, overwrite):
+    """protocol.py, device.py and the HAL (hal_board.py and main.py for the board), to
+    copy to the board (e.g. with mpremote cp). A file of these that was edited since
+    pamjoint wrote it (your wiring in hal_board.py) is the user's: replaced only with
+    --overwrite."""
     from importlib import resources
 
     from ..outputs import check_folder, check_output, writing
 
     out = check_folder(folder, option="folder")
     src = resources.files("pamjoint.rig.firmware")
-    names = ("protocol.py", "device.py", "hal_board.py", "main.py")
+    names = ("protocol.py", "device.py") + (
+        ("hal_board.py", "main.py") if hal == "board" else ("hal_unix.py",)
+    )
     if out.is_dir():  # every file checked before any is written
         for name in names:
             check_output(out / name, "firmware", overwrite=overwrite, option="firmware file")

@@ -27,8 +27,11 @@ from .._numerics.stepping import SECTION, Stepper
 from ..joint import Joint, Pulse
 from ..validate import check_count, check_instance, check_number
 from .firmware.device import Device
+from .runtime import MicroPythonDevice, check_runtime, runtime_info
 
-__all__ = ["RigSimulator", "SimulatedHAL"]
+__all__ = ["BEHIND_S", "RigSimulator", "SimulatedHAL"]
+
+BEHIND_S = 0.02  # s: a run that fell further behind real time says so (a link's jitter)
 
 
 class _Plant:
@@ -102,8 +105,11 @@ class RigSimulator:
     firmware's ``sample_rate`` [Hz], ``gyro_noise`` [rad/s], the angle encoder's
     ``encoder_bits`` per turn, the valve's ``dead_time`` [s], the link's ``latency`` and
     ``jitter`` [s] each way, ``drop`` and ``corrupt`` (probability per line), a ``push``
-    (a change of the rate [rad/s]) at ``push_time`` [s], and a ``seed`` (a run repeats
-    exactly for its seed: the gyro and each way of the link have their own stream)."""
+    (a change of the rate [rad/s]) at ``push_time`` [s], a ``seed`` (a run repeats
+    exactly for its seed: the gyro and each way of the link have their own stream), and
+    the ``runtime`` of the firmware: ``"cpython"`` (in this process) or ``"micropython"``
+    (the board's interpreter, as a process of its unix port:
+    :mod:`pamjoint.rig.runtime`); by default MicroPython where it is installed."""
 
     def __init__(
         self,
@@ -121,6 +127,7 @@ class RigSimulator:
         push=0.0,
         push_time=math.inf,
         seed=0,
+        runtime=None,
     ):
         from ..limit_cycle import find_limit_cycle
 
@@ -138,6 +145,7 @@ class RigSimulator:
         if push_time != math.inf:
             push_time = check_number("push_time", push_time, "s", low_open=False, high=1e6)
         seed = check_count("seed", seed, 0, 2**63 - 1)
+        self.runtime = check_runtime(runtime)
         self.cycle = find_limit_cycle(pulse, joint=self.joint)
         self.plant = _Plant(self.joint, pulse, self.cycle.amplitude_rad, self.cycle.p_activation)
         self.sample_us = int(round(1e6 / sample_rate))
@@ -162,7 +170,9 @@ class RigSimulator:
         self.port = os.ttyname(slave)
         self._slave = slave
         self.hal = SimulatedHAL(self)
-        self.device = Device(self.hal)
+        self.device = Device(self.hal) if self.runtime == "cpython" else MicroPythonDevice(self.hal)
+        self.behind_s = 0.0  # how far the run fell behind real time, at most
+        self._wall = (0.0, 0.0)  # the wall clock at the run's start and its last sample
         self._stop = threading.Event()
         self._thread = None
         self._inbuf = b""
@@ -242,6 +252,7 @@ class RigSimulator:
     def _run(self):
         t0 = time.perf_counter()
         k = 0
+        self._wall = (t0, t0)
         try:
             while not self._stop.is_set() and self.plant.status == "ok":
                 k += 1
@@ -249,8 +260,11 @@ class RigSimulator:
                 wait = t0 + t_us * 1e-6 - time.perf_counter()
                 if wait > 0:
                     time.sleep(wait)
+                elif -wait > self.behind_s:
+                    self.behind_s = -wait
                 self.step(t_us)
                 self._pump(t_us * 1e-6)
+                self._wall = (t0, time.perf_counter())
         except Exception as exc:  # reported by stop()
             self.error = exc
 
@@ -263,6 +277,8 @@ class RigSimulator:
         self._stop.set()
         if self._thread is not None:
             self._thread.join()
+        if isinstance(self.device, MicroPythonDevice):
+            self.device.close()
         for fd in (self.master, self._slave):
             try:
                 os.close(fd)
@@ -284,8 +300,12 @@ class RigSimulator:
         ``cycles_to_recover`` (peaks after the push until every later one is within
         ``within_deg``; None if never), ``peaks_missed`` (true peaks the firmware did not
         report within 50 ms), ``rejected_lines`` (by the firmware), ``widths_out_of_range``
-        (valve pulses longer than T_F/2), ``cut_pulses`` (ended early by the firmware's
-        bound on the open time), ``status``."""
+        (valve pulses longer than T_F/2), ``widths_fired_s`` (every pulse of the physical
+        valve since the start), ``cut_pulses`` (ended early by the firmware's
+        bound on the open time), ``status``, the firmware's ``runtime`` (name and
+        version), ``behind_real_time_s`` (the most the run fell behind real time: the link's
+        timing holds only where it kept up) and ``real_time_ratio`` (simulated over wall
+        time)."""
         c = self.cycle
         t_start = math.inf if self.started_at is None else self.started_at
         gap = 1e-3 * self.device.cfg["min_interval_ms"]
@@ -316,6 +336,9 @@ class RigSimulator:
             "peaks_missed": int(missed),
             "rejected_lines": int(self.device.rejected),
             "widths_out_of_range": int(out_of_range),
+            "widths_fired_s": [
+                float(b - a) for a, b in self.pulses if b is not None and a > t_start
+            ],
             "stale_widths": int(self.device.stale),
             "cut_pulses": int(self.device.cut),
             "lines_dropped": int(self.lines_dropped),
@@ -323,4 +346,12 @@ class RigSimulator:
             "push_time": None if self.pushed_at is None else float(self.pushed_at),
             "status": self.plant.status,
             "theta_f_deg": c.amplitude_deg,
+            "runtime": runtime_info(self.runtime),
+            "behind_real_time_s": float(self.behind_s),
+            "real_time_ratio": self._ratio(),
         }
+
+    def _ratio(self):
+        """Simulated time over wall time (1: kept up with real time)."""
+        wall = self._wall[1] - self._wall[0]
+        return float(self.plant.t / wall) if wall > 0 else math.nan
