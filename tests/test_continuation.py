@@ -183,6 +183,15 @@ def test_cli_continue_envelope(tmp_path):
     d = json.loads(out)
     assert d["end"] == "run-away"
     assert [p["kind"] for p in d["special_points"]] == ["grazing", "run-away"]
+    grazing = d["special_points"][0]["value"]
+    for to, unit, scale in (("2.5e5", "Pa", 1.0), ("250kPa", "kPa", 1e-3), ("2.5bar", "bar", 1e-5)):
+        code, out, err = _cli(
+            "continue", "--p-nominal", "1e5", "--delta-p", "4e4", "--width", "0.1",
+            "--parameter", "delta_p", "--to", to,
+        )  # fmt: skip
+        assert code == 0, err
+        row = next(line for line in out.splitlines() if "grazing at delta_p" in line).split()
+        assert row[-1] == unit and float(row[-2]) == pytest.approx(grazing * scale, rel=1e-9)
     code, _, err = _cli(
         "continue", "--p-nominal", "1e5", "--delta-p", "4e4", "--width", "0.1",
         "--parameter", "nonsense", "--to", "2.5e5",

@@ -312,3 +312,19 @@ def test_kernels_cached_asks_the_kernel_itself(monkeypatch):
     assert not kernels_cached(never_compiled)
     with pytest.raises(TypeError, match="not a compiled kernel"):
         kernels_cached(lambda x: x)
+
+
+def test_a_thinned_run_says_the_time_it_simulated():
+    """With its samples thinned, the last sample kept may be before the end: the run says
+    the time simulated (its t_end), not the last sample's."""
+    from click.testing import CliRunner
+
+    from pamjoint.cli import main
+
+    traj = pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 50.0, max_samples=101)
+    assert traj.decimation > 1 and traj.t[-1] < 50.0 and traj.t_end == 50.0
+    res = CliRunner().invoke(main, ["simulate", "--p-nominal", "1.5e5", "--delta-p", "4e4",
+                                    "--width", "0.1", "--duration", "50", "--max-samples",
+                                    "101"])  # fmt: skip
+    assert res.exit_code == 0 and res.stdout.startswith("Simulated 50 s: "), res.stdout
+    assert f"(1 in {traj.decimation} kept)" in res.stdout.splitlines()[0]

@@ -183,6 +183,9 @@ class Trajectory:
         Every how many samples were kept (1: all).
     joint : Joint, optional
         The joint that was simulated.
+    t_end : float
+        The time the run was simulated to [s]: its duration, or where it stopped (the
+        last sample kept may be earlier when the samples were thinned).
 
     Examples
     --------
@@ -203,6 +206,7 @@ class Trajectory:
     status: str = "ok"
     decimation: int = 1
     joint: Joint | None = None
+    t_end: float = math.nan
 
     @property
     def p_supply(self) -> np.ndarray:
@@ -457,6 +461,7 @@ def simulate(
         status=run.status,
         decimation=stride,
         joint=joint,
+        t_end=float(run.t),
     )
 
 

@@ -16,7 +16,7 @@ import re
 
 from .errors import ParameterError
 
-__all__ = ["parse_quantity", "parse_range", "parse_choices"]
+__all__ = ["convert", "parse_choices", "parse_quantity", "parse_range", "unit_typed"]
 
 BARE_PRESSURE_MIN = 1000.0  # Pa: a plain number below this is surely meant in bar or kPa
 
@@ -98,6 +98,20 @@ def parse_quantity(text, unit: str, name: str = "value") -> float:
         raise ParameterError(
             f"{name} must be in {unit} or a unit of the same kind, got {str(text)!r}"
         ) from None
+
+
+def unit_typed(text) -> str:
+    """The unit written in ``text`` (``"250kPa"`` -> ``"kPa"``), "" for a plain number."""
+    m = _NUMBER.fullmatch(str(text))
+    return (m.group(2) or "").strip() if m else ""
+
+
+def convert(value: float, unit: str, to: str) -> float:
+    """``value`` in ``unit`` (SI) expressed in ``to`` (any unit pint reads): what a figure
+    is printed in when the user gave its quantity in ``to``."""
+    if not to or to == unit or not unit:
+        return value
+    return float(_registry().Quantity(value, unit).to(to).magnitude)
 
 
 def parse_range(text, unit: str, name: str = "value"):

@@ -7,7 +7,7 @@ import math
 import click
 
 from ..joint import FIELDS, Pulse
-from ..units import parse_quantity
+from ..units import convert, parse_quantity, unit_typed
 from ..validate import check_number
 from ._base import (
     PRESSURE,
@@ -74,6 +74,7 @@ def continue_cmd(
 
     joint = load_joint(params_file, sets)
     unit = _parameter_unit(parameter)
+    shown = unit_typed(stop) or unit  # printed in the unit --to was given in
     stop = parse_quantity(stop, unit, "--to")
     step = None if step is None else parse_quantity(step, unit, "--step")
     _check_outputs(overwrite, plot=plot_path)
@@ -91,13 +92,16 @@ def continue_cmd(
         _echo_json(branch.to_dict())
         return
     lam = branch.ds[parameter].values
+
+    def value(v, digits):
+        return f"{convert(float(v), unit, shown):.{digits}g}"
+
     click.echo(
-        f"Branch along {parameter} from {lam[0]:.8g} to {lam[-1]:.8g}: {len(branch)} points, "
-        f"ends: {branch.end}"
+        f"Branch along {parameter} from {value(lam[0], 8)} to {value(lam[-1], 8)} {shown}: "
+        f"{len(branch)} points, ends: {branch.end}"
     )
-    rows = [(f"{p.kind} at {parameter}", f"{p.value:.10g}", "") for p in branch.special_points] or [
-        ("special points", "none", "")
-    ]
+    rows = [(f"{p.kind} at {parameter}", value(p.value, 10), shown)
+            for p in branch.special_points] or [("special points", "none", "")]  # fmt: skip
     click.echo(_table(rows))
     _say_written(("plot", plot_path))
 

@@ -134,7 +134,8 @@ def simulate(
         _echo_json({**_run_dict(pulse, duration, traj), "animation": animate_path})
     else:
         click.echo(
-            f"Simulated {traj.t[-1]:g} s: {traj.trigger_times.size} pulses, {traj.t.size} samples"
+            f"Simulated {traj.t_end:g} s: {traj.trigger_times.size} pulses, {traj.t.size} "
+            f"samples" + (f" (1 in {traj.decimation} kept)" if traj.decimation > 1 else "")
         )
         rows = [
             (f"peak {i}", f"t = {t:8.4f} s", f"theta = {p:8.4f} deg")
@@ -147,7 +148,7 @@ def simulate(
         _say_written(("samples", csv_path), ("plot", plot_path), ("animation", animate_path))
     if traj.status != "ok":
         raise OutcomeError(
-            f"the simulation stopped at t = {traj.t[-1]:.6g} s: "
+            f"the simulation stopped at t = {traj.t_end:.6g} s: "
             f"{by_name(traj.status).sentence} (status {traj.status})",
             traj.status,
         )
@@ -158,6 +159,7 @@ def _run_dict(pulse, duration, traj):
     return {
         **pulse.to_dict(),
         "duration_s": duration,
+        "simulated_s": traj.t_end,
         "samples": int(traj.t.size),
         "decimation": traj.decimation,
         "trigger_times_s": traj.trigger_times.tolist(),
