@@ -298,6 +298,20 @@ BAD = [
         "--at must be > 0 Pa and <= 350000 Pa, got nan",
     ),
     (["walk", "--steps", "5", "--push", "1000:0.01"], "push step must be an integer from 0 to 4"),
+    # one rule for a bare number: the option's documented unit in every command (an angle:
+    # rad), refused naming the option and the value as typed; no unit of another kind
+    (
+        ["inverse", "--amplitude", "10", "--period", "0.75", "--width", "0.1"],
+        "--amplitude must be > 0 and <= 180 deg (pi rad), got '10' (a plain number is in rad",
+    ),
+    (["design", "--amplitude", "10"], "--amplitude must be > 0 and <= 180 deg (pi rad), got '10'"),
+    (
+        ["inverse", "--amplitude", "10%", "--period", "0.75", "--width", "0.1"],
+        "--amplitude must be in rad or a unit of the same kind, got '10%'",
+    ),
+    (["design", "--amplitude", "10%"], "--amplitude must be in rad or a unit of the same kind"),
+    (["simulate", *PAPER, "--theta0", "5%"], "--theta0 must be in rad or a unit of the same kind"),
+    (["control", *PAPER, "--push", "3%"], "--push must be in rad/s or a unit of the same kind"),
 ]
 
 
@@ -557,3 +571,29 @@ def test_no_option_is_refused_after_the_work_started(command, tmp_path, monkeypa
             if res.exit_code == 2 and kernel_calls() > before:
                 late.append((args, res.stderr.strip()))
     assert not late, late
+
+
+def test_an_option_takes_one_unit_in_every_command():
+    """A bare number is the documented unit of its option ([unit] in its help), the same in
+    every command that has the option (--noise is three quantities: dP's in robustness,
+    the measured peak's in control, NAME=STD in design)."""
+    import collections
+    import re
+
+    import click
+
+    units = collections.defaultdict(set)
+
+    def walk(group):
+        for cmd in group.commands.values():
+            if isinstance(cmd, click.Group):
+                walk(cmd)
+                continue
+            for p in cmd.params:
+                m = re.search(r"\[([^\]]+)\]", (getattr(p, "help", None) or ""))
+                if isinstance(p, click.Option) and m and "default" not in m.group(1):
+                    units[max(p.opts, key=len)].add(m.group(1))
+
+    walk(main)
+    mixed = {opt: u for opt, u in units.items() if len(u) > 1 and opt != "--noise"}
+    assert not mixed and units["--amplitude"] == {"rad"}, mixed

@@ -93,11 +93,16 @@ def parse_quantity(text, unit: str, name: str = "value") -> float:
             f"{name}: unknown unit {unit_text!r} in {str(text)!r} (expected {unit}{hint})"
         ) from None
     try:
-        return float(q.to(unit).magnitude)
+        value = float(q.to(unit).magnitude)
     except pint.errors.DimensionalityError:
+        value = None
+    # pint counts an angle as no dimension: 10% converts to 0.1 rad; the units must be of
+    # the same kind down to their roots (radian and a pure number are not)
+    if value is None or ureg.get_root_units(q.units)[1] != ureg.get_root_units(unit)[1]:
         raise ParameterError(
             f"{name} must be in {unit} or a unit of the same kind, got {str(text)!r}"
-        ) from None
+        )
+    return value
 
 
 def unit_typed(text) -> str:

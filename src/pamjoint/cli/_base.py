@@ -28,22 +28,39 @@ EXIT_INTERNAL = 3
 
 
 class _Quantity(click.ParamType):
-    """A number in ``unit`` or a quantity with a unit."""
+    """A number in ``unit`` or a quantity with a unit; with ``high``, at most that (in
+    ``unit``), refused naming the option and the value as typed."""
 
-    def __init__(self, unit: str, name: str):
+    def __init__(self, unit: str, name: str, high: float | None = None, shown: str = ""):
         self.unit = unit
         self.name = name
+        self.high = high
+        self.shown = shown  # the bound as a user reads it, e.g. "180 deg"
 
     def convert(self, value, param, ctx):
         if isinstance(value, float):
             return value
         name = max(param.opts, key=len) if param is not None and param.opts else "value"
-        return parse_quantity(value, self.unit, name)
+        return self.parse(value, name)
+
+    def parse(self, value, name):
+        """``value`` (text) in the SI unit, checked; errors name the option ``name``."""
+        v = parse_quantity(value, self.unit, name)
+        if self.high is not None and not 0.0 < v <= self.high:
+            plain = (
+                " (a plain number is in rad: write 10deg for degrees)" if self.unit == "rad" else ""
+            )
+            raise ParameterError(
+                f"{name} must be > 0 and <= {self.shown or f'{self.high:g} {self.unit}'}, got "
+                f"{value!r}{plain}"
+            )
+        return v
 
 
 PRESSURE = _Quantity("Pa", "pressure")
 TIME = _Quantity("s", "time")
 ANGLE = _Quantity("rad", "angle")
+AMPLITUDE = _Quantity("rad", "angle", high=math.pi, shown="180 deg (pi rad)")
 RATE = _Quantity("rad/s", "rate")
 FREQUENCY = _Quantity("Hz", "frequency")
 GAIN = _Quantity("s/rad", "gain")

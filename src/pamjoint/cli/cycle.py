@@ -11,6 +11,7 @@ from ..joint import FIELDS, Pulse
 from ..units import parse_quantity
 from ..validate import check_number
 from ._base import (
+    AMPLITUDE,
     ANGLE,
     PRESSURE,
     TIME,
@@ -191,7 +192,9 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
 
 
 @main.command(short_help="Settings for a wanted amplitude and period.")
-@click.option("--amplitude", type=ANGLE, required=True, help="Wanted peak angle [rad], e.g. 10deg.")
+@click.option(
+    "--amplitude", type=AMPLITUDE, required=True, help="Wanted peak angle [rad], e.g. 10deg."
+)
 @click.option("--period", type=TIME, required=True, help="Wanted period [s].")
 @click.option("--width", type=TIME, required=True, help="Pulse width dt [s].")
 @click.option(

@@ -3,12 +3,15 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 from ..errors import ParameterError
 from ..joint import FIELDS
 from ..units import parse_quantity
 from ._base import (
+    AMPLITUDE,
     PRESSURE,
     TIME,
     _check_outputs,
@@ -24,13 +27,16 @@ from ._base import (
 
 
 def _target(text, unit, name):
-    """``10deg`` or ``9.5deg:10.5deg`` (a range) in ``unit``."""
+    """``10deg`` or ``9.5deg:10.5deg`` (a range) in ``unit`` (a unit, or a _Quantity)."""
     if text is None:
         return None
     parts = str(text).split(":")
     if len(parts) > 2:
         raise ParameterError(f"{name} must be VALUE or LOW:HIGH, got {text!r}")
-    values = [parse_quantity(p, unit, name) for p in parts]
+    if isinstance(unit, str):
+        values = [parse_quantity(p, unit, name) for p in parts]
+    else:
+        values = [unit.parse(p, name) for p in parts]
     return values[0] if len(values) == 1 else tuple(values)
 
 
@@ -99,7 +105,10 @@ def _noise(text):
 
 @main.command(short_help="Settings, fields and parts for a wanted swing at the least air.")
 @click.option(
-    "--amplitude", default=None, help="Wanted Theta_F [deg], e.g. 10deg, or a range 9deg:11deg."
+    "--amplitude",
+    default=None,
+    help="Wanted Theta_F [rad], e.g. 10deg, or a range 9deg:11deg (a plain number is rad, "
+    "as for every angle).",
 )
 @click.option(
     "--walker",
@@ -202,7 +211,9 @@ def design(
     and the best value reachable."""
     from ..optimize import design as solve_design
 
-    amp = _target(amplitude, "deg", "--amplitude")
+    amp = _target(amplitude, AMPLITUDE, "--amplitude")  # rad, as every angle; the design: deg
+    if amp is not None:
+        amp = tuple(map(math.degrees, amp)) if isinstance(amp, tuple) else math.degrees(amp)
     walker_obj = None
     if walker is not None:
         from ..walking import PneumaticWalker
