@@ -5,4 +5,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-collect_ignore = ["pamjoint/rig/firmware/hal_board.py", "pamjoint/rig/firmware/main.py"]
+collect_ignore = [  # MicroPython only: the board's HAL and entry, the unix port's HAL
+    "pamjoint/rig/firmware/hal_board.py",
+    "pamjoint/rig/firmware/main.py",
+    "pamjoint/rig/firmware/hal_unix.py",
+]

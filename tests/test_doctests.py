@@ -11,7 +11,11 @@ import pytest
 
 import pamjoint as pj
 
-BOARD_ONLY = {"pamjoint.rig.firmware.hal_board", "pamjoint.rig.firmware.main"}  # MicroPython
+BOARD_ONLY = {  # MicroPython only: the board's and the unix port's HAL
+    "pamjoint.rig.firmware.hal_board",
+    "pamjoint.rig.firmware.main",
+    "pamjoint.rig.firmware.hal_unix",
+}
 TEMPLATE = "pamjoint._numerics.engine."  # loaded per plant by the registry, never as itself
 MODULES = sorted(
     m.name

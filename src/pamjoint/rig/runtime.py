@@ -16,6 +16,8 @@ import tempfile
 from importlib import resources
 
 from ..errors import ParameterError
+from .firmware import protocol as P
+from .firmware.device import DEFAULTS
 
 __all__ = ["RUNTIMES", "MicroPythonDevice", "default_runtime", "micropython", "runtime_info"]
 
@@ -63,7 +65,8 @@ class MicroPythonDevice:
     (its :class:`~pamjoint.rig.simulator.SimulatedHAL`: sensors, valve, link): each tick
     hands it the lines that reached the board and the sample, and takes back the lines
     it wrote and its valve. Reads as much of the device as the simulator's report asks
-    (``state``, ``rejected``, ``stale``, ``cut``, ``internal``, ``cfg["min_interval_ms"]``)."""
+    (``state``, ``rejected``, ``stale``, ``cut``, ``internal``, and ``cfg``: every setting
+    as the device confirmed it)."""
 
     def __init__(self, hal):
         self.hal = hal
@@ -78,7 +81,7 @@ class MicroPythonDevice:
             stderr=subprocess.PIPE, text=True, bufsize=1,
         )  # fmt: skip
         self.state, self.rejected, self.stale, self.cut, self.internal = "idle", 0, 0, 0, 0
-        self.cfg = {"min_interval_ms": 300}
+        self.cfg = dict(DEFAULTS)  # as the device confirmed them (its SET lines)
         self._sent = 0
 
     def tick(self, t_us):
@@ -102,14 +105,18 @@ class MicroPythonDevice:
                 break
             kind = reply[:1]
             if kind == "O":
-                hal.write(binascii.unhexlify(reply[2:].strip()).decode())
+                text = binascii.unhexlify(reply[2:].strip()).decode()
+                if text.startswith("$" + P.SET + ","):
+                    key, value = P.decode(text)[1]
+                    self.cfg[key] = int(value)
+                hal.write(text)
             elif kind == "V":
                 hal.valve(reply[2:3] == "1")
             elif kind == "D":
                 f = reply.split()
                 self.state = f[1]
                 self.rejected, self.stale, self.cut = int(f[2]), int(f[3]), int(f[4])
-                self.cfg["min_interval_ms"], self.internal = int(f[5]), int(f[6])
+                self.internal = int(f[6])
                 return
         raise RuntimeError(f"the MicroPython firmware stopped: {self._stderr()}")
 

@@ -143,6 +143,7 @@ class Device:
             self._command(kind, f)
         except Exception:  # noqa: BLE001 - rule 6
             self._internal()
+        self._end_pulse(t)  # rule 3: a bound lowered by this line cuts the pulse now
 
     def _internal(self):
         self.internal += 1
@@ -223,7 +224,6 @@ class Device:
             if line is None:
                 break
             self.receive(line, t)
-        self._end_pulse(t)  # a line may have lowered the bound
         theta, omega, p = self.hal.read()
         if self.state == "running":
             self._safety(t, theta, p)
