@@ -57,12 +57,10 @@ from ..tableau import D as _D
 from .plants import (
     action,
     events,
-    events_inline,
     initial_mode,
     is_slack,
     relaxation_rate,
     rhs,
-    rhs_inline,
 )
 
 _A = np.ascontiguousarray(_A)
@@ -94,7 +92,7 @@ def step(x, h, par, mode, n, ws):
                     tmp[i] += a * ws[j, i]
         for i in range(n):
             tmp[i] = x[i] + h * tmp[i]
-        rhs_inline(tmp, par, mode, n, ws[s], jw)
+        rhs(tmp, par, mode, n, ws[s], jw)
     xnew = ws[WS_XNEW]
     for i in range(n):
         xnew[i] = 0.0
@@ -105,7 +103,7 @@ def step(x, h, par, mode, n, ws):
                 xnew[i] += b * ws[j, i]
     for i in range(n):
         xnew[i] = x[i] + h * xnew[i]
-    rhs_inline(xnew, par, mode, n, ws[WS_F1], jw)
+    rhs(xnew, par, mode, n, ws[WS_F1], jw)
     nd = int(par[P_ND])
     nbase = int(par[P_NBASE])
     rtol = par[P_RTOL]
@@ -435,7 +433,7 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
         for i in range(nbase):
             if not math.isfinite(xnew[i]):
                 return INTEGRATION, t, h, nrec, mode
-        events_inline(xnew, ws[WS_F1], par, mode, g1, gd1)
+        events(xnew, ws[WS_F1], par, mode, g1, gd1)
         candidates = False
         for k in range(nev):
             sev[k] = 2.0

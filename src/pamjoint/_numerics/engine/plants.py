@@ -37,16 +37,16 @@ def _called(hook):
     return kernel(hook.py_func)
 
 
-rhs_inline = _inlined(rhs)  # the twelve stages of a step
+# rhs and events are called, not inlined, from the step and the segment: inlined, their
+# bodies were typed and lowered again at each call site, for a sixth of a plant's compile
+# time (57 s against 47 s for the paper's first cycle) and no measurable speed
 rhs = _called(rhs)
-events_inline = _inlined(events)  # after every step
 events = _called(events)
 relaxation_rate = _inlined(relaxation_rate)  # once per accepted step
 
 __all__ = [
     "action",
     "events",
-    "events_inline",
     "initial_mode",
     "is_slack",
     "leaves_section",
@@ -54,7 +54,6 @@ __all__ = [
     "relaxation_rate",
     "reset",
     "rhs",
-    "rhs_inline",
     "section_gradient",
     "valve_mode",
 ]
