@@ -114,6 +114,7 @@ def test_simplest_walker_period_doubling_to_1e_6(simplest_branch, report):
     assert min(pd.multipliers.real) == pytest.approx(-1.0, abs=1e-7)
 
 
+@pytest.mark.slow  # half a minute: with the long tests
 def test_simplest_walker_period_two_branch(simplest_branch):
     b2 = simplest_branch.period_two(0.0170)
     assert b2.end == "reached stop" and b2.ds.attrs["period_multiple"] == 2

@@ -128,6 +128,7 @@ def test_the_price_of_a_target_predicts_the_optimum():
     assert d.kkt_residual < 1e-6
 
 
+@pytest.mark.slow  # tens of seconds: with the long tests
 def test_a_joint_field_free_no_worse_than_a_scan(real_joint):
     d = pj.design(AMPLITUDE, PERIOD, joint=real_joint, free={"radius": (0.012, 0.024)})
     again = _check_targets(d)
@@ -143,6 +144,7 @@ def test_a_joint_field_free_no_worse_than_a_scan(real_joint):
     assert d.kkt_residual < 1e-3
 
 
+@pytest.mark.slow  # tens of seconds: with the long tests
 def test_a_choice_among_presets_no_worse_than_a_scan(real_joint):
     choices = {"valve": ["festo-mha2", "festo-mh1"], "radius": [0.012, 0.024]}
     d = pj.design(AMPLITUDE, PERIOD, joint=real_joint, choices=choices, workers=2)
@@ -160,6 +162,7 @@ def test_a_choice_among_presets_no_worse_than_a_scan(real_joint):
     assert d.choice["radius"] == d.joint.radius
 
 
+@pytest.mark.slow  # tens of seconds: with the long tests
 def test_ranges_as_targets(real_joint):
     d = pj.design((9.5, 10.5), (0.75, 0.85), joint=real_joint)
     again = pj.find_limit_cycle(d.pulse, joint=d.joint)
@@ -169,6 +172,7 @@ def test_ranges_as_targets(real_joint):
     assert d.value <= exact.value  # a wider target costs no more
 
 
+@pytest.mark.slow  # tens of seconds: with the long tests
 def test_unmet_requirement_names_the_best_reachable(real_joint, real_toml, run_cli):
     """Less air than the least there is: the best reachable is the unconstrained design."""
     least = pj.design(AMPLITUDE, PERIOD, joint=real_joint)
@@ -315,6 +319,7 @@ def test_pareto_front(real_joint, tmp_path):
     assert (tmp_path / "front.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow  # tens of seconds: with the long tests
 def test_choices_on_a_dask_cluster_same_answer(real_joint):
     """The choices solved in worker processes give the threads' answer, digit for digit."""
     distributed = pytest.importorskip("distributed")

@@ -448,7 +448,9 @@ GRADIENT_CASES = {
 }
 
 
-@pytest.mark.parametrize("name", GRADIENT_CASES)
+@pytest.mark.parametrize(  # the paper's in the default run, the longer two with the slow ones
+    "name", [n if n == "paper" else pytest.param(n, marks=pytest.mark.slow) for n in GRADIENT_CASES]
+)
 def test_quadrature_gradients_against_the_reference(name, report):
     """gradients=True: d(air, work, dissipation per cycle)/d(width, P_N, dP) at the fixed
     point, from the kernels' variational equations, against central differences of the
