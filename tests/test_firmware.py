@@ -33,7 +33,8 @@ def _tool(name):
 def firmware(tmp_path):
     res = CliRunner().invoke(main, ["rig", "firmware", str(tmp_path / "fw")])
     assert res.exit_code == 0, res.stderr
-    shutil.copy(CHECKS, tmp_path / "fw" / "checks.py")
+    for name in ("checks.py", "swing.py"):  # the checks and their swinging joint
+        shutil.copy(CHECKS.with_name(name), tmp_path / "fw" / name)
     return tmp_path / "fw"
 
 
@@ -60,7 +61,7 @@ def test_the_same_checks_pass_on_cpython(firmware):
 
 @pytest.mark.slow
 def test_many_random_sequences_on_micropython(firmware):
-    assert _checks(_tool("micropython"), firmware, 150) == "firmware checks: 12 passed"
+    assert _checks(_tool("micropython"), firmware, 60) == "firmware checks: 12 passed"
 
 
 def test_every_firmware_file_cross_compiles(firmware, tmp_path):

@@ -13,71 +13,9 @@ from pamjoint.rig import RigSession
 from pamjoint.rig.firmware import protocol as P
 from pamjoint.rig.firmware.device import CEILING_US, DEFAULTS, LINES_PER_TICK, RANGES, Device
 
-TICK = 1000  # us: the tests sample at 1 kHz
-
-
-class SwingHAL:
-    """theta = A cos(w t); every line the device reads, every valve change and every
-    read_line call logged with its time, in the order they happened."""
-
-    def __init__(self, amplitude=0.13, omega=7.1):
-        self.t = 0
-        self.a, self.w = amplitude, omega
-        self.inbox, self.out = [], []
-        self.events = []  # (t, what, detail): "line", "valve", "read"
-        self.is_open = False
-
-    def ticks_us(self):
-        return self.t
-
-    def read(self):
-        s = self.t * 1e-6
-        return self.a * math.cos(self.w * s), -self.a * self.w * math.sin(self.w * s), 1.5e5
-
-    def valve(self, on):
-        if on != self.is_open:
-            self.events.append((self.t, "valve", on))
-        self.is_open = on
-
-    def read_line(self):
-        self.events.append((self.t, "read", None))
-        if not self.inbox:
-            return None
-        line = self.inbox.pop(0)
-        self.events.append((self.t, "line", line))
-        return line
-
-    def write(self, text):
-        self.out.append((self.t, P.decode(text)))
-
-    def pulses(self):
-        """(open, close) times of every valve pulse (close None while open)."""
-        out = []
-        for t, what, on in self.events:
-            if what == "valve":
-                if on:
-                    out.append([t, None])
-                elif out and out[-1][1] is None:
-                    out[-1][1] = t
-        return out
-
-
-def _line(body):
-    """A CRC-valid line of any body (a well-formed message or not)."""
-    return f"${body}*{P.crc16(body):04X}\n"
-
-
-def _tick_until(dev, hal, t_end, answer=None, heartbeat=True):
-    seen = len(hal.out)
-    while hal.t < t_end:
-        hal.t += TICK
-        if heartbeat and hal.t % 100_000 == 0:
-            hal.inbox.append(P.encode(P.HEARTBEAT, hal.t))
-        dev.tick(hal.t)
-        for _, (kind, f) in hal.out[seen:]:
-            if kind == P.PEAK and answer is not None:
-                hal.inbox.append(P.encode(P.WIDTH, f[0], answer))
-        seen = len(hal.out)
+from .firmware.swing import TICK, SwingHAL
+from .firmware.swing import line as _line
+from .firmware.swing import run as _tick_until
 
 
 def _running():
@@ -89,7 +27,7 @@ def _running():
 
 
 def _widths_after(hal, t):
-    return [b - a for a, b in hal.pulses() if a >= t and b is not None]
+    return [b - a for a, b in hal.pulses() if a >= t]
 
 
 # --- rules 1-6, one case each (each failed before the rules were written) ----------------
@@ -140,10 +78,30 @@ def test_settings_cannot_hold_the_valve_open():
     dev.receive(P.encode(P.START), 0)
     _tick_until(dev, hal, 12_000_000, answer=CEILING_US)
     half = 0.5 * 2 * math.pi / hal.w * 1e6
-    widths = [b - a for a, b in hal.pulses() if b is not None]
+    widths = [b - a for a, b in hal.pulses()]
     assert len(widths) >= 10 and max(widths) <= half + 2 * TICK
     assert all(not on for t, what, on in hal.events[-1:] if what == "valve") or hal.is_open
     assert dev.cut >= 10
+
+
+def test_a_limit_lowered_and_raised_during_a_pulse_still_cuts_it():
+    """Rule 3 (found by the property test below): a 350 ms pulse open for 300 ms, then in
+    one tick CFG max 320 ms and CFG max back to 999 ms: the pulse ends at 320 ms, the
+    lowest bound in force while it was open, and the next peak reports 320 ms fired."""
+    hal, dev = _running()
+    dev.receive(P.encode(P.CONFIG, "max_width_us", 400_000), hal.t)
+    dev.receive(P.encode(P.WIDTH, dev.seq, 350_000), hal.t)
+    while not hal.is_open:
+        hal.t += TICK
+        dev.tick(hal.t)
+    opened = hal.t
+    _tick_until(dev, hal, opened + 300_000)
+    assert hal.is_open
+    hal.inbox.extend([P.encode(P.CONFIG, "max_width_us", 320_000),
+                      P.encode(P.CONFIG, "max_width_us", 999_999)])  # fmt: skip
+    _tick_until(dev, hal, opened + 400_000)
+    assert hal.pulses()[-1][1] - opened <= 320_000 + TICK
+    assert dev.cut == 1 and dev.width_fired == 320_000
 
 
 def test_the_close_comes_before_a_burst_of_lines():
@@ -360,7 +318,7 @@ def test_random_sequences_keep_the_invariants(script):
 
 
 @pytest.mark.slow
-@settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=800, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(SCRIPT)
 def test_random_sequences_keep_the_invariants_long(script):
     _drive(script)

@@ -359,6 +359,11 @@ def table_robustness() -> str:
     return "\n".join(lines)
 
 
+def _firmware_on(res) -> str:
+    rt = res["rows"][0].get("runtime") if res["rows"] else None
+    return f", the firmware on {rt['name']} {rt['version']}" if rt else ""
+
+
 def table_rig() -> str:
     """The rig simulator at a range of link latencies (benchmarks/bench_rig.py --save)."""
     res = _result("rig")
@@ -394,7 +399,7 @@ def table_rig() -> str:
             f"The host's answers reach the device before the next pulse up to "
             f"{1e3 * max(in_time):.0f} ms each way; at {1e3 * min(late):.0f} ms they come after "
             f"the next peak, are rejected, and the loop runs open. Runs of "
-            f"{res['duration_s']:g} s in real time on {res['machine']}."
+            f"{res['duration_s']:g} s in real time on {res['machine']}{_firmware_on(res)}."
         )
     return "\n".join(lines)
 

@@ -37,7 +37,10 @@ __all__ = [
     "check_figure_path",
     "check_folder",
     "check_output",
+    "check_writable",
     "csv_header",
+    "fsync_folder",
+    "replace_file",
     "written_by_pamjoint",
     "writing",
 ]
@@ -85,7 +88,7 @@ def _manifest_locked(folder: Path):
         for name in [n for n in files if not (folder / n).is_file()]:
             del files[name]  # forget what is gone
         data = json.dumps({"written_by": "pamjoint", "files": files}, indent=1, sort_keys=True)
-        _replace_with(folder / MANIFEST, data.encode())
+        replace_file(folder / MANIFEST, data.encode())
     finally:
         os.close(fd)  # and the lock with it
 
@@ -109,7 +112,8 @@ def _remember(path: Path) -> None:
 
 
 # --- checks before any work --------------------------------------------------------------
-def _check_writable(folder: Path, what: str) -> None:
+def check_writable(folder: Path, what: str) -> None:
+    """Refuse (naming ``what``) a folder nothing can be written in."""
     try:
         with tempfile.TemporaryFile(dir=folder):
             pass
@@ -134,7 +138,7 @@ def check_output(path, kind: str, *, overwrite: bool = False, option: str = "out
         raise ParameterError(f"{what}: the folder {str(path.parent)!r} does not exist")
     if path.is_dir():
         raise ParameterError(f"{what} is a folder; pamjoint never replaces a folder")
-    _check_writable(path.parent, what)
+    check_writable(path.parent, what)
     if overwrite or not (path.exists() or path.is_symlink()):
         return path
     if kind == "measurement":
@@ -163,7 +167,7 @@ def check_folder(path, *, option: str = "output folder") -> Path:
         raise ParameterError(f"{what} is a file, not a folder")
     if not path.exists() and not path.parent.is_dir():
         raise ParameterError(f"{what}: the folder {str(path.parent)!r} does not exist")
-    _check_writable(path if path.is_dir() else path.parent, what)
+    check_writable(path if path.is_dir() else path.parent, what)
     return path
 
 
@@ -192,7 +196,8 @@ def check_animation_path(path, *, overwrite=False, option="animation") -> Path:
 
 
 # --- writing -----------------------------------------------------------------------------
-def _fsync_folder(folder: Path) -> None:
+def fsync_folder(folder: Path) -> None:
+    """Flush a folder's entries (a rename in it) to the disk, where the system can."""
     with contextlib.suppress(OSError):  # not every file system syncs folders
         fd = os.open(folder, os.O_RDONLY)
         try:
@@ -201,7 +206,7 @@ def _fsync_folder(folder: Path) -> None:
             os.close(fd)
 
 
-def _replace_with(path: Path, data: bytes) -> None:
+def replace_file(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` whole or not at all (rule 4), without the manifest."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
@@ -213,7 +218,7 @@ def _replace_with(path: Path, data: bytes) -> None:
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
-    _fsync_folder(path.parent)
+    fsync_folder(path.parent)
 
 
 class Output:
@@ -231,7 +236,7 @@ class Output:
         with open(self.tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(self.tmp, self.path)
-        _fsync_folder(self.path.parent)
+        fsync_folder(self.path.parent)
         if self.kind != "measurement":  # a measurement is never pamjoint's to replace
             _remember(self.path)
         return self.path

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ParameterError
-from .outputs import _check_writable, _fsync_folder, _replace_with
+from .outputs import check_writable, fsync_folder, replace_file
 
 __all__ = ["AtlasStore", "StoreBusy", "StoreWarning", "content_digest"]
 
@@ -231,7 +231,7 @@ class AtlasStore:
             raise ParameterError(
                 f"store {str(self.path)!r}: the folder {str(folder)!r} does not exist"
             )
-        _check_writable(folder, f"store {str(self.path)!r}")
+        check_writable(folder, f"store {str(self.path)!r}")
         self._lock.acquire(self.path, self.wait)
         try:
             if self.path.exists() or self.path.is_symlink():
@@ -313,7 +313,7 @@ class AtlasStore:
                 f"not write: move it, or choose another output"
             )
         self.partial.mkdir()
-        _replace_with(manifest, json.dumps({"signature": self.signature}).encode())
+        replace_file(manifest, json.dumps({"signature": self.signature}).encode())
 
     # --- chunks -------------------------------------------------------------------------
     def _chunk_files(self, k: int):
@@ -349,7 +349,7 @@ class AtlasStore:
         data = buf.getvalue()
         name = f"chunk_{k:06d}_{hashlib.sha256(data).hexdigest()[:16]}.npy"
         old = self._chunk_files(k)
-        _replace_with(self.partial / name, data)
+        replace_file(self.partial / name, data)
         for f in old:
             if f.name != name:
                 with contextlib.suppress(OSError):
@@ -379,7 +379,7 @@ class AtlasStore:
         else:
             _write_netcdf(ds, tmp)
         os.replace(tmp, self.path)
-        _fsync_folder(self.path.parent)
+        fsync_folder(self.path.parent)
         shutil.rmtree(self.partial, ignore_errors=True)
         ds.encoding["pamjoint_store"] = "written"
         self.close()

@@ -12,8 +12,8 @@ import math
 
 import protocol as P
 from device import CEILING_US, DEFAULTS, LINES_PER_TICK, RANGES, Device
+from swing import TICK, SwingHAL, line, run
 
-TICK = 1000
 passed = []
 
 
@@ -21,66 +21,6 @@ def check(fn):
     fn()
     passed.append(fn.__name__)
     return fn
-
-
-class SwingHAL:
-    def __init__(self, amplitude=0.13, omega=7.1):
-        self.t = 0
-        self.a = amplitude
-        self.w = omega
-        self.inbox = []
-        self.out = []
-        self.events = []  # (t, what, detail)
-        self.is_open = False
-
-    def ticks_us(self):
-        return self.t
-
-    def read(self):
-        s = self.t * 1e-6
-        return self.a * math.cos(self.w * s), -self.a * self.w * math.sin(self.w * s), 1.5e5
-
-    def valve(self, on):
-        if on != self.is_open:
-            self.events.append((self.t, "valve", on))
-        self.is_open = on
-
-    def read_line(self):
-        if not self.inbox:
-            return None
-        line = self.inbox.pop(0)
-        self.events.append((self.t, "line", line))
-        return line
-
-    def write(self, text):
-        self.out.append((self.t, P.decode(text)))  # every line the device writes decodes
-
-    def pulses(self):
-        out = []
-        for t, what, on in self.events:
-            if what == "valve":
-                if on:
-                    out.append([t, None])
-                elif out and out[-1][1] is None:
-                    out[-1][1] = t
-        return [(a, b) for a, b in out if b is not None]
-
-
-def line(body):
-    return "$" + body + "*" + ("%04X" % P.crc16(body)) + "\n"
-
-
-def run(dev, hal, t_end, answer=None, heartbeat=True):
-    seen = len(hal.out)
-    while hal.t < t_end:
-        hal.t += TICK
-        if heartbeat and hal.t % 100000 == 0:
-            hal.inbox.append(P.encode(P.HEARTBEAT, hal.t))
-        dev.tick(hal.t)
-        for _, msg in hal.out[seen:]:
-            if msg[0] == P.PEAK and answer is not None:
-                hal.inbox.append(P.encode(P.WIDTH, msg[1][0], answer))
-        seen = len(hal.out)
 
 
 def running():

@@ -30,8 +30,9 @@ sequences of lines, settings and timings):
    ``max_width_us``, half the swing's last period (measured between turning points of
    one side, every one counted; before a period is measured: ``min_interval_ms``, the
    soonest the next peak can be reported) and ``CEILING_US``,
-   fixed here; the bound is read again at every tick, so a limit lowered during a pulse
-   cuts it (counted in ``cut``).
+   fixed here; the bound is read again at every tick and after every line, and the
+   lowest bound in force while the pulse is open holds to its end (a limit lowered and
+   raised again still cuts it; counted in ``cut``).
 4. The settings agree: ``min_width_us <= nominal_width_us <= max_width_us <= CEILING_US``
    holds at all times; a ``CFG`` that would break it, falls outside its range
    (``RANGES``), is not a plain integer or names no setting is refused with
@@ -103,7 +104,8 @@ class Device:
         self.last_host = hal.ticks_us()
         self.valve_on = False
         self.opened_at = 0
-        self.pulse_width = 0  # the width the pulse under way was opened with
+        self.pulse_width = 0  # the width the pulse under way ends at (cut by rule 3)
+        self.pulse_cut = False
         self.fired = False  # this half-swing's pulse was fired
         self.opened_for = 0  # the peak the last pulse opened was for
         self.width_fired = 0
@@ -241,9 +243,12 @@ class Device:
         if not self.valve_on:
             return
         bound = self.bound_us()
+        if self.pulse_width > bound:  # rule 3: the lowest bound while open holds to the end
+            self.pulse_width = self.width_fired = bound
+            self.pulse_cut = True
         # the sample nearest the pulse's end: no bias in the width
-        if t >= self.opened_at + min(self.pulse_width, bound) - self.cfg["sample_us"] // 2:
-            if self.pulse_width > bound:
+        if t >= self.opened_at + self.pulse_width - self.cfg["sample_us"] // 2:
+            if self.pulse_cut:
                 self.cut += 1
             self._close()
 
@@ -280,6 +285,7 @@ class Device:
             self.valve_on = True
             self.opened_at = t
             self.pulse_width = width
+            self.pulse_cut = False
             self.hal.valve(True)
             self._end_pulse(t)
 
