@@ -441,13 +441,14 @@ def test_fuzz_the_command_line(args):
 
 @pytest.mark.parametrize("method", ["exact", "linear"])
 def test_inverse_where_the_cycle_does_not_move_with_the_settings(method):
-    """A width so short (1e-320 s) that the pulse does nothing: the gradient of (Theta_F,
-    T_F) by (P_N, dP) is singular; found by the fuzzer as an internal error, now no
-    answer in one line."""
+    """A width so short (1e-320 s) that the pulse does nothing: found by the fuzzer as an
+    internal error (a singular gradient of (Theta_F, T_F) by (P_N, dP)); every setting's
+    swing is below the integrator's resolution, so: no answer, in one line."""
     code, _, err = run("inverse", "--width", "1e-320", "--amplitude", "10deg", "--period",
                        "0.75", "--method", method)  # fmt: skip
     assert code == 1 and len(err.strip().splitlines()) == 1 and "internal error" not in err
-    assert ("cannot move further" if method == "exact" else "singular") in err
+    expected = "has a cycle in the working area" if method == "exact" else "below-resolution"
+    assert expected in err
 
 
 def test_a_push_that_ends_the_swing_is_an_outcome_not_an_error():

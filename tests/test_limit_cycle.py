@@ -150,6 +150,21 @@ def test_swing_dies_out(joint):
         pj.find_limit_cycle(PAPER_PULSE, joint=joint.replace(beta=2.0))
 
 
+def test_a_swing_too_small_to_resolve_is_named(joint):
+    """issue 44.4: dP = 1 Pa for 0.1 ms gave status ok at 1.1e-7 deg and -2.2e-9 mW. Under
+    100 x rtol of the error scales it is below-resolution; just above (dP = 100 Pa) the
+    cycle is resolved: it agrees with the scipy reference and its power is positive."""
+    with pytest.raises(NoLimitCycle, match="too small to resolve") as exc:
+        pj.find_limit_cycle(pj.Pulse(1.5e5, 1.0, 1e-4), joint=joint)
+    assert exc.value.status == "below-resolution"
+    pulse = pj.Pulse(1.5e5, 100.0, 0.1)
+    c = pj.find_limit_cycle(pulse, joint=joint)
+    ref = reference_cycle(pulse, joint, guess=c.amplitude_rad * 1.05)
+    assert c.status == "ok" and c.power_mW > 0
+    assert abs(c.amplitude_deg / ref["amplitude_deg"] - 1) < 1e-5
+    assert abs(c.power_mW / ref["power_mW"] - 1) < 1e-3
+
+
 def test_slack_muscle_is_reported(joint):
     """Beyond U_0/r a muscle goes slack: still a cycle, flagged outside the working area."""
     c = pj.find_limit_cycle(pj.Pulse(2e5, 1e5, 0.15), joint=joint)

@@ -34,6 +34,7 @@ INVALID = 9
 INTEGRATION = 10
 STEP_BUDGET = 11
 FALLS = 12
+BELOW_RESOLUTION = 13
 
 # internal codes of the kernels, never shown: each is reported as NOT_CONVERGED
 NOT_ON_SECTION = 20  # a Newton iterate left the section's domain (no peak there)
@@ -118,6 +119,13 @@ STATUSES = (
         "falls",
         "no-cycle",
         "the walker falls (the stance leg falls back or the hip reaches the ground)",
+    ),
+    Status(
+        BELOW_RESOLUTION,
+        "below-resolution",
+        "no-cycle",
+        "the swing is too small to resolve (its amplitude or its pulse's work is within "
+        "100 x rtol of the integrator's error scale): a larger pulse, or a smaller rtol",
     ),
 )
 

@@ -22,6 +22,8 @@ _HMAX_PER_PERIOD = 0.1
 _TMAX_PERIODS = 6.0  # no next peak within six natural periods: the swing dies out
 COLD_THETA = 0.175  # rad: where a swing starts when nothing better is known
 COLD_SHARE = 0.5  # of the muscles' limit angle, where that is nearer than COLD_THETA
+RESOLVE = 100.0  # a joint's cycle is resolved when its amplitude and pulse work exceed
+# 100 x rtol x their error scales (1 rad, 1 J): under it the figures are the integrator's
 MAX_STEPS = 20000  # the step budget of one kernel call (a cycle takes 30-300 steps)
 
 
@@ -116,6 +118,7 @@ def _joint_template(joint, rtol, max_steps, mass_flows):
     # theta, omega, P_AM; work, dissipation [J]; air high, in, out [kg]; impacts [J]
     scales = [1.0, 1.0, joint.p_max, 1.0, 1.0, mass_scale, mass_scale, mass_scale, 1.0]
     par[:, L.P_SCALE : L.P_SCALE + len(scales)] = scales
+    par[:, L.P_RESOLVE] = RESOLVE
     par[:, L.P_PROJ] = joint_plant.X_THETA
     par[:, L.P_PROJ + 1] = joint_plant.X_P
     par[:, L.P_YSCALE] = 1.0

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ...status import (
+    BELOW_RESOLUTION,
     DIES_OUT,
     INVALID,
     NOT_CONVERGED,
@@ -63,7 +64,9 @@ from ..layout import (
     P_PN,
     P_PROJ,
     P_RESET,
+    P_RESOLVE,
     P_RTOL,
+    P_SCALE,
     P_TMAX,
     P_WIDTH,
     P_YCOLD,
@@ -71,6 +74,7 @@ from ..layout import (
     P_YPRES,
     P_YSCALE,
     POINT_MAX_STEPS,
+    Q_WORK,
     R_DMAP,
     R_EVALS,
     R_GAIN,
@@ -351,6 +355,21 @@ def _stable(par, out, nw):
 
 
 @kernel
+def _unresolved(par, y, out):
+    """True when the cycle's size (section coordinate 0) or the work of its pulse lies
+    within par[P_RESOLVE] times the integrator's absolute error (rtol x the component's
+    error scale): its figures would be the integrator's noise (0: no such check)."""
+    tol = par[P_RESOLVE] * par[P_RTOL]
+    if tol <= 0.0:
+        return False
+    work = out[O_QUAD + Q_WORK]
+    return (
+        y[0] < tol * par[P_SCALE + int(par[P_PROJ])]
+        or work < tol * par[P_SCALE + int(par[P_ND]) + Q_WORK]
+    )
+
+
+@kernel
 def summarize(status, iterations, par, y, out, nw, res, nparam):
     """Fill res (layout R_*) from the map evaluated at a fixed point y: multipliers,
     stability, the one-step and fixed-point sensitivities, the dead-beat gain (16), and the
@@ -408,7 +427,9 @@ def summarize(status, iterations, par, y, out, nw, res, nparam):
                     s += out[row + j] * z[j]
                 res[R_SENS_Q + 3 * k + q] = s
     res[R_GAIN] = -res[R_MRE] / res[R_DMAP]  # eq. (16)
-    if not stable:
+    if _unresolved(par, y, out):
+        res[R_STATUS] = BELOW_RESOLUTION
+    elif not stable:
         res[R_STATUS] = UNSTABLE
     elif out[O_SLACK] > 0.0:
         res[R_STATUS] = SLACK
