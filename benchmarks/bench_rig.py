@@ -1,12 +1,14 @@
 """The dead-beat controller through the rig simulator at a range of link latencies: the
 steady error and the cycles to recover from a push like Fig. 4(b), in real time.
 
-    python benchmarks/bench_rig.py [--save] [--duration 20]
+    python benchmarks/bench_rig.py [--save] [--duration 30]
 
 1 kHz sampling, gyro noise 0.01 rad/s, 5 ms valve dead time, jitter 5 ms each way, a
-push of 0.28 rad/s half-way through; the host answers each peak with the next pulse's
+push of 0.28 rad/s 10 s before the end; the host answers each peak with the next pulse's
 width, so the answer must arrive within about a period (T_F = 0.80 s at the paper's
-point, a round trip of twice the latency).
+point, a round trip of twice the latency). The session starts once the host has every
+setting confirmed (about ten round trips: 9 s at 450 ms each way), so the push comes late
+enough for the steady error to be measured over several settled cycles before it.
 """
 
 import sys
@@ -21,13 +23,13 @@ LATENCIES = (0.016, 0.05, 0.1, 0.2, 0.3, 0.38, 0.45)
 
 def main():
     duration = (
-        float(sys.argv[sys.argv.index("--duration") + 1]) if "--duration" in sys.argv else 20.0
+        float(sys.argv[sys.argv.index("--duration") + 1]) if "--duration" in sys.argv else 30.0
     )
     rows = []
     for lat in LATENCIES:
         out = simulate_session(
             pj.Pulse(1.5e5, 0.4e5, 0.1), duration=duration, latency=lat, jitter=0.005,
-            push=0.28, push_time=0.5 * duration,
+            push=0.28, push_time=duration - 10.0,
         )  # fmt: skip
         out.pop("session")
         holds = out["steady_error_deg"] < 0.05 and (out["cycles_to_recover"] or 99) <= 2
