@@ -203,3 +203,23 @@ def test_the_inverse_from_a_start_without_a_cycle():
 def test_unreachable_names_the_boundary_and_the_start():
     with pytest.raises(Unreachable, match="where a muscle is about to go slack.*searched from"):
         pj.settings_for(40.0, 0.75, 0.1)
+
+
+def test_the_inverse_searches_the_reachable_set_before_it_answers_unreachable():
+    """issue 44.3: DMSP-10-200 muscles behind an MHA2 valve, 10 deg at 0.27456 s with 68
+    ms pulses answered 'nearest reachable: 0.7659 deg', where P_N = 69.9 kPa, dP = 28.9
+    kPa swings 9.98 deg at 0.2746 s. The target lies just past the slack-muscle edge (the
+    cycle with it exactly is slack); the nearest working-area cycle is now within 0.01 deg
+    and 0.01 ms of it, says how far, and is checked by the independent scipy model."""
+    from .reference.joint_model import reference_cycle
+
+    rig = pj.Joint.preset("festo-dmsp-10-200", "festo-mha2")
+    with pytest.raises(Unreachable, match=r"deg, [+-][\d.e+-]+ ms from the request") as e:
+        pj.settings_for(10.0, 0.27456, 0.068, joint=rig)
+    amplitude, period = e.value.nearest
+    assert abs(amplitude - 10.0) < 0.01 and abs(period - 0.27456) < 1e-5
+    assert "a muscle is about to go slack" in str(e.value)
+    pulse = pj.Pulse(*e.value.settings, 0.068)
+    ref = reference_cycle(pulse, rig, guess=math.radians(amplitude))
+    assert abs(ref["amplitude_deg"] - amplitude) < 1e-4 and abs(ref["period"] - period) < 1e-6
+    assert pj.find_limit_cycle(pulse, joint=rig).in_working_area

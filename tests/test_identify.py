@@ -307,6 +307,72 @@ def test_fit_muscle_auto_keeps_the_law_the_data_were_made_with():
         pj.fit_muscle(_stretch_test(paper), model="auto", free=["turns"])
 
 
+def test_fit_muscle_auto_tries_every_law_on_a_muscle_of_another_length(tmp_path):
+    """issue 44.1-2: a 300 mm DMSP-20's curves with --nominal-length 300mm on the paper's
+    joint (a 75 mm muscle): every law is fitted with the muscle mounted at 300 mm (the
+    Sarosi and tabulated laws to under 1 % of the largest force), each one's RMS error in
+    the table and in --json, recomputed here by the independent model from its joint.
+    Given as lengths without the nominal length, the two laws that cannot be fitted say
+    which and why, one line each, and their advice (the nominal length) leads to a fit."""
+    sheet = pj.presets.curves_file(20)
+    res = CliRunner().invoke(
+        main, ["fit-muscle", str(sheet), "--nominal-length", "300mm", "--model", "auto", "--json"]
+    )
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    assert set(d["laws"]) == {"chou-hannaford", "tondu-lopez", "sarosi", "tabulated"}
+    assert d["mounted_length_m"] == pytest.approx(0.3, rel=1e-12)
+    fit = pj.fit_muscle(sheet, model="auto", nominal_length=0.3)
+    for name, f in fit.candidates.items():
+        L, P, F = f.rows
+        pulls = F > 0
+        model = reference_muscle_force(f.joint, L[pulls], P[pulls])
+        rms = float(np.sqrt(np.mean((model - F[pulls]) ** 2)))
+        assert rms == pytest.approx(d["laws"][name]["rms_force_error_n"], rel=1e-3, abs=1e-3)
+    for name in ("sarosi", "tabulated"):
+        assert d["laws"][name]["rms_share_of_max_force"] < 0.01
+    text = (
+        CliRunner()
+        .invoke(main, ["fit-muscle", str(sheet), "--nominal-length", "300mm", "--model", "auto"])
+        .output
+    )
+    assert "mounted at its nominal length" in text and text.count("RMS force error,") == 4
+    # the same curves as lengths, the nominal length not given: the joint's 75 mm is used
+    rows = [ln.split(",") for ln in sheet.read_text().splitlines() if not ln.startswith("#")]
+    lengths = tmp_path / "dmsp20.csv"
+    lengths.write_text("length_m,pressure_pa,force_n\n" + "".join(
+        f"{0.3 * (1 - float(k)):.6f},{p},{f}\n" for k, p, f in rows[1:]))  # fmt: skip
+    res = CliRunner().invoke(main, ["fit-muscle", str(lengths), "--model", "auto"])
+    assert res.exit_code == 0
+    failed = [ln for ln in res.output.splitlines() if ln.startswith("  not fitted")]
+    assert [ln.split(":")[0].split(", ")[1] for ln in failed] == ["sarosi", "tabulated"]
+    assert all("--nominal-length" in ln for ln in failed)
+    for model in ("sarosi", "tabulated"):  # the advice followed
+        res = CliRunner().invoke(main, ["fit-muscle", str(lengths), "--model", model])
+        assert res.exit_code == 2 and "--nominal-length" in res.stderr
+        assert "fit-muscle --model" not in res.stderr  # never the command that printed it
+        res = CliRunner().invoke(
+            main, ["fit-muscle", str(lengths), "--model", model, "--nominal-length", "300mm"]
+        )
+        assert res.exit_code == 0, res.output
+
+
+def test_the_sarosi_advice_of_a_joint_leads_to_a_muscle(tmp_path):
+    """issue 44.2: coefficients by hand that push at the mount are refused with 'pamjoint
+    fit-muscle --model sarosi'; followed on a stretch test, it gives a joint that runs."""
+    with pytest.raises(ParameterError, match="fit-muscle --model sarosi") as exc:
+        pj.Joint(muscle_model="sarosi", sarosi_e=-1e-3)
+    command = str(exc.value).split("test: ")[1].rstrip(")").split()
+    out = tmp_path / "muscle.toml"
+    sheet = str(pj.presets.curves_file(20))
+    res = CliRunner().invoke(
+        main, [*command[1:], sheet, "--nominal-length", "300mm", "-o", str(out)]
+    )
+    assert res.exit_code == 0, res.output
+    joint = pj.Joint.from_toml(out)
+    assert joint.muscle_model == "sarosi" and joint.pull_at(joint.pre_elongation, 3e5) > 0
+
+
 def test_fit_muscle_plot_draws_the_record_and_every_law(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # the figure is written where the user is: here a tmp folder
     data = _stretch_test(pj.Joint.paper(), noise_force=0.02, seed=1)

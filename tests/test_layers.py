@@ -10,7 +10,7 @@ from pamjoint import outputs, plotting
 
 SRC = Path(pamjoint.__file__).parent
 # what a drawing may use of the package: errors, checks, the joint's geometry and statuses
-LEAF_IMPORTS = {"errors", "outputs", "validate", "joint", "muscle", "status", "units"}
+LEAF_IMPORTS = {"errors", "outputs", "progress", "validate", "joint", "muscle", "status", "units"}
 
 
 def _package_imports(path: Path) -> set[str]:

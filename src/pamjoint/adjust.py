@@ -6,6 +6,7 @@ the true model for (P_N, dP) by Newton on the fixed point's sensitivities.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -200,27 +201,48 @@ def settings_for(
     target = np.array([math.radians(amplitude_deg), period])
     tol = np.array([math.radians(amplitude_tol), period_tol])
     start = _start(joint, width, target, _PAPER_SETTINGS if guess is None else guess)
-    cycle, best = _newton(joint, width, target, start, tol)
-    if cycle is None:  # move the target from the start's to the wanted one
-        cycle, best = _target_homotopy(joint, width, target, start, tol, best)
+    starts = [start]
+    cycle, best = _solve_from(joint, width, target, start, tol)
+    if cycle is None:  # the reachable set may be in pieces: more starts, spread over it
+        starts += _map_starts(joint, width, target, exclude=start)
+        for other in starts[1:]:
+            cycle, seen = _solve_from(joint, width, target, other, tol)
+            best = min(best, seen, key=lambda b: b[0])
+            if cycle is not None:
+                break
     if cycle is not None:
         return cycle
-    nearest = _nearest(joint, width, target, best[1])
+    tried = [best[1], *(c for c in starts if c is not best[1])]
+    found = [_nearest(joint, width, target, c) for c in tried]
+    nearest = min(found, key=lambda c: _scaled(c, target))
+    off_deg, off_s = nearest.amplitude_deg - amplitude_deg, nearest.period - period
     raise Unreachable(
         f"amplitude {amplitude_deg:g} deg with period {period:g} s at width {width:g} s is "
         f"outside the working area; nearest reachable: {nearest.amplitude_deg:.4g} deg, "
-        f"{nearest.period:.4g} s (p_nominal={nearest.pulse.p_nominal:.4g} Pa, "
-        f"delta_p={nearest.pulse.delta_p:.4g} Pa), where {_boundary(nearest)}; searched "
-        f"from p_nominal={start.pulse.p_nominal:.4g} Pa, delta_p={start.pulse.delta_p:.4g} Pa",
+        f"{nearest.period:.4g} s ({off_deg:+.3g} deg, {1e3 * off_s:+.3g} ms from the "
+        f"request; p_nominal={nearest.pulse.p_nominal:.4g} Pa, "
+        f"delta_p={nearest.pulse.delta_p:.4g} Pa), where {_boundary(nearest)}; searched from "
+        f"{len(starts)} starts (the first p_nominal={start.pulse.p_nominal:.4g} Pa, "
+        f"delta_p={start.pulse.delta_p:.4g} Pa)",
         nearest=(nearest.amplitude_deg, nearest.period),
         settings=(nearest.pulse.p_nominal, nearest.pulse.delta_p),
     )
+
+
+def _solve_from(joint, width, target, start, tol):
+    """Newton from ``start``, then the target moved there from the start's in steps:
+    (the cycle at the target or None, (scaled residual, cycle) of the closest seen)."""
+    cycle, best = _newton(joint, width, target, start, tol)
+    if cycle is None:
+        cycle, best = _target_homotopy(joint, width, target, start, tol, best)
+    return cycle, best
 
 
 _NO_ANSWER = (NoLimitCycle, ConvergenceError, ParameterError)
 _LONGEST_PERIOD = 1000.0  # s: a wanted period beyond is no swing of a joint
 _PAPER_SETTINGS = (1.5e5, 0.4e5)  # Pa: the first start tried (the paper's point)
 _MAP_POINTS = 16  # a side of the coarse map that finds a start
+_MORE_STARTS = 4  # the starts tried when the first does not reach the target
 
 
 def _scaled(cycle: LimitCycle, target) -> float:
@@ -239,25 +261,58 @@ def _start(joint: Joint, width: float, target, guess) -> LimitCycle:
                 return cycle
         except _NO_ANSWER:
             pass
+    starts = _map_starts(joint, width, target, count=1)
+    if not starts:
+        raise Unreachable(f"no setting of the coarse map at width {width:g} s solves again")
+    return starts[0]
+
+
+@functools.lru_cache(maxsize=8)
+def _coarse_map(joint: Joint, width: float):
+    """(P_N, dP, atlas) of the 16 x 16 map, geometric over the allowed settings at this
+    width (small dP matter as much as large)."""
     from .sweep import atlas
 
     pmax = joint.p_max
-    pn = np.geomspace(0.01, 0.9, _MAP_POINTS) * pmax  # geometric: small dP matter as much
+    pn = np.geomspace(0.01, 0.9, _MAP_POINTS) * pmax
     dp = np.geomspace(1e-3, 0.6, _MAP_POINTS) * pmax
     ds = atlas(pn, dp, width, joint=joint, workers=1, progress=False)
+    return pn, dp, ds
+
+
+def _map_starts(joint, width, target, count=_MORE_STARTS, exclude=None) -> list[LimitCycle]:
+    """Up to ``count`` cycles of the coarse map to start from: the working-area point
+    nearest the target, then the nearest of each other part of the map (points at least
+    a quarter of the map apart), ``exclude``'s setting left out."""
+    pn, dp, ds = _coarse_map(joint, width)
     ok = (ds["status"] == 0).values
     if not ok.any():
         raise Unreachable(
             f"no setting at width {width:g} s has a cycle in the working area on this joint "
-            f"(a {_MAP_POINTS} x {_MAP_POINTS} map over P_N + dP <= p_max = {pmax:g} Pa): "
-            "try another width",
+            f"(a {_MAP_POINTS} x {_MAP_POINTS} map over P_N + dP <= p_max = "
+            f"{joint.p_max:g} Pa): try another width",
         )
     dist = np.hypot(
         (np.radians(ds["amplitude_deg"].values) - target[0]) / _AMP_SCALE,
         (ds["period"].values - target[1]) / _PER_SCALE,
     )
-    i, j = np.unravel_index(np.argmin(np.where(ok, dist, np.inf)), dist.shape)
-    return find_limit_cycle(Pulse(float(pn[i]), float(dp[j]), width), joint=joint)
+    taken, starts = [], []
+    for k in np.argsort(np.where(ok, dist, np.inf), axis=None):
+        i, j = np.unravel_index(k, dist.shape)
+        if not ok[i, j] or len(starts) == count:
+            break
+        if any(max(abs(i - a), abs(j - b)) < _MAP_POINTS // 4 for a, b in taken):
+            continue
+        pulse = Pulse(float(pn[i]), float(dp[j]), width)
+        if exclude is not None and pulse == exclude.pulse:
+            taken.append((i, j))  # the others spread away from it too
+            continue
+        try:
+            starts.append(find_limit_cycle(pulse, joint=joint))
+        except _NO_ANSWER:
+            continue
+        taken.append((i, j))
+    return starts
 
 
 def _newton(joint, width, target, cycle, tol, iterations=40):
@@ -338,13 +393,14 @@ def _boundary(cycle: LimitCycle) -> str:
 def _nearest(joint: Joint, width: float, target, start: LimitCycle) -> LimitCycle:
     """The reachable cycle closest to the target (residuals scaled by 1 deg and 10 ms):
     bounded least squares over (P_N, dP/(p_max - P_N)), with penalties that keep it in
-    the working area (no slack muscle, dt <= T_F/2)."""
+    the working area (no slack muscle: the swing inside the antagonist's slack angle at
+    P_N; dt <= T_F/2); the closest working-area cycle it evaluated (``start`` at worst)."""
     from scipy.optimize import least_squares
 
     pmax = joint.p_max
-    limit = 0.99 * joint.slack_angle  # a margin the stiff penalties below keep
     cache = {}
     last = [start]
+    best = [(_scaled(start, target), start)]
 
     def solve(z):
         key = tuple(z)
@@ -360,9 +416,12 @@ def _nearest(joint: Joint, width: float, target, start: LimitCycle) -> LimitCycl
     def fun(z):
         try:
             c = solve(z)
-        except (NoLimitCycle, ConvergenceError, ParameterError):
+        except _NO_ANSWER:
             return np.full(4, 1e3)
+        if c.in_working_area and _scaled(c, target) < best[0][0]:
+            best[0] = (_scaled(c, target), c)
         swing = max(c.theta_max, -c.theta_min)
+        limit = 0.99 * joint.slack_angle_at(c.pulse.p_nominal)  # a margin for the penalty
         return np.array(
             [
                 (c.amplitude_rad - target[0]) / _AMP_SCALE,
@@ -376,14 +435,10 @@ def _nearest(joint: Joint, width: float, target, start: LimitCycle) -> LimitCycl
     z0 = np.array([s.p_nominal, s.delta_p / (pmax - s.p_nominal)])
     lo = np.array([1e-3 * pmax, 1e-3])
     hi = np.array([0.999 * pmax, 1.0])
-    fit = least_squares(
+    least_squares(
         fun, np.clip(z0, lo, hi), bounds=(lo, hi), diff_step=1e-6, x_scale=np.array([1e5, 0.1])
     )
-    try:
-        c = solve(tuple(fit.x))
-    except (NoLimitCycle, ConvergenceError, ParameterError):
-        return start
-    return c if c.in_working_area else start
+    return best[0][1]
 
 
 def _clip(joint: Joint, pn: float, dp: float) -> np.ndarray:

@@ -25,6 +25,7 @@ from .measurement import (
     free_stretch,
     load,
 )
+from .muscle import sarosi_area, sarosi_rubber
 from .validate import check_instance, check_number, check_path, format_value
 
 __all__ = [
@@ -298,6 +299,7 @@ class MuscleFit:
     candidates: dict = field(repr=False, default_factory=dict)
     rows: tuple = field(repr=False, default=())  # (length_m, pressure_pa, force_n) fitted
     coefficients: int = 0  # how many were fitted, where not the values' (a table's terms)
+    failed: dict = field(repr=False, default_factory=dict)  # law -> why it was not fitted
 
     def curves(self, points: int = 60) -> dict:
         """Each law's force along the record's range of lengths at each pressure of the
@@ -347,9 +349,12 @@ class MuscleFit:
             "rms_force_error_n": self.rms_force_error_n,
             "max_force_n": self.max_force_n,
             "rms_share_of_max_force": self.rms_share,
+            "nominal_length_m": self.joint.nominal_length,
+            "mounted_length_m": self.joint.mounted_length,
         }
         if self.candidates:
             d["laws"] = {name: _law_figures(f) for name, f in self.candidates.items()}
+            d["laws"].update({name: {"not_fitted": why} for name, why in self.failed.items()})
         return d
 
 
@@ -398,12 +403,37 @@ def _muscle_start(L, P, F, joint):
     }
 
 
+def _mounted_at_nominal(joint: Joint, nominal_length: float) -> Joint:
+    """The joint with muscles of another nominal length l_N, mounted at it as a data
+    sheet's muscle is (:func:`pamjoint.presets.muscle_from_datasheet`): the braid's thread,
+    the pre-elongation and the volume scaled by l_N over the mounted length L_0 + U_0 (the
+    braid's angle at the mount kept). The joint itself when its nominal length is l_N."""
+    if nominal_length == joint.nominal_length:
+        return joint
+    s = nominal_length / joint.mounted_length
+    return joint.replace(
+        nominal_length=nominal_length,
+        thread_length=s * joint.thread_length,
+        pre_elongation=s * joint.pre_elongation,
+        muscle_volume=s * joint.muscle_volume,
+    )
+
+
+def _nominal_question(joint):
+    """The advice of a law that does not fit where the joint mounts the muscle."""
+    return (
+        f"is {joint.nominal_length:g} m this muscle's nominal length? (give it: "
+        f"--nominal-length, nominal_length=; the muscle is mounted at it)"
+    )
+
+
 def _stretch_rows(m, joint, nominal_length):
     """(L, P, F) of a stretch test and the joint with its nominal length: lengths as they
-    are, or from a contraction column and the nominal length, L = l_N (1 - kappa)."""
+    are, or from a contraction column and the nominal length, L = l_N (1 - kappa). A
+    nominal length other than the joint's is another muscle: mounted at it."""
     if nominal_length is not None:
         ln = check_number("nominal_length", nominal_length, "m", low=1e-3, high=10.0)
-        joint = joint.replace(nominal_length=ln)
+        joint = _mounted_at_nominal(joint, ln)
     if "length_m" in m.columns:
         return m["length_m"], m["pressure_pa"], m["force_n"], joint
     if nominal_length is None:
@@ -575,8 +605,14 @@ def _fit_tabulated(data, joint, nominal_length) -> MuscleFit:
         fitted = joint.replace(muscle_model="tabulated", muscle_table=path)
     except MeasurementError:
         raise
-    except ParameterError as exc:  # the joint's mounting is outside the test
-        raise MeasurementError(f"{m.source}: {exc}") from None
+    except ParameterError as exc:
+        shortest, longest = float(L.min()), float(L.max())
+        if shortest <= joint.mounted_length <= longest:
+            raise MeasurementError(f"{m.source}: {exc}") from None
+        raise MeasurementError(
+            f"{m.source}: the joint mounts the muscle at {joint.mounted_length:.4g} m, outside "
+            f"the stretch test's {shortest:.4g} .. {longest:.4g} m: {_nominal_question(joint)}"
+        ) from None
     table = fitted.table
     pulls = F > 0.0
     model_force = fitted.pull_at(L[pulls] - fitted.rest_length, P[pulls])
@@ -633,13 +669,16 @@ def _fit_sarosi(L, P, F, joint, source) -> MuscleFit:
 
     fit = least_squares(residual, z0, x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15)
     values = {name: float(v) for name, v in zip(SAROSI, fit.x, strict=True)}
-    try:
-        fitted = joint.replace(muscle_model="sarosi", **values)
-    except ParameterError as exc:
+    a, b, c, d, e, f = fit.x
+    kappa = (ln - joint.mounted_length) / ln  # where the joint's check asks for a pull
+    pull = joint.p_max * sarosi_area(kappa, a, c, d, e) + sarosi_rubber(kappa, b, c, f)
+    if not pull > 0.0:
         raise MeasurementError(
-            f"{source}: the sarosi law fitted to this stretch test is not a muscle ({exc}); "
-            f"is nominal_length = {ln:g} m this muscle's?"
-        ) from None
+            f"{source}: the sarosi law fitted to this stretch test pushes (F = {pull:.4g} N) "
+            f"where the joint mounts the muscle, {joint.mounted_length:.4g} m at p_max: "
+            f"{_nominal_question(joint)}"
+        )
+    fitted = joint.replace(muscle_model="sarosi", **values)
     ci = {
         name: (values[name] - _ci(fit, k), values[name] + _ci(fit, k))
         for k, name in enumerate(SAROSI)
@@ -671,22 +710,21 @@ def _fit_every_law(data, joint, free, nominal_length):
     error with each coefficient paid for), with all of them."""
     if free is not None:
         raise ParameterError("free names one law's coefficients: give model as well")
-    fits, failed = {}, None
+    fits, failed, first = {}, {}, None
 
     def size(name):
         return len(MUSCLE_FREE[name]) if MUSCLE_FREE[name] else _TERMS_OF_THE_TABLE
 
     for name in sorted(MUSCLE_FREE, key=size):  # simplest first
-        if name == "tabulated" and isinstance(data, Measurement):
-            continue  # a table is read from its file
         try:
             fits[name] = fit_muscle(data, joint=joint, model=name, nominal_length=nominal_length)
-        except MeasurementError as exc:
-            failed = failed or exc
+        except (MeasurementError, ParameterError) as exc:
+            first = first or exc
+            failed[name] = str(exc)
     if not fits:
-        raise failed
+        raise first
     best = min(fits.values(), key=information_criterion)  # the simplest first on a tie
-    return dataclasses.replace(best, candidates=fits)
+    return dataclasses.replace(best, candidates=fits, failed=failed)
 
 
 # --- model against a pulsed run ------------------------------------------------------------

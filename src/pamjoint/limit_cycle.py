@@ -217,13 +217,14 @@ class LimitCycle(PeriodicOrbit):
             joint=self.joint,
         )
 
-    def animate(self, path, *, periods=2.0, fps=25, overwrite=False):
+    def animate(self, path, *, periods=2.0, fps=25, overwrite=False, progress=None):
         """Write ``periods`` periods of the cycle as an animation (``.gif`` or ``.mp4``; see
         :meth:`Trajectory.animate`). Returns the path written."""
         from .outputs import check_animation_path
 
         check_animation_path(path, overwrite=overwrite)  # before the run
-        return self.simulate(periods).animate(path, fps=fps, overwrite=overwrite)
+        run = self.simulate(periods)
+        return run.animate(path, fps=fps, overwrite=overwrite, progress=progress)
 
     def to_dict(self) -> dict:
         """The properties as plain Python types (the keys of ``pamjoint cycle --json``)."""

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from dataclasses import dataclass, field, replace
 from itertools import product
 
@@ -34,6 +35,7 @@ from .errors import OutcomeError, ParameterError, Unreachable
 from .joint import FIELDS, Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .periodic import air_figures
+from .progress import duration_text
 from .validate import check_count, check_instance, check_number, format_value
 
 __all__ = ["FIGURES", "OBJECTIVES", "Design", "design"]
@@ -603,14 +605,17 @@ def _sqp(problem: _Problem, evaluator: _Evaluator, x0: np.ndarray, max_iter: int
     bounds = list(zip(problem.low / sc.s, problem.high / sc.s, strict=True))
     ftol = 1e-4 if problem.costly() else 1e-10
     calls, best, stalled = [0], [math.inf], [0]
+    started = time.perf_counter()
 
     def said(intermediate_result):
         calls[0] += 1
         z, f = intermediate_result.x, float(intermediate_result.fun)
         if problem.progress:
+            each = (time.perf_counter() - started) / calls[0]
             print(
                 f"design: iteration {calls[0]}, {problem.objective} "
-                f"{f * sc.f0 * problem.sense:.6g}",
+                f"{f * sc.f0 * problem.sense:.6g} ({duration_text(each)} an iteration; at "
+                f"most {max_iter - calls[0]} more, {duration_text(each * (max_iter - calls[0]))})",
                 file=sys.stderr,
                 flush=True,
             )

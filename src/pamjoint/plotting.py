@@ -554,7 +554,7 @@ def plot_walk(traj, ax=None, every=None):
 MAX_FRAMES = 1500  # an animation's frames (a minute at 25 fps); a longer walk plays faster
 
 
-def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
+def _animate(path, fps, overwrite, duration, figure, strip, blit=False, progress=None):
     """Write the frames of ``figure(times)`` (a figure and its ``draw(i)``) over
     ``duration`` seconds: GIF (Pillow) or MP4 (ffmpeg, if installed); where no MP4 writer
     is available, the figure ``strip()`` draws, as a PNG next to ``path``. Returns the path
@@ -563,6 +563,7 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
     import warnings
 
     from .outputs import check_animation_path, writing
+    from .progress import Progress
     from .validate import check_number
 
     path = check_animation_path(path, overwrite=overwrite)
@@ -572,10 +573,11 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
     if times.size > MAX_FRAMES:
         times = np.linspace(0.0, duration, MAX_FRAMES)
     fig, draw = figure(times)
+    report = Progress(f"writing {path.name}", len(times), "frames", progress)
     try:
         if ext == ".gif":
             with writing(path, "animation", overwrite=overwrite, option="animation") as tmp:
-                _write_gif(fig, draw, len(times), fps, tmp, blit=blit)
+                _write_gif(fig, draw, len(times), fps, tmp, blit=blit, report=report)
             return path
         import matplotlib.animation as animation
 
@@ -583,10 +585,11 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
             writer = animation.FFMpegWriter(fps=fps, metadata={"comment": "pamjoint"})
             with writing(path, "animation", overwrite=overwrite, option="animation") as tmp:
                 animation.FuncAnimation(fig, draw, frames=len(times), blit=False).save(
-                    tmp, writer=writer
+                    tmp, writer=writer, progress_callback=lambda i, n: report(i + 1)
                 )
             return path
     finally:
+        report.close()
         _pyplot().close(fig)
     png = path.with_suffix(".png")
     warnings.warn(f"no MP4 writer (ffmpeg) installed: wrote {png} instead", stacklevel=4)
@@ -594,9 +597,10 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False):
     return png
 
 
-def animate_walk(traj, path, fps=25, overwrite=False):
+def animate_walk(traj, path, fps=25, overwrite=False, progress=None):
     """Write an animation of a walk (see :func:`_animate`; the fallback for MP4 is a strip
-    of frames). Returns the path written."""
+    of frames; ``progress`` as :class:`pamjoint.progress.Progress` takes it, in frames).
+    Returns the path written."""
     return _animate(
         path,
         fps,
@@ -604,14 +608,16 @@ def animate_walk(traj, path, fps=25, overwrite=False):
         float(traj.t[-1]),
         lambda times: _walk_figure(traj, times),
         lambda: plot_walk(traj, every=12),
+        progress=progress,
     )
 
 
-def animate_joint(traj, path, joint=None, fps=25, overwrite=False):
+def animate_joint(traj, path, joint=None, fps=25, overwrite=False, progress=None):
     """Write an animation of a simulated run of the joint: the pendulum, the cylinder and
     the two muscles (their length and diameter from the braid's geometry, their colour
     their pressure, a slack muscle's cable dashed) beside theta and P_AM against time (see
-    :func:`_animate`; the fallback for MP4 is the time plot). Returns the path written."""
+    :func:`_animate`; the fallback for MP4 is the time plot; ``progress`` as
+    :class:`pamjoint.progress.Progress` takes it, in frames). Returns the path written."""
     from .joint import Joint
 
     joint = traj.joint if joint is None else joint
@@ -625,6 +631,7 @@ def animate_joint(traj, path, joint=None, fps=25, overwrite=False):
         lambda times: _joint_figure(traj, joint, t0 + times),
         lambda: plot_trajectory(traj)[0],
         blit=True,
+        progress=progress,
     )
 
 
@@ -746,7 +753,7 @@ def _walk_figure(traj, times):
     return fig, draw
 
 
-def _write_gif(fig, draw, n, fps, path, blit=False):
+def _write_gif(fig, draw, n, fps, path, blit=False, report=None):
     """The n frames as a GIF, each mapped onto the first frame's palette (the figure's
     colours do not change), marked as pamjoint's. With ``blit`` only the artists ``draw``
     returns are drawn again over the rest, drawn once (for a figure whose axes stay put)."""
@@ -773,6 +780,8 @@ def _write_gif(fig, draw, n, fps, path, blit=False):
         if palette is None:
             palette = image.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
         frames.append(image.quantize(palette=palette, dither=Image.Dither.NONE))
+        if report is not None:
+            report(i + 1)
     frames[0].save(
         path,
         save_all=True,

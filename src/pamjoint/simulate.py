@@ -223,14 +223,15 @@ class Trajectory:
         on[ok] = times[ok] < ends[k[ok]]
         return self.pulse.p_nominal + self.pulse.delta_p * on
 
-    def animate(self, path, *, fps=25, overwrite=False):
+    def animate(self, path, *, fps=25, overwrite=False, progress=None):
         """Write the run as an animation, ``.gif`` or ``.mp4``: the pendulum and its two
         muscles (length, diameter and pressure) beside theta and P_AM against time. At
         most ``plotting.MAX_FRAMES`` frames (a longer run plays faster than real time).
-        Returns the path written."""
+        ``progress``: True for progress on stderr, or a callable ``progress(frames done,
+        frames)``. Returns the path written."""
         from .plotting import animate_joint
 
-        return animate_joint(self, path, fps=fps, overwrite=overwrite)
+        return animate_joint(self, path, fps=fps, overwrite=overwrite, progress=progress)
 
     @property
     def peaks_deg(self) -> np.ndarray:

@@ -554,12 +554,13 @@ class WalkTrajectory:
             save_figure(ax, save, overwrite=overwrite)
         return ax
 
-    def animate(self, path, *, fps=25, overwrite=False):
+    def animate(self, path, *, fps=25, overwrite=False, progress=None):
         """An animation of the walk: a GIF (or MP4 where ffmpeg is installed); returns the
-        path written (a PNG strip of frames when no writer is available)."""
+        path written (a PNG strip of frames when no writer is available). ``progress``:
+        True for progress on stderr, or a callable ``progress(frames done, frames)``."""
         from .plotting import animate_walk
 
-        return animate_walk(self, path, fps=fps, overwrite=overwrite)
+        return animate_walk(self, path, fps=fps, overwrite=overwrite, progress=progress)
 
     def __repr__(self) -> str:
         return (

@@ -164,7 +164,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
         raise
     d = cyc.to_dict()
     if animate_path:
-        d["animation"] = str(cyc.animate(animate_path, overwrite=overwrite))
+        d["animation"] = str(cyc.animate(animate_path, overwrite=overwrite, progress=True))
     if as_json:
         _echo_json(d)
         return

@@ -167,6 +167,13 @@ def fit_muscle_cmd(
         _echo_json({**fit.to_dict(), "output": output})
         return
     click.echo(f"Muscle parameters ({fit.model}) fitted to {file}:")
+    if fit.joint.nominal_length != joint.nominal_length:
+        click.echo(
+            f"  (a {fit.joint.nominal_length:g} m muscle, mounted at its nominal length: the "
+            f"joint's {joint.nominal_length:g} m muscle's thread, "
+            f"pre-elongation and volume scaled by "
+            f"{fit.joint.thread_length / joint.thread_length:.4g})"
+        )
     rows = [(k, v, FIELDS[k].unit) for k, v in fit.values.items()]
     rows += [
         (f"{k} 95 % interval", f"{lo:.5g} .. {hi:.5g}", FIELDS[k].unit)
@@ -184,6 +191,8 @@ def fit_muscle_cmd(
             )
         )
     click.echo(_table(rows))
+    for name, why in fit.failed.items():
+        click.echo(f"  not fitted, {name}: {why}")
     _say_written(("parameters", output), ("plot", plot_path))
 
 

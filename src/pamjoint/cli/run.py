@@ -129,7 +129,7 @@ def simulate(
         traj.plot(save=plot_path, overwrite=overwrite)
     if animate_path:  # ~30 ms a frame: say so on stderr before the wait
         click.echo(f"writing {animate_path} ({traj.t[-1]:.1f} s of swinging) ...", err=True)
-        animate_path = str(traj.animate(animate_path, overwrite=overwrite))
+        animate_path = str(traj.animate(animate_path, overwrite=overwrite, progress=True))
     if as_json:
         _echo_json({**_run_dict(pulse, duration, traj), "animation": animate_path})
     else:
@@ -271,7 +271,7 @@ def control(
     if animate_path:
         traj = exp.response.trajectory
         click.echo(f"writing {animate_path} ({traj.t[-1]:.1f} s of swinging) ...", err=True)
-        animate_path = str(traj.animate(animate_path, overwrite=overwrite))
+        animate_path = str(traj.animate(animate_path, overwrite=overwrite, progress=True))
     d = exp.to_dict()
     if as_json:
         _echo_json({**d, "animation": animate_path})

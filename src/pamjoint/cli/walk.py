@@ -117,7 +117,9 @@ def walk_cmd(
             traj.plot(save=plot_path, overwrite=overwrite)
         if animate_path:  # ~25 ms a frame: say so on stderr before the wait
             click.echo(f"writing {animate_path} ({traj.t[-1]:.1f} s of walking) ...", err=True)
-            d["walk"]["animation"] = str(traj.animate(animate_path, overwrite=overwrite))
+            d["walk"]["animation"] = str(
+                traj.animate(animate_path, overwrite=overwrite, progress=True)
+            )
     if as_json:
         _echo_json(d)
     else:
