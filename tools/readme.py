@@ -58,21 +58,28 @@ def _run_bash(code: str) -> str:
     return "".join(out)
 
 
-def fill(text: str) -> str:
-    """The README with every run block's output and every table brought up to date."""
+def fill(text: str, progress=None) -> str:
+    """The README with every run block's output and every table brought up to date
+    (``progress`` as :class:`pamjoint.progress.Progress` takes it, in examples run)."""
+    from pamjoint.progress import Progress
+
     namespace: dict = {"__name__": "__readme__"}
     last = ""
     pieces = []
     pos = 0
-    for m in _BLOCK.finditer(text):
-        pieces.append(text[pos : m.start()])
-        marker, kind, lang, body = m.group(1), m.group(2), m.group(3), m.group(4)
-        if kind == "run":
-            last = _run_python(body, namespace) if lang == "python" else _run_bash(body)
-            pieces.append(m.group(0))
-        else:
-            pieces.append(f"{marker}```{lang}\n{last.rstrip()}\n```\n")
-        pos = m.end()
+    blocks = list(_BLOCK.finditer(text))
+    runs = sum(m.group(2) == "run" for m in blocks)
+    with Progress("README", runs, "examples", progress) as report:
+        for m in blocks:
+            pieces.append(text[pos : m.start()])
+            marker, kind, lang, body = m.group(1), m.group(2), m.group(3), m.group(4)
+            if kind == "run":
+                last = _run_python(body, namespace) if lang == "python" else _run_bash(body)
+                pieces.append(m.group(0))
+                report(report.done + 1)
+            else:
+                pieces.append(f"{marker}```{lang}\n{last.rstrip()}\n```\n")
+            pos = m.end()
     pieces.append(text[pos:])
     text = "".join(pieces)
 
@@ -424,7 +431,7 @@ def main(argv=None) -> int:
         cwd = os.getcwd()
         os.chdir(tmp)
         try:
-            new = fill(text)
+            new = fill(text, progress=True)
         finally:
             os.chdir(cwd)
     if check:
