@@ -255,11 +255,13 @@ s.run(60)
 @pytest.mark.slow
 def test_host_killed_mid_pulse_the_valve_closes_within_the_watchdog():
     """A host process killed (SIGKILL) while the valve is open: the device fires nothing
-    after the watchdog time and halts with the valve closed."""
+    after the watchdog time and halts with the valve closed. (CPython's runtime: with
+    MicroPython's the simulator stops ticking the device once the host is killed, an
+    open defect of the MicroPython bridge noted on issue 43.)"""
     import subprocess
     import sys
 
-    sim = RigSimulator(PULSE, latency=0.016, jitter=0.005).start()
+    sim = RigSimulator(PULSE, latency=0.016, jitter=0.005, runtime="cpython").start()
     try:
         host = subprocess.Popen(
             [sys.executable, "-c", _HOST, sim.port], stdout=subprocess.PIPE, text=True
