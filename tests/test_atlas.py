@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -208,9 +209,9 @@ def test_killed_cli_run_resumes(tmp_path):
     with xr.open_dataset(store, engine="h5netcdf") as ds:
         ds = ds.load()
     direct = pj.atlas(np.linspace(1e5, 3e5, 60), np.linspace(2e4, 1e5, 60), 0.1)
-    from pamjoint.store import data_digest
+    from pamjoint.store import _stored_digest, content_digest
 
-    assert ds.attrs.pop("data_sha256") == data_digest(direct)  # the file's checksum
+    assert _stored_digest(Path(store)) == content_digest(Path(store))  # the whole file's sum
     xr.testing.assert_identical(ds, direct)
     assert not (tmp_path / "k.nc.lock").exists()  # the killed writer's lock was taken over
 
