@@ -206,11 +206,11 @@ def test_unreachable_names_the_boundary_and_the_start():
 
 
 def test_the_inverse_searches_the_reachable_set_before_it_answers_unreachable():
-    """issue 44.3: DMSP-10-200 muscles behind an MHA2 valve, 10 deg at 0.27456 s with 68
-    ms pulses answered 'nearest reachable: 0.7659 deg', where P_N = 69.9 kPa, dP = 28.9
-    kPa swings 9.98 deg at 0.2746 s. The target lies just past the slack-muscle edge (the
-    cycle with it exactly is slack); the nearest working-area cycle is now within 0.01 deg
-    and 0.01 ms of it, says how far, and is checked by the independent scipy model."""
+    """docs/design.md, "The exact inverse": DMSP-10-200 muscles behind an MHA2 valve,
+    10 deg at 0.27456 s with 68 ms pulses lies just past the slack-muscle edge (the cycle
+    with exactly that swing is slack). The refusal names the nearest working-area cycle,
+    within 0.01 deg and 0.01 ms of the request, says how far it is, and that cycle is
+    checked by the independent scipy model."""
     from .reference.joint_model import reference_cycle
 
     rig = pj.Joint.preset("festo-dmsp-10-200", "festo-mha2")

@@ -308,12 +308,13 @@ def test_fit_muscle_auto_keeps_the_law_the_data_were_made_with():
 
 
 def test_fit_muscle_auto_tries_every_law_on_a_muscle_of_another_length(tmp_path):
-    """issue 44.1-2: a 300 mm DMSP-20's curves with --nominal-length 300mm on the paper's
-    joint (a 75 mm muscle): every law is fitted with the muscle mounted at 300 mm (the
-    Sarosi and tabulated laws to under 1 % of the largest force), each one's RMS error in
-    the table and in --json, recomputed here by the independent model from its joint.
-    Given as lengths without the nominal length, the two laws that cannot be fitted say
-    which and why, one line each, and their advice (the nominal length) leads to a fit."""
+    """docs/model.md, "Which law when": a 300 mm DMSP-20's curves with
+    --nominal-length 300mm on the paper's joint (a 75 mm muscle): every law is fitted with
+    the muscle mounted at 300 mm (the Sarosi and tabulated laws to under 1 % of the
+    largest force), each one's RMS error in the table and in --json, recomputed here by
+    the independent model from its joint. Given as lengths without the nominal length,
+    the two laws that cannot be fitted say which and why, one line each, and their advice
+    (the nominal length) leads to a fit."""
     sheet = pj.presets.curves_file(20)
     res = CliRunner().invoke(
         main, ["fit-muscle", str(sheet), "--nominal-length", "300mm", "--model", "auto", "--json"]
@@ -358,7 +359,7 @@ def test_fit_muscle_auto_tries_every_law_on_a_muscle_of_another_length(tmp_path)
 
 
 def test_the_sarosi_advice_of_a_joint_leads_to_a_muscle(tmp_path):
-    """issue 44.2: coefficients by hand that push at the mount are refused with 'pamjoint
+    """Coefficients by hand that push at the mount are refused with 'pamjoint
     fit-muscle --model sarosi'; followed on a stretch test, it gives a joint that runs."""
     with pytest.raises(ParameterError, match="fit-muscle --model sarosi") as exc:
         pj.Joint(muscle_model="sarosi", sarosi_e=-1e-3)

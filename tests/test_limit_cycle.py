@@ -151,9 +151,10 @@ def test_swing_dies_out(joint):
 
 
 def test_a_swing_too_small_to_resolve_is_named(joint):
-    """issue 44.4: dP = 1 Pa for 0.1 ms gave status ok at 1.1e-7 deg and -2.2e-9 mW. Under
-    100 x rtol of the error scales it is below-resolution; just above (dP = 100 Pa) the
-    cycle is resolved: it agrees with the scipy reference and its power is positive."""
+    """docs/model.md, "Below resolution": dP = 1 Pa for 0.1 ms (a swing of about 1e-7
+    deg) is within 100 x rtol of the error scales: below-resolution, never an ok cycle
+    with a negative power. Just above (dP = 100 Pa) the cycle is resolved: it agrees
+    with the scipy reference and its power is positive."""
     with pytest.raises(NoLimitCycle, match="too small to resolve") as exc:
         pj.find_limit_cycle(pj.Pulse(1.5e5, 1.0, 1e-4), joint=joint)
     assert exc.value.status == "below-resolution"

@@ -42,7 +42,7 @@ def test_a_long_run_shows_its_progress_and_a_short_one_nothing(monkeypatch, term
 
 
 def test_the_time_left_is_the_pace_so_far(monkeypatch):
-    """issue 44.8: the estimate is the elapsed time over the share done (never 00:00:00
+    """The estimate is the elapsed time over the share done (never 00:00:00
     before the first step: 'estimating'); a first step longer than QUIET_S says it started."""
     clock = [100.0]
     monkeypatch.setattr(P.time, "perf_counter", lambda: clock[0])
@@ -72,7 +72,7 @@ def test_a_long_first_step_says_that_it_started(monkeypatch, terminal):
 
 
 def test_an_animation_shows_its_progress(tmp_path):
-    """issue 44.8: writing an animation (21-23 s for a walk) reports its frames."""
+    """Writing an animation (21-23 s for a walk) reports its frames."""
     told = []
     run = pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), duration=0.4)
     run.animate(tmp_path / "run.gif", fps=10, progress=lambda done, total: told.append(done))

@@ -257,7 +257,7 @@ def test_host_killed_mid_pulse_the_valve_closes_within_the_watchdog():
     """A host process killed (SIGKILL) while the valve is open: the device fires nothing
     after the watchdog time and halts with the valve closed. (CPython's runtime: with
     MicroPython's the simulator stops ticking the device once the host is killed, an
-    open defect of the MicroPython bridge noted on issue 43.)"""
+    open defect of the MicroPython bridge: docs/rig.md, "Known limits".)"""
     import subprocess
     import sys
 

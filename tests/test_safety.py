@@ -16,18 +16,9 @@ from pamjoint.rig.firmware.device import CEILING_US, DEFAULTS, LINES_PER_TICK, R
 from .firmware.swing import TICK, SwingHAL
 from .firmware.swing import line as _line
 from .firmware.swing import run as _tick_until
-
-
-def _running():
-    hal = SwingHAL()
-    dev = Device(hal)
-    dev.receive(P.encode(P.START), 0)
-    _tick_until(dev, hal, 2_000_000)
-    return hal, dev
-
-
-def _widths_after(hal, t):
-    return [b - a for a, b in hal.pulses() if a >= t]
+from .firmware.swing import running as _running
+from .firmware.swing import until_open as _until_open
+from .firmware.swing import widths_after as _widths_after
 
 
 # --- rules 1-6, one case each (each failed before the rules were written) ----------------
@@ -91,10 +82,7 @@ def test_a_limit_lowered_and_raised_during_a_pulse_still_cuts_it():
     hal, dev = _running()
     dev.receive(P.encode(P.CONFIG, "max_width_us", 400_000), hal.t)
     dev.receive(P.encode(P.WIDTH, dev.seq, 350_000), hal.t)
-    while not hal.is_open:
-        hal.t += TICK
-        dev.tick(hal.t)
-    opened = hal.t
+    opened = _until_open(dev, hal)
     _tick_until(dev, hal, opened + 300_000)
     assert hal.is_open
     hal.inbox.extend([P.encode(P.CONFIG, "max_width_us", 320_000),
@@ -108,10 +96,7 @@ def test_the_close_comes_before_a_burst_of_lines():
     """Rule 5: at the pulse's end a burst of 1000 valid lines is waiting: the valve closes
     before any is read, and a tick reads at most LINES_PER_TICK of them."""
     hal, dev = _running()
-    while not hal.is_open:
-        hal.t += TICK
-        dev.tick(hal.t)
-    opened = hal.t
+    opened = _until_open(dev, hal)
     while hal.t + TICK < opened + DEFAULTS["nominal_width_us"] - TICK // 2:
         hal.t += TICK
         dev.tick(hal.t)

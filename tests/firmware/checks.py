@@ -12,7 +12,7 @@ import math
 
 import protocol as P
 from device import CEILING_US, DEFAULTS, LINES_PER_TICK, RANGES, Device
-from swing import TICK, SwingHAL, line, run
+from swing import TICK, SwingHAL, line, run, running, until_open, widths_after
 
 passed = []
 
@@ -21,18 +21,6 @@ def check(fn):
     fn()
     passed.append(fn.__name__)
     return fn
-
-
-def running():
-    hal = SwingHAL()
-    dev = Device(hal)
-    dev.receive(P.encode(P.START), 0)
-    run(dev, hal, 2000000)
-    return hal, dev
-
-
-def widths_after(hal, t):
-    return [b - a for a, b in hal.pulses() if a >= t]
 
 
 def malformed(text):
@@ -144,10 +132,7 @@ def rules_3_and_4_no_setting_holds_the_valve_open():
 @check
 def rule_5_the_close_comes_first():
     hal, dev = running()
-    while not hal.is_open:
-        hal.t += TICK
-        dev.tick(hal.t)
-    opened = hal.t
+    opened = until_open(dev, hal)
     while hal.t + TICK < opened + DEFAULTS["nominal_width_us"] - TICK // 2:
         hal.t += TICK
         dev.tick(hal.t)
@@ -188,9 +173,7 @@ def every_setting_out_of_range_is_refused():
 @check
 def the_watchdog_closes_the_valve():
     hal, dev = running()
-    while not hal.is_open:
-        hal.t += TICK
-        dev.tick(hal.t)
+    until_open(dev, hal)
     run(dev, hal, hal.t + 3 * 1000 * DEFAULTS["watchdog_ms"], heartbeat=False)
     assert dev.state == "halted" and not hal.is_open
 

@@ -6,8 +6,10 @@ import math
 
 try:
     from pamjoint.rig.firmware import protocol as P
+    from pamjoint.rig.firmware.device import Device
 except ImportError:  # MicroPython, in the firmware's folder
     import protocol as P
+    from device import Device
 
 TICK = 1000  # us: the tests sample at 1 kHz
 
@@ -73,3 +75,24 @@ def run(dev, hal, t_end, answer=None, heartbeat=True):
             if msg[0] == P.PEAK and answer is not None:
                 hal.inbox.append(P.encode(P.WIDTH, msg[1][0], answer))
         seen = len(hal.out)
+
+
+def running():
+    """A device started at t = 0 on the swing, after 2 s of it (a period measured)."""
+    hal = SwingHAL()
+    dev = Device(hal)
+    dev.receive(P.encode(P.START), 0)
+    run(dev, hal, 2000000)
+    return hal, dev
+
+
+def until_open(dev, hal):
+    """Tick until the valve opens; the time it opened."""
+    while not hal.is_open:
+        hal.t += TICK
+        dev.tick(hal.t)
+    return hal.t
+
+
+def widths_after(hal, t):
+    return [b - a for a, b in hal.pulses() if a >= t]
