@@ -1,3 +1,5 @@
+import signal
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -57,6 +59,14 @@ _REPORT: list[str] = []
 def report():
     """report(line): a line for the 'pamjoint numbers' block printed after the tests."""
     return _REPORT.append
+
+
+def pytest_configure(config):
+    # A suite started in the background by a non-interactive shell inherits Ctrl-C
+    # ignored (and its children would too): the tests of Ctrl-C need it as a terminal
+    # gives it, to this process and to the commands it starts.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_terminal_summary(terminalreporter):
