@@ -253,15 +253,14 @@ s.run(60)
 
 
 @pytest.mark.slow
-def test_host_killed_mid_pulse_the_valve_closes_within_the_watchdog():
+@pytest.mark.parametrize("runtime", ["cpython", "micropython"])
+def test_host_killed_mid_pulse_the_valve_closes_within_the_watchdog(runtime):
     """A host process killed (SIGKILL) while the valve is open: the device fires nothing
-    after the watchdog time and halts with the valve closed. (CPython's runtime: with
-    MicroPython's the simulator stops ticking the device once the host is killed, an
-    open defect of the MicroPython bridge: docs/rig.md, "Known limits".)"""
+    after the watchdog time and halts with the valve closed, on either runtime."""
     import subprocess
     import sys
 
-    sim = RigSimulator(PULSE, latency=0.016, jitter=0.005, runtime="cpython").start()
+    sim = RigSimulator(PULSE, latency=0.016, jitter=0.005, runtime=runtime).start()
     try:
         host = subprocess.Popen(
             [sys.executable, "-c", _HOST, sim.port], stdout=subprocess.PIPE, text=True
@@ -274,7 +273,10 @@ def test_host_killed_mid_pulse_the_valve_closes_within_the_watchdog():
         host.kill()
         host.wait()
         host.stdout.close()
-        time.sleep(2.0)
+        # 2 s of the rig's time (a runtime behind real time on a loaded machine takes longer)
+        t_halted, end = sim.plant.t + 2.0, time.monotonic() + 60
+        while sim.plant.t < t_halted and time.monotonic() < end:
+            time.sleep(0.01)
         assert sim.device.state == "halted" and not sim.plant.on
         t_host = sim.device.last_host * 1e-6  # the last line the device got
         assert max(a for a, _ in sim.pulses) <= t_host + 0.6 + 0.002

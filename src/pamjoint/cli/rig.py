@@ -159,7 +159,10 @@ def rig_run(
 )
 @click.option("--push", type=RATE, default=0.0, help="A push [rad/s] at --push-time.")
 @click.option("--push-time", type=TIME, default=None, help="When [s]; half-way by default.")
-@click.option("--duration", type=TIME, default=30.0, show_default=True, help="Real time [s].")
+@click.option(
+    "--duration", type=TIME, default=30.0, show_default=True,
+    help="The rig's time [s], run in real time (longer where the simulator falls behind).",
+)  # fmt: skip
 @click.option(
     "--seed",
     type=click.IntRange(0, 2**63 - 1),

@@ -12,9 +12,11 @@ def simulate_session(
     status=None, overwrite=False, **rig,
 ):  # fmt: skip
     """Run the host (:class:`RigSession` with a controller of :mod:`pamjoint.control`)
-    against the simulated rig over a pseudo-terminal for ``duration`` seconds; ``rig``
-    are :class:`RigSimulator`'s settings. Returns the simulator's report (with the
-    session's records)."""
+    against the simulated rig over a pseudo-terminal for ``duration`` seconds of the
+    rig's time (in real time: where the simulator falls behind, as MicroPython's runtime
+    can on a loaded machine, the run takes longer and its report says by how much);
+    ``rig`` are :class:`RigSimulator`'s settings. Returns the simulator's report (with
+    the session's records)."""
     from ..control import controller_for
     from ..validate import check_number
 
@@ -30,7 +32,9 @@ def simulate_session(
         with session:
             session.configure()
             session.start()
-            session.run(duration)
+            t_end = sim.plant.t + duration
+            while sim.running and sim.plant.t < t_end:
+                session.run(min(0.25, t_end - sim.plant.t))
     finally:
         sim.stop()
     out = sim.report()

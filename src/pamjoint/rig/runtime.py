@@ -65,8 +65,8 @@ class MicroPythonDevice:
     (its :class:`~pamjoint.rig.simulator.SimulatedHAL`: sensors, valve, link): each tick
     hands it the lines that reached the board and the sample, and takes back the lines
     it wrote and its valve. Reads as much of the device as the simulator's report asks
-    (``state``, ``rejected``, ``stale``, ``cut``, ``internal``, and ``cfg``: every setting
-    as the device confirmed it)."""
+    (``state``, ``rejected``, ``stale``, ``cut``, ``internal``, ``last_host``: the time of
+    the host's last line, and ``cfg``: every setting as the device confirmed it)."""
 
     def __init__(self, hal):
         self.hal = hal
@@ -81,6 +81,7 @@ class MicroPythonDevice:
             stderr=subprocess.PIPE, text=True, bufsize=1,
         )  # fmt: skip
         self.state, self.rejected, self.stale, self.cut, self.internal = "idle", 0, 0, 0, 0
+        self.last_host = 0
         self.cfg = dict(DEFAULTS)  # as the device confirmed them (its SET lines)
         self._sent = 0
 
@@ -116,7 +117,7 @@ class MicroPythonDevice:
                 f = reply.split()
                 self.state = f[1]
                 self.rejected, self.stale, self.cut = int(f[2]), int(f[3]), int(f[4])
-                self.internal = int(f[6])
+                self.internal, self.last_host = int(f[6]), int(f[7])
                 return
         raise RuntimeError(f"the MicroPython firmware stopped: {self._stderr()}")
 

@@ -273,6 +273,11 @@ class RigSimulator:
         self._thread.start()
         return self
 
+    @property
+    def running(self) -> bool:
+        """The rig is under way (started, not stopped, no error, the plant on its swing)."""
+        return self._thread is not None and self._thread.is_alive()
+
     def stop(self):
         self._stop.set()
         if self._thread is not None:

@@ -12,9 +12,9 @@ The simulator drives the time: on standard input it sends, one line each,
 
 and after each ``T`` it reads back, on standard output, ``O <hex>`` for each line the
 device wrote, ``V 0|1`` for each change of the valve, and last ``D <state> <rejected>
-<stale> <cut> <min_interval_ms> <internal>`` (the sample is done). ``ticks_us`` is the
-simulated time, never the wall clock: a slow interpreter makes the run slower, not
-different.
+<stale> <cut> <min_interval_ms> <internal> <last_host>`` (the sample is done).
+``ticks_us`` is the simulated time, never the wall clock: a slow interpreter makes the
+run slower, not different.
 """
 
 import sys
@@ -49,10 +49,8 @@ class UnixHAL:
 
     def _done(self):
         d = self.device
-        self.stdout.write(
-            "D %s %d %d %d %d %d\n"
-            % (d.state, d.rejected, d.stale, d.cut, d.cfg["min_interval_ms"], d.internal)
-        )
+        counts = (d.rejected, d.stale, d.cut, d.cfg["min_interval_ms"], d.internal, d.last_host)
+        self.stdout.write("D %s %d %d %d %d %d %d\n" % ((d.state,) + counts))
         self.stdout.flush()
 
     # --- the five calls of device.py, and the loop's sleep ------------------------------
