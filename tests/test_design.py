@@ -112,6 +112,24 @@ def test_unreachable_names_nearest(target):
     assert near.amplitude_deg == pytest.approx(e.value.nearest[0], abs=1e-6)
 
 
+def test_unreachable_without_the_nearest_is_refused_sooner_and_the_same():
+    """nearest=False (the design's candidates) refuses the same targets without naming a
+    nearest swing, in fewer of the kernels' calls, and finds the same settings where the
+    target is reachable."""
+    from pamjoint._numerics import tiers
+
+    calls = []
+    for nearest in (True, False):
+        before = tiers.kernel_calls()
+        with pytest.raises(Unreachable, match="outside the working area") as e:
+            pj.settings_for(40.0, 0.75, 0.1, nearest=nearest)
+        calls.append(tiers.kernel_calls() - before)
+        assert (e.value.nearest is None) == (not nearest)
+    assert calls[1] < calls[0]
+    both = [pj.settings_for(12.0, 0.8, 0.1, nearest=n) for n in (True, False)]
+    assert both[0].to_dict() == both[1].to_dict()
+
+
 def test_inverse_bad_input():
     with pytest.raises(ParameterError, match="period must be > 0 s and <= 1000 s, got -0.5"):
         pj.settings_for(10.0, -0.5, 0.1)

@@ -281,7 +281,7 @@ def test_the_question_with_mean_first_passage(real_joint):
     assert any("mean_first_passage" in a for a in d.active)
 
 
-@pytest.mark.slow
+@pytest.mark.long  # minutes: the README's check asks the 15 kPa question in CI
 def test_the_readme_question_on_a_muscle_from_its_curves():
     """The README's question on the 200 mm DMSP-10 of its curves, period free: the least
     air meets a million cycles under 10 kPa by itself (the requirement inactive, the
@@ -310,11 +310,18 @@ def test_the_readme_question_on_a_muscle_from_its_curves():
 
 @pytest.mark.slow
 def test_pareto_front(real_joint, tmp_path):
-    d = pj.design(AMPLITUDE, PERIOD, joint=real_joint, pareto="multiplier", pareto_points=4)
+    """The least air against a tightening bound on the multiplier, the period free (held,
+    each point of the front costs minutes): the air grows as the bound tightens."""
+    d = pj.design(AMPLITUDE, None, joint=real_joint, pareto="multiplier", pareto_points=3)
     air = [row["free_air_nl_min"] for row in d.front]
     bounds = [row["multiplier"] for row in d.front]
-    assert len(d.front) == 4 and air == sorted(air) and bounds == sorted(bounds, reverse=True)
+    assert len(d.front) == 3 and air == sorted(air) and bounds == sorted(bounds, reverse=True)
     assert air[0] == pytest.approx(d.value, rel=0.01)  # the loosest bound: the design itself
+    for row in d.front:  # each point swings as asked, inside its bound
+        pulse = pj.Pulse(row["p_nominal"], row["delta_p"], row["width"])
+        cycle = pj.find_limit_cycle(pulse, joint=real_joint)
+        assert abs(cycle.amplitude_deg - AMPLITUDE) < 1e-4
+        assert cycle.multiplier <= row["multiplier"] + 1e-9
     d.plot_front(save=tmp_path / "front.png")
     assert (tmp_path / "front.png").stat().st_size > 10_000
 

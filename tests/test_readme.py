@@ -30,6 +30,17 @@ def test_readme_examples_run_and_their_output_is_current(capsys):
     assert rc == 0, "README.md is out of date; run `python tools/readme.py`:\n" + diff[-4000:]
 
 
+def _readme_check(env: dict, what: str) -> None:
+    """The README's generator rerun with ``env`` finds the text the README holds."""
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "readme.py"), "--check"],
+        env={**os.environ, **env},
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, f"{what} the README reads:\n" + res.stdout[-4000:]
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(
     shutil.which("pamjoint") is None, reason="the pamjoint command is not installed"
@@ -38,14 +49,18 @@ def test_readme_examples_print_the_same_on_an_empty_cache(tmp_path):
     """Cold is warm: the README's generator rerun on an empty numba cache (every kernel
     interpreted or compiled afresh, in the background or in the call) finds the same text
     the warm run above finds."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty-cache")}
-    res = subprocess.run(
-        [sys.executable, str(ROOT / "tools" / "readme.py"), "--check"],
-        env=env,
-        capture_output=True,
-        text=True,
-    )
-    assert res.returncode == 0, "on an empty cache the README reads:\n" + res.stdout[-4000:]
+    _readme_check({"NUMBA_CACHE_DIR": str(tmp_path / "empty-cache")}, "on an empty cache")
+
+
+@pytest.mark.long
+@pytest.mark.skipif(
+    shutil.which("pamjoint") is None, reason="the pamjoint command is not installed"
+)
+def test_readme_numbers_hold_on_one_thread():
+    """Every number the README prints survives another thread count: its generator rerun
+    with one thread for pamjoint's maps, numba and the BLAS finds the same text."""
+    names = ("PAMJOINT", "NUMBA_NUM", "OMP_NUM", "OPENBLAS_NUM", "MKL_NUM")
+    _readme_check({f"{name}_THREADS": "1" for name in names}, "on one thread")
 
 
 def test_readme_quick_start_is_two_commands():
@@ -56,29 +71,6 @@ def test_readme_quick_start_is_two_commands():
     assert blocks[1].endswith('pip install ".[test]" && python -m pytest')
     ci = (ROOT / ".ci" / "run").read_text()
     assert blocks[1] in ci  # CI runs the README's test command
-
-
-@pytest.mark.slow
-@pytest.mark.skipif(
-    shutil.which("pamjoint") is None, reason="the pamjoint command is not installed"
-)
-def test_readme_numbers_hold_on_one_thread():
-    """Every number the README prints survives another thread count: its generator rerun
-    with one thread for pamjoint's maps, numba and the BLAS finds the same text."""
-    one = {
-        "PAMJOINT_THREADS": "1",
-        "NUMBA_NUM_THREADS": "1",
-        "OMP_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
-        "MKL_NUM_THREADS": "1",
-    }
-    res = subprocess.run(
-        [sys.executable, str(ROOT / "tools" / "readme.py"), "--check"],
-        env={**os.environ, **one},
-        capture_output=True,
-        text=True,
-    )
-    assert res.returncode == 0, "on one thread the README reads:\n" + res.stdout[-4000:]
 
 
 def test_readme_command_synopsis_names_only_options_that_exist():

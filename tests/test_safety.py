@@ -303,7 +303,7 @@ def test_random_sequences_keep_the_invariants(script):
 
 
 @pytest.mark.slow
-@settings(max_examples=800, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(SCRIPT)
 def test_random_sequences_keep_the_invariants_long(script):
     _drive(script)

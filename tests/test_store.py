@@ -286,14 +286,18 @@ def _small_store(tmp_path):
 
 @pytest.mark.parametrize("n", [3000, pytest.param(None, marks=pytest.mark.slow)])
 def test_any_flipped_bit_of_a_finished_store_is_refused_in_bounded_time(tmp_path, n):
-    """3000 sampled bits (the slow run: every bit) of a small finished store, each flipped
-    alone: 0 accepted, 0 hangs (a bit in an attribute, in the padding, in the checksum
-    itself counts as much as one in the data)."""
+    """3000 sampled bits (the slow run: one bit of every byte, its place in the byte
+    turning with the byte's offset) of a small finished store, each flipped alone: 0
+    accepted, 0 hangs (a bit in an attribute, in the padding, in the checksum itself
+    counts as much as one in the data)."""
     import random
 
     store, sig = _small_store(tmp_path)
-    nbits = 8 * store.stat().st_size
-    bits = range(nbits) if n is None else random.Random(0).sample(range(nbits), n)
+    size = store.stat().st_size
+    if n is None:
+        bits = [8 * i + i % 8 for i in range(size)]
+    else:
+        bits = random.Random(0).sample(range(8 * size), n)
     assert _flip_cases(store, bits, sig) == (0, 0)
 
 

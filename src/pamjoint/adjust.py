@@ -150,6 +150,7 @@ def settings_for(
     guess: tuple[float, float] | None = None,
     amplitude_tol: float = 1e-7,
     period_tol: float = 1e-9,
+    nearest: bool = True,
 ) -> LimitCycle:
     """The settings (P_N, dP) whose limit cycle has the wanted amplitude and period.
 
@@ -173,6 +174,11 @@ def settings_for(
         or without a cycle.
     amplitude_tol, period_tol : float
         Tolerances on the amplitude [deg] and the period [s].
+    nearest : bool
+        When the target is out of reach, search for the nearest reachable swing to name
+        it (seconds of work); ``False`` raises ``Unreachable`` without it, for a caller
+        that only needs to know (the design's candidates). The settings found are the
+        same either way.
 
     Returns
     -------
@@ -212,6 +218,11 @@ def settings_for(
                 break
     if cycle is not None:
         return cycle
+    if not nearest:
+        raise Unreachable(
+            f"amplitude {amplitude_deg:g} deg with period {period:g} s at width {width:g} s "
+            f"is outside the working area (searched from {len(starts)} starts)"
+        )
     tried = [best[1], *(c for c in starts if c is not best[1])]
     found = [_nearest(joint, width, target, c) for c in tried]
     nearest = min(found, key=lambda c: _scaled(c, target))

@@ -435,7 +435,7 @@ class _Evaluator:
         self.solves += 1
         for guess in (self.pressures, None):
             try:
-                c = settings_for(amp, per, st["width"], joint=joint, guess=guess)
+                c = settings_for(amp, per, st["width"], joint=joint, guess=guess, nearest=False)
             except (OutcomeError, ParameterError):
                 continue
             (plo, phi), (dlo, dhi) = self.problem.pressure_box
