@@ -83,5 +83,11 @@ def test_ctrl_c_while_the_command_starts_is_one_line(delay):
     _, err = p.communicate(timeout=120)
     if p.returncode == 0:
         pytest.skip("the command had finished before the signal")
+    if p.returncode == -signal.SIGINT and not err:
+        # killed by the signal's default action without a word: it came while Python's
+        # own start or end was in force (on a loaded machine the start can outlast the
+        # delay, the end can meet it); an interrupt in pamjoint's code prints a line, and
+        # one it let through would print a traceback
+        pytest.skip("the signal came before Python's start or after its end")
     assert p.returncode == 130 and "Traceback" not in err, err
     assert err.strip().splitlines() == ["pamjoint: interrupted (nothing was kept)"], err
