@@ -3,7 +3,6 @@ real browser (Debian's chromium driven by Selenium through chromedriver; require
 which installs both)."""
 
 import os
-import shutil
 import socket
 import subprocess
 import sys
@@ -18,6 +17,9 @@ from pamjoint import walking
 from pamjoint.errors import ParameterError
 from pamjoint.explore import compute as C
 from pamjoint.explore.server import Background, check_port
+
+from .browser import TEXT, chromium, enter, wait_for
+from .browser import text as shown_text
 
 # three settings inside the working area, one without a cycle, one a joint refuses
 SETTINGS = [(2.0e5, 0.6e5, 0.08), (1.2e5, 0.3e5, 0.15), (2.6e5, 0.5e5, 0.05)]
@@ -224,20 +226,12 @@ def test_explore_serves_on_localhost_and_stops_on_ctrl_c():
 
 # --- in a real browser -------------------------------------------------------------------
 def _browser():
-    try:
-        from selenium import webdriver
-        from selenium.webdriver.chrome.service import Service
-    except ImportError:
-        webdriver = None
-    driver = shutil.which("chromedriver")
-    if webdriver is None or driver is None or not shutil.which("chromium"):
+    driver = chromium()
+    if driver is None:
         if os.environ.get("CI"):
             pytest.fail("chromium, chromium-driver and selenium are required in CI")
         pytest.skip("needs chromium, chromium-driver (apt) and selenium (pip)")
-    options = webdriver.ChromeOptions()
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1500,1300"):
-        options.add_argument(flag)
-    return webdriver.Chrome(service=Service(driver), options=options)
+    return driver
 
 
 @pytest.fixture(scope="module")
@@ -256,66 +250,6 @@ def browser():
     driver.quit()
 
 
-_TEXT = """
-function text(n) {
-  let s = "";
-  if (n.shadowRoot) s += text(n.shadowRoot);
-  for (const c of n.childNodes) {
-    if (c.nodeType === 3) s += c.textContent;
-    else if (c.nodeType === 1 && c.tagName !== "STYLE" && c.tagName !== "SCRIPT") s += text(c);
-  }
-  return s;
-}
-function input(n) {
-  if (n.tagName === "INPUT") return n;
-  for (const c of [n.shadowRoot, ...n.children]) {
-    if (c) { const r = input(c); if (r) return r; }
-  }
-  return null;
-}
-"""
-# type a value into the input of #name and press Enter; wait until #watch shows something
-# else: [ms from the change to the new text, the text]
-_ENTER = (
-    _TEXT
-    + """
-const [name, value, watch, done] = arguments;
-const shown = document.getElementById(watch), before = text(shown).trim();
-const box = input(document.getElementById(name));
-const t0 = performance.now();
-box.value = value;
-box.dispatchEvent(new Event("change"));
-(function poll() {
-  const now = text(shown).trim();
-  if (now !== before) done([performance.now() - t0, now]);
-  else if (performance.now() - t0 > 10000) done([-1, now]);
-  else setTimeout(poll, 2);
-})();
-"""
-)
-
-
-def _text(browser, name):
-    return browser.execute_script(
-        _TEXT + "const e = document.getElementById(arguments[0]); return e && text(e).trim();",
-        name,
-    )
-
-
-def _wait_for(browser, name, until, timeout=60.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        value = _text(browser, name)
-        if value and until(value):
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"#{name} never showed what was expected (last: {value!r})")
-
-
-def _enter(browser, name, value, watch):
-    return browser.execute_async_script(_ENTER, name, value, watch)
-
-
 @pytest.mark.slow
 def test_joint_page_in_chromium(served, browser, tmp_path, report):
     """Three settings typed into the page show find_limit_cycle's amplitude to 1e-3 deg,
@@ -323,28 +257,28 @@ def test_joint_page_in_chromium(served, browser, tmp_path, report):
     test's); a setting without a cycle shows its status; bad text is shown beside its field;
     no traceback anywhere."""
     browser.get(served.url)
-    first = _wait_for(browser, "amplitude", lambda s: s not in ("–", ""))
+    first = wait_for(browser, "amplitude", lambda s: s not in ("–", ""))
     assert abs(float(first) - pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1)).amplitude_deg) < 1e-3
     times = []
     for pn, dp, dt in SETTINGS:
         for name, value in (("p_nominal", f"{pn / 1e3:g}kPa"), ("delta_p", f"{dp:g}")):
-            _enter(browser, name, value, "amplitude")
-        ms, shown = _enter(browser, "width", f"{dt * 1e3:g}ms", "amplitude")
+            enter(browser, name, value, "amplitude")
+        ms, shown = enter(browser, "width", f"{dt * 1e3:g}ms", "amplitude")
         expected = pj.find_limit_cycle(pj.Pulse(pn, dp, dt)).amplitude_deg
-        _wait_for(browser, "amplitude", lambda s, e=expected: abs(float(s) - e) < 1e-3)
+        wait_for(browser, "amplitude", lambda s, e=expected: abs(float(s) - e) < 1e-3)
         assert ms >= 0, "the page did not change within 10 s of the input"
         times.append(ms)
     report(f"explorer: amplitude shown {', '.join(f'{t:.0f}' for t in times)} ms after input")
     # a setting without a cycle: its status in words, the numbers blank
     for name, value in zip(("p_nominal", "delta_p", "width"), OVER_TOP, strict=True):
-        _enter(browser, name, f"{value:g}", "status")
-    status = _wait_for(browser, "status", lambda s: "last setting with a cycle" in s)
+        enter(browser, name, f"{value:g}", "status")
+    status = wait_for(browser, "status", lambda s: "last setting with a cycle" in s)
     assert any(word in status for word in ("over the top", "thread length", "half"))
-    assert _text(browser, "amplitude") == "–"
+    assert shown_text(browser, "amplitude") == "–"
     # bad input: beside the field, nothing else changes
-    _enter(browser, "delta_p", "forty", "delta_p")
-    assert "delta_p must be a number in Pa" in _text(browser, "delta_p")
-    page = browser.execute_script(_TEXT + "return text(document.body);")
+    enter(browser, "delta_p", "forty", "delta_p")
+    assert "delta_p must be a number in Pa" in shown_text(browser, "delta_p")
+    page = browser.execute_script(TEXT + "return text(document.body);")
     assert "Traceback" not in page and "internal error" not in page
     shot = tmp_path / "joint.png"
     browser.save_screenshot(str(shot))
@@ -355,13 +289,13 @@ def test_joint_page_in_chromium(served, browser, tmp_path, report):
 def test_walker_page_in_chromium(served, browser):
     browser.get(served.url + "walker")
     gait = walking.find_gait(walking.PneumaticWalker(), walking.LEVEL_GROUND_PULSE)
-    shown = _wait_for(browser, "speed", lambda s: s not in ("–", ""))
+    shown = wait_for(browser, "speed", lambda s: s not in ("–", ""))
     assert abs(float(shown) - gait.speed) < 1e-5
     pulse = pj.Pulse(2.0e5, 1.2e5, 0.09)
-    ms, shown = _enter(browser, "delta_p", "120kPa", "speed")
-    _enter(browser, "width", "90ms", "speed")
+    ms, shown = enter(browser, "delta_p", "120kPa", "speed")
+    enter(browser, "width", "90ms", "speed")
     expected = walking.find_gait(walking.PneumaticWalker(), pulse).speed
-    _wait_for(browser, "speed", lambda s: abs(float(s) - expected) < 1e-5)
+    wait_for(browser, "speed", lambda s: abs(float(s) - expected) < 1e-5)
     assert ms >= 0, "the page did not change within 10 s of the input"
 
 
@@ -373,7 +307,7 @@ def test_a_closed_tab_frees_its_session(served, browser):
     first = browser.current_window_handle
     browser.switch_to.new_window("tab")
     browser.get(served.url + "walker")
-    _wait_for(browser, "speed", lambda s: s not in ("–", ""))
+    wait_for(browser, "speed", lambda s: s not in ("–", ""))
     opened = served.sessions("/walker")
     running = sum(not r.closed for r in _RUNNERS)
     assert opened >= 1 and running >= 1

@@ -256,7 +256,7 @@ def test_cli_json(run_cli):
     )
 
 
-@pytest.mark.slow
+@pytest.mark.long  # minutes: the README's check asks the question (15 kPa) in CI
 def test_the_question_with_mean_first_passage(real_joint):
     """The README's question: 10 kPa of dP noise, at least 1e6 cycles between failures."""
     d = pj.design(

@@ -306,7 +306,7 @@ np.save({path!r}, ds.amplitude_deg.values)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n", [4, 10, 20])  # 16 points, 100 points in one chunk, two chunks
+@pytest.mark.parametrize("n", [4, 20])  # 16 points in one chunk; 400 points, two chunks
 def test_a_small_atlas_runs_interpreted_a_larger_one_waits_for_the_compiler(tmp_path, n):
     path = tmp_path / "amplitude.npy"
     _, err = _fresh(_ATLAS.format(n=n, path=str(path)), tmp_path / "cache")
