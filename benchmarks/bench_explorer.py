@@ -80,10 +80,12 @@ def main():
             f"{r['first_ms']:.0f} ms, later ones median {statistics.median(later):.0f} ms, "
             f"longest {max(later):.0f} ms ({len(later)} updates)"
         )
+    later = statistics.median(rows["warm cache"]["later_ms"])
     print(
         f"one cycle: find_limit_cycle {1e3 * ours:.1f} ms, the scipy reference "
-        f"{1e3 * ref:.0f} ms: a page update is {ref * 1e3 / rows['warm cache']['first_ms']:.1f}"
-        f" x faster than the reference's solve alone"
+        f"{1e3 * ref:.0f} ms; a warm page's later update (the cycle, two periods simulated, "
+        f"the push response, the figures sent and drawn) takes {later / (1e3 * ref):.2f} x "
+        f"the reference's cycle alone"
     )
     if "--save" in sys.argv:
         save("explorer", {"sessions": rows, "cycle_s": ours, "reference_cycle_s": ref})
