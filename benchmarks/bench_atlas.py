@@ -28,9 +28,9 @@ from _common import best_of, reference_cycle, save
 
 import pamjoint as pj
 from pamjoint import status as S
-from pamjoint import sweep as _sweep
 from pamjoint._numerics import layout as L
 from pamjoint._numerics.pack import cycles_for, new_workspaces, pack_one
+from pamjoint.atlas import atlas as _sweep
 
 
 @contextlib.contextmanager

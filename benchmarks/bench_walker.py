@@ -15,7 +15,7 @@ import numpy as np
 from _common import best_of, save
 from tests.reference.walkers import reference_compass_gait, reference_simplest_gait
 
-from pamjoint import walking as w
+from pamjoint.model import walking as w
 
 
 def main():

@@ -22,7 +22,7 @@ ds = pj.atlas(
     WIDTH,
     axes={"radius": [0.02, 0.025, 0.03]},
 )
-print(pj.sweep.summary(ds)["status_counts"])
+print(pj.atlas_summary(ds)["status_counts"])
 
 best = None
 for radius in ds.radius.values:

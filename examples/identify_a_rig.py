@@ -1,7 +1,7 @@
 """Identify a rig from its records, then check the model against a pulsed run.
 
 The three records a rig gives (a free swing, a stretch test of one muscle, a pulsed run)
-are made here by ``pamjoint.synthetic`` from a joint whose damping and braid differ from
+are made here by ``pamjoint.analysis.synthetic`` from a joint whose damping and braid differ from
 the paper's; with a real rig, pass your own CSV files instead. Run it with
 ``python examples/identify_a_rig.py``; it writes ``rig.toml`` and ``rig.png``.
 """

@@ -11,7 +11,7 @@ Run it with ``python examples/least_air.py``; it writes ``least_air.png`` and
 import numpy as np
 
 import pamjoint as pj
-from pamjoint.adjust import settings_for
+from pamjoint.analysis.inverse import settings_for
 from pamjoint.errors import OutcomeError
 from pamjoint.plotting import save_figure
 

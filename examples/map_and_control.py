@@ -11,7 +11,7 @@ import numpy as np
 import pamjoint as pj
 
 ds = pj.atlas(np.linspace(1e5, 3e5, 41), np.linspace(2e4, 1e5, 41), 0.1)
-summary = pj.sweep.summary(ds)
+summary = pj.atlas_summary(ds)
 print(summary["status_counts"])
 pj.plotting.save_figure(pj.plotting.plot_atlas(ds), "map.png")
 

@@ -26,7 +26,7 @@ from pamjoint._numerics import layout as L
 from pamjoint._numerics.engine import register
 from pamjoint._numerics.pack import header
 from pamjoint._numerics.variational import variational
-from pamjoint.periodic import PeriodicOrbit
+from pamjoint.analysis.periodic import PeriodicOrbit
 from pamjoint.status import OVER_TOP
 
 TAG = 7  # any tag no other plant has

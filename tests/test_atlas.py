@@ -14,7 +14,7 @@ from click.testing import CliRunner
 
 import pamjoint as pj
 from pamjoint import status as S
-from pamjoint import sweep as A
+from pamjoint.atlas import atlas as A
 from pamjoint.cli import main
 from pamjoint.errors import ParameterError
 
@@ -209,7 +209,7 @@ def test_killed_cli_run_resumes(tmp_path):
     with xr.open_dataset(store, engine="h5netcdf") as ds:
         ds = ds.load()
     direct = pj.atlas(np.linspace(1e5, 3e5, 60), np.linspace(2e4, 1e5, 60), 0.1)
-    from pamjoint.store import _stored_digest, content_digest
+    from pamjoint.atlas.store import _stored_digest, content_digest
 
     assert _stored_digest(Path(store)) == content_digest(Path(store))  # the whole file's sum
     xr.testing.assert_identical(ds, direct)

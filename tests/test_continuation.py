@@ -9,8 +9,8 @@ import pytest
 from scipy.optimize import brentq
 
 import pamjoint as pj
-from pamjoint import walking as w
 from pamjoint.errors import NoLimitCycle, ParameterError
+from pamjoint.model import walking as w
 
 from .reference.joint_model import LimitReached, reference_cycle
 from .reference.walkers import reference_compass_gait, reference_simplest_gait, simplest_step

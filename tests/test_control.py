@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import pamjoint as pj
+from pamjoint.analysis.control import LoopStabilityWarning, closed_loop_multiplier, push_response
 from pamjoint.cli import main
-from pamjoint.control import LoopStabilityWarning, closed_loop_multiplier, push_response
 from pamjoint.errors import ParameterError
 
 from .conftest import PAPER_PULSE

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
-from pamjoint import robustness as R
+from pamjoint.analysis import robustness as R
 from pamjoint.errors import ParameterError
 
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
@@ -94,7 +94,7 @@ def _indicator_norm(model, first_par, e, steps=300):
     """The indicators' deviations after one cycle with ``first_par`` (the disturbance e),
     iterating the map: sqrt(sum of squares) / e."""
     from pamjoint._numerics import layout as L
-    from pamjoint.branch import map_once
+    from pamjoint.analysis.continuation import map_once
 
     y, total, par = model.y.copy(), 0.0, first_par
     period0 = map_once(model.work, model.m, model.par, model.y, int(model.par[L.P_NBASE]))[4]
@@ -113,7 +113,7 @@ def _indicator_norm(model, first_par, e, steps=300):
 def test_gait_sensitivity_norm_of_other_disturbances(cycle):
     """A slope 1e-4 rad steeper for one step of Garcia's walker, a pulse 100 Pa higher
     once for the joint: the norm against the map iterated."""
-    from pamjoint import walking as w
+    from pamjoint.model import walking as w
 
     g = w.find_gait(w.SimplestWalker(0.009))
     model = R._Model(g)
@@ -159,7 +159,7 @@ def test_mean_first_passage_by_monte_carlo():
 
 
 def test_walker_push_and_robustness_map():
-    from pamjoint import walking as w
+    from pamjoint.model import walking as w
 
     walker = w.SimplestWalker(0.009)
     g = w.find_gait(walker)
@@ -217,7 +217,7 @@ def test_cli_robustness(tmp_path):
 def test_walker_mean_first_passage_by_monte_carlo():
     """Garcia's walker on rough ground (slope noise per step): the chain on the mesh of
     visited states against the mean of 400 noisy walks."""
-    from pamjoint import walking as w
+    from pamjoint.model import walking as w
 
     g = w.find_gait(w.SimplestWalker(0.009))
     std = 0.002
@@ -238,7 +238,7 @@ def test_absorption_time_keeps_its_accuracy_when_failure_is_rare():
     back to the first otherwise: n/eps steps exactly (n a lap, 1/eps laps). The plain
     solve of (I - Q) m = 1 loses every digit once eps nears the round-off of 1; state
     reduction keeps them. A random chain agrees with the plain solve where both hold."""
-    from pamjoint.robustness import absorption_time
+    from pamjoint.analysis.robustness import absorption_time
 
     n = 50
     for eps in (1e-3, 1e-12, 1e-20):

@@ -33,7 +33,7 @@ FILES = (DOCS / "files.md").read_text() if (DOCS / "files.md").exists() else ""
 
 
 def test_files_page_lists_every_measurement_column_with_its_range():
-    from pamjoint.identify import COLUMNS
+    from pamjoint.analysis.identify import COLUMNS
 
     rows = _table_rows(FILES, "| column | meaning | range |")
     assert [r[0].strip("`") for r in rows] == list(COLUMNS)
@@ -47,7 +47,7 @@ def test_files_page_lists_every_measurement_column_with_its_range():
 
 
 def test_files_page_lists_every_atlas_variable_with_its_unit():
-    from pamjoint.sweep import _VARIABLES
+    from pamjoint.atlas.atlas import _VARIABLES
 
     rows = _table_rows(FILES, "| variable | unit | meaning |")
     listed = {r[0].strip("`"): r[1] for r in rows}

@@ -244,7 +244,7 @@ def test_one_signature_per_kernel(tmp_path, monkeypatch):
     import pamjoint._numerics as numerics
     from pamjoint._numerics.engine import kernels, plants
     from pamjoint._numerics.layout import PLANT_JOINT
-    from pamjoint.walking import PneumaticWalker, SimplestWalker, find_gait, simulate_walk
+    from pamjoint.model.walking import PneumaticWalker, SimplestWalker, find_gait, simulate_walk
 
     for walker in (SimplestWalker(0.009), PneumaticWalker()):  # each walker's set too
         find_gait(walker)
@@ -337,9 +337,9 @@ def test_every_orbit_answers_what_the_analyses_ask():
     """A LimitCycle and both walkers' Gaits: kind, plant, and a map vector and section point
     on which one period of the map returns to the point (so an analysis needs no type)."""
     from pamjoint._numerics.pack import new_workspaces
-    from pamjoint.branch import map_once
-    from pamjoint.periodic import PeriodicOrbit
-    from pamjoint.walking import PneumaticWalker, SimplestWalker, find_gait
+    from pamjoint.analysis.continuation import map_once
+    from pamjoint.analysis.periodic import PeriodicOrbit
+    from pamjoint.model.walking import PneumaticWalker, SimplestWalker, find_gait
 
     orbits = [
         pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1)),

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
-from pamjoint import walking
 from pamjoint.errors import ParameterError
 from pamjoint.explore import compute as C
 from pamjoint.explore.server import Background, check_port
+from pamjoint.model import walking
 
 from .browser import TEXT, chromium, enter, wait_for
 from .browser import text as shown_text

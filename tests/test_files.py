@@ -113,9 +113,9 @@ def test_reproduction_files_are_read_back(tmp_path):
         assert [r["key"] for r in csv.DictReader(fh)] == [r["key"] for r in rows]
     with open(out / "table1.csv", newline="") as fh:
         t1 = {r["name"]: r for r in csv.DictReader(fh)}
-    for name in pj.joint.TABLE_I:
+    for name in pj.model.joint.TABLE_I:
         assert float(t1[name]["value"]) == getattr(pj.Joint(), name)
-        assert t1[name]["description"] == pj.joint.FIELDS[name].description
+        assert t1[name]["description"] == pj.model.joint.FIELDS[name].description
     cli("reproduce", "-o", out)  # its own folder: written again without asking
 
 

@@ -7,10 +7,10 @@ import pytest
 from click.testing import CliRunner
 
 import pamjoint as pj
-from pamjoint import identify, synthetic
+from pamjoint.analysis import identify, synthetic
+from pamjoint.analysis.identify import MeasurementError
 from pamjoint.cli import main
 from pamjoint.errors import ParameterError
-from pamjoint.identify import MeasurementError
 
 from .reference.joint_model import (
     reference_free_swing,
@@ -131,7 +131,7 @@ def test_compare_pulsed_run(joint, tmp_path):
 
 
 def test_synthetic_measurements_are_the_models(joint):
-    """pamjoint.synthetic (for users without a rig yet) makes what the model predicts: its
+    """pamjoint.analysis.synthetic (for users without a rig yet) makes what the model predicts: its
     noise-free records equal the independent model's."""
     sw = synthetic.free_swing(joint=joint, noise_theta=0.0, seed=0)
     np.testing.assert_allclose(sw["theta_rad"], _free_swing(joint)["theta_rad"], atol=1e-9)

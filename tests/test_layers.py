@@ -1,16 +1,23 @@
-"""The package's layers: plotting draws what it is given (it imports no analysis), and
-checks of output paths live with the other output checks; importing the package loads no
-heavy library."""
+"""The package's layers: folders whose imports run down (apps -> atlas -> analysis ->
+model -> _numerics), a short top, each public concept in a module of its name, the old
+module paths still working with a warning; plotting draws what it is given (it imports no
+analysis), and checks of output paths live with the other output checks; importing the
+package loads no heavy library."""
 
 import ast
+import importlib
+import inspect
+import sys
 from pathlib import Path
 
+import pytest
+
 import pamjoint
-from pamjoint import outputs, plotting
+from pamjoint import _moved, outputs, plotting
 
 SRC = Path(pamjoint.__file__).parent
 # what a drawing may use of the package: errors, checks, the joint's geometry and statuses
-LEAF_IMPORTS = {"errors", "outputs", "progress", "validate", "joint", "muscle", "status", "units"}
+LEAF_IMPORTS = {"errors", "outputs", "progress", "validate", "model", "status", "units"}
 
 
 def _package_imports(path: Path) -> set[str]:
@@ -30,7 +37,7 @@ def test_plotting_imports_no_analysis():
 
 def test_the_walk_through_the_imports_finds_analyses():
     """The check above can fail: an analysis module's imports are found."""
-    assert "limit_cycle" in _package_imports(SRC / "pneumatics.py")
+    assert "limit_cycle" in _package_imports(SRC / "analysis" / "pneumatics.py")
 
 
 def test_path_checks_are_output_checks():
@@ -47,8 +54,18 @@ def test_the_command_line_is_a_package_of_short_modules():
         assert n <= 500, f"{path.name} has {n} lines"
 
 
+LAYERED = ("model", "analysis", "atlas")  # folders whose modules are nodes of their own
+
+
+def _node(name: str) -> str:
+    """The graph's node of module ``name``: a module of a layer (``pamjoint.model.joint``),
+    else the first level (``pamjoint.cli``, ``pamjoint._numerics``, ``pamjoint.errors``)."""
+    parts = name.split(".")
+    return ".".join(parts[:3] if len(parts) > 2 and parts[1] in LAYERED else parts[:2])
+
+
 def _module_graph() -> dict:
-    """pamjoint's modules (first level: ``pamjoint.x``) and the others each imports,
+    """pamjoint's modules (nodes as :func:`_node` says) and the others each imports,
     function-level imports included."""
     graph = {}
     for path in SRC.rglob("*.py"):
@@ -57,19 +74,144 @@ def _module_graph() -> dict:
         rel = path.relative_to(SRC.parent).with_suffix("").parts
         name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
         package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
-        first = ".".join(name.split(".")[:2])
+        first = _node(name)
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.level:
                 base = package.split(".")[: len(package.split(".")) - node.level + 1]
                 target = ".".join(base + ([node.module] if node.module else []))
-                targets = (
-                    [target + "." + a.name for a in node.names] if not node.module else [target]
-                )
+                modules = not node.module or target in LAYERED_PACKAGES  # from ..model import x
+                targets = [target + "." + a.name for a in node.names] if modules else [target]
                 for t in targets:
-                    other = ".".join(t.split(".")[:2])
-                    if other != first and other != "pamjoint":
+                    other = _node(t)
+                    if other != first and other != "pamjoint" and other not in LAYERED_PACKAGES:
                         graph.setdefault(first, set()).add(other)
     return graph
+
+
+LAYERED_PACKAGES = {f"pamjoint.{f}" for f in LAYERED}  # their __init__ holds a docstring only
+# the layers, top down; a module outside them is a leaf any layer may use
+LAYERS = {"cli": 5, "explore": 5, "rig": 5, "report": 5, "claims": 5}
+LAYERS |= {"atlas": 4, "analysis": 3, "model": 2, "_numerics": 1}
+# the imports that run up, each for a reason
+UPWARD = {
+    # the kernels call the laws' compiled formulas, which live with the laws
+    ("pamjoint._numerics", "pamjoint.model.muscle"),
+    ("pamjoint._numerics", "pamjoint.model.valve"),
+    # the inverse's first guesses and the scheduled controller are read off a small atlas
+    ("pamjoint.analysis.inverse", "pamjoint.atlas.atlas"),
+    ("pamjoint.analysis.control", "pamjoint.atlas.atlas"),
+    # walking.py still holds the gaits and the gait atlas beside the walkers (issue 42)
+    ("pamjoint.model.walking", "pamjoint.analysis.feedback"),
+    ("pamjoint.model.walking", "pamjoint.analysis.limit_cycle"),
+    ("pamjoint.model.walking", "pamjoint.analysis.periodic"),
+    ("pamjoint.model.walking", "pamjoint.analysis.simulate"),
+    ("pamjoint.model.walking", "pamjoint.atlas.engine"),
+}
+
+
+def _layer(name: str):
+    parts = name.split(".")
+    return LAYERS.get(parts[1]) if len(parts) > 1 else None
+
+
+def _upward(graph) -> set:
+    """The imports of ``graph`` from a layer to a higher one, or from a leaf to a layer
+    (plotting may read the models it draws)."""
+    found = set()
+    for a, targets in graph.items():
+        for b in targets:
+            la, lb = _layer(a), _layer(b)
+            if lb is None or (la is not None and lb <= la):
+                continue
+            if a in ("pamjoint", "pamjoint.__main__") or (a, lb) == ("pamjoint.plotting", 2):
+                continue  # the package re-exports the API; plotting reads the models it draws
+            found.add((a, b))
+    return found
+
+
+def test_the_imports_run_down_the_layers():
+    up = _upward(_module_graph())
+    assert up <= UPWARD, f"imports running up: {sorted(up - UPWARD)}"
+    assert UPWARD <= up, f"no longer running up (take them off UPWARD): {sorted(UPWARD - up)}"
+
+
+def test_the_layer_check_can_fail():
+    graph = {"pamjoint.model.joint": {"pamjoint.analysis.limit_cycle"}, "pamjoint.units": set()}
+    graph["pamjoint.errors"] = {"pamjoint.atlas.store"}
+    assert _upward(graph) == {
+        ("pamjoint.model.joint", "pamjoint.analysis.limit_cycle"),
+        ("pamjoint.errors", "pamjoint.atlas.store"),
+    }
+
+
+def test_the_top_of_the_package_is_short():
+    top = sorted(p.name for p in SRC.glob("*.py"))
+    assert len(top) <= 15, f"{len(top)} modules at the top: {top}"
+    for folder in (*LAYERED, "_numerics", "cli", "explore", "rig"):
+        assert (SRC / folder / "__init__.py").is_file(), folder
+
+
+@pytest.mark.parametrize(
+    "name, module",
+    [
+        ("atlas", "pamjoint.atlas.atlas"),
+        ("continuation", "pamjoint.analysis.continuation"),
+        ("envelope", "pamjoint.analysis.envelope"),
+        ("design", "pamjoint.analysis.design"),
+        ("settings_for", "pamjoint.analysis.inverse"),
+        ("find_limit_cycle", "pamjoint.analysis.limit_cycle"),
+        ("simulate", "pamjoint.analysis.simulate"),
+        ("mean_first_passage", "pamjoint.analysis.robustness"),
+        ("Joint", "pamjoint.model.joint"),
+    ],
+)
+def test_each_concept_lives_in_a_module_of_its_name(name, module):
+    assert getattr(pamjoint, name).__module__ == module
+
+
+@pytest.mark.parametrize("old", sorted(_moved.MOVED))
+def test_an_old_module_path_works_with_a_warning(old, monkeypatch):
+    new = importlib.import_module(f"pamjoint.{_moved.MOVED[old]}")
+    _forget(old, monkeypatch)
+    with pytest.warns(DeprecationWarning, match=f"pamjoint.{old} has moved to {new.__name__}"):
+        assert importlib.import_module(f"pamjoint.{old}") is new
+
+
+def _forget(old: str, monkeypatch) -> None:
+    """As if ``pamjoint.<old>`` had never been imported (the import machinery keeps a
+    module in sys.modules and as an attribute of its package) while the test runs, and
+    nothing of the test's import left behind once it ends."""
+    name, public = f"pamjoint.{old}", old in pamjoint.__dict__
+    monkeypatch.delitem(sys.modules, name, raising=False)
+    if public:
+        monkeypatch.delattr(pamjoint, old)  # put back when the test ends
+    request_cleanup.append((name, old, public))
+
+
+request_cleanup: list = []
+
+
+@pytest.fixture(autouse=True)
+def _no_old_module_left():
+    yield
+    while request_cleanup:
+        name, old, public = request_cleanup.pop()
+        sys.modules.pop(name, None)
+        if not public:
+            pamjoint.__dict__.pop(old, None)
+
+
+def test_an_old_module_is_an_attribute_with_a_warning(monkeypatch):
+    _forget("branch", monkeypatch)
+    with pytest.warns(DeprecationWarning, match="pamjoint.branch has moved"):
+        assert pamjoint.branch.continuation is pamjoint.continuation
+    with pytest.raises(AttributeError, match="no attribute 'nonesuch'"):
+        pamjoint.nonesuch  # noqa: B018
+
+
+def test_the_public_modules_keep_their_names_without_a_warning():
+    for name in ("identify", "pneumatics", "presets", "synthetic", "valve", "plotting"):
+        assert inspect.ismodule(getattr(pamjoint, name))
 
 
 def _cycle(graph):
@@ -126,7 +268,7 @@ def test_the_layout_check_can_fail(tmp_path):
     for text in ("from ._numerics import layout as L\n", "from .._numerics.layout import NRES\n"):
         (tmp_path / "m.py").write_text(text)
         assert _reads_the_layout(tmp_path / "m.py")
-    assert not _reads_the_layout(SRC / "limit_cycle.py")
+    assert not _reads_the_layout(SRC / "analysis" / "limit_cycle.py")
 
 
 # what `import pamjoint` must not load: each costs a start-up a cached first cycle can't
@@ -151,3 +293,10 @@ def test_importing_pamjoint_loads_no_heavy_library():
 
 def test_the_heavy_library_check_can_fail():
     assert "scipy.optimize" in _loaded_by_import("pamjoint", "scipy.optimize")
+
+
+def test_the_architecture_page_names_every_module_of_the_layers():
+    page = (SRC.parent.parent / "docs" / "architecture.md").read_text()
+    for folder in LAYERED:
+        for path in sorted((SRC / folder).glob("[!_]*.py")):
+            assert f"`{path.stem}`" in page, f"docs/architecture.md does not name {path}"

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pamjoint import muscle
+from pamjoint.model import muscle
 
 
 def test_force_equals_eq5_original_form(joint):

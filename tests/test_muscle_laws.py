@@ -11,10 +11,10 @@ import pytest
 from click.testing import CliRunner
 
 import pamjoint as pj
-from pamjoint import presets
 from pamjoint.cli import main
 from pamjoint.errors import NoLimitCycle, ParameterError
-from pamjoint.walking import PneumaticWalker
+from pamjoint.model import presets
+from pamjoint.model.walking import PneumaticWalker
 
 from .reference.joint_model import JointModel, reference_cycle, reference_muscle_force
 
@@ -137,7 +137,7 @@ def test_fit_muscle_command(tmp_path):
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     assert d["model"] == "sarosi" and d["rms_force_error_n"] < 0.013
-    assert set(pj.joint.SAROSI) <= set(d) and d["max_force_n"] > 30
+    assert set(pj.model.joint.SAROSI) <= set(d) and d["max_force_n"] > 30
     fitted = pj.Joint.from_toml(out)
     assert fitted.muscle_model == "sarosi" and fitted.nominal_length == 0.085
     res = CliRunner().invoke(
@@ -323,7 +323,7 @@ def test_curve_presets_follow_their_data_sheets():
         rms, share = pj.pneumatics.preset_fit_error(name)
         assert share < 0.005, name
         joint = pj.Joint.preset(name)
-        sheet = pj.measurement.load(presets.curves_file(int(name.split("-")[2])), "stretch_test")
+        sheet = pj.model.measurement.load(presets.curves_file(int(name.split("-")[2])), "stretch_test")
         pulls = sheet["force_n"] > 0.0
         length = joint.nominal_length * (1.0 - sheet["contraction"][pulls])
         force = joint.muscle_force(length, sheet["pressure_pa"][pulls])
@@ -341,9 +341,9 @@ def _held_out(size, nominal, tmp_path):
     """Each inner pressure's curve of a sheet predicted by the laws fitted to the other
     curves: (the tabulated law's, Sarosi's) RMS miss of the held-out forces over the
     sheet's largest force, pooled over the curves, and the tabulated law's worst curve."""
-    from pamjoint.muscle_table import fit_table
+    from pamjoint.model.muscle_table import fit_table
 
-    sheet = pj.measurement.load(presets.curves_file(size), "stretch_test")
+    sheet = pj.model.measurement.load(presets.curves_file(size), "stretch_test")
     P, F = sheet["pressure_pa"], sheet["force_n"]
     L = nominal * (1.0 - sheet["contraction"])
     joint = pj.Joint.preset(f"festo-dmsp-{size}-{round(1e3 * nominal)}")

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
-from pamjoint.adjust import settings_for
+from pamjoint.analysis.inverse import settings_for
 from pamjoint.errors import OutcomeError
 
 from .conftest import four_number_dmsp10
@@ -352,7 +352,7 @@ def test_a_walker_at_a_wanted_speed(run_cli):
     """The pneumatic walker at 0.3 m/s on level ground with the least air: the gait solved
     again has the speed, the limits hold, and no setting of a coarse scan that walks at
     that speed (within 1 %) is cheaper by more than 1 %."""
-    from pamjoint.walking import PneumaticWalker, find_gait
+    from pamjoint.model.walking import PneumaticWalker, find_gait
 
     d = pj.design(speed=0.3, walker=PneumaticWalker())
     g = find_gait(d.walker, d.pulse)
@@ -386,7 +386,7 @@ def test_exact_gradients_against_differences(real_joint):
     the chain rule through d(P_N, dP)/d dt is in the way."""
     from types import SimpleNamespace
 
-    from pamjoint.optimize import _exact_gradients, _figures
+    from pamjoint.analysis.design import _exact_gradients, _figures
 
     def figures(c):
         return _figures(c, SimpleNamespace(walker=None))
@@ -421,7 +421,7 @@ def test_exact_gradients_give_way_to_differences_at_a_fold():
     exact gradient would divide by nothing: none is given, the differences stand."""
     from types import SimpleNamespace
 
-    from pamjoint.optimize import _exact_gradients
+    from pamjoint.analysis.design import _exact_gradients
 
     c = pj.find_limit_cycle(pj.Pulse(1.5e5, 4e4, 0.1), gradients=True)
     held = SimpleNamespace(hold=(7.0, 0.8))

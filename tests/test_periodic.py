@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
-from pamjoint import walking
-from pamjoint.periodic import PeriodicOrbit
+from pamjoint.analysis.periodic import PeriodicOrbit
+from pamjoint.model import walking
 
 SHARED = ("multiplier", "multiplier_modulus", "dominant_multiplier", "stable")
 

@@ -9,7 +9,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import pamjoint as pj
-from pamjoint import pneumatics, presets
+from pamjoint.analysis import pneumatics
+from pamjoint.model import presets
 
 from .conftest import four_number_dmsp10
 from .reference.joint_model import JointModel, reference_cycle, reference_muscle_force

@@ -94,7 +94,7 @@ def test_a_point_has_a_step_budget():
 
 
 def _walking():
-    from pamjoint import walking
+    from pamjoint.model import walking
 
     return walking
 
@@ -200,7 +200,7 @@ def test_scheduled_width_limit_never_exceeds_the_true_half_period():
 def test_maps_on_threads_are_the_maps_in_order():
     """The chain's maps run on threads, each with its own workspaces: the same images, in
     the order of the tasks, as one map after another."""
-    from pamjoint import robustness as R
+    from pamjoint.analysis import robustness as R
 
     model = R._Model(pj.find_limit_cycle(PULSE))
     starts = [model.y * (1.0 + 0.002 * k) for k in range(-60, 60)]

@@ -10,10 +10,10 @@ import xarray as xr
 from click.testing import CliRunner
 
 import pamjoint as pj
-from pamjoint import sweep as A
+from pamjoint.atlas import atlas as A
+from pamjoint.atlas.store import AtlasStore, StoreBusy, StoreWarning
 from pamjoint.cli import main
 from pamjoint.errors import ParameterError
-from pamjoint.store import AtlasStore, StoreBusy, StoreWarning
 
 PN = np.linspace(1e5, 3e5, 6)
 DP = np.linspace(2e4, 1e5, 5)
@@ -228,8 +228,8 @@ def test_every_atlas_runs_through_the_one_engine(monkeypatch, tmp_path):
     """A joint's atlas and a walker's are each a GridRun that ``atlas_engine.run`` stores,
     resumes and reports (a model's is a joint's: tests/test_third_plant.py); the two
     grids' signatures differ, so neither reads the other's store."""
-    from pamjoint import atlas_engine
-    from pamjoint.walking import SimplestWalker
+    from pamjoint.atlas import engine as atlas_engine
+    from pamjoint.model.walking import SimplestWalker
 
     runs, real = [], atlas_engine.run
     monkeypatch.setattr(
@@ -323,7 +323,7 @@ def test_the_lock_of_a_dead_writer_goes_to_one_waiter_at_a_time(tmp_path):
     import time
     from pathlib import Path
 
-    from pamjoint.store import _Lock
+    from pamjoint.atlas.store import _Lock
 
     def child(store, log, dead=False):
         pid = os.fork()

@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
-from pamjoint import walking
 from pamjoint._numerics import kernel, tiers
 from pamjoint._numerics.engine import kernels
 from pamjoint._numerics.layout import MMAX, NRES, P_NBASE, P_PLANT, REC_COLS
 from pamjoint._numerics.pack import NEWTON_ITER, SWING_BUDGET, new_workspaces, pack_joint, pack_one
+from pamjoint.model import walking
 
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 PLANTS = {  # (parameter vector, nparam)

@@ -11,8 +11,8 @@ import pytest
 from click.testing import CliRunner
 
 import pamjoint as pj
-from pamjoint import walking as w
 from pamjoint.cli import main
+from pamjoint.model import walking as w
 
 from .reference.joint_model import LimitReached
 from .reference.walkers import (

@@ -240,7 +240,7 @@ def table_timings() -> str:
 
 def table_pneumatics() -> str:
     """The paper's point under each model beyond the paper's, one change at a time."""
-    from pamjoint import pneumatics
+    from pamjoint.analysis import pneumatics
 
     lines = [
         "| model | 10-90 % rise | Θ_F | T_F | multiplier | air per cycle | free air "
@@ -263,7 +263,7 @@ def table_pneumatics() -> str:
 
 def table_muscle_laws() -> str:
     """Each data-sheet muscle on the paper's pendulum under each law."""
-    from pamjoint import pneumatics
+    from pamjoint.analysis import pneumatics
 
     lines = [
         "| muscle | law | miss of the curves (RMS) | status | Θ_F | T_F | multiplier "
@@ -286,7 +286,9 @@ def table_muscle_laws() -> str:
 
 def table_presets() -> str:
     """The presets of real parts with their sources."""
-    from pamjoint import Joint, pneumatics, presets
+    from pamjoint import Joint
+    from pamjoint.analysis import pneumatics
+    from pamjoint.model import presets
 
     lines = ["| preset | part | from | 10-90 % rise on the paper's joint |", "|---|---|---|---|"]
     for name, p in presets.PRESETS.items():
@@ -299,7 +301,7 @@ def table_walking() -> str:
     """The passive walkers on slopes beside the pneumatic walker on level ground."""
     import math
 
-    from pamjoint import walking as w
+    from pamjoint.model import walking as w
 
     ell, g = w.PneumaticWalker().leg_length, w.PneumaticWalker().gravity
     lines = [
@@ -331,7 +333,7 @@ def table_walking() -> str:
 def table_robustness() -> str:
     """Boundaries, special points and the largest push, computed."""
     import pamjoint as pj
-    from pamjoint import walking as w
+    from pamjoint.model import walking as w
 
     paper = pj.Pulse(1.5e5, 0.4e5, 0.1)
     b = pj.continuation(pj.Pulse(1e5, 0.4e5, 0.1), "delta_p", 2.5e5)
@@ -356,7 +358,7 @@ def table_robustness() -> str:
         ("gait sensitivity norm (pulse-width error)", f"{pj.gait_sensitivity_norm(cyc):.3f}"),
         (
             f"mean first passage, dP noise of {noise / 1e3:g} kPa",
-            pj.robustness.passage_text(mfpt, "cycles"),
+            pj.analysis.robustness.passage_text(mfpt, "cycles"),
         ),
         ("simplest walker: period doubling", f"slope {pd:.6f} rad"),
         ("pneumatic walker uphill: fold (no gait beyond)", f"slope {fold:.6f} rad"),

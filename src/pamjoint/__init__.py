@@ -9,21 +9,21 @@ from ._startup import quiet_interrupts_at_startup
 quiet_interrupts_at_startup()  # first: Ctrl-C during the imports below is one line
 # ruff: noqa: E402 (the imports below come after that line on purpose)
 
-from . import errors, identify, plotting, pneumatics, presets, status, synthetic, valve
-from .adjust import LinearMap, linearize, settings_for
-from .boundaries import Envelope, envelope
-from .branch import Branch, SpecialPoint, continuation
-from .control import (
+from . import _moved, errors, plotting, status
+from .analysis import identify, pneumatics, synthetic
+from .analysis.continuation import Branch, SpecialPoint, continuation
+from .analysis.control import (
     ExactPulseWidthController,
     LoopStabilityWarning,
     PulseWidthController,
     ScheduledPulseWidthController,
 )
-from .identify import Measurement, compare, fit_damping, fit_muscle
-from .joint import Joint, Pulse
-from .limit_cycle import LimitCycle, find_limit_cycle
-from .optimize import Design, design
-from .robustness import (
+from .analysis.design import Design, design
+from .analysis.envelope import Envelope, envelope
+from .analysis.identify import Measurement, compare, fit_damping, fit_muscle
+from .analysis.inverse import LinearMap, linearize, settings_for
+from .analysis.limit_cycle import LimitCycle, find_limit_cycle
+from .analysis.robustness import (
     Push,
     basin,
     gait_sensitivity_norm,
@@ -31,10 +31,30 @@ from .robustness import (
     mean_first_passage,
     robustness_map,
 )
-from .simulate import Impulse, PeakNoise, SimulationStopped, TorquePulse, Trajectory, simulate
-from .sweep import atlas
+from .analysis.simulate import (
+    Impulse,
+    PeakNoise,
+    SimulationStopped,
+    TorquePulse,
+    Trajectory,
+    simulate,
+)
+from .atlas.atlas import atlas
+from .atlas.atlas import summary as atlas_summary
+from .model import presets, valve
+from .model.joint import Joint, Pulse
 
 __version__ = "0.1.0"
+
+_moved.install()  # the old module paths (pamjoint.sweep, pamjoint.joint, ...) for 0.1
+
+
+def __getattr__(name):
+    """``pamjoint.<old module>`` (moved in 0.1) as an attribute, with its warning."""
+    if _moved.new_home(f"pamjoint.{name}") is None:
+        raise AttributeError(f"module 'pamjoint' has no attribute {name!r}")
+    return _moved.moved_module(f"pamjoint.{name}")
+
 
 __all__ = [
     "Branch",
@@ -64,6 +84,7 @@ __all__ = [
     "Pulse",
     "TorquePulse",
     "atlas",
+    "atlas_summary",
     "compare",
     "fit_damping",
     "fit_muscle",

@@ -220,8 +220,8 @@ def judge(claim: Claim, computed) -> bool:
 
 def measure(joint, cycle, lin, ds, fig4_open, fig4_closed, ds5, contour_geometry):
     """The computed value of every claim, by key (one computation each)."""
-    from .muscle import volume
-    from .sweep import OK
+    from .atlas.atlas import OK
+    from .model.muscle import volume
 
     ok = ds["status"] == OK
     mult = ds["multiplier"].where(ok)

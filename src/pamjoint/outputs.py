@@ -1,6 +1,6 @@
 """Output files: one set of rules for everything pamjoint writes (figures, animations,
 CSVs, TOML, firmware, a rig's logs, the reproduction report; atlas stores add their own
-on top, :mod:`pamjoint.store`).
+on top, :mod:`pamjoint.atlas.store`).
 
 1. Checked before any work: the folder exists and can be written, the path is no folder.
 2. Nothing a user wrote is replaced unasked. A file at the path is replaced only if
@@ -10,7 +10,7 @@ on top, :mod:`pamjoint.store`).
    like pamjoint's (a mark in a CSV, the word in an SVG), is the user's. A measurement (a
    rig's log) is never replaced without ``overwrite``, whoever wrote it.
 3. No folder is ever removed or replaced by an output (only an atlas store of pamjoint's
-   own, by :mod:`pamjoint.store`).
+   own, by :mod:`pamjoint.atlas.store`).
 4. Written whole or not at all: into a temporary file beside the target, flushed to the
    disk and renamed over it (:func:`writing`); a failed or interrupted write leaves what
    was there as it was.

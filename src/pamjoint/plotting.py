@@ -260,7 +260,7 @@ def plot_atlas(ds, axes=None, levels=10, envelope=None):
 
 
 def plot_comparison(comparison, ax=None):
-    """theta of a :class:`pamjoint.identify.Comparison`'s model and measurement against
+    """theta of a :class:`pamjoint.analysis.identify.Comparison`'s model and measurement against
     time, the peaks marked. Returns the axes."""
     plt = _pyplot()
     if ax is None:
@@ -293,7 +293,7 @@ def plot_comparison(comparison, ax=None):
 
 
 def plot_muscle_fit(fit, ax=None):
-    """A :class:`pamjoint.identify.MuscleFit` against its stretch test: the measured forces
+    """A :class:`pamjoint.analysis.identify.MuscleFit` against its stretch test: the measured forces
     and each law's (the kept one solid, the others dashed) against length, a colour per
     pressure. Returns the axes."""
     plt = _pyplot()
@@ -322,7 +322,7 @@ def plot_muscle_fit(fit, ax=None):
 
 
 def plot_pareto(design, ax=None):
-    """A :class:`pamjoint.optimize.Design`'s Pareto front: the best objective against each
+    """A :class:`pamjoint.analysis.design.Design`'s Pareto front: the best objective against each
     bound on the traced figure (log axes where the figure spans decades), the design itself
     marked. Returns the axes."""
     plt = _pyplot()
@@ -442,7 +442,7 @@ def plot_amplitude_vs_width(ds, ax=None):
 
 def plot_pneumatics(study, ds=None, axes=None):
     """Real pneumatics at a glance: (a) the pulsed muscle's pressure over one cycle for
-    each model of :func:`pamjoint.pneumatics.model_study` (its rows' ``one_cycle``), and
+    each model of :func:`pamjoint.analysis.pneumatics.model_study` (its rows' ``one_cycle``), and
     (b), from an atlas ``ds``, the pneumatic power each working-area cycle draws against
     the mechanical power Q it dissipates, with lines of constant efficiency. Returns the
     axes."""
@@ -618,7 +618,7 @@ def animate_joint(traj, path, joint=None, fps=25, overwrite=False, progress=None
     their pressure, a slack muscle's cable dashed) beside theta and P_AM against time (see
     :func:`_animate`; the fallback for MP4 is the time plot; ``progress`` as
     :class:`pamjoint.progress.Progress` takes it, in frames). Returns the path written."""
-    from .joint import Joint
+    from .model.joint import Joint
 
     joint = traj.joint if joint is None else joint
     joint = Joint.paper() if joint is None else joint
@@ -639,7 +639,7 @@ def joint_pose(traj, joint, times):
     """At each of ``times``: theta, P_AM, whether the valve feeds the high line, and each
     muscle's drawn length and outer diameter [m] and whether it is slack (a slack muscle
     keeps the length where it went slack; D from its volume, V = pi D^2 L/4)."""
-    from .muscle import volume
+    from .model.muscle import volume
 
     theta = np.interp(times, traj.t, traj.theta)
     p = np.interp(times, traj.t, traj.p_activation)

@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from . import claims
-from .adjust import linearize
-from .boundaries import envelope
-from .control import PulseWidthController, push_response
-from .joint import FIELDS, TABLE_I, Joint, Pulse
+from .analysis.control import PulseWidthController, push_response
+from .analysis.envelope import envelope
+from .analysis.inverse import linearize
+from .analysis.pneumatics import model_study
+from .analysis.robustness import largest_push, robustness_map
+from .atlas.atlas import OK, atlas
+from .model.joint import FIELDS, TABLE_I, Joint, Pulse
 from .outputs import check_folder, check_output, writing
-from .pneumatics import model_study
-from .robustness import largest_push, robustness_map
-from .sweep import OK, atlas
 
 __all__ = [
     "PaperResults",
@@ -82,7 +82,7 @@ class PaperResults:
     fig4_closed: object
     ds5: object  # Fig. 5 atlas
     rows: list  # the comparison, one row per claim
-    study: list  # real pneumatics at the paper's point (pamjoint.pneumatics.model_study)
+    study: list  # real pneumatics at the paper's point (pamjoint.analysis.pneumatics.model_study)
     envelope: object = None  # boundary curves over ENVELOPE_DOMAIN
     push: object = None  # the largest push at the paper's point
     push_map: object = None  # the largest push over the Fig. 2 window

@@ -20,6 +20,8 @@ __all__ = [
     "check_number",
     "check_path",
     "check_rtol",
+    "check_workers",
+    "default_workers",
     "format_value",
 ]
 
@@ -123,3 +125,25 @@ def check_instance(name: str, value, cls):
             f"{name} must be a pamjoint.{cls.__name__}, got {type(value).__name__}"
         )
     return value
+
+
+THREADS_VARIABLE = "PAMJOINT_THREADS"
+
+
+def default_workers() -> int:
+    """Local threads when none are asked for: ``$PAMJOINT_THREADS``, else every core."""
+    text = os.environ.get(THREADS_VARIABLE, "").strip()
+    if not text:
+        return os.cpu_count() or 1
+    if not text.isdigit() or int(text) < 1:
+        raise ParameterError(f"{THREADS_VARIABLE} must be an integer >= 1, got {text!r}")
+    return int(text)
+
+
+def check_workers(workers) -> int:
+    """The number of local threads: ``workers``, or ``default_workers()`` when None."""
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
+    ):
+        raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
+    return int(workers or default_workers())

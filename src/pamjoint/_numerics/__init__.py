@@ -24,8 +24,8 @@ _PACKAGE = Path(__file__).resolve().parent.parent
 _KERNEL_SOURCES = (
     "_numerics/*.py",
     "_numerics/engine/*.py",
-    "muscle.py",
-    "valve.py",
+    "model/muscle.py",
+    "model/valve.py",
     "status.py",
 )
 # Python only: an edit there needs no recompilation

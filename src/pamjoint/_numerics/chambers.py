@@ -1,12 +1,12 @@
 """The muscle's chamber as a submodel of the kernels: its pressure equation and volume
-(constant, or the braid's V(L) of :mod:`pamjoint.muscle` plus a dead volume), fed through
+(constant, or the braid's V(L) of :mod:`pamjoint.model.muscle` plus a dead volume), fed through
 the valve's law (:mod:`.valve_laws`), and its packing into the joint's block.
 
 The paper's model (RC valve, constant volume, isothermal) is eq. (1) exactly; otherwise
 dp/dt = kappa (R T mdot - p_abs dV/dt) / V.
 """
 
-from .. import muscle as _m
+from ..model import muscle as _m
 from . import kernel
 from .layout import (
     J_B,

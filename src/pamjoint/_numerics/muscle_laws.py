@@ -1,5 +1,5 @@
 """The muscle's force law as a submodel of the kernels: the four laws of
-:mod:`pamjoint.muscle` compiled, their packing into the joint's block, and the events a
+:mod:`pamjoint.model.muscle` compiled, their packing into the joint's block, and the events a
 muscle brings (slack, at its thread length).
 
 A braid law (Chou-Hannaford, Tondu-Lopez) gives F = P g(u); a law on a cable (Sarosi, a
@@ -9,7 +9,7 @@ stretch beyond its rest length L_0 (u = U_0 +- r theta, eq. 6).
 
 import numpy as np
 
-from .. import muscle as _m
+from ..model import muscle as _m
 from . import kernel
 from .layout import (
     J_L0,

@@ -1,12 +1,12 @@
 """The valve's flow law as a submodel of the kernels: a linear resistance (the paper's hose,
-or the RC law) or ISO 6358 (compiled from :mod:`pamjoint.valve`), its packing into the
+or the RC law) or ISO 6358 (compiled from :mod:`pamjoint.model.valve`), its packing into the
 joint's block, and the events it brings (the edges of the ISO law's laminar piece).
 
 Pressures in ``par`` and in the state are gauge; the ISO law works on absolute pressures
 ``p + p_atm``. Mass flows are in kg/s, reversed flow negative.
 """
 
-from .. import valve as _v
+from ..model import valve as _v
 from . import kernel
 from .layout import (
     J_BCRIT,

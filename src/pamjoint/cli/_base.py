@@ -18,7 +18,7 @@ import click
 import numpy as np
 
 from ..errors import OutcomeError, PamjointError, ParameterError
-from ..joint import FIELDS, Joint
+from ..model.joint import FIELDS, Joint
 from ..units import parse_quantity
 from ..validate import check_number
 

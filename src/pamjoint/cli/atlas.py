@@ -8,7 +8,7 @@ import click
 import numpy as np
 
 from ..errors import ParameterError
-from ..joint import FIELDS, PULSE_FIELDS
+from ..model.joint import FIELDS, PULSE_FIELDS
 from ..units import parse_choices, parse_quantity, parse_range
 from ..validate import format_value
 from ._base import (
@@ -55,7 +55,7 @@ def _axes(items, walker=None):
 
 def _unit_of(name, of_walker=False) -> str:
     """The SI unit of an axis: a pulse setting's, a Joint field's or a walker field's."""
-    from ..walking import _PNEUMATIC_BOUNDS
+    from ..model.walking import _PNEUMATIC_BOUNDS
 
     if name in PULSE_FIELDS:
         return PULSE_FIELDS[name].unit
@@ -204,8 +204,8 @@ def atlas(
     otherwise)."""
     import time
 
-    from ..sweep import atlas as run
-    from ..sweep import grid_points, summary
+    from ..atlas.atlas import atlas as run
+    from ..atlas.atlas import grid_points, summary
 
     if walker_kind is None:
         if walker_sets:

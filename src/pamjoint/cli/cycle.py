@@ -7,7 +7,7 @@ import math
 import click
 
 from ..errors import OutcomeError, ParameterError
-from ..joint import FIELDS, Pulse
+from ..model.joint import FIELDS, Pulse
 from ..units import parse_quantity
 from ..validate import check_number
 from ._base import (
@@ -53,7 +53,7 @@ def params(params_file, sets, p_nominal, delta_p, list_presets, as_json):
     if list_presets:
         _list_presets(as_json)
         return
-    from ..pneumatics import equivalent_time_constant, rise_time
+    from ..analysis.pneumatics import equivalent_time_constant, rise_time
 
     joint = load_joint(params_file, sets)
     p_nominal = check_number("p-nominal", p_nominal, "Pa", low=0.0, low_open=False, high=1e8)
@@ -98,8 +98,8 @@ _DERIVED_UNITS = {
 
 
 def _list_presets(as_json):
-    from ..pneumatics import preset_fit_error
-    from ..presets import PRESETS
+    from ..analysis.pneumatics import preset_fit_error
+    from ..model.presets import PRESETS
 
     errors = {n: preset_fit_error(n) for n in PRESETS}
     if as_json:
@@ -151,7 +151,7 @@ def _list_presets(as_json):
 @json_option
 def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, overwrite, as_json):
     """The limit cycle at one setting: amplitude, period, multipliers, power."""
-    from ..limit_cycle import find_limit_cycle
+    from ..analysis.limit_cycle import find_limit_cycle
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
@@ -215,7 +215,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
 @json_option
 def inverse(amplitude, period, width, method, around, params_file, sets, as_json):
     """Settings (P_N, dP) for a wanted amplitude and period (eqs. 11-12)."""
-    from ..adjust import inverse as solve_inverse
+    from ..analysis.inverse import inverse as solve_inverse
 
     joint = load_joint(params_file, sets)
     parts = around.split(",")

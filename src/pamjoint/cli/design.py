@@ -8,7 +8,7 @@ import math
 import click
 
 from ..errors import ParameterError
-from ..joint import FIELDS
+from ..model.joint import FIELDS
 from ..units import parse_quantity
 from ._base import (
     AMPLITUDE,
@@ -41,8 +41,8 @@ def _target(text, unit, name):
 
 
 def _unit(name):
-    from ..optimize import PULSE_SETTINGS, _unit_of
-    from ..walking import _PNEUMATIC_BOUNDS
+    from ..analysis.design import PULSE_SETTINGS, _unit_of
+    from ..model.walking import _PNEUMATIC_BOUNDS
 
     if name not in PULSE_SETTINGS and name not in FIELDS and name not in _PNEUMATIC_BOUNDS:
         raise ParameterError(
@@ -65,7 +65,7 @@ def _free(items) -> dict:
 
 
 def _choices(items) -> dict:
-    from .. import presets
+    from ..model import presets
 
     out = {}
     for item in items:
@@ -92,7 +92,7 @@ def _choices(items) -> dict:
 def _noise(text):
     if text is None:
         return None
-    from ..robustness import _NOISES
+    from ..analysis.robustness import _NOISES
 
     name, sep, std = text.partition("=")
     if not sep or name not in _NOISES:
@@ -209,14 +209,14 @@ def design(
     requirement; the physical limits (dt <= T_F/2, P_N + dP <= P_max, taut muscles inside
     the braid, a stable cycle) always hold. Exit 1 names a requirement that cannot be met
     and the best value reachable."""
-    from ..optimize import design as solve_design
+    from ..analysis.design import design as solve_design
 
     amp = _target(amplitude, AMPLITUDE, "--amplitude")  # rad, as every angle; the design: deg
     if amp is not None:
         amp = tuple(map(math.degrees, amp)) if isinstance(amp, tuple) else math.degrees(amp)
     walker_obj = None
     if walker is not None:
-        from ..walking import PneumaticWalker
+        from ..model.walking import PneumaticWalker
 
         walker_obj = PneumaticWalker()
     per = _target(period, "s", "--period")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from ..joint import FIELDS, Pulse
+from ..model.joint import FIELDS, Pulse
 from ._base import (
     LENGTH,
     PRESSURE,
@@ -87,7 +87,7 @@ def fit_damping_cmd(
     """Fit the damping ratio beta to a free swing (time_s, theta_rad and/or omega_rad_s).
     A record whose p_activation_pa shows the valve opening (a pulsed run) is refused
     unless --free-from / --free-to say which stretch swings free."""
-    from ..identify import fit_damping
+    from ..analysis.identify import fit_damping
 
     joint = load_joint(params_file, sets)
     _check_outputs(overwrite, toml=output)
@@ -154,7 +154,7 @@ def fit_muscle_cmd(
     file, model, free, nominal_length, output, plot_path, overwrite, params_file, sets, as_json
 ):
     """Fit a muscle law to a stretch test (length_m or contraction, pressure_pa, force_n)."""
-    from ..identify import fit_muscle
+    from ..analysis.identify import fit_muscle
 
     joint = load_joint(params_file, sets)
     _check_outputs(overwrite, toml=output, plot=plot_path)
@@ -205,7 +205,7 @@ def fit_muscle_cmd(
 @json_option
 def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_file, sets, as_json):
     """The model beside a measured pulsed run (time_s, theta_rad and/or omega_rad_s)."""
-    from ..identify import compare
+    from ..analysis.identify import compare
 
     joint = load_joint(params_file, sets)
     _check_outputs(overwrite, plot=plot_path)

@@ -6,7 +6,7 @@ import math
 
 import click
 
-from ..joint import FIELDS, Pulse
+from ..model.joint import FIELDS, Pulse
 from ..units import convert, parse_quantity, unit_typed
 from ..validate import check_number
 from ._base import (
@@ -70,7 +70,7 @@ def continue_cmd(
     """Pseudo-arclength continuation of the limit cycle from a setting as PARAMETER goes to
     --to, with its special points (fold, period doubling, grazing, working-area edge,
     p-max, run-away) located."""
-    from ..branch import continuation
+    from ..analysis.continuation import continuation
 
     joint = load_joint(params_file, sets)
     unit = _parameter_unit(parameter)
@@ -142,7 +142,7 @@ def envelope_cmd(
 ):
     """Slack onset, working-area edge and run-away as curves in the (dP, P_N) plane, traced
     by two-parameter continuation."""
-    from ..boundaries import BOUNDARIES, envelope
+    from ..analysis.envelope import BOUNDARIES, envelope
 
     joint = load_joint(params_file, sets)
     _check_outputs(overwrite, plot=plot_path)
@@ -216,8 +216,8 @@ def robustness_cmd(
     as_json,
 ):
     """How hard a push the cycle survives and what brings it back."""
-    from .. import robustness as R
-    from ..limit_cycle import find_limit_cycle
+    from ..analysis import robustness as R
+    from ..analysis.limit_cycle import find_limit_cycle
 
     check_number("noise", dp_std, "Pa", high=1e6)  # before the work, by its option's name
     joint = load_joint(params_file, sets)

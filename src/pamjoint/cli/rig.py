@@ -6,7 +6,7 @@ import math
 
 import click
 
-from ..joint import Pulse
+from ..model.joint import Pulse
 from ._base import (
     FREQUENCY,
     RATE,
@@ -29,14 +29,14 @@ def rig():
 
 
 def _rig_controller_option(f):
-    from ..control import CONTROLLERS
+    from ..analysis.control import CONTROLLERS
 
     return click.option(
         "--controller",
         type=click.Choice(list(CONTROLLERS)),
         default="deadbeat",
         show_default=True,
-        help="The width law for each pulse (pamjoint.control).",
+        help="The width law for each pulse (pamjoint.analysis.control).",
     )(f)
 
 
@@ -97,8 +97,8 @@ def rig_run(
 ):  # fmt: skip
     """Configure the device, start it, and answer each peak with the next pulse's width;
     Ctrl-C stops it cleanly (the valve is closed first)."""
-    from ..control import controller_for
-    from ..limit_cycle import find_limit_cycle
+    from ..analysis.control import controller_for
+    from ..analysis.limit_cycle import find_limit_cycle
     from ..rig import RigSession
 
     joint = load_joint(params_file, sets)

@@ -8,7 +8,7 @@ import warnings
 import click
 
 from ..errors import OutcomeError, ParameterError
-from ..joint import Pulse
+from ..model.joint import Pulse
 from ..units import parse_quantity
 from ._base import (
     ANGLE,
@@ -33,7 +33,7 @@ from ._base import (
 
 
 def _pushes(items):
-    from ..simulate import Impulse
+    from ..analysis.simulate import Impulse
 
     out = []
     for item in items:
@@ -102,8 +102,8 @@ def simulate(
 ):
     """Simulate the joint in time; a pulse starts at every positive peak. The run stops
     early (exit 1) where the model ends: a muscle at its thread length, over the top."""
-    from ..simulate import SimulationStopped
-    from ..simulate import simulate as run
+    from ..analysis.simulate import SimulationStopped
+    from ..analysis.simulate import simulate as run
     from ..status import by_name
 
     joint = load_joint(params_file, sets)
@@ -232,14 +232,14 @@ def control(
     as_json,
 ):
     """A push on the limit cycle, rejected with or without feedback (the paper's Fig. 4)."""
-    from ..control import push_experiment
+    from ..analysis.control import push_experiment
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
     if gain is not None and controller != "deadbeat":
         raise ParameterError("--gain goes with --controller deadbeat")
     _check_outputs(overwrite, plot=plot_path, animate=animate_path)
-    from ..simulate import SimulationStopped
+    from ..analysis.simulate import SimulationStopped
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SimulationStopped)  # said below, in one line

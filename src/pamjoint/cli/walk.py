@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..errors import OutcomeError, ParameterError
-from ..joint import Pulse
+from ..model.joint import Pulse
 from ..units import parse_quantity
 from ._base import (
     ANGLE,
@@ -83,7 +83,7 @@ def walk_cmd(
     pneumatic walker, --preset/--params/--set change the hip's joint."""
     import warnings
 
-    from .. import walking as w
+    from ..model import walking as w
 
     walker = _walker_from(kind, slope, walker_sets, params_file, sets)
     pulse = None
@@ -170,8 +170,8 @@ def _push_item(item):
 
 
 def _walker_from(kind, slope, walker_sets, params_file, sets):
-    from .. import walking as w
-    from ..walking import _PNEUMATIC_BOUNDS
+    from ..model import walking as w
+    from ..model.walking import _PNEUMATIC_BOUNDS
 
     changes = {} if slope is None else {"slope": slope}
     for item in walker_sets:

@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import status as S
 from ..errors import PamjointError, ParameterError
-from ..joint import FIELDS, Joint, Pulse
+from ..model.joint import FIELDS, Joint, Pulse
 from ..units import parse_quantity
 
 FPS = 25  # frames per second of the animations
@@ -108,7 +108,7 @@ def joint_view(joint: Joint, pulse: Pulse, push: float, guess=None) -> dict:
     ``cycle`` (for the next guess), θ(t) and P(t) over two periods (``trace``), the
     ``frames`` of the pendulum's animation and the ``response`` to a push of ``push``
     [rad/s] with and without dead-beat feedback."""
-    from ..limit_cycle import find_limit_cycle
+    from ..analysis.limit_cycle import find_limit_cycle
 
     try:
         cycle = find_limit_cycle(pulse, joint=joint, guess=guess)
@@ -167,8 +167,8 @@ def _frames(traj, joint) -> dict:
 def push_response(cycle, push: float) -> dict:
     """θ(t) after a push of ``push`` [rad/s] on the cycle, without and with the dead-beat
     pulse-width controller of eq. (16); each run's status."""
-    from ..control import PulseWidthController
-    from ..simulate import Impulse, simulate
+    from ..analysis.control import PulseWidthController
+    from ..analysis.simulate import Impulse, simulate
 
     at = PUSH_PERIODS * cycle.period
     out = {"push_time": at}
@@ -199,8 +199,8 @@ def map_view(joint: Joint, width: float) -> dict:
     """The Fig. 2 map at pulse width ``width``: Θ_F over (ΔP, P_N) where a cycle is in
     the working area (NaN elsewhere), the envelope's boundary curves and P_N + ΔP = P_max.
     Pressures in kPa."""
-    from ..boundaries import envelope
-    from ..sweep import OK, atlas
+    from ..analysis.envelope import envelope
+    from ..atlas.atlas import OK, atlas
 
     pn = np.linspace(*MAP_P_NOMINAL, MAP_POINTS)
     dp = np.linspace(*MAP_DELTA_P, MAP_POINTS)
@@ -226,7 +226,7 @@ def map_view(joint: Joint, width: float) -> dict:
 def walker_view(walker, pulse: Pulse, guess=None) -> dict:
     """The walker page at one setting: ``status``; with a gait its ``numbers`` and the
     stick figure's ``frames`` over four steps."""
-    from ..walking import find_gait, simulate_walk
+    from ..model.walking import find_gait, simulate_walk
 
     try:
         gait = find_gait(walker, pulse, guess=guess)
@@ -278,7 +278,7 @@ def _walk_frames(walk) -> dict:
 def gait_map(walker, p_nominal: float) -> dict:
     """The walker's speed over (ΔP, Δt) at ``p_nominal`` (NaN where it has no stable
     gait), ΔP in kPa and Δt in ms."""
-    from ..walking import gait_atlas
+    from ..model.walking import gait_atlas
 
     dp = np.linspace(2e4, 2e5, GAIT_MAP_POINTS)
     widths = np.linspace(0.02, 0.2, GAIT_MAP_POINTS)

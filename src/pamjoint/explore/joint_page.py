@@ -12,8 +12,8 @@ from bokeh.models import Column, ColumnDataSource, Div, GridBox, LinearColorMapp
 from bokeh.plotting import figure
 
 from ..errors import PamjointError, ParameterError
-from ..joint import FIELDS, Joint, Pulse
-from ..presets import PRESETS
+from ..model.joint import FIELDS, Joint, Pulse
+from ..model.presets import PRESETS
 from . import compute as C
 from .page import NAV, PulsePage
 from .widgets import GREY, Entry, add_roots, escape, numbers_table, template

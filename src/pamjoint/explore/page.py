@@ -14,7 +14,7 @@ from bokeh.models import Button, ColumnDataSource, Div, LinearColorMapper
 from bokeh.plotting import figure
 
 from ..errors import ParameterError
-from ..joint import Pulse
+from ..model.joint import Pulse
 from . import compute as C
 from .widgets import Entry, Latest, escape, image_data, number, safely
 

@@ -7,7 +7,7 @@ import socket
 import sys
 
 from ..errors import ParameterError
-from ..joint import Joint, Pulse
+from ..model.joint import Joint, Pulse
 
 DEFAULT_PORT = 5006
 DEFAULT_PULSE = Pulse(1.5e5, 0.4e5, 0.1)

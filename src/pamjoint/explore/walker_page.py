@@ -8,7 +8,7 @@ from functools import partial
 from bokeh.models import ColumnDataSource
 from bokeh.plotting import figure
 
-from ..joint import Pulse
+from ..model.joint import Pulse
 from . import compute as C
 from .page import NAV, PulsePage
 from .widgets import GREY, add_roots, numbers_table, template
@@ -112,7 +112,7 @@ class WalkerPage(PulsePage):
 def make_document():
     """The Bokeh application's function for the walker page: the documented level-ground
     walker (docs/walking.md) at its pulse settings."""
-    from ..walking import LEVEL_GROUND_PULSE, PneumaticWalker
+    from ..model.walking import LEVEL_GROUND_PULSE, PneumaticWalker
 
     def build(doc):
         WalkerPage(doc, PneumaticWalker(), LEVEL_GROUND_PULSE)

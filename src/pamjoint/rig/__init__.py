@@ -11,13 +11,13 @@ def simulate_session(
     pulse, *, controller="deadbeat", duration=30.0, joint=None, log=None, cycles_log=None,
     status=None, overwrite=False, **rig,
 ):  # fmt: skip
-    """Run the host (:class:`RigSession` with a controller of :mod:`pamjoint.control`)
+    """Run the host (:class:`RigSession` with a controller of :mod:`pamjoint.analysis.control`)
     against the simulated rig over a pseudo-terminal for ``duration`` seconds of the
     rig's time (in real time: where the simulator falls behind, as MicroPython's runtime
     can on a loaded machine, the run takes longer and its report says by how much);
     ``rig`` are :class:`RigSimulator`'s settings. Returns the simulator's report (with
     the session's records)."""
-    from ..control import controller_for
+    from ..analysis.control import controller_for
     from ..validate import check_number
 
     duration = check_number("duration", duration, "s", high=1e5)

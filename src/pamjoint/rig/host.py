@@ -2,7 +2,7 @@
 
 :class:`RigSession` opens the device's port (pyserial), configures it, and answers every
 peak the device reports with the width of the next pulse: any controller of
-:mod:`pamjoint.control` (``on_peak(theta) -> width``) plugs in unchanged. Because the
+:mod:`pamjoint.analysis.control` (``on_peak(theta) -> width``) plugs in unchanged. Because the
 answer is for the *next* pulse, the session hands the controller the next peak as the
 linearised map predicts it from this one and the width just fired,
 theta_{n+1} ~ Theta_F + J_00 (theta_n - Theta_F) + dP/d(dt) (dt_n - dt_N),
@@ -18,8 +18,8 @@ import math
 import time
 from dataclasses import dataclass
 
+from ..analysis.limit_cycle import LimitCycle
 from ..errors import OutcomeError
-from ..limit_cycle import LimitCycle
 from ..outputs import Output, check_output, csv_header
 from ..validate import check_controller, check_count, check_instance, check_number
 from .firmware import protocol as P

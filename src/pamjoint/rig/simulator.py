@@ -24,7 +24,7 @@ import numpy as np
 from .. import status as S
 from .._numerics.pack import pack_one, pressure_time_constant
 from .._numerics.stepping import SECTION, Stepper
-from ..joint import Joint, Pulse
+from ..model.joint import Joint, Pulse
 from ..validate import check_count, check_instance, check_number
 from .firmware.device import Device
 from .runtime import MicroPythonDevice, check_runtime, runtime_info
@@ -129,7 +129,7 @@ class RigSimulator:
         seed=0,
         runtime=None,
     ):
-        from ..limit_cycle import find_limit_cycle
+        from ..analysis.limit_cycle import find_limit_cycle
 
         self.joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
         self.pulse = check_instance("pulse", pulse, Pulse)

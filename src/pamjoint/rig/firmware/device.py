@@ -50,7 +50,7 @@ loop closes the valve on any exception before it ends.
 """
 
 try:
-    from pamjoint.rig.firmware import protocol as P
+    from . import protocol as P
 except ImportError:  # on the board: the files side by side
     import protocol as P
 

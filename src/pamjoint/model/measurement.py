@@ -9,7 +9,7 @@ Measurement files are CSV with a header; the unit is part of each column's name:
 - pulsed run: ``time_s``, ``theta_rad`` and/or ``omega_rad_s``, optionally
   ``p_activation_pa`` and ``p_supply_pa`` (what :meth:`Trajectory.to_csv` writes).
 
-Every error names the file, the line and the column. :mod:`pamjoint.identify` fits the
+Every error names the file, the line and the column. :mod:`pamjoint.analysis.identify` fits the
 models to them.
 """
 
@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
-from .validate import check_path, format_value
+from ..errors import ParameterError
+from ..validate import check_path, format_value
 
 __all__ = ["COLUMNS", "KINDS", "Measurement", "MeasurementError", "load"]
 
@@ -56,7 +56,7 @@ class MeasurementError(ParameterError):
 @dataclass(frozen=True)
 class Measurement:
     """Columns of a measurement by name (SI units, as in the file's header): what
-    :func:`load` reads and :mod:`pamjoint.synthetic` makes.
+    :func:`load` reads and :mod:`pamjoint.analysis.synthetic` makes.
 
     Parameters
     ----------
@@ -92,7 +92,7 @@ class Measurement:
     def to_csv(self, path, *, overwrite: bool = False) -> None:
         """Write in the file format :func:`load` reads; an existing file pamjoint did not
         write is replaced only with ``overwrite``."""
-        from .outputs import csv_header, writing
+        from ..outputs import csv_header, writing
 
         path = check_path("path", path)
         names = list(self.columns)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from ._numerics.pack import TABLE_TERMS
+from .._numerics.pack import TABLE_TERMS
 from .measurement import MeasurementError, load
 from .muscle import tabulated_curve
 

@@ -14,14 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import status as S
-from ._numerics.joint_plant import X_OMEGA, X_P, X_THETA
-from ._numerics.pack import pack_one, pressure_time_constant
-from ._numerics.stepping import FULL, RECORD_COLUMNS, SECTION, Stepper
-from .errors import IntegrationError, ParameterError
-from .joint import Joint, Pulse
-from .progress import Progress
-from .validate import (
+from .. import status as S
+from .._numerics.joint_plant import X_OMEGA, X_P, X_THETA
+from .._numerics.pack import pack_one, pressure_time_constant
+from .._numerics.stepping import FULL, RECORD_COLUMNS, SECTION, Stepper
+from ..errors import IntegrationError, ParameterError
+from ..model.joint import Joint, Pulse
+from ..progress import Progress
+from ..validate import (
     check_controller,
     check_instance,
     check_number,
@@ -229,7 +229,7 @@ class Trajectory:
         most ``plotting.MAX_FRAMES`` frames (a longer run plays faster than real time).
         ``progress``: True for progress on stderr, or a callable ``progress(frames done,
         frames)``. Returns the path written."""
-        from .plotting import animate_joint
+        from ..plotting import animate_joint
 
         return animate_joint(self, path, fps=fps, overwrite=overwrite, progress=progress)
 
@@ -241,7 +241,7 @@ class Trajectory:
         """Write time_s, theta_rad, omega_rad_s, p_activation_pa, p_supply_pa (the pulsed-run
         format :func:`pamjoint.compare` reads). At a push, the state after it is written.
         An existing file pamjoint did not write is replaced only with ``overwrite``."""
-        from .outputs import csv_header, writing
+        from ..outputs import csv_header, writing
 
         path = check_path("path", path)
         keep = np.ones(self.t.size, dtype=bool)
@@ -255,7 +255,7 @@ class Trajectory:
     def plot(self, ax=None, save=None, overwrite=False):
         """theta, omega and P_AM against time with the pulses shaded; returns the axes.
         ``save`` writes the figure to that image file (a script shows nothing otherwise)."""
-        from .plotting import plot_trajectory, save_figure
+        from ..plotting import plot_trajectory, save_figure
 
         axes = plot_trajectory(self, ax=ax)
         if save is not None:
@@ -269,7 +269,7 @@ class Trajectory:
         )
 
     def _repr_html_(self) -> str:
-        from ._repr import html_table
+        from .._repr import html_table
 
         peaks = np.degrees(self.peaks)
         rows = [

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import itertools
 
-from .errors import ParameterError
-from .progress import Progress
+from ..errors import ParameterError
+from ..progress import Progress
+from ..validate import check_path
 from .store import AtlasStore
-from .validate import check_path
 
 __all__ = ["GridRun", "run", "run_on_dask"]
 

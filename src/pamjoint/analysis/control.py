@@ -15,25 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._numerics import pack as _pack
-from ._numerics.pack import (
-    after_one_period,
-    integrated_size,
-    pack_one,
-    section_size,
-    set_width,
-)
-from .errors import ParameterError
-from .feedback import (
-    ControlHistory,
-    LoopStabilityWarning,
-    PulseWidthController,
-    check_gain,
-    closed_loop_multiplier,
-)
-from .joint import Joint, Pulse
+from .._numerics import pack as _pack
+from .._numerics.pack import after_one_period, integrated_size, pack_one, section_size, set_width
+from ..errors import ParameterError
+from .feedback import ControlHistory, LoopStabilityWarning, PulseWidthController, check_gain, closed_loop_multiplier
+from ..model.joint import Joint, Pulse
+from ..validate import check_count, check_number
 from .limit_cycle import LimitCycle, find_limit_cycle
-from .validate import check_count, check_number
 
 __all__ = [
     "CONTROLLERS",
@@ -80,7 +68,7 @@ class ScheduledPulseWidthController(PulseWidthController):
     """
 
     def __init__(self, table, p_nominal, delta_p, *, joint: Joint | None = None):
-        from .status import OK
+        from ..status import OK
 
         if "p_nominal" not in table.dims or "delta_p" not in table.dims:
             raise ParameterError("table must be an atlas over p_nominal and delta_p")
@@ -98,7 +86,7 @@ class ScheduledPulseWidthController(PulseWidthController):
     def around(cls, pulse: Pulse, *, joint: Joint | None = None, spread: float = 0.2):
         """The controller on a small atlas around ``pulse`` (P_N within 10 %, dP within
         20 % of it, 5 x 5 settings), enough to retarget near the operating point."""
-        from .sweep import atlas
+        from ..atlas.atlas import atlas
 
         spread = check_number("spread", spread, "", high=0.9)
         pns = pulse.p_nominal * (1.0 + 0.5 * spread * np.linspace(-1.0, 1.0, 5))
@@ -132,7 +120,7 @@ class ScheduledPulseWidthController(PulseWidthController):
 
 def _joint_of(ds) -> Joint:
     """The joint an atlas was computed for (from its attributes)."""
-    from .joint import FIELDS
+    from ..model.joint import FIELDS
 
     values = {k[6:]: ds.attrs[k] for k in ds.attrs if k.startswith("joint_") and k[6:] in FIELDS}
     return Joint(**{k: (v if isinstance(v, str) else float(v)) for k, v in values.items()})
@@ -350,7 +338,7 @@ class PushExperiment:
 
     def plot(self, save=None, overwrite=False):
         """Fig. 4: both runs and each peak's deviation; returns the axes."""
-        from .plotting import plot_response, save_figure
+        from ..plotting import plot_response, save_figure
 
         axs = plot_response(
             self.open_loop.trajectory,

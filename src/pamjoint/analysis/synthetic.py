@@ -1,5 +1,5 @@
 """Synthetic measurements with known parameters and seeded noise, in the file format of
-:mod:`pamjoint.identify` (for tests, examples and trying the fits before a rig exists).
+:mod:`pamjoint.analysis.identify` (for tests, examples and trying the fits before a rig exists).
 Each returns a Measurement and, with ``path``, writes it there too (an existing file
 pamjoint did not write is replaced only with ``overwrite``)."""
 
@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..model.joint import Joint, Pulse
+from ..validate import check_count, check_number
 from .identify import Measurement, free_response
-from .joint import Joint, Pulse
-from .validate import check_count, check_number
 
 __all__ = [
     "free_swing",

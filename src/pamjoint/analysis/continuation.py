@@ -34,9 +34,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import status as S
-from ._numerics import pack as _pack
-from ._numerics.pack import (
+from .. import status as S
+from .._numerics import pack as _pack
+from .._numerics.pack import (
     RESULT_SIZE,
     SECTION_SIZE,
     Summary,
@@ -48,9 +48,9 @@ from ._numerics.pack import (
     section_scale,
     section_size,
 )
-from .errors import ParameterError
-from .joint import FIELDS, PULSE_FIELDS, Joint, Pulse
-from .validate import check_number, check_rtol, format_value
+from ..errors import ParameterError
+from ..model.joint import FIELDS, PULSE_FIELDS, Joint, Pulse
+from ..validate import check_number, check_rtol, format_value
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -422,7 +422,7 @@ class Branch:
     def plot(self, y="amplitude_deg", ax=None, save=None, overwrite=False):
         """The branch: ``y`` against the parameter, stable solid, unstable dashed, the
         special points marked."""
-        from .plotting import plot_branch
+        from ..plotting import plot_branch
 
         return plot_branch(self, y=y, ax=ax, save=save, overwrite=overwrite)
 
@@ -508,7 +508,7 @@ def continuation(
     ----------
     start : Pulse, LimitCycle or Gait
         Where the branch starts: a pulse setting (its cycle is found first, on ``joint``),
-        a cycle already found, or a walker's gait (:func:`pamjoint.walking.find_gait`).
+        a cycle already found, or a walker's gait (:func:`pamjoint.model.walking.find_gait`).
     parameter : str
         ``p_nominal``, ``delta_p``, ``width`` or any numeric field of the joint (or of the
         walker: ``slope``, ``leg_mass``, ...).

@@ -17,8 +17,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .errors import ParameterError
-from .validate import check_instance, check_number, check_path, format_value
+from ..errors import ParameterError
+from ..validate import check_instance, check_number, check_path, format_value
 
 __all__ = [
     "FIELDS",
@@ -262,7 +262,7 @@ class Joint:
         ``"sarosi"`` (the empirical law of Festo's muscles on a cable, with the rubber's
         own force; coefficients ``sarosi_a`` .. ``sarosi_f`` and ``nominal_length``), or
         ``"tabulated"`` (the force surface of the stretch test ``muscle_table``, on a
-        cable; see :mod:`pamjoint.muscle_table`).
+        cable; see :mod:`pamjoint.model.muscle_table`).
     end_effect : float
         The Tondu-Lopez end-effect factor k (1 .. 3).
     valve : str
@@ -389,7 +389,7 @@ class Joint:
     def preset(cls, *names: str, base: Joint | None = None) -> Joint:
         """``base`` (the paper's joint by default) with real parts, e.g.
         ``Joint.preset("festo-dmsp-10-200", "festo-mha2")``; at most one part of each kind;
-        ``pamjoint.presets.names()`` lists them."""
+        ``pamjoint.model.presets.names()`` lists them."""
         from .presets import preset_fields
 
         joint = cls.paper() if base is None else check_instance("base", base, Joint)
@@ -493,7 +493,7 @@ class Joint:
 
     @property
     def table(self):
-        """The tabulated law of ``muscle_table`` (:class:`pamjoint.muscle_table.MuscleTable`)."""
+        """The tabulated law of ``muscle_table`` (:class:`.muscle_table.MuscleTable`)."""
         from .muscle_table import load_table
 
         return load_table(self.muscle_table, self.nominal_length)
@@ -686,7 +686,7 @@ class Joint:
         """Write every field as ``name = value  # [unit] meaning`` to a TOML file,
         atomically (a failed write leaves no half-written file); an existing file pamjoint
         did not write (or one changed since) is replaced only with ``overwrite``."""
-        from .outputs import writing
+        from ..outputs import writing
 
         path = check_path("path", path)
         lines = ["# pamjoint joint parameters, SI units"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .valve import ISO_REFERENCE_DENSITY
+from ..model.valve import ISO_REFERENCE_DENSITY
 
 __all__ = ["PeriodicOrbit", "air_figures", "multipliers_json"]
 

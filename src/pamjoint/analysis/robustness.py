@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import status as S
-from ._numerics import pack as _pack
-from ._numerics.pack import (
+from .. import status as S
+from .._numerics import pack as _pack
+from .._numerics.pack import (
     after_one_period,
     base_size,
     integrated_size,
@@ -44,15 +44,14 @@ from ._numerics.pack import (
     set_setting,
     setting,
 )
-from .branch import map_once
-from .errors import NoLimitCycle, ParameterError
-from .interrupts import run_on_threads
-from .joint import Joint, Pulse
+from ..errors import NoLimitCycle, ParameterError
+from ..interrupts import run_on_threads
+from ..model.joint import Joint, Pulse
+from ..validate import check_count, check_number, default_workers
+from .continuation import map_once
 from .limit_cycle import find_limit_cycle
 from .periodic import PeriodicOrbit
 from .simulate import Impulse, SimulationStopped, simulate
-from .sweep import default_workers
-from .validate import check_count, check_number
 
 __all__ = [
     "Push",

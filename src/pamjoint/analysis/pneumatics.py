@@ -15,11 +15,11 @@ import math
 
 import numpy as np
 
-from . import muscle as _m
-from . import valve as _v
-from .errors import OutcomeError, ParameterError
-from .joint import Joint, Pulse
-from .validate import check_instance, check_number
+from ..errors import OutcomeError, ParameterError
+from ..model import muscle as _m
+from ..model import valve as _v
+from ..model.joint import Joint, Pulse
+from ..validate import check_instance, check_number
 
 __all__ = [
     "chamber_volume_at_rest",
@@ -165,7 +165,7 @@ def model_study(pulse: Pulse | None = None, *, joint: Joint | None = None) -> li
 def preset_fit_error(name: str):
     """(RMS force error [N], its share of the largest force) of a muscle preset against its
     size's data-sheet curves at its nominal length; None for a valve."""
-    from .presets import PRESETS
+    from ..model.presets import PRESETS
 
     preset = PRESETS[name]
     if preset.kind != "muscle":
@@ -177,8 +177,8 @@ def curve_fit_error(fields: dict, size_mm: int):
     """(RMS force error [N], its share of the largest force) of a muscle (its Joint
     fields, mounted at its nominal length) against the data-sheet curves of the Festo DMSP
     of this inside diameter."""
-    from .measurement import load
-    from .presets import curves_file
+    from ..model.presets import curves_file
+    from ..model.measurement import load
 
     joint = Joint.paper().replace(**fields)
     sheet = load(curves_file(size_mm), "stretch_test")
@@ -206,8 +206,8 @@ def law_joint(muscle: str, law: str, valve: str = "festo-mha2") -> tuple:
     nominal length; with the fit's RMS share of the largest force. Tondu-Lopez keeps the
     sheet's thread length (its contraction is counted from the mounting), and fits the
     turns and the end effect."""
+    from ..model.presets import PRESETS, curves_file
     from .identify import fit_muscle
-    from .presets import PRESETS, curves_file
 
     base = Joint.preset(muscle, valve)
     ln = PRESETS[muscle].fields["nominal_length"]

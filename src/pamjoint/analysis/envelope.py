@@ -1,7 +1,7 @@
 """The operating envelope: the boundary curves of the limit cycles in the (dP, P_N) plane.
 
 Each boundary is a curve tau(P_N, dP) = 0 of one of the joint's test functions
-(:func:`pamjoint.branch.joint_margins`): where a muscle starts to go slack
+(:func:`pamjoint.analysis.continuation.joint_margins`): where a muscle starts to go slack
 (``grazing``), where the pulse lasts half the period (``working-area-edge``) and where the
 cycle reaches the braid's limit (``run-away``: no cycle beyond). It is traced by
 two-parameter continuation: the unknowns are the cycle's section coordinates and both
@@ -17,9 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import status as S
-from ._numerics.pack import base_size, integrated_size, new_workspaces, pack_one
-from .branch import (
+from .. import status as S
+from .._numerics.pack import base_size, integrated_size, new_workspaces, pack_one
+from ..errors import NoLimitCycle, ParameterError
+from ..model.joint import Joint, Pulse
+from ..validate import check_count, check_instance, check_number
+from .continuation import (
     _MAX_TURN,
     _correct,
     _Evaluation,
@@ -28,10 +31,7 @@ from .branch import (
     joint_margins,
     map_once,
 )
-from .errors import NoLimitCycle, ParameterError
-from .joint import Joint, Pulse
 from .limit_cycle import find_limit_cycle
-from .validate import check_count, check_instance, check_number
 
 __all__ = ["Envelope", "envelope", "BOUNDARIES"]
 
@@ -206,7 +206,7 @@ class Envelope:
 
     def plot(self, ax=None, save=None, overwrite=False):
         """The curves over (dP, P_N) [kPa], as :func:`pamjoint.plotting.plot_envelope`."""
-        from .plotting import plot_envelope
+        from ..plotting import plot_envelope
 
         return plot_envelope(self, ax=ax, save=save, overwrite=overwrite)
 

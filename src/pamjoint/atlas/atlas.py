@@ -8,17 +8,15 @@ import hashlib
 import itertools
 import json
 import math
-import os
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import atlas_engine
-from . import status as S
-from ._numerics import pack as _pack
-from ._numerics.pack import (
+from .. import status as S
+from .._numerics import pack as _pack
+from .._numerics.pack import (
     RESULT_SIZE,
     SECTION_SIZE,
     Summary,
@@ -26,11 +24,12 @@ from ._numerics.pack import (
     empty_results,
     pack_joint,
 )
-from .errors import ParameterError
-from .interrupts import POLL_S, deferred
-from .joint import FIELDS, PULSE_FIELDS, Field, Joint, Pulse
-from .periodic import air_figures
-from .validate import check_instance, check_rtol, format_value
+from ..analysis.periodic import air_figures
+from ..errors import ParameterError
+from ..interrupts import POLL_S, deferred
+from ..model.joint import FIELDS, PULSE_FIELDS, Field, Joint, Pulse
+from ..validate import check_instance, check_rtol, check_workers, format_value
+from . import engine as atlas_engine
 
 __all__ = [
     "MAX_POINTS",
@@ -308,7 +307,7 @@ def _build_grid(p_nominal, delta_p, width, plant, axes) -> _Grid:
 
 
 def _signature(grid: _Grid, rtol: float) -> str:
-    from . import __version__
+    from .. import __version__
 
     h = hashlib.sha256()
     if isinstance(grid.plant, Joint):
@@ -360,9 +359,9 @@ def atlas(
 ):
     """Limit-cycle properties over a grid of settings, as an ``xarray.Dataset``.
 
-    With ``walker`` (a :mod:`pamjoint.walking` walker) the grid is of gaits instead: the
+    With ``walker`` (a :mod:`pamjoint.model.walking` walker) the grid is of gaits instead: the
     pulse settings and the walker's fields in ``axes`` (see
-    :func:`pamjoint.walking.gait_atlas`). With ``model`` (a plant added through the model
+    :func:`pamjoint.model.walking.gait_atlas`). With ``model`` (a plant added through the model
     protocol, ``docs/internals.md``) the grid is of that plant's cycles, solved, stored
     and distributed as a joint's.
 
@@ -394,7 +393,7 @@ def atlas(
     overwrite : bool
         Replace what ``store`` holds (another atlas, another file).
     walker : SimplestWalker or PneumaticWalker, optional
-        Map gaits of this walker instead (:func:`pamjoint.walking.gait_atlas`, with
+        Map gaits of this walker instead (:func:`pamjoint.model.walking.gait_atlas`, with
         ``store``, ``client`` and ``progress`` as here; no ``joint``).
     model : dataclass, optional
         A registered plant's model (a frozen dataclass of numbers with ``replace`` and
@@ -425,7 +424,7 @@ def atlas(
     if walker is not None:
         if joint is not None:
             raise ParameterError("a gait atlas takes no joint (the walker's hip has its own)")
-        from .walking import gait_atlas
+        from ..model.walking import gait_atlas
 
         return gait_atlas(
             walker,
@@ -448,7 +447,7 @@ def atlas(
     if axes is not None and not isinstance(axes, Mapping):
         raise ParameterError(f"axes must be a dict of field name -> values, got {axes!r}")
     grid = _build_grid(p_nominal, delta_p, width, plant, axes)
-    run = _CycleAtlas(grid, check_rtol(rtol), _check_workers(workers))
+    run = _CycleAtlas(grid, check_rtol(rtol), check_workers(workers))
     return atlas_engine.run(
         run, store=store, overwrite=overwrite, wait=wait, client=client, progress=progress
     )
@@ -456,7 +455,7 @@ def atlas(
 
 def _check_model(model):
     """``model`` if it keeps the model protocol the atlas uses, else a ParameterError."""
-    from .walking import PneumaticWalker, SimplestWalker
+    from ..model.walking import PneumaticWalker, SimplestWalker
 
     if isinstance(model, Joint | SimplestWalker | PneumaticWalker):
         kind = "joint" if isinstance(model, Joint) else "walker"
@@ -472,28 +471,6 @@ def _check_model(model):
             f"docs/internals.md), got {type(model).__name__} without {', '.join(lacking)}"
         )
     return model
-
-
-THREADS_VARIABLE = "PAMJOINT_THREADS"
-
-
-def default_workers() -> int:
-    """Local threads when none are asked for: ``$PAMJOINT_THREADS``, else every core."""
-    text = os.environ.get(THREADS_VARIABLE, "").strip()
-    if not text:
-        return os.cpu_count() or 1
-    if not text.isdigit() or int(text) < 1:
-        raise ParameterError(f"{THREADS_VARIABLE} must be an integer >= 1, got {text!r}")
-    return int(text)
-
-
-def _check_workers(workers) -> int:
-    """The number of local threads: ``workers``, or ``default_workers()`` when None."""
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
-    ):
-        raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
-    return int(workers or default_workers())
 
 
 class _CycleAtlas(atlas_engine.GridRun):
@@ -557,7 +534,7 @@ class _CycleAtlas(atlas_engine.GridRun):
     def dataset(self):
         import xarray as xr
 
-        from . import __version__
+        from .. import __version__
 
         grid, status, rtol, out = self.grid, self.status, self.rtol, self.out
         signature = self.signature()

@@ -13,19 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import status as S
-from ._numerics import pack as _pack
-from ._numerics.pack import (
-    SECTION_SIZE,
-    Summary,
-    pack_one,
-    request_quadrature_sensitivities,
-)
-from ._repr import html_table
-from .errors import ParameterError, error_for_status
-from .joint import Joint, Pulse
+from .. import status as S
+from .._numerics import pack as _pack
+from .._numerics.pack import SECTION_SIZE, Summary, pack_one, request_quadrature_sensitivities
+from .._repr import html_table
+from ..errors import ParameterError, error_for_status
+from ..model.joint import Joint, Pulse
+from ..validate import check_count, check_flag, check_instance, check_number, check_rtol
 from .periodic import PeriodicOrbit, air_figures, multipliers_json
-from .validate import check_count, check_flag, check_instance, check_number, check_rtol
 
 # the quadratures with sensitivities on request, in the kernels' order (Q_WORK, ...)
 QUADRATURE_SENSITIVITIES = ("work", "dissipation", "air_mass_high")
@@ -47,7 +42,7 @@ class LimitCycle(PeriodicOrbit):
     properties. Build it with :func:`find_limit_cycle`.
 
     ``multiplier``, ``multiplier_modulus``, ``dominant_multiplier`` and ``stable`` mean the
-    same as on a walker's gait (:class:`pamjoint.periodic.PeriodicOrbit`); ``air`` gives
+    same as on a walker's gait (:class:`pamjoint.analysis.periodic.PeriodicOrbit`); ``air`` gives
     the air consumption and the pneumatic power.
 
     Parameters
@@ -220,7 +215,7 @@ class LimitCycle(PeriodicOrbit):
     def animate(self, path, *, periods=2.0, fps=25, overwrite=False, progress=None):
         """Write ``periods`` periods of the cycle as an animation (``.gif`` or ``.mp4``; see
         :meth:`Trajectory.animate`). Returns the path written."""
-        from .outputs import check_animation_path
+        from ..outputs import check_animation_path
 
         check_animation_path(path, overwrite=overwrite)  # before the run
         run = self.simulate(periods)

@@ -4,7 +4,7 @@ stable. A controller is any object with ``on_peak(theta_peak) -> width``; this o
 its width to 0 <= dt <= max_width (eq. 14), answers a non-finite measurement with the
 nominal width, and records per cycle what it measured, what it commanded and whether the
 limit cut it. The controllers built on it (scheduled, exact) and the push experiments are
-in :mod:`pamjoint.control`.
+in :mod:`pamjoint.analysis.control`.
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from array import array
 
 import numpy as np
 
-from .joint import Joint, Pulse
 from .limit_cycle import LimitCycle, find_limit_cycle
-from .validate import check_number
+from ..validate import check_number
+from ..model.joint import Joint, Pulse
 
 __all__ = [
     "ControlHistory",
@@ -127,7 +127,7 @@ class PulseWidthController:
         )
 
     def _repr_html_(self) -> str:
-        from ._repr import html_table
+        from .._repr import html_table
 
         rows = [
             ("nominal width Δt_N", f"{self.nominal_width:.6g}", "s"),

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConvergenceError, NoLimitCycle, ParameterError, Unreachable
-from .joint import Joint, Pulse
+from ..errors import ConvergenceError, NoLimitCycle, ParameterError, Unreachable
+from ..model.joint import Joint, Pulse
+from ..validate import check_number
 from .limit_cycle import LimitCycle, find_limit_cycle
-from .validate import check_number
 
 __all__ = [
     "LinearMap",
@@ -89,7 +89,7 @@ class LinearMap:
         """
         import xarray as xr
 
-        from .sweep import OK
+        from ..atlas.atlas import OK
 
         ok = ds["status"] == OK
         g, k = self.gradient, self.offset
@@ -282,7 +282,7 @@ def _start(joint: Joint, width: float, target, guess) -> LimitCycle:
 def _coarse_map(joint: Joint, width: float):
     """(P_N, dP, atlas) of the 16 x 16 map, geometric over the allowed settings at this
     width (small dP matter as much as large)."""
-    from .sweep import atlas
+    from ..atlas.atlas import atlas
 
     pmax = joint.p_max
     pn = np.geomspace(0.01, 0.9, _MAP_POINTS) * pmax

@@ -1,5 +1,5 @@
 """Identify a real rig: the fits of the damping ratio and of the muscle law to its
-records (:mod:`pamjoint.measurement` reads them: the formats are there and in
+records (:mod:`pamjoint.model.measurement` reads them: the formats are there and in
 ``docs/files.md``), and model-against-measurement comparison of a pulsed run.
 """
 
@@ -11,22 +11,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._numerics import pack as _pack
-from ._numerics.pack import pack_one
-from .errors import ParameterError
-from .joint import FIELDS, SAROSI, Joint, Pulse
-from .measurement import (
-    COLUMNS,
-    KINDS,
-    Measurement,
-    MeasurementError,
-    _as_measurement,
-    _check_force_unit,
-    free_stretch,
-    load,
-)
-from .muscle import sarosi_area, sarosi_rubber
-from .validate import check_instance, check_number, check_path, format_value
+from .._numerics import pack as _pack
+from .._numerics.pack import pack_one
+from ..errors import ParameterError
+from ..model.joint import FIELDS, SAROSI, Joint, Pulse
+from ..model.muscle import sarosi_area, sarosi_rubber
+from ..validate import check_instance, check_number, check_path, format_value
+from ..model.measurement import COLUMNS, KINDS, Measurement, MeasurementError, _as_measurement, _check_force_unit, free_stretch, load
 
 __all__ = [
     "COLUMNS",
@@ -72,7 +63,7 @@ def free_response(p_nominal: float, times, theta0: float, omega0: float = 0.0, *
     out = np.empty((times.size, 3))
     st = _pack.integrator_for(par).free_run(x, times, par, ws, out, tally, rec0)
     if st != 0:
-        from .status import by_code
+        from ..status import by_code
 
         raise ParameterError(f"the free swing could not be integrated: {by_code(st).sentence}")
     return out[:, 0], out[:, 1]
@@ -316,7 +307,7 @@ class MuscleFit:
     def plot(self, ax=None, save=None, overwrite=False):
         """The record and each law's force against length, a colour per pressure (see
         :func:`pamjoint.plotting.plot_muscle_fit`); ``save``: also write it to that image."""
-        from .plotting import plot_muscle_fit, save_figure
+        from ..plotting import plot_muscle_fit, save_figure
 
         ax = plot_muscle_fit(self, ax=ax)
         if save is not None:
@@ -386,7 +377,7 @@ MUSCLE_FREE = {
     "chou-hannaford": ("thread_length", "turns"),
     "tondu-lopez": ("thread_length", "turns", "end_effect"),
     "sarosi": SAROSI,  # all six together (linear in five of them)
-    "tabulated": (),  # the stretch test's own force surface (pamjoint.muscle_table)
+    "tabulated": (),  # the stretch test's own force surface (pamjoint.model.muscle_table)
 }
 _TERMS_OF_THE_TABLE = 99  # sorts the tabulated law last: it has the most coefficients
 
@@ -405,7 +396,7 @@ def _muscle_start(L, P, F, joint):
 
 def _mounted_at_nominal(joint: Joint, nominal_length: float) -> Joint:
     """The joint with muscles of another nominal length l_N, mounted at it as a data
-    sheet's muscle is (:func:`pamjoint.presets.muscle_from_datasheet`): the braid's thread,
+    sheet's muscle is (:func:`pamjoint.model.presets.muscle_from_datasheet`): the braid's thread,
     the pre-elongation and the volume scaled by l_N over the mounted length L_0 + U_0 (the
     braid's angle at the mount kept). The joint itself when its nominal length is l_N."""
     if nominal_length == joint.nominal_length:
@@ -592,7 +583,7 @@ _SAROSI_SCAN = np.linspace(-60.0, 60.0, 241)  # the exponent c scanned for the s
 
 def _fit_tabulated(data, joint, nominal_length) -> MuscleFit:
     """The tabulated law of a stretch-test file: the joint reads it (its force surface,
-    :mod:`pamjoint.muscle_table`), the fit's figures on the rows that pull."""
+    :mod:`pamjoint.model.muscle_table`), the fit's figures on the rows that pull."""
     if isinstance(data, Measurement):
         raise ParameterError(
             "data must be a stretch-test file for the tabulated law (the joint keeps its path)"
@@ -778,7 +769,7 @@ class Comparison:
     def plot(self, ax=None, save=None, overwrite=False):
         """theta of model and measurement against time, peaks marked; returns the axes
         (``save``: also write the figure to that image file)."""
-        from .plotting import plot_comparison, save_figure
+        from ..plotting import plot_comparison, save_figure
 
         ax = plot_comparison(self, ax=ax)
         if save is not None:

@@ -31,12 +31,12 @@ from itertools import product
 
 import numpy as np
 
-from .errors import OutcomeError, ParameterError, Unreachable
-from .joint import FIELDS, Joint, Pulse
+from ..errors import OutcomeError, ParameterError, Unreachable
+from ..model.joint import FIELDS, Joint, Pulse
+from ..progress import duration_text
+from ..validate import check_count, check_instance, check_number, format_value
 from .limit_cycle import LimitCycle, find_limit_cycle
 from .periodic import air_figures
-from .progress import duration_text
-from .validate import check_count, check_instance, check_number, format_value
 
 __all__ = ["FIGURES", "OBJECTIVES", "Design", "design"]
 
@@ -154,7 +154,7 @@ def _log(v: float) -> float:
 
 
 def _unit_of(name: str) -> str:
-    from .walking import _PNEUMATIC_BOUNDS
+    from ..model.walking import _PNEUMATIC_BOUNDS
 
     if name in PULSE_SETTINGS:
         return PULSE_SETTINGS[name]
@@ -173,7 +173,7 @@ def _show(value: float, unit: str, digits: int = 4) -> str:
 
 def parse_requirement(text) -> Requirement:
     """``"mean_first_passage>=1e6"``, ``"multiplier<=0.9"``, ``"largest_push>=1.5rad/s"``."""
-    from .units import parse_quantity
+    from ..units import parse_quantity
 
     if isinstance(text, Requirement):
         return text
@@ -410,7 +410,7 @@ class _Evaluator:
         g = self.guess if guess is None else guess
         self.solves += 1
         if self.problem.walker is not None:
-            from .walking import find_gait
+            from ..model.walking import find_gait
 
             def solve(g):
                 return find_gait(plant, pulse, guess=g)
@@ -428,7 +428,7 @@ class _Evaluator:
 
     def _held(self, x, gradients) -> LimitCycle | None:
         """The cycle with the held swing at x: (P_N, dP) by Newton from the last ones."""
-        from .adjust import settings_for
+        from .inverse import settings_for
 
         joint, st = self.problem.build(x)
         amp, per = self.problem.hold
@@ -1077,7 +1077,7 @@ class Design:
     def plot_front(self, ax=None, save=None, overwrite=False):
         """The Pareto front (``pareto=`` of :func:`design`): the objective against the
         requirement, the answer marked."""
-        from .plotting import plot_pareto, save_figure
+        from ..plotting import plot_pareto, save_figure
 
         ax = plot_pareto(self, ax=ax)
         if save is not None:
@@ -1184,7 +1184,7 @@ def _variables(joint: Joint, free: dict, fixed: dict, walker=None):
 def _combinations(joint: Joint, choices: dict) -> list:
     """[(choice, joint)] for every combination of the choices: each option a preset's name
     or, in a group named after a Joint field, a value of that field."""
-    from . import presets
+    from ..model import presets
 
     groups = []
     for group, options in (choices or {}).items():
@@ -1342,7 +1342,7 @@ def design(
 def _check_plant(joint, walker, choices) -> Joint:
     """The joint of the design (a walker's own)."""
     if walker is not None:
-        from .walking import PneumaticWalker
+        from ..model.walking import PneumaticWalker
 
         check_instance("walker", walker, PneumaticWalker)
         if joint is not None or choices:
@@ -1391,13 +1391,13 @@ def _run_all(problems, max_iter, workers, client) -> list:
     if client is not None:
         futures = [client.submit(_solve_problem, p, c, max_iter, pure=False) for c, p in problems]
         return client.gather(futures)
-    from .interrupts import run_on_threads
-    from .sweep import _check_workers
+    from ..interrupts import run_on_threads
+    from ..validate import check_workers
 
     def solve(problem):
         return _solve_problem(problem[1], problem[0], max_iter)
 
-    return run_on_threads(solve, problems, _check_workers(workers))
+    return run_on_threads(solve, problems, check_workers(workers))
 
 
 def _best(outcomes) -> _Outcome:

@@ -26,7 +26,7 @@ rubber's own force ``h = b e^{c kappa} + f`` (what the muscle pulls at zero gaug
 pressure: positive stretched, negative contracted). On a cable the muscle is slack where
 ``F <= 0``, which now depends on the pressure.
 
-Tabulated (:mod:`pamjoint.muscle_table`): ``F = P G(L) + H(L)`` with each curve a
+Tabulated (:mod:`pamjoint.model.muscle_table`): ``F = P G(L) + H(L)`` with each curve a
 Chebyshev series over a stretch test's lengths, summed by :func:`tabulated_curve`.
 
 Volume (Chou-Hannaford geometry): ``V(L) = L (b^2 - L^2)/(4 pi n^2)``; for the

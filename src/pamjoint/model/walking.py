@@ -17,11 +17,10 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from . import atlas_engine
-from . import status as S
-from ._numerics import pack as _pack
-from ._numerics import walkers as _w
-from ._numerics.pack import (
+from .. import status as S
+from .._numerics import pack as _pack
+from .._numerics import walkers as _w
+from .._numerics.pack import (
     SECTION_SIZE,
     Summary,
     after_one_period,
@@ -33,14 +32,14 @@ from ._numerics.pack import (
     set_width,
     state_size,
 )
-from ._numerics.stepping import END, FULL, SECTION, Stepper, state_on_section
-from .errors import NoGait, ParameterError, error_for_status
-from .joint import CABLE_LAWS, PULSE_FIELDS, Joint, Pulse
-from .limit_cycle import where
-from .periodic import PeriodicOrbit, multipliers_json
-from .progress import Progress
-from .simulate import _Recorder
-from .validate import (
+from .._numerics.stepping import END, FULL, SECTION, Stepper, state_on_section
+from ..analysis.limit_cycle import where
+from ..analysis.periodic import PeriodicOrbit, multipliers_json
+from ..analysis.simulate import _Recorder
+from ..atlas import engine as atlas_engine
+from ..errors import NoGait, ParameterError, error_for_status
+from ..progress import Progress
+from ..validate import (
     check_controller,
     check_count,
     check_instance,
@@ -48,6 +47,7 @@ from .validate import (
     check_rtol,
     format_value,
 )
+from .joint import CABLE_LAWS, PULSE_FIELDS, Joint, Pulse
 
 __all__ = [
     "Gait",
@@ -368,7 +368,7 @@ class Gait(PeriodicOrbit):
         """A pulse-width controller for this gait (eq. 14 on theta just after each heel
         strike) with ``gain`` (by default :meth:`best_gain`); warns with
         :class:`pamjoint.LoopStabilityWarning` if the closed loop is not stable."""
-        from .feedback import LoopStabilityWarning, PulseWidthController
+        from ..analysis.feedback import LoopStabilityWarning, PulseWidthController
 
         self._need_pulse()
         gain = self.best_gain() if gain is None else float(gain)
@@ -547,7 +547,7 @@ class WalkTrajectory:
     def plot(self, ax=None, save=None, overwrite=False, every=None):
         """A stick figure of the walk (legs at the heel strikes and in between); returns the
         axes (``save``: also write the figure)."""
-        from .plotting import plot_walk, save_figure
+        from ..plotting import plot_walk, save_figure
 
         ax = plot_walk(self, ax=ax, every=every)
         if save is not None:
@@ -558,7 +558,7 @@ class WalkTrajectory:
         """An animation of the walk: a GIF (or MP4 where ffmpeg is installed); returns the
         path written (a PNG strip of frames when no writer is available). ``progress``:
         True for progress on stderr, or a callable ``progress(frames done, frames)``."""
-        from .plotting import animate_walk
+        from ..plotting import animate_walk
 
         return animate_walk(self, path, fps=fps, overwrite=overwrite, progress=progress)
 
@@ -845,7 +845,7 @@ class _GaitGrid:
         import hashlib
         import json
 
-        from . import __version__
+        from .. import __version__
 
         h = hashlib.sha256()
         what = {"kind": "gaits", "dims": self.dims, "walker": self.walker.to_dict()}

@@ -44,8 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError
-from .outputs import check_writable, fsync_folder, replace_file
+from ..errors import ParameterError
+from ..outputs import check_writable, fsync_folder, replace_file
 
 __all__ = ["AtlasStore", "StoreBusy", "StoreWarning", "content_digest"]
 

@@ -3,7 +3,7 @@ put on the paper's pendulum (or any joint) with :meth:`pamjoint.Joint.preset`.
 
 Muscles are given by what a data sheet states: the inside diameter, the nominal length,
 the theoretical force at zero contraction at one pressure, and the largest contraction
-(where the force falls to zero). The Tondu-Lopez law (see :mod:`pamjoint.muscle`) meets
+(where the force falls to zero). The Tondu-Lopez law (see :mod:`pamjoint.model.muscle`) meets
 all four with a braid of radius ``r_0 = D/2`` at the nominal length:
 
 - the force at zero contraction is ``pi r_0^2 p (3 cos^2 a_0 - 1)/sin^2 a_0``, so with
@@ -14,9 +14,9 @@ all four with a braid of radius ``r_0 = D/2`` at the nominal length:
   at its nominal length (pre-elongation ``L_N - b/sqrt(3)``), volume ``pi r_0^2 L_N``, and
   ``p_max`` the data sheet's highest operating pressure.
 
-Muscles known by their data sheet's force-contraction curves (``pamjoint/data/
+Muscles known by their data sheet's force-contraction curves (``pamjoint/model/data/
 festo-dmsp-*.csv``, each with its source) take the tabulated law of those curves
-(:mod:`pamjoint.muscle_table`; contraction from the nominal length, so one sheet serves
+(:mod:`pamjoint.model.muscle_table`; contraction from the nominal length, so one sheet serves
 every length of a size), keeping the braid geometry above for the volume and the
 mounting: ``festo-dmsp-10-100``, ``festo-dmsp-10-200``, ``festo-dmsp-20-300``,
 ``festo-dmsp-40-400``. The older four-number preset ``festo-dmsp-10`` (the 100 mm
@@ -27,7 +27,7 @@ which muscle it is. Asked for, it is refused with a pointer to the presets by le
 
 Valves whose data sheets give only the standard nominal flow (6 bar in, 5 bar out) get
 their sonic conductance from the ISO 6358 subsonic law with an assumed critical ratio of
-0.3 (:func:`pamjoint.valve.sonic_conductance_from_nominal_flow`); where a data sheet gives
+0.3 (:func:`pamjoint.model.valve.sonic_conductance_from_nominal_flow`); where a data sheet gives
 C and b, those are used as they are.
 """
 
@@ -37,7 +37,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ParameterError
+from ..errors import ParameterError
 from .valve import sonic_conductance_from_nominal_flow
 
 __all__ = [
@@ -129,7 +129,7 @@ PRESETS = {
                 f"Festo fluidic muscle DMSP-{size}, nominal length {1e3 * length:g} mm, from "
                 f"its force-contraction curves",
                 f"Festo data sheet 'Fluidic muscle DMSP': the force-contraction diagram at "
-                f"0-{high / 1e5:g} bar (pamjoint/data/festo-dmsp-{size}.csv, digitised "
+                f"0-{high / 1e5:g} bar (pamjoint/model/data/festo-dmsp-{size}.csv, digitised "
                 f"points and their origin in its header), inside diameter {size} mm, "
                 f"theoretical force {force:g} N at 6 bar, largest contraction 25 %",
                 muscle_from_curves(size, length, force, 0.25, high),
@@ -182,7 +182,7 @@ def preset_fields(*parts: str) -> dict:
 
     Examples
     --------
-    >>> from pamjoint.presets import preset_fields
+    >>> from pamjoint.model.presets import preset_fields
     >>> sorted(preset_fields("festo-mha2"))
     ['critical_ratio', 'sonic_conductance', 'valve']
     """
