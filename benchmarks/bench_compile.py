@@ -47,9 +47,9 @@ ENTRIES = {  # a first call of each way into the kernels
     "limit cycle": "pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))",
     "simulate": "pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0)",
     "damping fit": "pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)",
-    "gait of Garcia's walker": "from pamjoint import walking\n"
+    "gait of Garcia's walker": "from pamjoint.model import walking\n"
     "walking.find_gait(walking.SimplestWalker(0.009))",
-    "gait of the pneumatic walker": "from pamjoint import walking\n"
+    "gait of the pneumatic walker": "from pamjoint.model import walking\n"
     "walking.find_gait(walking.PneumaticWalker())",
 }
 # each plant's kernel set is compiled on its own: its first call alone is its compile time
@@ -104,7 +104,7 @@ import json, time
 t = {}
 t0 = time.perf_counter()
 import numpy as np, pamjoint as pj
-from pamjoint import walking
+from pamjoint.model import walking
 t["import"] = time.perf_counter() - t0
 pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
 def step(name, fn):

@@ -323,7 +323,9 @@ def test_curve_presets_follow_their_data_sheets():
         rms, share = pj.pneumatics.preset_fit_error(name)
         assert share < 0.005, name
         joint = pj.Joint.preset(name)
-        sheet = pj.model.measurement.load(presets.curves_file(int(name.split("-")[2])), "stretch_test")
+        sheet = pj.model.measurement.load(
+            presets.curves_file(int(name.split("-")[2])), "stretch_test"
+        )
         pulls = sheet["force_n"] > 0.0
         length = joint.nominal_length * (1.0 - sheet["contraction"][pulls])
         force = joint.muscle_force(length, sheet["pressure_pa"][pulls])

@@ -63,7 +63,7 @@ def test_ctrl_c_stops_the_threaded_first_passage_within_a_second():
     """The chain's maps run on threads: SIGINT still ends the call within a second."""
     code = (
         "import pamjoint as pj\n"
-        "from pamjoint import walking as w\n"
+        "from pamjoint.model import walking as w\n"
         "g = w.find_gait(w.PneumaticWalker())\n"
         "print('start', flush=True)\n"
         "try:\n"

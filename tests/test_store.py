@@ -225,20 +225,18 @@ def test_a_flipped_bit_in_a_finished_store_is_refused(tmp_path):
 
 
 def test_every_atlas_runs_through_the_one_engine(monkeypatch, tmp_path):
-    """A joint's atlas and a walker's are each a GridRun that ``atlas_engine.run`` stores,
+    """A joint's atlas and a walker's are each a GridRun that ``engine.run`` stores,
     resumes and reports (a model's is a joint's: tests/test_third_plant.py); the two
     grids' signatures differ, so neither reads the other's store."""
-    from pamjoint.atlas import engine as atlas_engine
+    from pamjoint.atlas import engine
     from pamjoint.model.walking import SimplestWalker
 
-    runs, real = [], atlas_engine.run
-    monkeypatch.setattr(
-        atlas_engine, "run", lambda grid, **kw: runs.append(grid) or real(grid, **kw)
-    )
+    runs, real = [], engine.run
+    monkeypatch.setattr(engine, "run", lambda grid, **kw: runs.append(grid) or real(grid, **kw))
     pj.atlas(PN[:2], DP[:2], 0.1, workers=1)
     pj.atlas(None, None, None, axes={"slope": [0.008, 0.009]}, walker=SimplestWalker())
     assert [type(g).__name__ for g in runs] == ["_CycleAtlas", "_GaitWalk"]
-    assert all(isinstance(g, atlas_engine.GridRun) for g in runs)
+    assert all(isinstance(g, engine.GridRun) for g in runs)
     assert runs[0].signature() != runs[1].signature()
 
 

@@ -18,9 +18,15 @@ import numpy as np
 from .._numerics import pack as _pack
 from .._numerics.pack import after_one_period, integrated_size, pack_one, section_size, set_width
 from ..errors import ParameterError
-from .feedback import ControlHistory, LoopStabilityWarning, PulseWidthController, check_gain, closed_loop_multiplier
 from ..model.joint import Joint, Pulse
 from ..validate import check_count, check_number
+from .feedback import (
+    ControlHistory,
+    LoopStabilityWarning,
+    PulseWidthController,
+    check_gain,
+    closed_loop_multiplier,
+)
 from .limit_cycle import LimitCycle, find_limit_cycle
 
 __all__ = [

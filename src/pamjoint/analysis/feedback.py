@@ -15,9 +15,9 @@ from array import array
 
 import numpy as np
 
-from .limit_cycle import LimitCycle, find_limit_cycle
-from ..validate import check_number
 from ..model.joint import Joint, Pulse
+from ..validate import check_number
+from .limit_cycle import LimitCycle, find_limit_cycle
 
 __all__ = [
     "ControlHistory",

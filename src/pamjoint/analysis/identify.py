@@ -15,9 +15,18 @@ from .._numerics import pack as _pack
 from .._numerics.pack import pack_one
 from ..errors import ParameterError
 from ..model.joint import FIELDS, SAROSI, Joint, Pulse
+from ..model.measurement import (
+    COLUMNS,
+    KINDS,
+    Measurement,
+    MeasurementError,
+    _as_measurement,
+    _check_force_unit,
+    free_stretch,
+    load,
+)
 from ..model.muscle import sarosi_area, sarosi_rubber
 from ..validate import check_instance, check_number, check_path, format_value
-from ..model.measurement import COLUMNS, KINDS, Measurement, MeasurementError, _as_measurement, _check_force_unit, free_stretch, load
 
 __all__ = [
     "COLUMNS",

@@ -177,8 +177,8 @@ def curve_fit_error(fields: dict, size_mm: int):
     """(RMS force error [N], its share of the largest force) of a muscle (its Joint
     fields, mounted at its nominal length) against the data-sheet curves of the Festo DMSP
     of this inside diameter."""
-    from ..model.presets import curves_file
     from ..model.measurement import load
+    from ..model.presets import curves_file
 
     joint = Joint.paper().replace(**fields)
     sheet = load(curves_file(size_mm), "stretch_test")

@@ -29,7 +29,7 @@ from ..errors import ParameterError
 from ..interrupts import POLL_S, deferred
 from ..model.joint import FIELDS, PULSE_FIELDS, Field, Joint, Pulse
 from ..validate import check_instance, check_rtol, check_workers, format_value
-from . import engine as atlas_engine
+from . import engine
 
 __all__ = [
     "MAX_POINTS",
@@ -448,7 +448,7 @@ def atlas(
         raise ParameterError(f"axes must be a dict of field name -> values, got {axes!r}")
     grid = _build_grid(p_nominal, delta_p, width, plant, axes)
     run = _CycleAtlas(grid, check_rtol(rtol), check_workers(workers))
-    return atlas_engine.run(
+    return engine.run(
         run, store=store, overwrite=overwrite, wait=wait, client=client, progress=progress
     )
 
@@ -473,7 +473,7 @@ def _check_model(model):
     return model
 
 
-class _CycleAtlas(atlas_engine.GridRun):
+class _CycleAtlas(engine.GridRun):
     """An atlas of cycles being computed: chunks of rows of the grid, each solved by the
     path kernel, on local threads or as Dask tasks."""
 

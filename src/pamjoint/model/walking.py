@@ -36,7 +36,7 @@ from .._numerics.stepping import END, FULL, SECTION, Stepper, state_on_section
 from ..analysis.limit_cycle import where
 from ..analysis.periodic import PeriodicOrbit, multipliers_json
 from ..analysis.simulate import _Recorder
-from ..atlas import engine as atlas_engine
+from ..atlas import engine
 from ..errors import NoGait, ParameterError, error_for_status
 from ..progress import Progress
 from ..validate import (
@@ -801,7 +801,7 @@ def gait_atlas(
     (deterministic, so a run again or resumed gives the same numbers; they agree with the
     walk's to the solver's tolerance, and the two never share a store)."""
     grid = _GaitGrid(walker, p_nominal, delta_p, width, axes, own_stretches=client is not None)
-    return atlas_engine.run(
+    return engine.run(
         _GaitWalk(grid), store=store, overwrite=overwrite, wait=wait, client=client,
         progress=progress,
     )  # fmt: skip
@@ -926,8 +926,8 @@ def _gait_row(g):
     ]
 
 
-class _GaitWalk(atlas_engine.GridRun):
-    """A gait atlas being computed (an ``atlas_engine.GridRun``): the walk through the
+class _GaitWalk(engine.GridRun):
+    """A gait atlas being computed (an ``engine.GridRun``): the walk through the
     grid cut into stretches of GAIT_CHUNK points, each point warm-started from the last
     gait found and from the computed neighbours; a stretch keeps the gaits' section
     coordinates, so that a resumed walk starts from the same guesses. With Dask, each
