@@ -29,6 +29,15 @@ PUBLIC = sorted(
     for name in pj.__all__
     if callable(getattr(pj, name)) and not inspect.ismodule(getattr(pj, name))
 )
+
+
+def _where(name: str) -> str:
+    """The full name of ``pamjoint.<name>`` where it is defined: ``pamjoint.atlas`` is also
+    a package's name, which numpydoc would look up first."""
+    obj = getattr(pj, name)
+    return f"{obj.__module__}.{obj.__qualname__}"
+
+
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 
@@ -47,14 +56,14 @@ def test_docstring_examples_run(name):
 def test_public_callable_documents_every_argument(name):
     from numpydoc.validate import validate
 
-    errors = [m for code, m in validate(f"pamjoint.{name}")["errors"] if code in ("PR01", "PR02")]
+    errors = [m for code, m in validate(_where(name))["errors"] if code in ("PR01", "PR02")]
     assert not errors, errors
 
 
 def test_most_public_callables_show_an_example():
     from numpydoc.validate import validate
 
-    shown = [n for n in PUBLIC if "EX01" not in {c for c, _ in validate(f"pamjoint.{n}")["errors"]}]
+    shown = [n for n in PUBLIC if "EX01" not in {c for c, _ in validate(_where(n))["errors"]}]
     assert len(shown) >= 0.8 * len(PUBLIC), sorted(set(PUBLIC) - set(shown))
 
 

@@ -173,8 +173,10 @@ def test_each_concept_lives_in_a_module_of_its_name(name, module):
 def test_an_old_module_path_works_with_a_warning(old, monkeypatch):
     new = importlib.import_module(f"pamjoint.{_moved.MOVED[old]}")
     _forget(old, monkeypatch)
+    spec = new.__spec__
     with pytest.warns(DeprecationWarning, match=f"pamjoint.{old} has moved to {new.__name__}"):
         assert importlib.import_module(f"pamjoint.{old}") is new
+    assert new.__spec__ is spec  # the module keeps its own (its relative imports need it)
 
 
 def _forget(old: str, monkeypatch) -> None:

@@ -1,6 +1,8 @@
 """The modules' old import paths, kept for one release (0.2 removes them): importing one,
 ``import pamjoint.sweep`` or ``from pamjoint.joint import Joint``, gives the module's new
-home with a :class:`DeprecationWarning` naming it."""
+home with a :class:`DeprecationWarning` naming it. ``pamjoint.simulate`` is the function
+(its module, ``pamjoint.analysis.simulate``, had the same name, and every public name of
+it is in ``pamjoint``)."""
 
 from __future__ import annotations
 
@@ -28,7 +30,6 @@ MOVED = {
     "pneumatics": "analysis.pneumatics",
     "presets": "model.presets",
     "robustness": "analysis.robustness",
-    "simulate": "analysis.simulate",
     "store": "atlas.store",
     "sweep": "atlas.atlas",
     "synthetic": "analysis.synthetic",
@@ -58,10 +59,14 @@ def moved_module(name: str):
 
 class _Loader(importlib.abc.Loader):
     def create_module(self, spec):
-        return moved_module(spec.name)
+        module = moved_module(spec.name)
+        self.own_spec = module.__spec__
+        return module
 
     def exec_module(self, module):
-        pass  # the new module ran when it was imported
+        # the new module ran when it was imported; the import system has given it the old
+        # name's spec, and its relative imports need its own back
+        module.__spec__ = self.own_spec
 
 
 class _Finder(importlib.abc.MetaPathFinder):

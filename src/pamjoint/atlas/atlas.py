@@ -610,7 +610,26 @@ def summary(ds) -> dict:
     statuses that occur (in the order of the status table), and the range of the main
     variables where the status is ok (plain types): over the working area for an atlas of
     cycles (``ranges_in_working_area``), over the stable gaits for a gait atlas
-    (``ranges_of_stable_gaits``)."""
+    (``ranges_of_stable_gaits``); ``pamjoint.atlas_summary``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        An atlas, as :func:`atlas` returns it (of cycles or of gaits).
+
+    Returns
+    -------
+    dict
+        ``dims``, ``fixed``, ``points``, ``status_counts``, the ranges named above and
+        their ``units``.
+
+    Examples
+    --------
+    >>> import numpy as np, pamjoint as pj
+    >>> ds = pj.atlas(np.linspace(1.4e5, 1.6e5, 3), np.linspace(3e4, 5e4, 3), 0.1)
+    >>> pj.atlas_summary(ds)["status_counts"]
+    {'ok': 9}
+    """
     status = ds["status"].values
     ok = status == OK
     gaits = "speed" in ds
