@@ -47,10 +47,8 @@ ENTRIES = {  # a first call of each way into the kernels
     "limit cycle": "pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))",
     "simulate": "pj.simulate(pj.Pulse(1.5e5, 0.4e5, 0.1), 3.0)",
     "damping fit": "pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)",
-    "gait of Garcia's walker": "from pamjoint.model import walking\n"
-    "walking.find_gait(walking.SimplestWalker(0.009))",
-    "gait of the pneumatic walker": "from pamjoint.model import walking\n"
-    "walking.find_gait(walking.PneumaticWalker())",
+    "gait of Garcia's walker": "pj.find_gait(pj.SimplestWalker(0.009))",
+    "gait of the pneumatic walker": "pj.find_gait(pj.PneumaticWalker())",
 }
 # each plant's kernel set is compiled on its own: its first call alone is its compile time
 PLANTS = {"the joint": "limit cycle", "Garcia's walker": "gait of Garcia's walker",
@@ -104,7 +102,6 @@ import json, time
 t = {}
 t0 = time.perf_counter()
 import numpy as np, pamjoint as pj
-from pamjoint.model import walking
 t["import"] = time.perf_counter() - t0
 pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
 def step(name, fn):
@@ -119,8 +116,8 @@ step("exact control", lambda: pj.simulate(
 step("atlas 10 x 10", lambda: pj.atlas(
     np.linspace(1e5, 3e5, 10), np.linspace(2e4, 1e5, 10), 0.1))
 step("fit damping", lambda: pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5))
-step("gait of Garcia's walker", lambda: walking.find_gait(walking.SimplestWalker(0.009)))
-step("gait of the pneumatic walker", lambda: walking.find_gait(walking.PneumaticWalker()))
+step("gait of Garcia's walker", lambda: pj.find_gait(pj.SimplestWalker(0.009)))
+step("gait of the pneumatic walker", lambda: pj.find_gait(pj.PneumaticWalker()))
 t["total"] = time.perf_counter() - t0
 print(json.dumps(t))
 """

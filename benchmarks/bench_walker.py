@@ -15,20 +15,21 @@ import numpy as np
 from _common import best_of, save
 from tests.reference.walkers import reference_compass_gait, reference_simplest_gait
 
-from pamjoint.model import walking as w
+from pamjoint.analysis.gait import find_gait
+from pamjoint.model.walkers import LEVEL_GROUND_PULSE, PneumaticWalker, SimplestWalker
 
 
 def main():
     found = {}
     cases = {
-        "simplest": (w.SimplestWalker(0.009), None, [0, 2]),
-        "pneumatic": (w.PneumaticWalker(), w.LEVEL_GROUND_PULSE, [0, 2, 3, 4, 5]),
+        "simplest": (SimplestWalker(0.009), None, [0, 2]),
+        "pneumatic": (PneumaticWalker(), LEVEL_GROUND_PULSE, [0, 2, 3, 4, 5]),
     }
     for name, (walker, pulse, idx) in cases.items():
-        gait = w.find_gait(walker, pulse)  # load the kernels
+        gait = find_gait(walker, pulse)  # load the kernels
         guess = gait.state[idx] * 1.01
-        cold = best_of(lambda: w.find_gait(walker, pulse), 20)  # noqa: B023
-        warm = best_of(lambda: w.find_gait(walker, pulse, guess=guess), 20)  # noqa: B023
+        cold = best_of(lambda: find_gait(walker, pulse), 20)  # noqa: B023
+        warm = best_of(lambda: find_gait(walker, pulse, guess=guess), 20)  # noqa: B023
         t0 = time.perf_counter()
         if name == "simplest":
             y, eig, _ = reference_simplest_gait(walker.slope, guess)

@@ -9,8 +9,9 @@ import pytest
 from scipy.optimize import brentq
 
 import pamjoint as pj
+from pamjoint.analysis.gait import find_gait
 from pamjoint.errors import NoLimitCycle, ParameterError
-from pamjoint.model import walking as w
+from pamjoint.model.walkers import PneumaticWalker, SimplestWalker
 
 from .reference.joint_model import LimitReached, reference_cycle
 from .reference.walkers import reference_compass_gait, reference_simplest_gait, simplest_step
@@ -96,7 +97,7 @@ def test_a_joint_field_by_finite_differences():
 # --- walkers ---------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def simplest_branch():
-    return pj.continuation(w.find_gait(w.SimplestWalker(0.009)), "slope", 0.0175)
+    return pj.continuation(find_gait(SimplestWalker(0.009)), "slope", 0.0175)
 
 
 def test_simplest_walker_period_doubling_to_1e_6(simplest_branch, report):
@@ -131,7 +132,7 @@ def test_simplest_walker_period_two_branch(simplest_branch):
 def test_pneumatic_walker_fold_uphill(report):
     """Uphill the pneumatic walker's gait ends in a fold: two gaits meet and vanish. The
     reference finds both gaits just short of it and none just past it."""
-    g = w.find_gait(w.PneumaticWalker())
+    g = find_gait(PneumaticWalker())
     b = pj.continuation(g, "slope", -0.006, max_points=300)
     fold = b.points_of("fold")[0]
     report(f"pneumatic walker: fold at slope {fold.value:.9f} rad")

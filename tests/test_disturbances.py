@@ -113,9 +113,10 @@ def _indicator_norm(model, first_par, e, steps=300):
 def test_gait_sensitivity_norm_of_other_disturbances(cycle):
     """A slope 1e-4 rad steeper for one step of Garcia's walker, a pulse 100 Pa higher
     once for the joint: the norm against the map iterated."""
-    from pamjoint.model import walking as w
+    from pamjoint.analysis.gait import find_gait
+    from pamjoint.model.walkers import SimplestWalker
 
-    g = w.find_gait(w.SimplestWalker(0.009))
+    g = find_gait(SimplestWalker(0.009))
     model = R._Model(g)
     e = 1e-4
     sim = _indicator_norm(model, R._noisy_par(model, "slope", 0.009 + e), e)
@@ -159,10 +160,11 @@ def test_mean_first_passage_by_monte_carlo():
 
 
 def test_walker_push_and_robustness_map():
-    from pamjoint.model import walking as w
+    from pamjoint.analysis.gait import find_gait, simulate_walk
+    from pamjoint.model.walkers import SimplestWalker, WalkerFell
 
-    walker = w.SimplestWalker(0.009)
-    g = w.find_gait(walker)
+    walker = SimplestWalker(0.009)
+    g = find_gait(walker)
     p = pj.largest_push(g)
     assert p.fate_beyond == "falls"
 
@@ -170,8 +172,8 @@ def test_walker_push_and_robustness_map():
         th, thd = g.state[0], g.state[2] - dw  # swing leg's rate as the strike leaves it
         state = [th, 2.0 * th, thd, (1.0 - math.cos(2.0 * th)) * thd]  # (Garcia et al.)
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", w.WalkerFell)
-            return w.simulate_walk(walker, 200, state=state)
+            warnings.simplefilter("ignore", WalkerFell)
+            return simulate_walk(walker, 200, state=state)
 
     # every push up to the largest comes back (a coarse first scan once stepped over the
     # falls between 0.0070 and 0.0092 rad/s and reported 0.0114); 1 % more falls
@@ -217,9 +219,10 @@ def test_cli_robustness(tmp_path):
 def test_walker_mean_first_passage_by_monte_carlo():
     """Garcia's walker on rough ground (slope noise per step): the chain on the mesh of
     visited states against the mean of 400 noisy walks."""
-    from pamjoint.model import walking as w
+    from pamjoint.analysis.gait import find_gait
+    from pamjoint.model.walkers import SimplestWalker
 
-    g = w.find_gait(w.SimplestWalker(0.009))
+    g = find_gait(SimplestWalker(0.009))
     std = 0.002
     mfpt = pj.mean_first_passage(g, std)  # a walker's noise: the slope by default
     model = R._Model(g)

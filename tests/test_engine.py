@@ -244,7 +244,8 @@ def test_one_signature_per_kernel(tmp_path, monkeypatch):
     import pamjoint._numerics as numerics
     from pamjoint._numerics.engine import kernels, plants
     from pamjoint._numerics.layout import PLANT_JOINT
-    from pamjoint.model.walking import PneumaticWalker, SimplestWalker, find_gait, simulate_walk
+    from pamjoint.analysis.gait import find_gait, simulate_walk
+    from pamjoint.model.walkers import PneumaticWalker, SimplestWalker
 
     for walker in (SimplestWalker(0.009), PneumaticWalker()):  # each walker's set too
         find_gait(walker)
@@ -338,8 +339,9 @@ def test_every_orbit_answers_what_the_analyses_ask():
     on which one period of the map returns to the point (so an analysis needs no type)."""
     from pamjoint._numerics.pack import new_workspaces
     from pamjoint.analysis.continuation import map_once
+    from pamjoint.analysis.gait import find_gait
     from pamjoint.analysis.periodic import PeriodicOrbit
-    from pamjoint.model.walking import PneumaticWalker, SimplestWalker, find_gait
+    from pamjoint.model.walkers import PneumaticWalker, SimplestWalker
 
     orbits = [
         pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1)),

@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
+from pamjoint.analysis.gait import find_gait
 from pamjoint.errors import ParameterError
 from pamjoint.explore import compute as C
 from pamjoint.explore.server import Background, check_port
-from pamjoint.model import walking
+from pamjoint.model.walkers import LEVEL_GROUND_PULSE, PneumaticWalker
 
 from .browser import TEXT, chromium, enter, wait_for
 from .browser import text as shown_text
@@ -101,10 +102,10 @@ def test_map_view_is_the_atlas_with_the_envelope():
 
 
 def test_walker_view_and_gait_map():
-    walker = walking.PneumaticWalker()
-    pulse = walking.LEVEL_GROUND_PULSE
+    walker = PneumaticWalker()
+    pulse = LEVEL_GROUND_PULSE
     view = C.walker_view(walker, pulse)
-    gait = walking.find_gait(walker, pulse)
+    gait = find_gait(walker, pulse)
     assert float(view["numbers"]["speed"]) == pytest.approx(gait.speed, abs=1e-5)
     assert view["frames"]["xs"].shape[1] == 3  # stance foot, hip, swing foot
     warm = C.walker_view(walker, pulse, guess=view["guess"])
@@ -288,13 +289,13 @@ def test_joint_page_in_chromium(served, browser, tmp_path, report):
 @pytest.mark.slow
 def test_walker_page_in_chromium(served, browser):
     browser.get(served.url + "walker")
-    gait = walking.find_gait(walking.PneumaticWalker(), walking.LEVEL_GROUND_PULSE)
+    gait = find_gait(PneumaticWalker(), LEVEL_GROUND_PULSE)
     shown = wait_for(browser, "speed", lambda s: s not in ("–", ""))
     assert abs(float(shown) - gait.speed) < 1e-5
     pulse = pj.Pulse(2.0e5, 1.2e5, 0.09)
     ms, shown = enter(browser, "delta_p", "120kPa", "speed")
     enter(browser, "width", "90ms", "speed")
-    expected = walking.find_gait(walking.PneumaticWalker(), pulse).speed
+    expected = find_gait(PneumaticWalker(), pulse).speed
     wait_for(browser, "speed", lambda s: abs(float(s) - expected) < 1e-5)
     assert ms >= 0, "the page did not change within 10 s of the input"
 

@@ -100,12 +100,8 @@ UPWARD = {
     # the inverse's first guesses and the scheduled controller are read off a small atlas
     ("pamjoint.analysis.inverse", "pamjoint.atlas.atlas"),
     ("pamjoint.analysis.control", "pamjoint.atlas.atlas"),
-    # walking.py still holds the gaits and the gait atlas beside the walkers (issue 42)
-    ("pamjoint.model.walking", "pamjoint.analysis.feedback"),
-    ("pamjoint.model.walking", "pamjoint.analysis.limit_cycle"),
-    ("pamjoint.model.walking", "pamjoint.analysis.periodic"),
-    ("pamjoint.model.walking", "pamjoint.analysis.simulate"),
-    ("pamjoint.model.walking", "pamjoint.atlas.engine"),
+    # the plant protocol's read-back: a walker's orbit is a Gait (function level)
+    ("pamjoint.model.walkers", "pamjoint.analysis.gait"),
 }
 
 
@@ -201,6 +197,20 @@ def _no_old_module_left():
         sys.modules.pop(name, None)
         if not public:
             pamjoint.__dict__.pop(old, None)
+
+
+def test_a_split_module_finds_each_name_in_its_parts(monkeypatch):
+    from pamjoint.analysis import gait
+    from pamjoint.atlas import gaits
+    from pamjoint.model import walkers
+
+    _forget("walking", monkeypatch)
+    with pytest.warns(DeprecationWarning, match="pamjoint.walking has moved to pamjoint.model"):
+        old = importlib.import_module("pamjoint.walking")
+    assert old.PneumaticWalker is walkers.PneumaticWalker and old.find_gait is gait.find_gait
+    assert old.gait_atlas is gaits.gait_atlas
+    with pytest.raises(AttributeError, match="'pamjoint.walking' has no attribute 'nonesuch'"):
+        old.nonesuch  # noqa: B018
 
 
 def test_an_old_module_is_an_attribute_with_a_warning(monkeypatch):

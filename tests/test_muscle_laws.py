@@ -14,7 +14,7 @@ import pamjoint as pj
 from pamjoint.cli import main
 from pamjoint.errors import NoLimitCycle, ParameterError
 from pamjoint.model import presets
-from pamjoint.model.walking import PneumaticWalker
+from pamjoint.model.walkers import PneumaticWalker
 
 from .reference.joint_model import JointModel, reference_cycle, reference_muscle_force
 

@@ -352,7 +352,8 @@ def test_a_walker_at_a_wanted_speed(run_cli):
     """The pneumatic walker at 0.3 m/s on level ground with the least air: the gait solved
     again has the speed, the limits hold, and no setting of a coarse scan that walks at
     that speed (within 1 %) is cheaper by more than 1 %."""
-    from pamjoint.model.walking import PneumaticWalker, find_gait
+    from pamjoint.analysis.gait import find_gait
+    from pamjoint.model.walkers import PneumaticWalker
 
     d = pj.design(speed=0.3, walker=PneumaticWalker())
     g = find_gait(d.walker, d.pulse)

@@ -5,13 +5,14 @@ import numpy as np
 import pytest
 
 import pamjoint as pj
+from pamjoint.analysis.gait import Gait, find_gait
 from pamjoint.analysis.periodic import PeriodicOrbit
-from pamjoint.model import walking
+from pamjoint.model.walkers import SimplestWalker
 
 SHARED = ("multiplier", "multiplier_modulus", "dominant_multiplier", "stable")
 
 
-@pytest.mark.parametrize("cls", [pj.LimitCycle, walking.Gait])
+@pytest.mark.parametrize("cls", [pj.LimitCycle, Gait])
 def test_cycles_and_gaits_share_one_definition(cls):
     assert issubclass(cls, PeriodicOrbit)
     for name in SHARED:
@@ -21,7 +22,7 @@ def test_cycles_and_gaits_share_one_definition(cls):
 def test_a_complex_dominant_pair_names_its_parts_apart():
     """Garcia's walker at slope 0.009 has a complex pair of modulus 0.59 (docs/walking.md):
     the real part and the modulus differ, and each name says which it is."""
-    gait = walking.find_gait(walking.SimplestWalker(0.009))
+    gait = find_gait(SimplestWalker(0.009))
     lam = gait.multipliers[np.argmax(np.abs(gait.multipliers))]
     assert abs(lam.imag) > 0.1
     assert gait.multiplier == pytest.approx(lam.real, abs=1e-12)

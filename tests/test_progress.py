@@ -9,7 +9,7 @@ import pytest
 
 import pamjoint as pj
 from pamjoint import progress as P
-from pamjoint.model.walking import SimplestWalker
+from pamjoint.model.walkers import SimplestWalker
 
 
 class _Terminal(io.StringIO):

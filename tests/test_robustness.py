@@ -63,8 +63,7 @@ def test_ctrl_c_stops_the_threaded_first_passage_within_a_second():
     """The chain's maps run on threads: SIGINT still ends the call within a second."""
     code = (
         "import pamjoint as pj\n"
-        "from pamjoint.model import walking as w\n"
-        "g = w.find_gait(w.PneumaticWalker())\n"
+        "g = pj.find_gait(pj.PneumaticWalker())\n"
         "print('start', flush=True)\n"
         "try:\n"
         "    pj.mean_first_passage(g, 0.005)\n"
@@ -91,12 +90,6 @@ def test_a_point_has_a_step_budget():
     res = cycles_for(par).solve_one(par, [-1.0, 0, 0, 0, 0, 0], 1, 1e-10, 40, 200)
     assert pj.status.by_code(int(res[0])).name == "step-budget"
     assert res[2] <= 12  # map evaluations before the budget ended the point
-
-
-def _walking():
-    from pamjoint.model import walking
-
-    return walking
 
 
 @pytest.mark.parametrize(
@@ -130,11 +123,11 @@ def _walking():
         (lambda: pj.mean_first_passage(PULSE, 1e4, bins=1), "bins must be an integer from 10"),
         (lambda: pj.mean_first_passage(PULSE, 1e4, nodes=0), "nodes must be an integer from 1"),
         (lambda: pj.simulate(PULSE, 1.0, controller=5), "controller must be an object with"),
-        (lambda: _walking().find_gait(rtol=0), "rtol must be >= 1e-14"),
-        (lambda: _walking().simulate_walk(pushes=[(1,)]), "pushes must be .step, rate. pairs"),
-        (lambda: _walking().simulate_walk(pushes=[("a", 0.1)]), "push step must be an integer"),
-        (lambda: _walking().simulate_walk(controller=5), "controller must be an object with"),
-        (lambda: _walking().simulate_walk(steps=2).animate("a.gif", fps=0), "fps must be > 0"),
+        (lambda: pj.find_gait(rtol=0), "rtol must be >= 1e-14"),
+        (lambda: pj.simulate_walk(pushes=[(1,)]), "pushes must be .step, rate. pairs"),
+        (lambda: pj.simulate_walk(pushes=[("a", 0.1)]), "push step must be an integer"),
+        (lambda: pj.simulate_walk(controller=5), "controller must be an object with"),
+        (lambda: pj.simulate_walk(steps=2).animate("a.gif", fps=0), "fps must be > 0"),
         (lambda: pj.synthetic.free_swing(seed="x"), "seed must be an integer from 0"),
     ],
 )

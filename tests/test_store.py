@@ -229,7 +229,7 @@ def test_every_atlas_runs_through_the_one_engine(monkeypatch, tmp_path):
     resumes and reports (a model's is a joint's: tests/test_third_plant.py); the two
     grids' signatures differ, so neither reads the other's store."""
     from pamjoint.atlas import engine
-    from pamjoint.model.walking import SimplestWalker
+    from pamjoint.model.walkers import SimplestWalker
 
     runs, real = [], engine.run
     monkeypatch.setattr(engine, "run", lambda grid, **kw: runs.append(grid) or real(grid, **kw))

@@ -18,7 +18,7 @@ from pamjoint._numerics import kernel, tiers
 from pamjoint._numerics.engine import kernels
 from pamjoint._numerics.layout import MMAX, NRES, P_NBASE, P_PLANT, REC_COLS
 from pamjoint._numerics.pack import NEWTON_ITER, SWING_BUDGET, new_workspaces, pack_joint, pack_one
-from pamjoint.model import walking
+from pamjoint.model.walkers import LEVEL_GROUND_PULSE, PneumaticWalker, SimplestWalker
 
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 PLANTS = {  # (parameter vector, nparam)
@@ -30,9 +30,9 @@ PLANTS = {  # (parameter vector, nparam)
         ),
         3,
     ),
-    "Garcia's walker": lambda: (walking.SimplestWalker(0.009)._par(None, 1e-10), 0),
+    "Garcia's walker": lambda: (SimplestWalker(0.009)._par(None, 1e-10), 0),
     "the pneumatic walker": lambda: (
-        walking.PneumaticWalker()._par(walking.LEVEL_GROUND_PULSE, 1e-10, mass_flows=True),
+        PneumaticWalker()._par(LEVEL_GROUND_PULSE, 1e-10, mass_flows=True),
         3,
     ),
 }

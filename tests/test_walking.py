@@ -11,8 +11,9 @@ import pytest
 from click.testing import CliRunner
 
 import pamjoint as pj
+from pamjoint.analysis.gait import find_gait, find_period_two, simulate_walk
 from pamjoint.cli import main
-from pamjoint.model import walking as w
+from pamjoint.model.walkers import LEVEL_GROUND_PULSE, PneumaticWalker, SimplestWalker, WalkerFell
 
 from .reference.joint_model import LimitReached
 from .reference.walkers import (
@@ -28,7 +29,7 @@ GARCIA_UNSTABLE_THETA = 0.193937370
 
 
 def test_garcia_published_gait():
-    g = w.find_gait(w.SimplestWalker(0.009))
+    g = find_gait(SimplestWalker(0.009))
     assert abs(g.state[0] - GARCIA_STABLE[0]) < 1e-8
     assert abs(g.state[2] - GARCIA_STABLE[1]) < 1e-8
     assert g.stable and np.all(np.abs(g.multipliers.imag) > 0.1)  # a complex pair
@@ -37,7 +38,7 @@ def test_garcia_published_gait():
 
 @pytest.mark.parametrize("slope", [0.001, 0.004, 0.009, 0.012, 0.0145])
 def test_simplest_walker_against_the_reference(slope, report):
-    g = w.find_gait(w.SimplestWalker(slope))
+    g = find_gait(SimplestWalker(slope))
     y, eig, period = reference_simplest_gait(slope, g.state[[0, 2]])
     report(
         f"simplest walker, slope {slope}: theta* {g.state[0]:.9f} (ref diff "
@@ -59,7 +60,7 @@ def _same_multipliers(a, b, atol):
 
 
 def test_the_unstable_short_period_gait():
-    g = w.find_gait(w.SimplestWalker(0.009), guess=(0.1939, -0.2039), swing_budget=0)
+    g = find_gait(SimplestWalker(0.009), guess=(0.1939, -0.2039), swing_budget=0)
     assert abs(g.state[0] - GARCIA_UNSTABLE_THETA) < 1e-8
     assert g.status == "unstable" and abs(g.multiplier_modulus - 4.0) < 0.01
     y, eig, _ = reference_simplest_gait(0.009, g.state[[0, 2]])
@@ -68,12 +69,12 @@ def test_the_unstable_short_period_gait():
 
 
 def _largest_multiplier(slope, guess):
-    g = w.find_gait(w.SimplestWalker(slope), guess=guess, swing_budget=0)
+    g = find_gait(SimplestWalker(slope), guess=guess, swing_budget=0)
     return g.multiplier_modulus
 
 
 def test_period_doubling_located_and_the_period_two_gait(report):
-    guess = w.find_gait(w.SimplestWalker(0.014)).state[[0, 2]]  # follow this branch
+    guess = find_gait(SimplestWalker(0.014)).state[[0, 2]]  # follow this branch
     lo, hi = 0.014, 0.017
     assert _largest_multiplier(lo, guess) < 1.0 < _largest_multiplier(hi, guess)
     while hi - lo > 2e-5:
@@ -83,18 +84,18 @@ def test_period_doubling_located_and_the_period_two_gait(report):
     report(f"simplest walker: period doubling at slope {slope:.5f}")
     # the reference on both sides, 1e-4 away: stable below, unstable above
     for s, stable in ((slope - 1e-4, True), (slope + 1e-4, False)):
-        g = w.find_gait(w.SimplestWalker(s), guess=guess, swing_budget=0)
+        g = find_gait(SimplestWalker(s), guess=guess, swing_budget=0)
         _, eig, _ = reference_simplest_gait(s, g.state[[0, 2]])
         assert (np.abs(eig).max() < 1.0) == stable
         assert np.min(eig.real) < -0.9  # the multiplier crosses -1: a flip
     # beyond it, the period-two gait: two alternating steps that the reference repeats
     beyond = slope + 1e-3
-    g1 = w.find_gait(w.SimplestWalker(beyond))
+    g1 = find_gait(SimplestWalker(beyond))
     start = g1.state.copy()
     start[2] *= 1.001
     start[3] = (1 - math.cos(2 * start[0])) * start[2]
-    walk = w.simulate_walk(w.SimplestWalker(beyond), 300, state=start)
-    p2 = w.find_period_two(w.SimplestWalker(beyond), guess=walk.strike_states[-1][[0, 2]])
+    walk = simulate_walk(SimplestWalker(beyond), 300, state=start)
+    p2 = find_period_two(SimplestWalker(beyond), guess=walk.strike_states[-1][[0, 2]])
     a, b = p2.states
     assert abs(a[0] - b[0]) > 1e-3 and p2.stable
     again = simplest_step(simplest_step(a, beyond), beyond)
@@ -105,7 +106,7 @@ def test_period_doubling_located_and_the_period_two_gait(report):
 # --- the pneumatic walker ---------------------------------------------------------------
 @pytest.fixture(scope="module")
 def level():
-    return w.find_gait(w.PneumaticWalker())
+    return find_gait(PneumaticWalker())
 
 
 def _y(g):
@@ -117,8 +118,8 @@ def _y(g):
     [(2e5, 1e5, 0.1), (1e5, 1e5, 0.05), (2e5, 0.5e5, 0.2), (1e5, 2e5, 0.05)],
 )
 def test_pneumatic_walker_against_the_reference(setting, report):
-    walker, pulse = w.PneumaticWalker(), pj.Pulse(*setting)
-    g = w.find_gait(walker, pulse)
+    walker, pulse = PneumaticWalker(), pj.Pulse(*setting)
+    g = find_gait(walker, pulse)
     y, eig, d = reference_compass_gait(walker, pulse, _y(g))
     scale = np.array([1, 1, 1, walker.joint.p_max, walker.joint.p_max])
     report(
@@ -140,7 +141,7 @@ def test_pneumatic_walker_against_the_reference(setting, report):
 
 def test_level_ground_gait_is_stable_and_documented(level):
     assert level.walker.slope == 0.0 and level.stable and level.status == "ok"
-    assert level.pulse == w.LEVEL_GROUND_PULSE
+    assert level.pulse == LEVEL_GROUND_PULSE
     assert level.speed > 0.1 and level.step_length > 0.05
     assert 0.0 < level.cost_of_transport < 1.0
     assert level.air["air_mg_per_step"] > 0.0
@@ -149,8 +150,8 @@ def test_level_ground_gait_is_stable_and_documented(level):
 @pytest.mark.parametrize("slope", [0.0, 0.02])
 def test_energy_balance_per_step(slope):
     """Muscle work + gravity's = impact losses + damping, at the gait, to 1e-8."""
-    walker = w.PneumaticWalker(slope=slope)
-    g = w.find_gait(walker)
+    walker = PneumaticWalker(slope=slope)
+    g = find_gait(walker)
     gravity = walker.total_mass * walker.gravity * g.step_length * math.sin(slope)
     supplied = g.muscle_work + gravity
     lost = g.impact_loss + g.damping_loss
@@ -161,7 +162,7 @@ def test_five_hundred_steps_from_a_perturbed_start(level):
     start = level.state.copy()
     start[2] *= 1.05  # 5 % faster stance leg
     start[4] *= 1.05
-    walk = w.simulate_walk(level.walker, 500, state=start)
+    walk = simulate_walk(level.walker, 500, state=start)
     assert walk.steps == 500 and not walk.fell
     np.testing.assert_allclose(walk.strike_states[-1], level.state, rtol=1e-6, atol=1e-9)
     # the strike times follow the gait's step period at the end
@@ -180,10 +181,8 @@ def test_per_step_control_of_the_walker(level):
     rho = float(np.abs(level.closed_loop_multipliers(best)).max())
     assert rho < level.multiplier_modulus
     push = [(3, 0.02)]
-    free = w.simulate_walk(walker, 40, state=level.state, pushes=push)
-    held = w.simulate_walk(
-        walker, 40, state=level.state, pushes=push, controller=level.controller()
-    )
+    free = simulate_walk(walker, 40, state=level.state, pushes=push)
+    held = simulate_walk(walker, 40, state=level.state, pushes=push, controller=level.controller())
     e_free = np.abs(free.strike_states[:, 0] - level.state[0])
     e_held = np.abs(held.strike_states[:, 0] - level.state[0])
     assert e_held[20:].max() < 0.5 * e_free[20:].max()
@@ -194,14 +193,12 @@ def test_per_step_control_of_the_walker(level):
 
 
 def test_map_of_speed_and_stability_on_level_ground(level):
-    ds = pj.atlas(None, [0.5e5, 1e5, 1.5e5], [0.05, 0.1], walker=w.PneumaticWalker())
+    ds = pj.atlas(None, [0.5e5, 1e5, 1.5e5], [0.05, 0.1], walker=PneumaticWalker())
     assert dict(ds.sizes) == {"delta_p": 3, "width": 2}
     at = ds.sel(delta_p=1e5, width=0.1)
     assert float(at.speed) == pytest.approx(level.speed, rel=1e-9)
     assert bool(at.stable) and int(at.status) == 0
-    sl = pj.atlas(
-        None, None, None, walker=w.SimplestWalker(), axes={"slope": [0.005, 0.009, 0.017]}
-    )
+    sl = pj.atlas(None, None, None, walker=SimplestWalker(), axes={"slope": [0.005, 0.009, 0.017]})
     assert list(sl.stable.values) == [True, True, False]
 
 
@@ -218,23 +215,23 @@ def test_map_of_speed_and_stability_on_level_ground(level):
 )
 def test_bad_walkers(kw, message):
     with pytest.raises(pj.errors.ParameterError, match=message):
-        w.PneumaticWalker(**kw)
+        PneumaticWalker(**kw)
 
 
 def test_no_gait_has_a_named_reason():
     with pytest.raises(pj.errors.NoGait) as exc:
-        w.find_gait(w.SimplestWalker(0.05))
+        find_gait(SimplestWalker(0.05))
     assert exc.value.status == "falls"
     # legs swinging wider than the hip's muscles allow
-    short = w.PneumaticWalker().joint.replace(radius=0.06)
+    short = PneumaticWalker().joint.replace(radius=0.06)
     with pytest.raises(pj.errors.NoGait) as exc:
-        w.find_gait(w.PneumaticWalker(joint=short))
+        find_gait(PneumaticWalker(joint=short))
     assert exc.value.status == "overstretched"
 
 
 def test_a_walk_that_falls_says_so(level):
-    with pytest.warns(w.WalkerFell):
-        walk = w.simulate_walk(level.walker, 20, state=level.state, pushes=[(2, 1.5)])
+    with pytest.warns(WalkerFell):
+        walk = simulate_walk(level.walker, 20, state=level.state, pushes=[(2, 1.5)])
     assert walk.fell and walk.status in ("falls", "overstretched")
 
 
@@ -286,8 +283,8 @@ def test_cli_walk_no_gait():
 
 def test_reference_rejects_what_the_package_rejects():
     """The reference too finds the overstretched hip (a check of the check)."""
-    short = w.PneumaticWalker().joint.replace(radius=0.06)
-    model = CompassModel(w.PneumaticWalker(joint=short), w.LEVEL_GROUND_PULSE)
+    short = PneumaticWalker().joint.replace(radius=0.06)
+    model = CompassModel(PneumaticWalker(joint=short), LEVEL_GROUND_PULSE)
     with warnings.catch_warnings(), pytest.raises(LimitReached):
         model.step(np.array([0.15, -0.6, -0.4, 2e5, 2e5]))
 
@@ -300,7 +297,7 @@ def test_animation_frames_and_replacing_its_own_file(tmp_path, monkeypatch):
 
     from pamjoint import plotting
 
-    walk = w.simulate_walk(w.SimplestWalker(0.009), 2)
+    walk = simulate_walk(SimplestWalker(0.009), 2)
     path = tmp_path / "w.gif"
     assert walk.animate(path) == path
     with Image.open(path) as im:
@@ -321,7 +318,7 @@ def _same(a, b):
 
 
 def test_gait_atlas_store_is_read_back_and_resumed_with_the_same_numbers(tmp_path):
-    walker = w.PneumaticWalker()
+    walker = PneumaticWalker()
     plain = pj.atlas(None, _GAIT_GRID["delta_p"], _GAIT_GRID["width"], walker=walker)
     path = tmp_path / "g.nc"
 
@@ -351,7 +348,7 @@ def test_gait_atlas_on_a_dask_cluster(tmp_path):
     the solver's tolerance; run again, read back or resumed after an interruption, the
     same dataset to the last digit; a store of the walk is not the Dask run's."""
     distributed = pytest.importorskip("distributed")
-    walker = w.PneumaticWalker()
+    walker = PneumaticWalker()
     plain = pj.atlas(None, *_GAIT_GRID.values(), walker=walker)
     path = tmp_path / "g.nc"
 
@@ -399,7 +396,7 @@ def test_cli_gait_atlas_of_the_simplest_walker_against_the_reference(tmp_path):
         for slope, period, modulus in zip(
             ds.slope.values, ds.step_period.values, ds.multiplier_modulus.values, strict=True
         ):  # the reference's fsolve started from the gait's state, its residual checked
-            guess = w.find_gait(w.SimplestWalker(slope)).state[[0, 2]]
+            guess = find_gait(SimplestWalker(slope)).state[[0, 2]]
             _, eig, ref_period = reference_simplest_gait(slope, guess)
             assert abs(period - ref_period) < 1e-8
             assert abs(modulus - np.abs(eig).max()) < 1e-6
@@ -414,7 +411,7 @@ def test_cli_gait_atlas_of_the_pneumatic_walker_is_the_api_s(tmp_path):
     res = CliRunner().invoke(main, [*args, "--plot", str(tmp_path / "g.png"), "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.stdout)
-    api = pj.atlas(None, dps, widths, walker=w.PneumaticWalker())
+    api = pj.atlas(None, dps, widths, walker=PneumaticWalker())
     import xarray as xr
 
     with xr.open_dataset(tmp_path / "g.nc") as stored:

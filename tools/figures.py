@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 import pamjoint as pj
-from pamjoint.model import walking
+from pamjoint.analysis.gait import simulate_walk
+from pamjoint.model.walkers import PneumaticWalker
 from pamjoint.report import reproduce
 
 FIGURES = Path(__file__).resolve().parent.parent / "docs" / "figures"
@@ -116,13 +117,13 @@ def main(argv=None) -> int:
         return 0
     cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))  # the paper's point
     cycle.animate(FIGURES / "joint.gif", periods=2, overwrite=True)
-    walk = walking.simulate_walk(walking.PneumaticWalker(), 12)
+    walk = simulate_walk(PneumaticWalker(), 12)
     walk.plot(save=FIGURES / "walk.png", overwrite=True)
     ds = pj.atlas(
         None,
         np.linspace(0.25e5, 3e5, 23),
         np.linspace(0.02, 0.25, 24),
-        walker=walking.PneumaticWalker(),
+        walker=PneumaticWalker(),
     )
     pj.plotting.save_figure(
         pj.plotting.plot_gait_map(ds), FIGURES / "walker_map.png", overwrite=True

@@ -301,15 +301,16 @@ def table_walking() -> str:
     """The passive walkers on slopes beside the pneumatic walker on level ground."""
     import math
 
-    from pamjoint.model import walking as w
+    from pamjoint.analysis.gait import find_gait
+    from pamjoint.model.walkers import PneumaticWalker, SimplestWalker
 
-    ell, g = w.PneumaticWalker().leg_length, w.PneumaticWalker().gravity
+    ell, g = PneumaticWalker().leg_length, PneumaticWalker().gravity
     lines = [
         "| walker | slope | speed | step length | step time | largest \\|multiplier\\| "
         "| cost of transport | free air |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    simplest = w.find_gait(w.SimplestWalker(0.009))
+    simplest = find_gait(SimplestWalker(0.009))
     rate = math.sqrt(g / ell)
     lines.append(
         f"| simplest walker (Garcia), legs of {ell:g} m | 0.009 rad | "
@@ -318,7 +319,7 @@ def table_walking() -> str:
         f"{simplest.cost_of_transport:.4f} | – |"
     )
     for slope in (0.0, 0.02):
-        gait = w.find_gait(w.PneumaticWalker(slope=slope))
+        gait = find_gait(PneumaticWalker(slope=slope))
         p = gait.pulse
         lines.append(
             f"| pneumatic walker (P_N {p.p_nominal / 1e5:g} bar, dP {p.delta_p / 1e5:g} bar, "
@@ -333,15 +334,16 @@ def table_walking() -> str:
 def table_robustness() -> str:
     """Boundaries, special points and the largest push, computed."""
     import pamjoint as pj
-    from pamjoint.model import walking as w
+    from pamjoint.analysis.gait import find_gait
+    from pamjoint.model.walkers import PneumaticWalker, SimplestWalker
 
     paper = pj.Pulse(1.5e5, 0.4e5, 0.1)
     b = pj.continuation(pj.Pulse(1e5, 0.4e5, 0.1), "delta_p", 2.5e5)
     sp = {p.kind: p.value for p in b.special_points}
     push = pj.largest_push(paper)
     cyc = push.cycle
-    simplest = pj.continuation(w.find_gait(w.SimplestWalker(0.009)), "slope", 0.0175)
-    uphill = pj.continuation(w.find_gait(w.PneumaticWalker()), "slope", -0.006, max_points=300)
+    simplest = pj.continuation(find_gait(SimplestWalker(0.009)), "slope", 0.0175)
+    uphill = pj.continuation(find_gait(PneumaticWalker()), "slope", -0.006, max_points=300)
     fold = uphill.points_of("fold")[0].value
     pd = simplest.points_of("period-doubling")[0].value
     noise = 1e5

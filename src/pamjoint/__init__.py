@@ -20,6 +20,7 @@ from .analysis.control import (
 )
 from .analysis.design import Design, design
 from .analysis.envelope import Envelope, envelope
+from .analysis.gait import find_gait, simulate_walk
 from .analysis.identify import Measurement, compare, fit_damping, fit_muscle
 from .analysis.inverse import LinearMap, linearize, settings_for
 from .analysis.limit_cycle import LimitCycle, find_limit_cycle
@@ -43,6 +44,7 @@ from .atlas.atlas import atlas
 from .atlas.atlas import summary as atlas_summary
 from .model import presets, valve
 from .model.joint import Joint, Pulse
+from .model.walkers import PneumaticWalker, SimplestWalker
 
 __version__ = "0.1.0"
 
@@ -80,6 +82,10 @@ __all__ = [
     "Design",
     "design",
     "Joint",
+    "PneumaticWalker",
+    "SimplestWalker",
+    "find_gait",
+    "simulate_walk",
     "LimitCycle",
     "Pulse",
     "TorquePulse",

@@ -508,7 +508,7 @@ def continuation(
     ----------
     start : Pulse, LimitCycle or Gait
         Where the branch starts: a pulse setting (its cycle is found first, on ``joint``),
-        a cycle already found, or a walker's gait (:func:`pamjoint.model.walking.find_gait`).
+        a cycle already found, or a walker's gait (:func:`pamjoint.analysis.gait.find_gait`).
     parameter : str
         ``p_nominal``, ``delta_p``, ``width`` or any numeric field of the joint (or of the
         walker: ``slope``, ``leg_mass``, ...).

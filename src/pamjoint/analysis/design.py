@@ -154,13 +154,13 @@ def _log(v: float) -> float:
 
 
 def _unit_of(name: str) -> str:
-    from ..model.walking import _PNEUMATIC_BOUNDS
+    from ..model.walkers import PNEUMATIC_BOUNDS
 
     if name in PULSE_SETTINGS:
         return PULSE_SETTINGS[name]
     if name in FIELDS:
         return FIELDS[name].unit
-    return _PNEUMATIC_BOUNDS[name][0] if name in _PNEUMATIC_BOUNDS else ""
+    return PNEUMATIC_BOUNDS[name][0] if name in PNEUMATIC_BOUNDS else ""
 
 
 def _show(value: float, unit: str, digits: int = 4) -> str:
@@ -410,7 +410,7 @@ class _Evaluator:
         g = self.guess if guess is None else guess
         self.solves += 1
         if self.problem.walker is not None:
-            from ..model.walking import find_gait
+            from .gait import find_gait
 
             def solve(g):
                 return find_gait(plant, pulse, guess=g)
@@ -1342,7 +1342,7 @@ def design(
 def _check_plant(joint, walker, choices) -> Joint:
     """The joint of the design (a walker's own)."""
     if walker is not None:
-        from ..model.walking import PneumaticWalker
+        from ..model.walkers import PneumaticWalker
 
         check_instance("walker", walker, PneumaticWalker)
         if joint is not None or choices:

@@ -359,9 +359,9 @@ def atlas(
 ):
     """Limit-cycle properties over a grid of settings, as an ``xarray.Dataset``.
 
-    With ``walker`` (a :mod:`pamjoint.model.walking` walker) the grid is of gaits instead: the
+    With ``walker`` (a :mod:`pamjoint.model.walkers` walker) the grid is of gaits instead: the
     pulse settings and the walker's fields in ``axes`` (see
-    :func:`pamjoint.model.walking.gait_atlas`). With ``model`` (a plant added through the model
+    :func:`pamjoint.atlas.gaits.gait_atlas`). With ``model`` (a plant added through the model
     protocol, ``docs/internals.md``) the grid is of that plant's cycles, solved, stored
     and distributed as a joint's.
 
@@ -393,7 +393,7 @@ def atlas(
     overwrite : bool
         Replace what ``store`` holds (another atlas, another file).
     walker : SimplestWalker or PneumaticWalker, optional
-        Map gaits of this walker instead (:func:`pamjoint.model.walking.gait_atlas`, with
+        Map gaits of this walker instead (:func:`pamjoint.atlas.gaits.gait_atlas`, with
         ``store``, ``client`` and ``progress`` as here; no ``joint``).
     model : dataclass, optional
         A registered plant's model (a frozen dataclass of numbers with ``replace`` and
@@ -424,7 +424,7 @@ def atlas(
     if walker is not None:
         if joint is not None:
             raise ParameterError("a gait atlas takes no joint (the walker's hip has its own)")
-        from ..model.walking import gait_atlas
+        from .gaits import gait_atlas
 
         return gait_atlas(
             walker,
@@ -455,7 +455,7 @@ def atlas(
 
 def _check_model(model):
     """``model`` if it keeps the model protocol the atlas uses, else a ParameterError."""
-    from ..model.walking import PneumaticWalker, SimplestWalker
+    from ..model.walkers import PneumaticWalker, SimplestWalker
 
     if isinstance(model, Joint | SimplestWalker | PneumaticWalker):
         kind = "joint" if isinstance(model, Joint) else "walker"

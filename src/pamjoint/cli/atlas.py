@@ -55,12 +55,12 @@ def _axes(items, walker=None):
 
 def _unit_of(name, of_walker=False) -> str:
     """The SI unit of an axis: a pulse setting's, a Joint field's or a walker field's."""
-    from ..model.walking import _PNEUMATIC_BOUNDS
+    from ..model.walkers import PNEUMATIC_BOUNDS
 
     if name in PULSE_FIELDS:
         return PULSE_FIELDS[name].unit
     if of_walker:
-        return _PNEUMATIC_BOUNDS[name][0] if name in _PNEUMATIC_BOUNDS else ""
+        return PNEUMATIC_BOUNDS[name][0] if name in PNEUMATIC_BOUNDS else ""
     return FIELDS[name].unit if name in FIELDS else ""
 
 

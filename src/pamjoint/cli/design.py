@@ -42,9 +42,9 @@ def _target(text, unit, name):
 
 def _unit(name):
     from ..analysis.design import PULSE_SETTINGS, _unit_of
-    from ..model.walking import _PNEUMATIC_BOUNDS
+    from ..model.walkers import PNEUMATIC_BOUNDS
 
-    if name not in PULSE_SETTINGS and name not in FIELDS and name not in _PNEUMATIC_BOUNDS:
+    if name not in PULSE_SETTINGS and name not in FIELDS and name not in PNEUMATIC_BOUNDS:
         raise ParameterError(
             f"--free: {name!r} is no pulse setting (p_nominal, delta_p, width), Joint field "
             f"(`pamjoint params` lists them) or walker field"
@@ -216,7 +216,7 @@ def design(
         amp = tuple(map(math.degrees, amp)) if isinstance(amp, tuple) else math.degrees(amp)
     walker_obj = None
     if walker is not None:
-        from ..model.walking import PneumaticWalker
+        from ..model.walkers import PneumaticWalker
 
         walker_obj = PneumaticWalker()
     per = _target(period, "s", "--period")

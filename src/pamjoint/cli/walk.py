@@ -83,12 +83,13 @@ def walk_cmd(
     pneumatic walker, --preset/--params/--set change the hip's joint."""
     import warnings
 
-    from ..model import walking as w
+    from ..analysis.gait import check_pushes, find_gait, simulate_walk
+    from ..model.walkers import LEVEL_GROUND_PULSE, WALK_UNITS, WalkerFell
 
     walker = _walker_from(kind, slope, walker_sets, params_file, sets)
     pulse = None
     if kind == "pneumatic":
-        base = w.LEVEL_GROUND_PULSE
+        base = LEVEL_GROUND_PULSE
         pulse = Pulse(
             base.p_nominal if p_nominal is None else p_nominal,
             base.delta_p if delta_p is None else delta_p,
@@ -101,14 +102,14 @@ def walk_cmd(
     if pushes and not walks:
         raise ParameterError("--push pushes a walk: add --steps N (or --plot, --animate)")
     push = [_push_item(item) for item in pushes]
-    w.check_pushes(push, steps or 10)  # before any work
-    gait = w.find_gait(walker, pulse)
+    check_pushes(push, steps or 10)  # before any work
+    gait = find_gait(walker, pulse)
     d = gait.to_dict()
     traj = None
     if walks:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", w.WalkerFell)
-            traj = w.simulate_walk(  # its samples are only drawn: a figure's worth
+            warnings.simplefilter("ignore", WalkerFell)
+            traj = simulate_walk(  # its samples are only drawn: a figure's worth
                 walker, steps or 10, pulse, state=gait.state, pushes=push,
                 max_samples=SAMPLES_DRAWN, progress=True,
             )  # fmt: skip
@@ -127,7 +128,7 @@ def walk_cmd(
             f"Gait of the {kind} walker on slope {walker.slope:g} rad"
             + (f", {_pulse_text(pulse)}" if pulse else _DIMENSIONLESS)
         )
-        length, time_, speed = w.WALK_UNITS[kind]
+        length, time_, speed = WALK_UNITS[kind]
         rows = [
             ("stance angle after heel strike", gait.state[0], "rad"),
             ("step length", gait.step_length, length),
@@ -170,29 +171,28 @@ def _push_item(item):
 
 
 def _walker_from(kind, slope, walker_sets, params_file, sets):
-    from ..model import walking as w
-    from ..model.walking import _PNEUMATIC_BOUNDS
+    from ..model.walkers import PNEUMATIC_BOUNDS, PneumaticWalker, SimplestWalker
 
     changes = {} if slope is None else {"slope": slope}
     for item in walker_sets:
         name, sep, value = item.partition("=")
         name = name.strip()
         simplest = kind == "simplest" and name != "slope"
-        if not sep or name not in _PNEUMATIC_BOUNDS or simplest:
+        if not sep or name not in PNEUMATIC_BOUNDS or simplest:
             allowed = (
                 "slope (Garcia's walker is dimensionless: legs of length 1, time in sqrt(l/g))"
                 if kind == "simplest"
-                else ", ".join(_PNEUMATIC_BOUNDS)
+                else ", ".join(PNEUMATIC_BOUNDS)
             )
             raise ParameterError(
                 f"--walker-set takes NAME=VALUE with NAME one of {allowed}, got {item!r}"
             )
-        changes[name] = parse_quantity(value, _PNEUMATIC_BOUNDS[name][0], f"--walker-set {name}")
+        changes[name] = parse_quantity(value, PNEUMATIC_BOUNDS[name][0], f"--walker-set {name}")
     if kind == "simplest":
         if params_file or sets:
             raise ParameterError("the simplest walker has no joint: drop --params/--set")
-        return w.SimplestWalker(**changes)
-    base = w.PneumaticWalker(**changes)
+        return SimplestWalker(**changes)
+    base = PneumaticWalker(**changes)
     if params_file or sets or click.get_current_context().meta.get("pamjoint_presets"):
         base = base.replace(joint=load_joint(params_file, sets))
     return base

@@ -226,7 +226,7 @@ def map_view(joint: Joint, width: float) -> dict:
 def walker_view(walker, pulse: Pulse, guess=None) -> dict:
     """The walker page at one setting: ``status``; with a gait its ``numbers`` and the
     stick figure's ``frames`` over four steps."""
-    from ..model.walking import find_gait, simulate_walk
+    from ..analysis.gait import find_gait, simulate_walk
 
     try:
         gait = find_gait(walker, pulse, guess=guess)
@@ -278,7 +278,7 @@ def _walk_frames(walk) -> dict:
 def gait_map(walker, p_nominal: float) -> dict:
     """The walker's speed over (ΔP, Δt) at ``p_nominal`` (NaN where it has no stable
     gait), ΔP in kPa and Δt in ms."""
-    from ..model.walking import gait_atlas
+    from ..atlas.gaits import gait_atlas
 
     dp = np.linspace(2e4, 2e5, GAIT_MAP_POINTS)
     widths = np.linspace(0.02, 0.2, GAIT_MAP_POINTS)

@@ -112,7 +112,7 @@ class WalkerPage(PulsePage):
 def make_document():
     """The Bokeh application's function for the walker page: the documented level-ground
     walker (docs/walking.md) at its pulse settings."""
-    from ..model.walking import LEVEL_GROUND_PULSE, PneumaticWalker
+    from ..model.walkers import LEVEL_GROUND_PULSE, PneumaticWalker
 
     def build(doc):
         WalkerPage(doc, PneumaticWalker(), LEVEL_GROUND_PULSE)

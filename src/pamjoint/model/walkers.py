@@ -1,0 +1,278 @@
+"""The walkers: Garcia's simplest walker on a slope, and a compass-gait biped whose hip
+is the phasic McKibben joint, walking on level ground on the energy of its pulses.
+
+What each walker is (its parameters, checked; the constants of its equations; its
+parameter vector) and the plant protocol's read-back of its orbit (``orbit_from``, a
+:class:`pamjoint.analysis.gait.Gait`). The equations, the impact and the parameter sets
+are in ``docs/walking.md``; finding and walking gaits is :mod:`pamjoint.analysis.gait`,
+maps of them :mod:`pamjoint.atlas.gaits`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from .._numerics.pack import pack_compass, pack_simplest
+from ..errors import ParameterError
+from ..validate import check_instance, check_number, format_value
+from .joint import CABLE_LAWS, Joint, Pulse
+
+__all__ = ["LEVEL_GROUND_PULSE", "PneumaticWalker", "SimplestWalker", "WalkerFell"]
+
+
+class WalkerFell(UserWarning):
+    """simulate_walk stopped before its last step: the walker fell (or a muscle reached its
+    thread length)."""
+
+
+@dataclass(frozen=True)
+class SimplestWalker:
+    """Garcia, Chatterjee, Ruina and Coleman's simplest walking model (J. Biomech. Eng.
+    120, 1998): a point-mass hip on massless legs of length 1 with point feet, walking
+    down a slope; time in units of sqrt(l/g).
+
+    Parameters
+    ----------
+    slope : float
+        gamma [rad], 0 to 0.1 (period-one gaits exist up to about 0.019).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> pj.SimplestWalker(slope=0.01).replace(slope=0.012).slope
+    0.012
+    """
+
+    slope: float = 0.009
+
+    def __post_init__(self):
+        v = check_number("slope", self.slope, "rad", low=0.0, low_open=False, high=0.1)
+        object.__setattr__(self, "slope", v)
+
+    kind = "simplest"
+    leg_length = 1.0
+    gravity = 1.0
+    total_mass = 1.0
+
+    def replace(self, **changes) -> SimplestWalker:
+        """A copy with the slope changed (validated like the constructor)."""
+        return _replace(self, changes)
+
+    def _par(self, pulse, rtol, mass_flows=False, guess=None):
+        return pack_simplest(self.slope, rtol=rtol)
+
+    def orbit_from(self, pulse, par, res):
+        """The gait (:class:`pamjoint.analysis.gait.Gait`) a summary of the kernels (at the
+        vector ``par``) describes."""
+        from ..analysis.gait import gait_from  # the protocol's read-back: an orbit's class
+
+        return gait_from(self, pulse, par, res)
+
+    def to_dict(self) -> dict:
+        return {"walker": "simplest", "slope": self.slope}
+
+
+def _replace(walker, changes):
+    import dataclasses
+
+    names = [f.name for f in fields(walker)]
+    unknown = sorted(set(changes) - set(names))
+    if unknown:
+        raise ParameterError(
+            f"unknown {type(walker).__name__} field {unknown[0]!r}; expected one of: "
+            f"{', '.join(names)}"
+        )
+    return dataclasses.replace(walker, **changes)
+
+
+# a small biped: 0.6 m legs, 12 kg in all, DMSP-10 muscles at the hip (docs/walking.md)
+_PNEUMATIC_DEFAULTS = {
+    "leg_length": 0.6,
+    "leg_mass": 1.5,
+    "leg_com": 0.25,
+    "leg_inertia": 0.04,
+    "hip_mass": 9.0,
+    "hip_damping": 0.05,
+    "slope": 0.0,
+    "gravity": 9.81,
+}
+PNEUMATIC_BOUNDS = {  # name: (unit, low, high, description)
+    "leg_length": ("m", 0.05, 3.0, "leg length l"),
+    "leg_mass": ("kg", 0.0, 100.0, "mass of one leg m"),
+    "leg_com": ("m", 0.0, 3.0, "distance of a leg's centre of mass from the hip c"),
+    "leg_inertia": ("kg m^2", 0.0, 100.0, "a leg's inertia about its centre of mass I_c"),
+    "hip_mass": ("kg", 0.0, 1000.0, "hip (body) mass M"),
+    "hip_damping": ("N m s", 0.0, 100.0, "viscous damping of the hip"),
+    "slope": ("rad", -0.1, 0.1, "ground slope gamma (positive downhill)"),
+    "gravity": ("m/s^2", 0.1, 100.0, "gravitational acceleration"),
+}
+
+
+HIP_MUSCLE_LENGTH = 0.200  # m, nominal length of the hip's DMSP-10 muscles
+
+
+def _hip_joint() -> Joint:
+    """The hip: Festo DMSP-10 muscles of 200 mm nominal length (four data-sheet numbers
+    under Tondu-Lopez) on a 20 mm pulley, the paper's hose and gas."""
+    from .presets import muscle_from_datasheet
+
+    fields_ = muscle_from_datasheet(0.010, HIP_MUSCLE_LENGTH, 630.0, 6e5, 0.25, 8e5)
+    return Joint.paper().replace(radius=0.02, **fields_)
+
+
+@dataclass(frozen=True)
+class PneumaticWalker:
+    """A compass-gait biped whose hip carries the phasic McKibben joint: two legs with mass
+    and inertia, a hip mass, and between the legs a pulley of radius ``joint.radius`` with
+    two antagonistic muscles. At every heel strike the muscle that swings the new swing leg
+    forward gets the pulse; the other stays at P_N. ``PneumaticWalker()`` is the
+    documented level-ground design (docs/walking.md).
+
+    The joint's pendulum fields (mass, inertia, damping) are not used: the legs replace the
+    pendulum. Its muscles, valve and gas are.
+
+    Parameters
+    ----------
+    leg_length : float
+        l [m], 0.05 to 3.
+    leg_mass : float
+        m [kg], the mass of one leg, 0 to 100.
+    leg_com : float
+        c [m], the distance of a leg's centre of mass from the hip, 0 to ``leg_length``.
+    leg_inertia : float
+        I_c [kg m^2], a leg's inertia about its centre of mass, 0 to 100.
+    hip_mass : float
+        M [kg], the hip (body) mass, 0 to 1000.
+    hip_damping : float
+        [N m s], viscous damping of the hip, 0 to 100.
+    slope : float
+        gamma [rad], the ground's slope (positive downhill), -0.1 to 0.1.
+    gravity : float
+        g [m/s^2], 0.1 to 100.
+    joint : Joint
+        The hip's muscles, valve and gas (DMSP-10 muscles of 200 mm on a 20 mm pulley by
+        default); a braid law (chou-hannaford or tondu-lopez).
+
+    Examples
+    --------
+    >>> import pamjoint as pj
+    >>> walker = pj.PneumaticWalker(hip_mass=8.0)
+    >>> round(walker.total_mass, 1)
+    11.0
+    """
+
+    leg_length: float = _PNEUMATIC_DEFAULTS["leg_length"]
+    leg_mass: float = _PNEUMATIC_DEFAULTS["leg_mass"]
+    leg_com: float = _PNEUMATIC_DEFAULTS["leg_com"]
+    leg_inertia: float = _PNEUMATIC_DEFAULTS["leg_inertia"]
+    hip_mass: float = _PNEUMATIC_DEFAULTS["hip_mass"]
+    hip_damping: float = _PNEUMATIC_DEFAULTS["hip_damping"]
+    slope: float = _PNEUMATIC_DEFAULTS["slope"]
+    gravity: float = _PNEUMATIC_DEFAULTS["gravity"]
+    joint: Joint = field(default_factory=_hip_joint)
+
+    kind = "pneumatic"
+
+    def __post_init__(self):
+        for name, (unit, low, high, _) in PNEUMATIC_BOUNDS.items():
+            low_open = name in ("leg_length", "gravity")
+            v = check_number(name, getattr(self, name), unit, low=low, low_open=low_open, high=high)
+            object.__setattr__(self, name, v)
+        check_instance("joint", self.joint, Joint)
+        if self.joint.muscle_model in CABLE_LAWS:
+            raise ParameterError(
+                "joint.muscle_model must be chou-hannaford or tondu-lopez for a walker's hip "
+                f"(the hip's slack switches are the braid laws' fixed angles), got "
+                f"{self.joint.muscle_model}"
+            )
+        if self.leg_com > self.leg_length:
+            raise ParameterError(
+                f"leg_com must be <= leg_length = {self.leg_length:g} m, got "
+                f"{format_value(self.leg_com)} m"
+            )
+        if self.hip_mass + 2.0 * self.leg_mass <= 0.0:
+            raise ParameterError("hip_mass + 2 leg_mass must be > 0 kg")
+
+    def replace(self, **changes) -> PneumaticWalker:
+        """A copy with some fields changed (validated like the constructor)."""
+        return _replace(self, changes)
+
+    @property
+    def total_mass(self) -> float:
+        return self.hip_mass + 2.0 * self.leg_mass
+
+    def mechanics(self) -> dict:
+        """The constants of the equations of motion and of the impact (docs/walking.md)."""
+        M, m, ell, c, ic, g = (
+            self.hip_mass,
+            self.leg_mass,
+            self.leg_length,
+            self.leg_com,
+            self.leg_inertia,
+            self.gravity,
+        )
+        return {
+            "W_SLOPE": self.slope,
+            "W_A": M * ell**2 + m * (ell - c) ** 2 + m * ell**2 + ic,
+            "W_B": m * c**2 + ic,
+            "W_K": m * ell * c,
+            "W_GW": g * (M * ell + m * (2.0 * ell - c)),
+            "W_GWW": g * m * c,
+            "W_DAMP": self.hip_damping,
+            "W_IMP_A11": M * ell**2 + ic + m * (ell - c) ** 2 + m * ell**2,
+            "W_IMP_A12": ic + m * c**2,
+            "W_IMP_A22": ic + m * c**2,
+            "W_IMP_B11": ic - m * c * (ell - c),
+            "W_IMP_B12": ic - m * c * (ell - c),
+            "W_IMP_C": M * ell**2 + 2.0 * m * ell * (ell - c),
+        }
+
+    def cold_guess(self) -> tuple:
+        """Where a walk starts when nothing better is known: (theta, theta', phi')."""
+        rate = math.sqrt(self.gravity / self.leg_length)
+        return (0.2, -1.28 * 0.2 * rate, -0.83 * 0.2 * rate)
+
+    def _par(self, pulse, rtol, mass_flows=False, guess=None):
+        if pulse is None:
+            raise ParameterError("a PneumaticWalker needs a pulse (Pulse(P_N, dP, dt))")
+        check_instance("pulse", pulse, Pulse)
+        return pack_compass(
+            self,
+            pulse.p_nominal,
+            pulse.delta_p,
+            pulse.width,
+            rtol=rtol,
+            mass_flows=mass_flows,
+            guess=guess,
+        )[0]
+
+    def orbit_from(self, pulse, par, res):
+        """The gait (:class:`pamjoint.analysis.gait.Gait`) a summary of the kernels (at the
+        vector ``par``) describes."""
+        from ..analysis.gait import gait_from  # the protocol's read-back: an orbit's class
+
+        return gait_from(self, pulse, par, res)
+
+    def to_dict(self) -> dict:
+        d = {"walker": "pneumatic"}
+        d.update({f.name: getattr(self, f.name) for f in fields(self) if f.name != "joint"})
+        return d
+
+
+# the documented level-ground setting of PneumaticWalker()
+LEVEL_GROUND_PULSE = Pulse(2.0e5, 1.0e5, 0.1)
+
+
+def check_walker(walker):
+    if not isinstance(walker, SimplestWalker | PneumaticWalker):
+        raise ParameterError(
+            f"walker must be a SimplestWalker or a PneumaticWalker, got {type(walker).__name__}"
+        )
+    return walker
+
+
+WALK_UNITS = {  # (length, time, speed) as each walker reports them
+    "pneumatic": ("m", "s", "m/s"),
+    "simplest": ("l", "sqrt(l/g)", "sqrt(g l)"),  # dimensionless: legs of length l = 1
+}
