@@ -100,6 +100,8 @@ UPWARD = {
     # the inverse's first guesses and the scheduled controller are read off a small atlas
     ("pamjoint.analysis.inverse", "pamjoint.atlas.atlas"),
     ("pamjoint.analysis.control", "pamjoint.atlas.atlas"),
+    # the statuses' codes are the kernels' integers, defined beside them
+    ("pamjoint.status", "pamjoint._numerics"),
     # the plant protocol's read-back: a walker's orbit is a Gait (function level)
     ("pamjoint.model.walkers", "pamjoint.analysis.gait"),
 }
@@ -247,7 +249,25 @@ def _cycle(graph):
 
 
 def test_no_import_loop_between_modules():
-    assert _cycle(_module_graph()) is None, " -> ".join(_cycle(_module_graph()))
+    """No loop but through the few imports that run up the layers (UPWARD, each made where
+    it is used, inside a function)."""
+    graph = {a: {b for b in bs if (a, b) not in UPWARD} for a, bs in _module_graph().items()}
+    assert _cycle(graph) is None, " -> ".join(_cycle(graph))
+
+
+def test_the_imports_that_run_up_are_made_inside_functions():
+    for a, b in (
+        UPWARD
+        - {("pamjoint._numerics", "pamjoint.model.muscle")}
+        - {
+            ("pamjoint._numerics", "pamjoint.model.valve"),
+            ("pamjoint.status", "pamjoint._numerics"),
+        }
+    ):
+        path = SRC.parent.joinpath(*a.split(".")).with_suffix(".py")
+        tree = ast.parse(path.read_text())
+        top = [n for n in tree.body if isinstance(n, ast.ImportFrom)]
+        assert not any(b.rsplit(".", 1)[-1] in ast.unparse(n) for n in top), (a, b)
 
 
 def test_the_loop_search_finds_a_loop():
@@ -312,3 +332,17 @@ def test_the_architecture_page_names_every_module_of_the_layers():
     for folder in LAYERED:
         for path in sorted((SRC / folder).glob("[!_]*.py")):
             assert f"`{path.stem}`" in page, f"docs/architecture.md does not name {path}"
+
+
+def test_the_kernels_hold_codes_not_sentences():
+    """Status wording lives outside the compiled code: no kernel source names a status or
+    says its sentence (pamjoint.status is not among them)."""
+    from pamjoint._numerics import kernel_sources
+    from pamjoint.status import STATUSES
+
+    sources = {p: p.read_text() for p in kernel_sources()}
+    assert SRC / "status.py" not in sources
+    for status in STATUSES:
+        for path, text in sources.items():
+            assert status.sentence not in text, f"{path} says {status.name}'s sentence"
+            assert f'"{status.name}"' not in text, f"{path} names {status.name}"

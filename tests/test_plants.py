@@ -97,7 +97,7 @@ def test_each_kernel_set_is_stamped_by_its_own_sources(tmp_path):
     import shutil
     from pathlib import Path
 
-    from pamjoint._numerics import _PACKAGE, kernel_sources, sources_of, sources_stamp
+    from pamjoint._numerics import _PACKAGE, _stamp, kernel_sources, sources_of, sources_stamp
     from pamjoint._numerics.engine import set_origins
 
     tags = (L.PLANT_JOINT, L.PLANT_SIMPLEST_WALKER, L.PLANT_PNEUMATIC_WALKER)
@@ -110,7 +110,7 @@ def test_each_kernel_set_is_stamped_by_its_own_sources(tmp_path):
     assert {
         "_numerics/joint_plant.py", "_numerics/muscle_laws.py", "_numerics/valve_laws.py",
         "_numerics/chambers.py", "_numerics/engine/integrator.py", "_numerics/tableau.py",
-        "_numerics/layout.py", "model/muscle.py", "model/valve.py", "status.py",
+        "_numerics/layout.py", "model/muscle.py", "model/valve.py", "_numerics/codes.py",
     } <= joint  # fmt: skip
     assert not joint & _WALKER_FILES
     assert "_numerics/joint_plant.py" not in files(L.PLANT_PNEUMATIC_WALKER)
@@ -137,7 +137,15 @@ def test_each_kernel_set_is_stamped_by_its_own_sources(tmp_path):
     assert all(after[t] != before[t] for t in tags[1:])
     with open(root / "_numerics" / "layout.py", "a") as f:
         f.write("\n# an edit\n")
-    assert all(a != b for a, b in zip(stamps().values(), after.values(), strict=True))
+    edited = stamps()
+    assert all(a != b for a, b in zip(edited.values(), after.values(), strict=True))
+    # a status's sentence is not the kernels': editing it recompiles nothing
+    whole = _stamp(kernel_sources(root), root)
+    status = root / "status.py"
+    text = status.read_text()
+    assert "the walker falls" in text
+    status.write_text(text.replace("the walker falls", "the walker falls over"))
+    assert stamps() == edited and _stamp(kernel_sources(root), root) == whole
 
 
 _JOINT_ONLY = """

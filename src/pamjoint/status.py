@@ -11,6 +11,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# the codes are the kernels' integers, defined beside them (pamjoint.status.OK, ...)
+from ._numerics.codes import (  # noqa: F401
+    BELOW_RESOLUTION,
+    DIES_OUT,
+    FALLS,
+    INTEGRATION,
+    INVALID,
+    NOT_CONVERGED,
+    NOT_ON_SECTION,
+    OK,
+    OUTSIDE,
+    OVER_TOP,
+    OVERSTRETCHED,
+    PULSE_TOO_LONG,
+    SINGULAR,
+    SLACK,
+    STEP_BUDGET,
+    UNSTABLE,
+)
+
 __all__ = [
     "STATUSES",
     "Status",
@@ -19,26 +39,6 @@ __all__ = [
     "meanings",
     "CYCLE_CODES",
 ]
-
-# codes (module constants, so that the compiled kernels can use them)
-OK = 0
-OUTSIDE = 1
-SLACK = 2
-UNSTABLE = 3
-DIES_OUT = 4
-OVER_TOP = 5
-OVERSTRETCHED = 6
-PULSE_TOO_LONG = 7
-NOT_CONVERGED = 8
-INVALID = 9
-INTEGRATION = 10
-STEP_BUDGET = 11
-FALLS = 12
-BELOW_RESOLUTION = 13
-
-# internal codes of the kernels, never shown: each is reported as NOT_CONVERGED
-NOT_ON_SECTION = 20  # a Newton iterate left the section's domain (no peak there)
-SINGULAR = 21  # the Newton matrix is singular
 
 
 @dataclass(frozen=True)

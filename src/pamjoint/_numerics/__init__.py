@@ -26,7 +26,6 @@ _KERNEL_SOURCES = (
     "_numerics/engine/*.py",
     "model/muscle.py",
     "model/valve.py",
-    "status.py",
 )
 # Python only: an edit there needs no recompilation
 _NOT_COMPILED = (

@@ -18,9 +18,9 @@ import math
 
 import numpy as np
 
-from ..status import OVER_TOP, OVERSTRETCHED
 from . import kernel
 from .chambers import chamber, volume_dlength, volume_dlength2
+from .codes import OVER_TOP, OVERSTRETCHED
 from .layout import (
     ACT_LIMIT,
     ACT_SECTION,

@@ -42,9 +42,9 @@ import math
 
 import numpy as np
 
-from ..status import FALLS, OVERSTRETCHED
 from . import kernel
 from .chambers import chamber
+from .codes import FALLS, OVERSTRETCHED
 from .layout import (
     ACT_LIMIT,
     ACT_SECTION,

@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-from ...status import (
+from .. import kernel
+from ..codes import (
     BELOW_RESOLUTION,
     DIES_OUT,
     INVALID,
@@ -24,7 +25,6 @@ from ...status import (
     STEP_BUDGET,
     UNSTABLE,
 )
-from .. import kernel
 from ..layout import (
     MMAX,
     NFULL,

@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from ...status import INTEGRATION, STEP_BUDGET
 from .. import kernel
+from ..codes import INTEGRATION, STEP_BUDGET
 from ..layout import (
     ACT_LIMIT,
     ACT_SECTION,
