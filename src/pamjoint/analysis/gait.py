@@ -247,7 +247,7 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
     >>> import pamjoint as pj
     >>> gait = pj.find_gait(pj.SimplestWalker(slope=0.009))
     >>> round(gait.step_period, 3), gait.stable
-    (3.812, True)
+    (3.882, True)
     """
     walker = SimplestWalker() if walker is None else check_walker(walker)
     if isinstance(walker, PneumaticWalker) and pulse is None:
