@@ -346,3 +346,36 @@ def test_the_kernels_hold_codes_not_sentences():
         for path, text in sources.items():
             assert status.sentence not in text, f"{path} says {status.name}'s sentence"
             assert f'"{status.name}"' not in text, f"{path} names {status.name}"
+
+
+def _private_imports() -> list[tuple[str, str]]:
+    """(importing module, imported name) for every import of another module's ``_name``."""
+    found = []
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC.parent).with_suffix("").parts
+        name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
+        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if not (node.level or (node.module or "").startswith("pamjoint")):
+                continue
+            if node.level:
+                up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(up + ([node.module] if node.module else []))
+            else:
+                base = node.module
+            for alias in node.names:
+                if alias.name.startswith("_") and not alias.name.startswith("__"):
+                    found.append((name, f"{base}.{alias.name}"))
+    return sorted(found)
+
+
+def test_private_stays_private():
+    """At most five imports of another module's private name, each deliberate: the package
+    installs its old paths' finder, the tiers' server runs as its package's __main__."""
+    found = _private_imports()
+    assert found == [
+        ("pamjoint", "pamjoint._moved"),
+        ("pamjoint._numerics.tiers.__main__", "pamjoint._numerics.tiers._serve"),
+    ], found

@@ -260,7 +260,7 @@ def test_animation_poses_the_run(tmp_path, joint):
                 assert muscle.get_width() == pytest.approx(d, rel=1e-12)
             assert c1.get_linestyle() == c2.get_linestyle() == "-"
     finally:
-        plotting._pyplot().close(fig)
+        plotting.load_pyplot().close(fig)
     slack_run = pj.Trajectory(  # beyond the slack angle on either side
         PAPER_PULSE,
         np.array([0.0, 1.0]),
@@ -277,7 +277,7 @@ def test_animation_poses_the_run(tmp_path, joint):
     try:
         styles = [tuple(c.get_linestyle() for c in draw(i)[2:4]) for i in range(2)]
     finally:
-        plotting._pyplot().close(fig)
+        plotting.load_pyplot().close(fig)
     assert styles == [("--", "-"), ("-", "--")]  # muscle 1 slack at -0.7, muscle 2 at +0.7
     path = tmp_path / "run.gif"
     assert traj.animate(path) == path

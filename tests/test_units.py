@@ -4,7 +4,7 @@
 import click
 import pytest
 
-from pamjoint.cli import _Quantity, main
+from pamjoint.cli import QuantityParam, main
 from pamjoint.errors import ParameterError
 from pamjoint.units import parse_quantity
 
@@ -44,7 +44,7 @@ def _options(group, path=()):
 
 
 def test_every_option_has_help_and_no_quantity_is_a_bare_float():
-    """A bare click FLOAT would take no unit: each quantity goes through _Quantity; the only
+    """A bare click FLOAT would take no unit: each quantity goes through QuantityParam; the only
     floats left are dimensionless shares (FloatRange 0..1)."""
     for command, p in _options(main):
         if isinstance(p, click.Option):
@@ -56,7 +56,7 @@ def test_every_option_has_help_and_no_quantity_is_a_bare_float():
                 command,
                 p.opts,
             )
-        if isinstance(p.type, _Quantity) and p.help:
+        if isinstance(p.type, QuantityParam) and p.help:
             assert f"[{p.type.unit}]" in p.help, f"{command} {p.opts[0]} does not name its unit"
 
 

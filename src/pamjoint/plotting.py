@@ -24,7 +24,7 @@ __all__ = [
 ]
 
 
-def _pyplot():
+def load_pyplot():
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") and not _has_display():
@@ -47,7 +47,7 @@ def save_figure(axes, path, dpi=120, *, overwrite: bool = False) -> Path:
         with writing(path, "figure", overwrite=overwrite, option="plot file") as tmp:
             fig.savefig(tmp, dpi=dpi, metadata={key: "pamjoint"} if key else None)
     finally:
-        _pyplot().close(fig)
+        load_pyplot().close(fig)
     return path
 
 
@@ -141,7 +141,7 @@ def plot_trajectory(traj, ax=None):
         _theta_panel(ax, traj)
         ax.set_xlabel("time [s]")
         return ax
-    plt = _pyplot()
+    plt = load_pyplot()
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 6.5), constrained_layout=True)
     _theta_panel(axes[0], traj)
     axes[0].legend(loc="upper right", fontsize=8)
@@ -214,7 +214,7 @@ def plot_atlas(ds, axes=None, levels=10, envelope=None):
         raise ParameterError("plot_atlas needs p_nominal and delta_p as dimensions of the atlas")
     extra = {d: 0 for d in ds.dims if d not in ("p_nominal", "delta_p")}
     sub = ds.isel(extra).transpose("p_nominal", "delta_p")
-    plt = _pyplot()
+    plt = load_pyplot()
     if axes is None:
         fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), constrained_layout=True)
     x = sub["delta_p"].values / 1e3
@@ -262,7 +262,7 @@ def plot_atlas(ds, axes=None, levels=10, envelope=None):
 def plot_comparison(comparison, ax=None):
     """theta of a :class:`pamjoint.analysis.identify.Comparison`'s model and measurement against
     time, the peaks marked. Returns the axes."""
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
     m = comparison.measurement
@@ -296,7 +296,7 @@ def plot_muscle_fit(fit, ax=None):
     """A :class:`pamjoint.analysis.identify.MuscleFit` against its stretch test: the measured forces
     and each law's (the kept one solid, the others dashed) against length, a colour per
     pressure. Returns the axes."""
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
     curves = fit.curves()
@@ -325,7 +325,7 @@ def plot_pareto(design, ax=None):
     """A :class:`pamjoint.analysis.design.Design`'s Pareto front: the best objective against each
     bound on the traced figure (log axes where the figure spans decades), the design itself
     marked. Returns the axes."""
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
     rows = design.front or []
@@ -366,7 +366,7 @@ def plot_response(
     """The paper's Fig. 4: theta against time without (a) and with (b) feedback, peaks
     marked, pulses shaded, the push as a vertical line; (c) each peak's deviation from
     Theta_F for both runs. Returns the three axes."""
-    plt = _pyplot()
+    plt = load_pyplot()
     if axes is None:
         fig, axes = plt.subplots(
             3,
@@ -418,7 +418,7 @@ def plot_amplitude_vs_width(ds, ax=None):
         raise ParameterError("plot_amplitude_vs_width needs width and p_nominal as dimensions")
     extra = {d: 0 for d in ds.dims if d not in ("width", "p_nominal")}
     sub = ds.isel(extra)
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 5), constrained_layout=True)
     for pn in sub["p_nominal"].values:
@@ -448,7 +448,7 @@ def plot_pneumatics(study, ds=None, axes=None):
     axes."""
     from .status import OK
 
-    plt = _pyplot()
+    plt = load_pyplot()
     if axes is None:
         ncols = 2 if ds is not None else 1
         _, axes = plt.subplots(1, ncols, figsize=(6 * ncols, 4.2), constrained_layout=True)
@@ -512,7 +512,7 @@ def walker_pose(traj, t):
 def plot_walk(traj, ax=None, every=None):
     """A stick figure of a walk: the legs at each heel strike (dark) and in between
     (faint), the hip's path, the ground. Returns the axes."""
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(10, 3.2), constrained_layout=True)
     t_end = float(traj.t[-1])
@@ -590,7 +590,7 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False, progress
             return path
     finally:
         report.close()
-        _pyplot().close(fig)
+        load_pyplot().close(fig)
     png = path.with_suffix(".png")
     warnings.warn(f"no MP4 writer (ffmpeg) installed: wrote {png} instead", stacklevel=4)
     save_figure(strip(), png, overwrite=overwrite)
@@ -661,7 +661,7 @@ def _joint_figure(traj, joint, times):
     from matplotlib.colors import Normalize
     from matplotlib.patches import Circle, Rectangle
 
-    plt = _pyplot()
+    plt = load_pyplot()
     theta, p, on, lengths, diam, slack = joint_pose(traj, joint, times)
     r, ell = joint.radius, joint.com_distance
     top = r + 1.5 * joint.mounted_length  # the frame the muscles hang from
@@ -728,7 +728,7 @@ def _joint_figure(traj, joint, times):
 def _walk_figure(traj, times):
     """The stick figure's axes and ``draw(i)``, which poses it at ``times[i]``; laid out
     once (a layout engine run on every frame would cost most of the time)."""
-    plt = _pyplot()
+    plt = load_pyplot()
     foot, hip, swing = walker_pose(traj, times)
     fig, ax = plt.subplots(figsize=(6, 3), constrained_layout=True)
     ell = traj.walker.leg_length
@@ -799,7 +799,7 @@ def plot_gait_map(ds, ax=None):
 
     if set(ds["speed"].dims) != {"delta_p", "width"}:
         raise ParameterError("plot_gait_map needs a gait atlas over delta_p and width")
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(6.5, 4.6), constrained_layout=True)
     sub = ds.transpose("width", "delta_p")
@@ -855,7 +855,7 @@ def plot_branch(branch, y="amplitude_deg", ax=None, save=None, overwrite=False):
     the parameter; stable solid, unstable dashed, special points marked. Returns the axes."""
     from .errors import ParameterError
 
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
     ds = branch.ds
@@ -903,7 +903,7 @@ def draw_envelope(ax, env, kpa=True, window=None):
 
 def plot_envelope(env, ax=None, save=None, overwrite=False):
     """The boundary curves of an Envelope over (dP, P_N) [kPa], with P_N + dP = P_max."""
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(6.4, 5.0), constrained_layout=True)
     draw_envelope(ax, env)
@@ -932,7 +932,7 @@ def plot_basin(ds, ax=None, save=None, overwrite=False):
     the cycle marked. Returns the axes."""
     from matplotlib.colors import ListedColormap
 
-    plt = _pyplot()
+    plt = load_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(6.4, 4.8), constrained_layout=True)
     fates = ds.attrs["fates"].split(",")
@@ -981,7 +981,7 @@ def plot_basin(ds, ax=None, save=None, overwrite=False):
 
 def plot_envelope_and_push(env, push_map):
     """Two panels: the envelope's curves, and the largest push over a robustness map."""
-    plt = _pyplot()
+    plt = load_pyplot()
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
     plot_envelope(env, ax=axs[0])
     sub = push_map.transpose("p_nominal", "delta_p")

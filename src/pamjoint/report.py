@@ -188,7 +188,7 @@ def reproduce(
     any work unless ``overwrite`` (the folder's other files are left alone)."""
     from . import __version__
     from .plotting import (
-        _pyplot,
+        load_pyplot,
         plot_amplitude_vs_width,
         plot_atlas,
         plot_envelope_and_push,
@@ -212,7 +212,7 @@ def reproduce(
         plt.close(fig)
 
     t_start = time.perf_counter()
-    plt = _pyplot()
+    plt = load_pyplot()
     echo(f"reproducing the paper into {out}/ in {_STEPS} steps, each said with its duration")
     running = []  # (k, text, start) of the step under way
 

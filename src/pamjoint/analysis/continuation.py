@@ -71,7 +71,7 @@ _RUN_AWAY = (S.OVERSTRETCHED, S.OVER_TOP)
 _NEWTON_TOL = 1e-12  # scaled step that ends the corrector (quadratic: the error is far below)
 _OK = np.int64(S.OK)  # typed: the kernels' status argument is an int64
 _NEWTON_ITER = 10
-_MAX_TURN = 0.2  # rad between successive tangents
+MAX_TURN = 0.2  # rad between successive tangents
 _MAX_CORRECTION = 0.3  # corrector displacement over the step
 
 
@@ -105,7 +105,7 @@ def map_once(work, m, par, y, n):
 
 # --- the model seen by continuation: the map and its derivatives -------------------------
 @dataclass
-class _Evaluation:
+class Evaluation:
     status: int
     y: np.ndarray  # P(y)
     jac: np.ndarray  # d P / d y
@@ -180,12 +180,12 @@ class _Problem:
         try:
             par = self.par(lam)
         except ParameterError:
-            return _Evaluation(S.INVALID, y, None, None, math.nan, None)
+            return Evaluation(S.INVALID, y, None, None, math.nan, None)
         nbase = base_size(par)
         n = integrated_size(par, self.m + self.nparam) if jacobian else nbase
         st, y1, jac, cols, period, out = self._iterated(par, y, n)
         if st != 0 or not jacobian:
-            return _Evaluation(st, y1, jac, None, period, out)
+            return Evaluation(st, y1, jac, None, period, out)
         if self.column is not None:
             dlam = cols[:, self.column]
         else:  # central differences of the map (no variational columns needed)
@@ -194,12 +194,12 @@ class _Problem:
                 sp = self._iterated(self.par(lam + h), y, nbase)
                 sm = self._iterated(self.par(lam - h), y, nbase)
             except ParameterError:
-                return _Evaluation(S.INVALID, y1, jac, None, period, out)
+                return Evaluation(S.INVALID, y1, jac, None, period, out)
             if sp[0] != 0 or sm[0] != 0:
-                return _Evaluation(sp[0] or sm[0], y1, jac, None, period, out)
+                return Evaluation(sp[0] or sm[0], y1, jac, None, period, out)
             dlam = (sp[1] - sm[1]) / (2.0 * h)
             self.par(lam)  # keep lam's vector current
-        return _Evaluation(0, y1, jac, dlam, period, out)
+        return Evaluation(0, y1, jac, dlam, period, out)
 
     def result(self, y, lam, ev):
         """The kernels' summary (read it with Summary) at a fixed point with its
@@ -268,7 +268,7 @@ class _Problem:
 @dataclass
 class _Point:
     w: np.ndarray
-    ev: _Evaluation
+    ev: Evaluation
     tangent: np.ndarray = None
     iterations: int = 0
 
@@ -558,11 +558,11 @@ def continuation(
     first = _Point(problem.w(problem.y0, lam0), ev)
     direction = np.zeros(problem.m + 1)
     direction[-1] = math.copysign(1.0, stop - lam0)
-    first.tangent = _tangent(problem, first.ev, direction)
+    first.tangent = tangent_at(problem, first.ev, direction)
     return _trace(problem, first, stop, h, hmax, max_points)
 
 
-def _tangent(problem, ev, previous):
+def tangent_at(problem, ev, previous):
     """The unit null vector of dG/dw, oriented like ``previous``."""
     a = problem.scaled_jacobian(ev)
     mat = np.vstack([a, previous])
@@ -576,7 +576,7 @@ def _tangent(problem, ev, previous):
     return t if t @ previous >= 0.0 else -t
 
 
-def _correct(problem, w_pred, normal, offset):
+def correct(problem, w_pred, normal, offset):
     """Newton on G(w) = 0 with normal . w = offset, from w_pred: (point or None, status).
     A problem with ``backtrack`` set halves a step that leaves the model (a boundary the
     map ends at lies close by)."""
@@ -613,7 +613,7 @@ def _correct(problem, w_pred, normal, offset):
 
 def _along(problem, a, sigma):
     """The corrected point at arclength sigma along a's tangent."""
-    return _correct(problem, a.w + sigma * a.tangent, a.tangent, a.tangent @ a.w + sigma)
+    return correct(problem, a.w + sigma * a.tangent, a.tangent, a.tangent @ a.w + sigma)
 
 
 def _trace(problem, first, stop, h, hmax, max_points, special=None):
@@ -629,10 +629,10 @@ def _trace(problem, first, stop, h, hmax, max_points, special=None):
         a = points[-1]
         b, st = _along(problem, a, h)
         if b is not None:
-            b.tangent = _tangent(problem, b.ev, a.tangent)
+            b.tangent = tangent_at(problem, b.ev, a.tangent)
             turn = math.acos(min(1.0, abs(float(b.tangent @ a.tangent))))
             moved = np.linalg.norm(b.w - (a.w + h * a.tangent))
-            if turn > _MAX_TURN or moved > _MAX_CORRECTION * h:
+            if turn > MAX_TURN or moved > _MAX_CORRECTION * h:
                 b, st = None, S.NOT_CONVERGED
         if b is None:
             at_limit = st in _RUN_AWAY and problem.kind == "joint" and problem.iterate == 1
@@ -657,7 +657,7 @@ def _trace(problem, first, stop, h, hmax, max_points, special=None):
         if (lam - stop) * sign > 0.0:  # passed the stop: end exactly there
             sig = _brentq(_parameter_offset, 0.0, h, args=(problem, a, lam_stop), xtol=1e-14)
             b, _ = _along(problem, a, sig)
-            b.tangent = _tangent(problem, b.ev, a.tangent)
+            b.tangent = tangent_at(problem, b.ev, a.tangent)
             _special_between(problem, a, b, sig, tests_prev, special, len(points) - 1)
             points.append(b)
             end = "reached stop"
@@ -798,21 +798,21 @@ def _period_two(branch, point, stop, *, step=None, max_step=None, max_points=200
     k = int(np.argmin(np.abs(eig + 1.0)))
     v = np.append(np.real(vec[:, k]) / base.yscale, 0.0)
     v /= np.linalg.norm(v)
-    t1 = _tangent(base, ev1, np.eye(base.m + 1)[-1])
+    t1 = tangent_at(base, ev1, np.eye(base.m + 1)[-1])
     d = v - (v @ t1) * t1  # the new branch leaves across the old one
     d /= np.linalg.norm(d)
     span = abs(stop - lam) / base.lscale
     h = span / 50.0 if step is None else _magnitude("step", step) / base.lscale
     hmax = span / 10.0 if max_step is None else _magnitude("max_step", max_step) / base.lscale
     for amp in (0.1 * h, -0.1 * h):
-        p, st = _correct(problem, w0 + amp * v / (d @ v), d, d @ w0 + amp)
+        p, st = correct(problem, w0 + amp * v / (d @ v), d, d @ w0 + amp)
         if p is None:
             continue
         if (problem.unscale(p.w)[1] - lam) * (stop - lam) < 0.0:
             continue
         direction = np.zeros(base.m + 1)
         direction[-1] = math.copysign(1.0, stop - lam)
-        p.tangent = _tangent(problem, p.ev, direction)
+        p.tangent = tangent_at(problem, p.ev, direction)
         return _trace(problem, p, stop, h, hmax, max_points)
     raise ParameterError(
         f"no period-two branch leaves the period doubling at {point.parameter} = "

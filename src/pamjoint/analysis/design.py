@@ -134,7 +134,7 @@ class Requirement:
     source: str = "requirement"  # "target", "physical", "requirement" or "bound"
 
     def __str__(self) -> str:
-        unit = FIGURES[self.name].unit if self.name in FIGURES else _unit_of(self.name)
+        unit = FIGURES[self.name].unit if self.name in FIGURES else unit_of(self.name)
         return f"{self.name} {self.op} {_show(self.bound, unit)}"
 
     def residual(self, value: float) -> float:
@@ -153,7 +153,7 @@ def _log(v: float) -> float:
     return math.log10(min(max(v, 1.0), PASSAGE_CAP))
 
 
-def _unit_of(name: str) -> str:
+def unit_of(name: str) -> str:
     from ..model.walkers import PNEUMATIC_BOUNDS
 
     if name in PULSE_SETTINGS:
@@ -1042,7 +1042,7 @@ class Design:
             f"dt {p.width * 1e3:.3g} ms",
         ]
         for k, v in {**self.choice, **self.changed}.items():
-            lines.append(f"  {k}: {v if isinstance(v, str) else _show(v, _unit_of(k), 3)}")
+            lines.append(f"  {k}: {v if isinstance(v, str) else _show(v, unit_of(k), 3)}")
         c = self.cycle
         if hasattr(c, "amplitude_deg"):
             lines.append(
@@ -1373,14 +1373,14 @@ def _check_noise(noise, constraints, objective, pareto):
             "noise=('delta_p', 1e4) (--noise delta_p=10kPa)"
         )
     if noise is not None:
-        from .robustness import _NOISES
+        from .robustness import NOISES
 
-        if len(noise) != 2 or noise[0] not in _NOISES:
+        if len(noise) != 2 or noise[0] not in NOISES:
             raise ParameterError(
                 f"noise must be (setting, std) with setting one of "
-                f"{', '.join(_NOISES)}, got {noise!r}"
+                f"{', '.join(NOISES)}, got {noise!r}"
             )
-        check_number("noise std", noise[1], _NOISES[noise[0]], high=1e6)
+        check_number("noise std", noise[1], NOISES[noise[0]], high=1e6)
     if pareto is not None and pareto not in FIGURES:
         raise ParameterError(f"pareto: unknown figure {pareto!r}; one of {', '.join(FIGURES)}")
 

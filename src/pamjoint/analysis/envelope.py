@@ -23,13 +23,13 @@ from ..errors import NoLimitCycle, ParameterError
 from ..model.joint import Joint, Pulse
 from ..validate import check_count, check_instance, check_number
 from .continuation import (
-    _MAX_TURN,
-    _correct,
-    _Evaluation,
-    _tangent,
+    MAX_TURN,
+    Evaluation,
     continuation,
+    correct,
     joint_margins,
     map_once,
+    tangent_at,
 )
 from .limit_cycle import find_limit_cycle
 
@@ -97,13 +97,13 @@ class _BoundaryProblem:
         try:
             par = self._par(q)
         except ParameterError:
-            return _Evaluation(S.INVALID, y, None, None, math.nan, None)
+            return Evaluation(S.INVALID, y, None, None, math.nan, None)
         n = integrated_size(par, 2 + 3)  # the section's two and the three settings
         st, y1, jac, cols, period, out = map_once(self.work, 2, par, y, n)
         if st != 0:
-            return _Evaluation(st, y1, None, None, period, out)
+            return Evaluation(st, y1, None, None, period, out)
         pulse = Pulse(q[0], q[1], self.width)
-        ev = _Evaluation(0, y1, jac, cols[:, 1:3], period, out)
+        ev = Evaluation(0, y1, jac, cols[:, 1:3], period, out)
         ev.tau = joint_margins(self.joint, pulse, y, out)[self.kind] + self.inside
         ev.at, ev.par = self.w(y, q), par
         return ev
@@ -190,7 +190,7 @@ class Envelope:
                 y = ys[i] + f * (ys[i + 1] - ys[i])
                 normal = np.zeros(4)
                 normal[2] = 1.0
-                p, _ = _correct(problem, problem.w(y, q), normal, p_nominal / _PSCALE)
+                p, _ = correct(problem, problem.w(y, q), normal, p_nominal / _PSCALE)
                 if p is not None:
                     return float(problem.unscale(p.w)[1][1])
         return math.nan
@@ -315,14 +315,14 @@ def _trace_both_ways(problem, q, y, box, max_points):
     """The piece of the curve through the seed (q, y), to the domain's edge both ways."""
     normal = np.zeros(4)
     normal[3] = 1.0  # the seed's dP is pinned while y and P_N settle on the curve
-    start, _ = _correct(problem, problem.w(y, q), normal, q[1] / _PSCALE)
+    start, _ = correct(problem, problem.w(y, q), normal, q[1] / _PSCALE)
     if start is None:
         return None, None
     halves = []
     for sign in (1.0, -1.0):
         direction = np.zeros(4)
         direction[2] = sign  # along P_N first
-        start.tangent = _tangent(problem, start.ev, direction)
+        start.tangent = tangent_at(problem, start.ev, direction)
         halves.append(_trace_curve(problem, start, box, max_points))
     back, forth = halves[1][::-1], halves[0][1:]
     pts = back + forth
@@ -341,10 +341,10 @@ def _trace_curve(problem, start, box, max_points, h=0.02, hmax=0.1):
             grad = problem._gradient(a.ev)
             g = grad - (grad @ a.tangent) * a.tangent
             pred = pred - 1e-3 * g / (g @ g)
-        b, _ = _correct(problem, pred, a.tangent, a.tangent @ a.w + h)
+        b, _ = correct(problem, pred, a.tangent, a.tangent @ a.w + h)
         if b is not None:
-            b.tangent = _tangent(problem, b.ev, a.tangent)
-            if math.acos(min(1.0, abs(float(b.tangent @ a.tangent)))) > _MAX_TURN:
+            b.tangent = tangent_at(problem, b.ev, a.tangent)
+            if math.acos(min(1.0, abs(float(b.tangent @ a.tangent)))) > MAX_TURN:
                 b = None
         if b is None:
             h *= 0.5

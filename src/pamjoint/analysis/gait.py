@@ -48,7 +48,7 @@ from ..validate import (
 )
 from .limit_cycle import where
 from .periodic import PeriodicOrbit, multipliers_json
-from .simulate import _Recorder
+from .simulate import Recorder
 
 __all__ = [
     "Gait",
@@ -464,7 +464,7 @@ def simulate_walk(
     x[:nd] = state
     if isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 2:
         raise ParameterError(f"max_samples must be an integer >= 2, got {max_samples!r}")
-    samples = _Recorder(max_samples, cols=1 + nd)  # a long walk thinned evenly: bounded
+    samples = Recorder(max_samples, cols=1 + nd)  # a long walk thinned evenly: bounded
     samples.add(np.concatenate([[0.0], state])[None, :])
     strikes, strike_states, widths = array("d"), array("d"), array("d")  # compact
     t0 = 0.0

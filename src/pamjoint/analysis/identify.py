@@ -20,8 +20,8 @@ from ..model.measurement import (
     KINDS,
     Measurement,
     MeasurementError,
-    _as_measurement,
-    _check_force_unit,
+    as_measurement,
+    check_force_unit,
     free_stretch,
     load,
 )
@@ -218,7 +218,7 @@ def fit_damping(data, p_nominal: float, *, joint: Joint | None = None, free=None
             raise ParameterError(f"free must be (t0, t1) in seconds, got {format_value(free)}")
         free = tuple(None if v is None else check_number(f"free[{i}]", v, "s", low=None)
                      for i, v in enumerate(free))  # fmt: skip
-    m = free_stretch(_as_measurement(data, "free_swing"), free)
+    m = free_stretch(as_measurement(data, "free_swing"), free)
     t = m["time_s"] - m["time_s"][0]
     has_th, has_om = "theta_rad" in m, "omega_rad_s" in m
     th = m["theta_rad"] if has_th else None
@@ -517,7 +517,7 @@ def fit_muscle(
         raise ParameterError(
             f"free must name some of {', '.join(MUSCLE_FREE[model])}, got {free!r}"
         )
-    m = _as_measurement(data, "stretch_test")
+    m = as_measurement(data, "stretch_test")
     L, P, F, joint = _stretch_rows(m, joint, nominal_length)
     L_all, P_all, F_all = L, P, F
     use = F > 0.0  # slack points carry no information on the law
@@ -538,7 +538,7 @@ def fit_muscle(
             f"({P[0]:g} Pa): a muscle law's dependence on pressure needs a "
             f"stretch test at two pressures or more"
         )
-    _check_force_unit(m.source, L, P, F)
+    check_force_unit(m.source, L, P, F)
     if model == "sarosi":  # on a cable: its slack rows say where the law is <= 0
         return _fit_sarosi(L_all, P_all, F_all, joint, m.source)
     base = joint.replace(muscle_model=model)
@@ -600,7 +600,7 @@ def _fit_tabulated(data, joint, nominal_length) -> MuscleFit:
     path = str(check_path("measurement file", data).resolve())
     m = load(path, "stretch_test")
     L, P, F, joint = _stretch_rows(m, joint, nominal_length)
-    _check_force_unit(m.source, L, P, F)
+    check_force_unit(m.source, L, P, F)
     try:
         fitted = joint.replace(muscle_model="tabulated", muscle_table=path)
     except MeasurementError:
@@ -819,7 +819,7 @@ def compare(measured, pulse: Pulse, *, joint: Joint | None = None) -> Comparison
     from .simulate import simulate
 
     joint = Joint.paper() if joint is None else joint
-    m = _as_measurement(measured, "pulsed_run")
+    m = as_measurement(measured, "pulsed_run")
     t = m["time_s"] - m["time_s"][0]
     th = m["theta_rad"] if "theta_rad" in m else None
     angle = th if th is not None else _angle_from_rate(t, m["omega_rad_s"])

@@ -517,7 +517,7 @@ def _slope_sensitivity(model, h=1e-5):
 
 
 # --- the mean first passage time ------------------------------------------------------------
-_NOISES = {"delta_p": "Pa", "width": "s"}  # a joint's noisy settings and their units
+NOISES = {"delta_p": "Pa", "width": "s"}  # a joint's noisy settings and their units
 
 
 def mean_first_passage(
@@ -575,9 +575,9 @@ def mean_first_passage(
     if model.walker is not None:
         return _walker_first_passage(model, std, noise or "slope", nodes)
     noise = noise or "delta_p"
-    if noise not in _NOISES:
-        raise ParameterError(f"noise must be one of {', '.join(_NOISES)}, got {noise!r}")
-    std = check_number("std", std, _NOISES[noise], high=1e6)
+    if noise not in NOISES:
+        raise ParameterError(f"noise must be one of {', '.join(NOISES)}, got {noise!r}")
+    std = check_number("std", std, NOISES[noise], high=1e6)
     limit = cycle.joint.braid_angle
     edges = np.linspace(0.0, limit, bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])

@@ -300,7 +300,7 @@ def _is_real(v):
 _KEPT = 1 + 3  # the columns a trajectory keeps of a kernel's record: t, theta, omega, P_AM
 
 
-class _Recorder:
+class Recorder:
     """Samples from the kernel's chunks in one buffer; past ``max_samples`` every second
     sample is dropped (and from then on, every second offered one), so that the kept
     samples stay evenly spread. Memory: at most ``max_samples`` rows of t, theta, omega
@@ -493,7 +493,7 @@ class _Run:
         self.noises = noises
         self.run = Stepper(par, 0.0, _CHUNK if sample_rate is None else 0)
         self.x = self.run.x
-        self.recorder = _Recorder(max_samples)
+        self.recorder = Recorder(max_samples)
         self.triggers, self.peaks, self.widths = array("d"), array("d"), array("d")
         self.pulse_end = -1.0
         self.status = "ok"

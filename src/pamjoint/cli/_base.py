@@ -27,7 +27,7 @@ EXIT_NO_ANSWER = 1
 EXIT_INTERNAL = 3
 
 
-class _Quantity(click.ParamType):
+class QuantityParam(click.ParamType):
     """A number in ``unit`` or a quantity with a unit; with ``high``, at most that (in
     ``unit``), refused naming the option and the value as typed."""
 
@@ -57,20 +57,20 @@ class _Quantity(click.ParamType):
         return v
 
 
-PRESSURE = _Quantity("Pa", "pressure")
-TIME = _Quantity("s", "time")
-ANGLE = _Quantity("rad", "angle")
-AMPLITUDE = _Quantity("rad", "angle", high=math.pi, shown="180 deg (pi rad)")
-RATE = _Quantity("rad/s", "rate")
-FREQUENCY = _Quantity("Hz", "frequency")
-GAIN = _Quantity("s/rad", "gain")
-LENGTH = _Quantity("m", "length")
+PRESSURE = QuantityParam("Pa", "pressure")
+TIME = QuantityParam("s", "time")
+ANGLE = QuantityParam("rad", "angle")
+AMPLITUDE = QuantityParam("rad", "angle", high=math.pi, shown="180 deg (pi rad)")
+RATE = QuantityParam("rad/s", "rate")
+FREQUENCY = QuantityParam("Hz", "frequency")
+GAIN = QuantityParam("s/rad", "gain")
+LENGTH = QuantityParam("m", "length")
 
 
-_KEPT_ON_INTERRUPT = ["nothing was kept"]  # what Ctrl-C leaves: a command with a store says
+KEPT_ON_INTERRUPT = ["nothing was kept"]  # what Ctrl-C leaves: a command with a store says
 
 
-def _one_line(message: str) -> str:
+def one_line(message: str) -> str:
     return " ".join(str(message).split())
 
 
@@ -79,7 +79,7 @@ class _Group(click.Group):
 
     def main(self, args=None, prog_name=None, **kwargs):
         def show(message, category, filename, lineno, file=None, line=None):
-            click.echo(f"pamjoint: warning: {_one_line(message)}", err=True)
+            click.echo(f"pamjoint: warning: {one_line(message)}", err=True)
 
         code = 0
         with warnings.catch_warnings():
@@ -92,19 +92,19 @@ class _Group(click.Group):
                 code = exc.exit_code
             except click.UsageError as exc:
                 hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx else ""
-                click.echo(f"pamjoint: error: {_one_line(exc.format_message())}{hint}", err=True)
+                click.echo(f"pamjoint: error: {one_line(exc.format_message())}{hint}", err=True)
                 code = EXIT_BAD_INPUT
             except click.ClickException as exc:
-                click.echo(f"pamjoint: error: {_one_line(exc.format_message())}", err=True)
+                click.echo(f"pamjoint: error: {one_line(exc.format_message())}", err=True)
                 code = exc.exit_code
             except OutcomeError as exc:
-                click.echo(f"pamjoint: {_one_line(exc)}", err=True)
+                click.echo(f"pamjoint: {one_line(exc)}", err=True)
                 code = EXIT_NO_ANSWER
             except PamjointError as exc:
-                click.echo(f"pamjoint: error: {_one_line(exc)}", err=True)
+                click.echo(f"pamjoint: error: {one_line(exc)}", err=True)
                 code = EXIT_BAD_INPUT
             except (click.Abort, KeyboardInterrupt):
-                click.echo(f"pamjoint: interrupted ({_KEPT_ON_INTERRUPT[0]})", err=True)
+                click.echo(f"pamjoint: interrupted ({KEPT_ON_INTERRUPT[0]})", err=True)
                 code = 130
             except BrokenPipeError:  # the reader went away (| head): stop quietly
                 _silence_stdout()
@@ -117,7 +117,7 @@ class _Group(click.Group):
                 if os.environ.get("PAMJOINT_DEBUG"):
                     raise
                 click.echo(
-                    f"pamjoint: internal error: {type(exc).__name__}: {_one_line(exc)} "
+                    f"pamjoint: internal error: {type(exc).__name__}: {one_line(exc)} "
                     "(please report it; PAMJOINT_DEBUG=1 shows the traceback)",
                     err=True,
                 )
@@ -257,7 +257,7 @@ class _Encoder(json.JSONEncoder):
         return super().default(o)
 
 
-def _echo_json(obj):
+def echo_json(obj):
     """Write JSON to stdout as it is encoded."""
     json.dump(_no_nan(obj), sys.stdout, indent=2, allow_nan=False, cls=_Encoder)
     sys.stdout.write("\n")
@@ -274,7 +274,7 @@ def _no_nan(obj):
     return obj
 
 
-def _table(rows):
+def text_table(rows):
     """Rows of (label, value, unit) as aligned text."""
     w = max(len(r[0]) for r in rows)
     lines = []
@@ -287,7 +287,7 @@ def _table(rows):
     return "\n".join(lines)
 
 
-def _say_written(*files):
+def say_written(*files):
     """One line for each file a command wrote: ``files`` are (what, path) pairs, a pair
     without a path (an option not given) is skipped."""
     for what, path in files:
@@ -295,7 +295,7 @@ def _say_written(*files):
             click.echo(f"wrote {what} to {path}")
 
 
-def _check_outputs(
+def check_outputs(
     overwrite=False, *, plot=None, animate=None, csv=None, toml=None, plot_option="--plot"
 ):
     """Every file a command will write (a figure, an animation, a CSV of samples, a joint's
@@ -337,7 +337,7 @@ SAMPLES_DRAWN = 100_000  # what a run only drawn keeps (the figure shows 8000 a 
 NOISE_FLOOR = 1e-12  # a multiplier below this is the integration's round-off, not a number
 
 
-def _multiplier_text(m) -> str:
+def multiplier_text(m) -> str:
     """A multiplier (a float or [re, im]) at the precision it holds: below 1e-12 it is
     round-off (the second multiplier of the paper's map is ~1e-8; 1e-322 is noise)."""
     if isinstance(m, list | tuple):
@@ -347,11 +347,11 @@ def _multiplier_text(m) -> str:
     return f"< {NOISE_FLOOR:g}" if abs(m) < NOISE_FLOOR else f"{m:.6g}"
 
 
-def _pulse_text(p):
+def pulse_text(p):
     return f"P_N = {p.p_nominal:g} Pa, dP = {p.delta_p:g} Pa, dt = {p.width:g} s"
 
 
-def _connect(scheduler, timeout):
+def connect_client(scheduler, timeout):
     from distributed import Client
 
     timeout = check_number("connect-timeout", timeout, "s", high=3600.0)
@@ -366,5 +366,5 @@ def _connect(scheduler, timeout):
         # __del__ can run inside the next Client's start and deadlock on dask's loop lock
         gc.collect()
         raise ParameterError(
-            f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {_one_line(exc)}"
+            f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {one_line(exc)}"
         ) from None

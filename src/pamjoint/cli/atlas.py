@@ -12,20 +12,20 @@ from ..model.joint import FIELDS, PULSE_FIELDS
 from ..units import parse_choices, parse_quantity, parse_range
 from ..validate import format_value
 from ._base import (
-    _KEPT_ON_INTERRUPT,
+    KEPT_ON_INTERRUPT,
     TIME,
-    _check_outputs,
-    _connect,
-    _echo_json,
-    _say_written,
-    _table,
+    check_outputs,
+    connect_client,
+    echo_json,
     joint_options,
     json_option,
     load_joint,
     main,
     plot_option,
+    say_written,
+    text_table,
 )
-from .walk import _walker_from
+from .walk import walker_from
 
 
 def _axes(items, walker=None):
@@ -226,7 +226,7 @@ def atlas(
                 "the simplest walker has no pulse: drop --p-nominal/--delta-p/--width (map "
                 "its slope with --axis slope=START:STOP:COUNT)"
             )
-        joint, walker = None, _walker_from(walker_kind, None, walker_sets, params_file, sets)
+        joint, walker = None, walker_from(walker_kind, None, walker_sets, params_file, sets)
     pn, dp, w = (
         None if v is None else parse_range(v, _unit_of(n), n)
         for n, v in _pulse_args(p_nominal, delta_p, width)
@@ -235,10 +235,10 @@ def atlas(
     grid_points(pn, dp, w, axes)  # refuses a grid too big to hold, before any work
     if plot_path:
         _check_gait_plot(walker, dp, w)
-    _check_outputs(overwrite, plot=plot_path)
-    client = _connect(scheduler, connect_timeout) if scheduler else None
+    check_outputs(overwrite, plot=plot_path)
+    client = connect_client(scheduler, connect_timeout) if scheduler else None
     if output:
-        _KEPT_ON_INTERRUPT[0] = (
+        KEPT_ON_INTERRUPT[0] = (
             f"the finished chunks are kept in {output}.partial/: the same command resumes"
         )
     t0 = time.perf_counter()
@@ -264,7 +264,7 @@ def atlas(
     slice_note = _plot_atlas_slice(ds, plot_path, plot_at, overwrite) if plot_path else None
     s = {**summary(ds), "wall_time_s": wall, "output": output, "plot": plot_path}
     if as_json:
-        _echo_json(s)
+        echo_json(s)
         return
     _echo_atlas_summary(ds, s, wall)
     if output:
@@ -272,7 +272,7 @@ def atlas(
         click.echo(
             f"read the finished atlas back from {output}" if read else f"wrote atlas to {output}"
         )
-    _say_written(("plot" + (f" ({slice_note})" if slice_note else ""), plot_path))
+    say_written(("plot" + (f" ({slice_note})" if slice_note else ""), plot_path))
 
 
 _MAP_DIMS = {"cycles": ("p_nominal", "delta_p"), "gaits": ("delta_p", "width")}  # drawn
@@ -331,7 +331,7 @@ def _echo_atlas_summary(ds, s, wall):
     key = "ranges_of_stable_gaits" if _kind(ds) == "gaits" else "ranges_in_working_area"
     click.echo("Over the stable gaits:" if _kind(ds) == "gaits" else "In the working area:")
     click.echo(
-        _table(
+        text_table(
             [
                 (k, "n/a" if lo is None else f"{lo:.4g} .. {hi:.4g}", s["units"][k])
                 for k, (lo, hi) in s[key].items()

@@ -15,18 +15,18 @@ from ._base import (
     ANGLE,
     PRESSURE,
     TIME,
-    _check_outputs,
-    _echo_json,
-    _multiplier_text,
-    _say_written,
-    _table,
     animate_option,
+    check_outputs,
+    echo_json,
     joint_options,
     json_option,
     load_joint,
     main,
+    multiplier_text,
     overwrite_option,
     pulse_options,
+    say_written,
+    text_table,
 )
 
 
@@ -63,7 +63,7 @@ def params(params_file, sets, p_nominal, delta_p, list_presets, as_json):
     derived["rise_time_10_90"] = rise_time(joint, p_nominal, delta_p)
     derived["equivalent_time_constant"] = equivalent_time_constant(joint, p_nominal, delta_p)
     if as_json:
-        _echo_json(
+        echo_json(
             {
                 "joint": joint.to_dict(),
                 "derived": derived,
@@ -76,12 +76,12 @@ def params(params_file, sets, p_nominal, delta_p, list_presets, as_json):
         (f"{k} ({FIELDS[k].description})", v, FIELDS[k].unit) for k, v in joint.to_dict().items()
     ]
     click.echo("Joint parameters:")
-    click.echo(_table(rows))
+    click.echo(text_table(rows))
     click.echo(
         f"Derived (omega_B at P_N = {p_nominal:g} Pa; the pulsed muscle's pressure for a step "
         f"of {delta_p:g} Pa, held at theta = 0):"
     )
-    click.echo(_table([(k, v, _DERIVED_UNITS[k]) for k, v in derived.items()]))
+    click.echo(text_table([(k, v, _DERIVED_UNITS[k]) for k, v in derived.items()]))
 
 
 _DERIVED_UNITS = {
@@ -103,7 +103,7 @@ def _list_presets(as_json):
 
     errors = {n: preset_fit_error(n) for n in PRESETS}
     if as_json:
-        _echo_json(
+        echo_json(
             {
                 n: {
                     "kind": p.kind,
@@ -155,28 +155,28 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
-    _check_outputs(overwrite, animate=animate_path)
+    check_outputs(overwrite, animate=animate_path)
     try:
         cyc = find_limit_cycle(pulse, joint=joint, guess=guess)
     except OutcomeError as exc:
         if as_json:
-            _echo_json({**pulse.to_dict(), "status": exc.status, "reason": str(exc)})
+            echo_json({**pulse.to_dict(), "status": exc.status, "reason": str(exc)})
         raise
     d = cyc.to_dict()
     if animate_path:
         d["animation"] = str(cyc.animate(animate_path, overwrite=overwrite, progress=True))
     if as_json:
-        _echo_json(d)
+        echo_json(d)
         return
-    mult = ", ".join(_multiplier_text(m) for m in d["multipliers"])
+    mult = ", ".join(multiplier_text(m) for m in d["multipliers"])
     click.echo(f"Limit cycle at P_N = {p_nominal:g} Pa, dP = {delta_p:g} Pa, dt = {width:g} s")
     click.echo(
-        _table(
+        text_table(
             [
                 ("amplitude Theta_F", d["amplitude_deg"], "deg"),
                 ("period T_F", d["period_s"], "s"),
                 ("multipliers", mult, ""),
-                ("dominant multiplier", _multiplier_text(d["multiplier"]), ""),
+                ("dominant multiplier", multiplier_text(d["multiplier"]), ""),
                 ("power Q", d["power_mW"], "mW"),
                 ("dTheta_{n+1}/d(dt)", d["dmap_dwidth"], "rad/s"),
                 ("dead-beat gain G", d["deadbeat_gain"], "s/rad"),
@@ -188,7 +188,7 @@ def cycle(p_nominal, delta_p, width, params_file, sets, guess, animate_path, ove
             ]
         )
     )
-    _say_written(("animation", d.get("animation")))
+    say_written(("animation", d.get("animation")))
 
 
 @main.command(short_help="Settings for a wanted amplitude and period.")
@@ -224,14 +224,14 @@ def inverse(amplitude, period, width, method, around, params_file, sets, as_json
     op = tuple(parse_quantity(v, "Pa", "--around") for v in parts)
     d = solve_inverse(math.degrees(amplitude), period, width, joint=joint, around=op, method=method)
     if as_json:
-        _echo_json(d)
+        echo_json(d)
         return
     click.echo(
         f"Settings for {d['requested_amplitude_deg']:g} deg and {period:g} s at dt = {width:g} s "
         f"({method}):"
     )
     click.echo(
-        _table(
+        text_table(
             [
                 ("p_nominal", d["p_nominal"], "Pa"),
                 ("delta_p", d["delta_p"], "Pa"),

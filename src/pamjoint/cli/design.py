@@ -14,20 +14,20 @@ from ._base import (
     AMPLITUDE,
     PRESSURE,
     TIME,
-    _check_outputs,
-    _echo_json,
-    _say_written,
+    check_outputs,
+    echo_json,
     joint_options,
     json_option,
     load_joint,
     main,
     overwrite_option,
     plot_option,
+    say_written,
 )
 
 
 def _target(text, unit, name):
-    """``10deg`` or ``9.5deg:10.5deg`` (a range) in ``unit`` (a unit, or a _Quantity)."""
+    """``10deg`` or ``9.5deg:10.5deg`` (a range) in ``unit`` (a unit, or a QuantityParam)."""
     if text is None:
         return None
     parts = str(text).split(":")
@@ -41,7 +41,7 @@ def _target(text, unit, name):
 
 
 def _unit(name):
-    from ..analysis.design import PULSE_SETTINGS, _unit_of
+    from ..analysis.design import PULSE_SETTINGS, unit_of
     from ..model.walkers import PNEUMATIC_BOUNDS
 
     if name not in PULSE_SETTINGS and name not in FIELDS and name not in PNEUMATIC_BOUNDS:
@@ -49,7 +49,7 @@ def _unit(name):
             f"--free: {name!r} is no pulse setting (p_nominal, delta_p, width), Joint field "
             f"(`pamjoint params` lists them) or walker field"
         )
-    return _unit_of(name)
+    return unit_of(name)
 
 
 def _free(items) -> dict:
@@ -92,15 +92,15 @@ def _choices(items) -> dict:
 def _noise(text):
     if text is None:
         return None
-    from ..analysis.robustness import _NOISES
+    from ..analysis.robustness import NOISES
 
     name, sep, std = text.partition("=")
-    if not sep or name not in _NOISES:
+    if not sep or name not in NOISES:
         raise ParameterError(
-            f"--noise takes SETTING=STD with SETTING one of {', '.join(_NOISES)}, e.g. "
+            f"--noise takes SETTING=STD with SETTING one of {', '.join(NOISES)}, e.g. "
             f"delta_p=10kPa, got {text!r}"
         )
-    return name, parse_quantity(std, _NOISES[name], "--noise")
+    return name, parse_quantity(std, NOISES[name], "--noise")
 
 
 @main.command(short_help="Settings, fields and parts for a wanted swing at the least air.")
@@ -222,7 +222,7 @@ def design(
     per = _target(period, "s", "--period")
     if plot_path is not None and pareto is None:
         raise ParameterError("--plot draws the Pareto front: give --pareto NAME too")
-    _check_outputs(overwrite, plot=plot_path)
+    check_outputs(overwrite, plot=plot_path)
     if walker is not None and (params_file or sets):
         raise ParameterError(
             "--walker designs the documented walker: --params and --set "
@@ -236,9 +236,9 @@ def design(
     }
     client = None
     if scheduler is not None:
-        from ._base import _connect
+        from ._base import connect_client
 
-        client = _connect(scheduler, 10.0)
+        client = connect_client(scheduler, 10.0)
     d = solve_design(
         amp,
         per,
@@ -262,7 +262,7 @@ def design(
     if plot_path is not None:
         d.plot_front(save=plot_path, overwrite=overwrite)
     if as_json:
-        _echo_json(d.to_dict())
+        echo_json(d.to_dict())
     else:
         click.echo(d.text())
         if d.front is not None:
@@ -270,4 +270,4 @@ def design(
             for row in d.front:
                 click.echo(f"  {pareto} {row[pareto]:.6g}: {d.objective} {row[d.objective]:.6g}")
     if plot_path is not None:
-        _say_written(("the Pareto front", plot_path))
+        say_written(("the Pareto front", plot_path))

@@ -9,10 +9,8 @@ from ._base import (
     LENGTH,
     PRESSURE,
     TIME,
-    _check_outputs,
-    _echo_json,
-    _say_written,
-    _table,
+    check_outputs,
+    echo_json,
     joint_options,
     json_option,
     load_joint,
@@ -20,6 +18,8 @@ from ._base import (
     overwrite_option,
     plot_option,
     pulse_options,
+    say_written,
+    text_table,
 )
 
 
@@ -49,7 +49,7 @@ def reproduce(output, overwrite, params_file, sets, as_json):
         overwrite=overwrite,
     )
     if as_json:
-        _echo_json({"output": output, "comparison": rows})
+        echo_json({"output": output, "comparison": rows})
 
 
 def _toml_output(f):
@@ -90,16 +90,16 @@ def fit_damping_cmd(
     from ..analysis.identify import fit_damping
 
     joint = load_joint(params_file, sets)
-    _check_outputs(overwrite, toml=output)
+    check_outputs(overwrite, toml=output)
     free = None if free_from is None and free_to is None else (free_from, free_to)
     fit = fit_damping(file, p_nominal, joint=joint, free=free)
     _save_fitted(fit, output, f"fit-damping {file}", overwrite)
     if as_json:
-        _echo_json({**fit.to_dict(), "output": output})
+        echo_json({**fit.to_dict(), "output": output})
         return
     click.echo(f"Damping fitted to {file} at P_N = {p_nominal:g} Pa:")
     click.echo(
-        _table(
+        text_table(
             [
                 ("beta", fit.beta, ""),
                 ("95 % interval", f"{fit.ci95[0]:.5g} .. {fit.ci95[1]:.5g}", ""),
@@ -116,7 +116,7 @@ def fit_damping_cmd(
             ]
         )
     )
-    _say_written(("parameters", output))
+    say_written(("parameters", output))
 
 
 @main.command("fit-muscle", short_help="Fit the muscle law to a stretch test.")
@@ -157,14 +157,14 @@ def fit_muscle_cmd(
     from ..analysis.identify import fit_muscle
 
     joint = load_joint(params_file, sets)
-    _check_outputs(overwrite, toml=output, plot=plot_path)
+    check_outputs(overwrite, toml=output, plot=plot_path)
     names = None if free is None else [f.strip() for f in free.split(",") if f.strip()]
     fit = fit_muscle(file, joint=joint, model=model, free=names, nominal_length=nominal_length)
     _save_fitted(fit, output, f"fit-muscle {file}", overwrite)
     if plot_path:
         fit.plot(save=plot_path, overwrite=overwrite)
     if as_json:
-        _echo_json({**fit.to_dict(), "output": output})
+        echo_json({**fit.to_dict(), "output": output})
         return
     click.echo(f"Muscle parameters ({fit.model}) fitted to {file}:")
     if fit.joint.nominal_length != joint.nominal_length:
@@ -190,10 +190,10 @@ def fit_muscle_cmd(
                 "",
             )
         )
-    click.echo(_table(rows))
+    click.echo(text_table(rows))
     for name, why in fit.failed.items():
         click.echo(f"  not fitted, {name}: {why}")
-    _say_written(("parameters", output), ("plot", plot_path))
+    say_written(("parameters", output), ("plot", plot_path))
 
 
 @main.command("compare", short_help="The model beside a measured pulsed run.")
@@ -208,13 +208,13 @@ def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_fi
     from ..analysis.identify import compare
 
     joint = load_joint(params_file, sets)
-    _check_outputs(overwrite, plot=plot_path)
+    check_outputs(overwrite, plot=plot_path)
     cmp = compare(file, Pulse(p_nominal, delta_p, width), joint=joint)
     if plot_path:
         cmp.plot(save=plot_path, overwrite=overwrite)
     d = cmp.to_dict()
     if as_json:
-        _echo_json(d)
+        echo_json(d)
         return
     worst = d["worst_peak_error_deg"]
     click.echo(
@@ -228,8 +228,8 @@ def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_fi
         for k, (a, b) in enumerate(zip(d["peaks_measured_deg"], d["peaks_model_deg"], strict=True))
     ]
     if rows:
-        click.echo(_table(rows))
-    _say_written(("plot", plot_path))
+        click.echo(text_table(rows))
+    say_written(("plot", plot_path))
 
 
 def _save_fitted(fit, output, command, overwrite):

@@ -12,11 +12,8 @@ from ..validate import check_number
 from ._base import (
     PRESSURE,
     TIME,
-    _check_outputs,
-    _echo_json,
-    _pulse_text,
-    _say_written,
-    _table,
+    check_outputs,
+    echo_json,
     joint_options,
     json_option,
     load_joint,
@@ -24,6 +21,9 @@ from ._base import (
     overwrite_option,
     plot_option,
     pulse_options,
+    pulse_text,
+    say_written,
+    text_table,
 )
 
 
@@ -77,7 +77,7 @@ def continue_cmd(
     shown = unit_typed(stop) or unit  # printed in the unit --to was given in
     stop = parse_quantity(stop, unit, "--to")
     step = None if step is None else parse_quantity(step, unit, "--step")
-    _check_outputs(overwrite, plot=plot_path)
+    check_outputs(overwrite, plot=plot_path)
     branch = continuation(
         Pulse(p_nominal, delta_p, width),
         parameter,
@@ -89,7 +89,7 @@ def continue_cmd(
     if plot_path:
         branch.plot(save=plot_path, overwrite=overwrite)
     if as_json:
-        _echo_json(branch.to_dict())
+        echo_json(branch.to_dict())
         return
     lam = branch.ds[parameter].values
 
@@ -102,8 +102,8 @@ def continue_cmd(
     )
     rows = [(f"{p.kind} at {parameter}", value(p.value, 10), shown)
             for p in branch.special_points] or [("special points", "none", "")]  # fmt: skip
-    click.echo(_table(rows))
-    _say_written(("plot", plot_path))
+    click.echo(text_table(rows))
+    say_written(("plot", plot_path))
 
 
 def _parameter_unit(parameter) -> str:
@@ -145,7 +145,7 @@ def envelope_cmd(
     from ..analysis.envelope import BOUNDARIES, envelope
 
     joint = load_joint(params_file, sets)
-    _check_outputs(overwrite, plot=plot_path)
+    check_outputs(overwrite, plot=plot_path)
     for pn in at_pn:  # before the work
         check_number("--at", pn, "Pa", high=joint.p_max)
     env = envelope(width, joint=joint, p_nominal=pn_range, delta_p=dp_range)
@@ -153,7 +153,7 @@ def envelope_cmd(
     if plot_path:
         env.plot(save=plot_path, overwrite=overwrite)
     if as_json:
-        _echo_json({**env.to_dict(), "delta_p_at": at})
+        echo_json({**env.to_dict(), "delta_p_at": at})
         return
     click.echo(
         f"Envelope at dt = {width:g} s over P_N {pn_range[0]:g}..{pn_range[1]:g} Pa, "
@@ -172,8 +172,8 @@ def envelope_cmd(
                 rows.append((label, f"{v:.10g}", "Pa"))
             else:
                 rows.append((label, "none (the curve does not reach this P_N)", ""))
-    click.echo(_table(rows))
-    _say_written(("plot", plot_path))
+    click.echo(text_table(rows))
+    say_written(("plot", plot_path))
 
 
 @main.command("robustness", short_help="Largest push, basin, sensitivity, first passage.")
@@ -221,7 +221,7 @@ def robustness_cmd(
 
     check_number("noise", dp_std, "Pa", high=1e6)  # before the work, by its option's name
     joint = load_joint(params_file, sets)
-    _check_outputs(overwrite, plot=basin_path, plot_option="--basin")
+    check_outputs(overwrite, plot=basin_path, plot_option="--basin")
     cyc = find_limit_cycle(Pulse(p_nominal, delta_p, width), joint=joint)
     push = R.largest_push(cyc)
     d = {
@@ -237,9 +237,9 @@ def robustness_cmd(
         plot_basin(ds, save=basin_path, overwrite=overwrite)
         d["basin_area_fraction"] = ds.attrs["area_fraction"]
     if as_json:
-        _echo_json(d)
+        echo_json(d)
         return
-    click.echo(f"Robustness of the cycle at {_pulse_text(cyc.pulse)}")
+    click.echo(f"Robustness of the cycle at {pulse_text(cyc.pulse)}")
     rows = [
         ("largest push survived", d["delta_omega"], "rad/s"),
         ("cycles to recover (to 1e-6 rad)", d["cycles_to_recover"], ""),
@@ -254,8 +254,8 @@ def robustness_cmd(
     ]
     if basin_path:
         rows.append(("basin: share of the grid", d["basin_area_fraction"], ""))
-    click.echo(_table(rows))
-    _say_written(("basin", basin_path))
+    click.echo(text_table(rows))
+    say_written(("basin", basin_path))
 
 
 # --- the rig ----------------------------------------------------------------------------

@@ -11,15 +11,15 @@ from ._base import (
     FREQUENCY,
     RATE,
     TIME,
-    _echo_json,
-    _say_written,
-    _table,
+    echo_json,
     joint_options,
     json_option,
     load_joint,
     main,
     overwrite_option,
     pulse_options,
+    say_written,
+    text_table,
 )
 
 
@@ -115,14 +115,14 @@ def rig_run(
         records = session.run(duration)
     d = {"cycles": len(records), "rejected_lines": session.rejected, "errors": session.errors}
     if as_json:
-        _echo_json(d)
+        echo_json(d)
     else:
         rows = [
             ("cycles served", d["cycles"], ""),
             ("lines the host rejected", d["rejected_lines"], ""),
             ("device errors", ", ".join(map(str, d["errors"])) or "none", ""),
         ]
-        click.echo(_table(rows))
+        click.echo(text_table(rows))
 
 
 @rig.command("simulate", short_help="The host and the firmware against a simulated rig.")
@@ -215,7 +215,7 @@ def rig_simulate(
             err=True,
         )
     if as_json:
-        _echo_json(out)
+        echo_json(out)
     else:
         click.echo(_rig_report_text(out))
 
@@ -249,7 +249,7 @@ def _rig_report_text(r) -> str:
         ("behind real time, at most", f"{r['behind_real_time_s']:.3g}", "s"),
         ("status", r["status"], ""),
     ]
-    return _table(rows)
+    return text_table(rows)
 
 
 @rig.command("firmware", short_help="Write the device firmware (MicroPython) to a folder.")
@@ -284,4 +284,4 @@ def rig_firmware(folder, hal, overwrite):
     for name in names:
         with writing(out / name, "firmware", overwrite=overwrite, option="firmware file") as tmp:
             tmp.write_text(src.joinpath(name).read_text())
-        _say_written(("firmware", out / name))
+        say_written(("firmware", out / name))

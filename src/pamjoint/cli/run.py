@@ -16,19 +16,19 @@ from ._base import (
     RATE,
     SAMPLES_DRAWN,
     TIME,
-    _check_outputs,
-    _echo_json,
-    _one_line,
-    _say_written,
-    _table,
     animate_option,
+    check_outputs,
+    echo_json,
     joint_options,
     json_option,
     load_joint,
     main,
+    one_line,
     overwrite_option,
     plot_option,
     pulse_options,
+    say_written,
+    text_table,
 )
 
 
@@ -108,7 +108,7 @@ def simulate(
 
     joint = load_joint(params_file, sets)
     pulse = Pulse(p_nominal, delta_p, width)
-    _check_outputs(overwrite, plot=plot_path, animate=animate_path, csv=csv_path)
+    check_outputs(overwrite, plot=plot_path, animate=animate_path, csv=csv_path)
     if max_samples is None:  # a figure draws a few thousand points a line
         max_samples = 1_000_000 if csv_path or as_json else SAMPLES_DRAWN
     with warnings.catch_warnings():
@@ -131,7 +131,7 @@ def simulate(
         click.echo(f"writing {animate_path} ({traj.t[-1]:.1f} s of swinging) ...", err=True)
         animate_path = str(traj.animate(animate_path, overwrite=overwrite, progress=True))
     if as_json:
-        _echo_json({**_run_dict(pulse, duration, traj), "animation": animate_path})
+        echo_json({**_run_dict(pulse, duration, traj), "animation": animate_path})
     else:
         click.echo(
             f"Simulated {traj.t_end:g} s: {traj.trigger_times.size} pulses, {traj.t.size} "
@@ -144,8 +144,8 @@ def simulate(
         if len(rows) > 12:
             rows = rows[:6] + [("...", "", "")] + rows[-5:]
         if rows:
-            click.echo(_table(rows))
-        _say_written(("samples", csv_path), ("plot", plot_path), ("animation", animate_path))
+            click.echo(text_table(rows))
+        say_written(("samples", csv_path), ("plot", plot_path), ("animation", animate_path))
     if traj.status != "ok":
         raise OutcomeError(
             f"the simulation stopped at t = {traj.t_end:.6g} s: "
@@ -238,7 +238,7 @@ def control(
     pulse = Pulse(p_nominal, delta_p, width)
     if gain is not None and controller != "deadbeat":
         raise ParameterError("--gain goes with --controller deadbeat")
-    _check_outputs(overwrite, plot=plot_path, animate=animate_path)
+    check_outputs(overwrite, plot=plot_path, animate=animate_path)
     from ..analysis.simulate import SimulationStopped
 
     with warnings.catch_warnings():
@@ -265,7 +265,7 @@ def control(
             status,
         )
     for w in exp.stability_warnings:
-        click.echo(f"pamjoint: warning: {_one_line(w)}", err=True)
+        click.echo(f"pamjoint: warning: {one_line(w)}", err=True)
     if plot_path:
         exp.plot(save=plot_path, overwrite=overwrite)
     if animate_path:
@@ -274,10 +274,10 @@ def control(
         animate_path = str(traj.animate(animate_path, overwrite=overwrite, progress=True))
     d = exp.to_dict()
     if as_json:
-        _echo_json({**d, "animation": animate_path})
+        echo_json({**d, "animation": animate_path})
         return
     _echo_push(exp, d, push, push_time, controller)
-    _say_written(("plot", plot_path), ("animation", animate_path))
+    say_written(("plot", plot_path), ("animation", animate_path))
 
 
 def _echo_push(exp, d, push, push_time, controller):
@@ -287,7 +287,7 @@ def _echo_push(exp, d, push, push_time, controller):
         f"{d['amplitude_deg']:.4f} deg, {exp.cycle.period:.4f} s; controller: {controller}"
     )
     click.echo(
-        _table(
+        text_table(
             [
                 ("gain G", d["gain"], "s/rad"),
                 ("dead-beat gain", d["deadbeat_gain"], "s/rad"),
@@ -301,7 +301,7 @@ def _echo_push(exp, d, push, push_time, controller):
     if len(dev) > 12:
         rows.append((f"... {len(dev) - 12} more", "", ""))
     click.echo("Deviation of each peak from Theta_F:")
-    click.echo(_table(rows))
+    click.echo(text_table(rows))
     rec = d["cycles_to_recover"]
     click.echo(
         f"Cycles to get back within {100 * d['recovery_band']:g} % of the amplitude: "

@@ -12,18 +12,18 @@ from ._base import (
     PRESSURE,
     SAMPLES_DRAWN,
     TIME,
-    _check_outputs,
-    _echo_json,
-    _pulse_text,
-    _say_written,
-    _table,
     animate_option,
+    check_outputs,
+    echo_json,
     joint_options,
     json_option,
     load_joint,
     main,
     overwrite_option,
     plot_option,
+    pulse_text,
+    say_written,
+    text_table,
 )
 
 
@@ -86,7 +86,7 @@ def walk_cmd(
     from ..analysis.gait import check_pushes, find_gait, simulate_walk
     from ..model.walkers import LEVEL_GROUND_PULSE, WALK_UNITS, WalkerFell
 
-    walker = _walker_from(kind, slope, walker_sets, params_file, sets)
+    walker = walker_from(kind, slope, walker_sets, params_file, sets)
     pulse = None
     if kind == "pneumatic":
         base = LEVEL_GROUND_PULSE
@@ -97,7 +97,7 @@ def walk_cmd(
         )
     elif any(v is not None for v in (p_nominal, delta_p, width)):
         raise ParameterError("the simplest walker has no pulse: drop --p-nominal/--delta-p/--width")
-    _check_outputs(overwrite, plot=plot_path, animate=animate_path)
+    check_outputs(overwrite, plot=plot_path, animate=animate_path)
     walks = bool(steps or plot_path or animate_path)
     if pushes and not walks:
         raise ParameterError("--push pushes a walk: add --steps N (or --plot, --animate)")
@@ -122,11 +122,11 @@ def walk_cmd(
                 traj.animate(animate_path, overwrite=overwrite, progress=True)
             )
     if as_json:
-        _echo_json(d)
+        echo_json(d)
     else:
         click.echo(
             f"Gait of the {kind} walker on slope {walker.slope:g} rad"
-            + (f", {_pulse_text(pulse)}" if pulse else _DIMENSIONLESS)
+            + (f", {pulse_text(pulse)}" if pulse else _DIMENSIONLESS)
         )
         length, time_, speed = WALK_UNITS[kind]
         rows = [
@@ -144,10 +144,10 @@ def walk_cmd(
                 ("air per step", gait.air["air_mg_per_step"], "mg"),
                 ("free air", gait.air["free_air_nl_min"], "NL/min"),
             ]
-        click.echo(_table(rows))
+        click.echo(text_table(rows))
         if traj is not None:
             click.echo(f"walked {traj.steps} steps in {traj.t[-1]:.4g} {time_}: {traj.status}")
-            _say_written(("plot", plot_path), ("animation", d.get("walk", {}).get("animation")))
+            say_written(("plot", plot_path), ("animation", d.get("walk", {}).get("animation")))
     if traj is not None and traj.fell:
         raise OutcomeError(
             f"the walker stopped after {traj.steps} steps: {traj.status}", traj.status
@@ -170,7 +170,7 @@ def _push_item(item):
     return k, parse_quantity(rate, "rad/s", "--push RATE")
 
 
-def _walker_from(kind, slope, walker_sets, params_file, sets):
+def walker_from(kind, slope, walker_sets, params_file, sets):
     from ..model.walkers import PNEUMATIC_BOUNDS, PneumaticWalker, SimplestWalker
 
     changes = {} if slope is None else {"slope": slope}

@@ -274,7 +274,7 @@ def _past_comments(fh):
     yield from fh
 
 
-def _as_measurement(data, kind) -> Measurement:
+def as_measurement(data, kind) -> Measurement:
     if isinstance(data, Measurement):
         if data.kind != kind:
             raise ParameterError(f"expected a {kind} measurement, got a {data.kind}")
@@ -321,7 +321,7 @@ def free_stretch(m: Measurement, between=None) -> Measurement:
     return m
 
 
-def _check_force_unit(source, L, P, F):
+def check_force_unit(source, L, P, F):
     """Refuse forces that are too small for the muscle's size to be newtons (kN, say)."""
     pressed = P > 0.0
     area = float(np.max(F[pressed] / P[pressed])) if pressed.any() else math.inf
