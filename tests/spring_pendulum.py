@@ -153,7 +153,7 @@ class SpringPendulum:
     def replace(self, **changes) -> SpringPendulum:
         return replace(self, **changes)
 
-    def _par(self, pulse, rtol, mass_flows=False, guess=None):
+    def par_for(self, pulse, rtol, mass_flows=False, guess=None):
         """The kernels' parameter vector at a pulse setting."""
         par = np.zeros((1, L.NPAR))
         header(par, TAG, ND, 1, NEV, rtol, 20000, mass_flows)
@@ -207,7 +207,7 @@ class SpringCycle(PeriodicOrbit):
         return self.model
 
     def map_vector(self, rtol: float):
-        return self.model._par(self.pulse, rtol, mass_flows=True)
+        return self.model.par_for(self.pulse, rtol, mass_flows=True)
 
     def section_point(self, rtol: float) -> np.ndarray:
         return np.array([self.amplitude])
@@ -217,6 +217,6 @@ def find_cycle(model, pulse, rtol=1e-10):
     """The limit cycle at a pulse setting, by the kernels' Newton from the cold start."""
     from pamjoint._numerics.pack import cycles_for
 
-    par = model._par(pulse, rtol, mass_flows=True)
+    par = model.par_for(pulse, rtol, mass_flows=True)
     res = cycles_for(par).solve_one(par, np.array([-1.0]), 3, 1e-10, 40, 200)
     return model.orbit_from(pulse, par, res)

@@ -254,7 +254,10 @@ def test_killed_cli_run_resumes(tmp_path):
         (dict(p_nominal=1e5, delta_p=4e4, width=0.1, workers=0), "workers must be an integer"),
         (dict(p_nominal=1e5, delta_p=4e4, width=0.1, store="x.txt"), "store must end in .nc"),
         (dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=pj.Joint.paper()), "as joint="),
-        (dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=object()), "without _par, replace"),
+        (
+            dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=object()),
+            "without par_for, orbit_from, replace",
+        ),
         (dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=SpringPendulum), "an instance"),
         (
             dict(p_nominal=1e5, delta_p=4e4, width=0.1, model=SPRING, joint=pj.Joint.paper()),

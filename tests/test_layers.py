@@ -102,7 +102,8 @@ UPWARD = {
     ("pamjoint.analysis.control", "pamjoint.atlas.atlas"),
     # the statuses' codes are the kernels' integers, defined beside them
     ("pamjoint.status", "pamjoint._numerics"),
-    # the plant protocol's read-back: a walker's orbit is a Gait (function level)
+    # the plant protocol's read-back: a joint's orbit is a LimitCycle, a walker's a Gait
+    ("pamjoint.model.joint", "pamjoint.analysis.limit_cycle"),
     ("pamjoint.model.walkers", "pamjoint.analysis.gait"),
 }
 
@@ -379,3 +380,16 @@ def test_private_stays_private():
         ("pamjoint", "pamjoint._moved"),
         ("pamjoint._numerics.tiers.__main__", "pamjoint._numerics.tiers._serve"),
     ], found
+
+
+def test_every_plant_keeps_the_protocol():
+    """The joint, both walkers and a plant defined in a test file only keep the one
+    protocol the analyses use (pamjoint.model.plant)."""
+    from pamjoint.model.plant import Plant, lacking
+
+    from . import spring_pendulum as spring
+
+    plants = (pamjoint.Joint(), pamjoint.SimplestWalker(), pamjoint.PneumaticWalker())
+    for model in (*plants, spring.SpringPendulum()):
+        assert isinstance(model, Plant) and lacking(model) == [], type(model).__name__
+    assert lacking(object()) == ["par_for", "orbit_from", "replace", "dataclass fields"]

@@ -30,9 +30,9 @@ PLANTS = {  # (parameter vector, nparam)
         ),
         3,
     ),
-    "Garcia's walker": lambda: (SimplestWalker(0.009)._par(None, 1e-10), 0),
+    "Garcia's walker": lambda: (SimplestWalker(0.009).par_for(None, 1e-10), 0),
     "the pneumatic walker": lambda: (
-        PneumaticWalker()._par(LEVEL_GROUND_PULSE, 1e-10, mass_flows=True),
+        PneumaticWalker().par_for(LEVEL_GROUND_PULSE, 1e-10, mass_flows=True),
         3,
     ),
 }

@@ -43,7 +43,6 @@ from .._numerics.pack import (
     after_one_period,
     base_size,
     integrated_size,
-    pack_one,
     period_and_valley,
     section_scale,
     section_size,
@@ -152,10 +151,7 @@ class _Problem:
         if self._cache[0] == lam:
             return self._cache[1]
         model, pulse = self.models(lam)
-        if self.kind == "joint":
-            par = pack_one(model, pulse, rtol=self.rtol, mass_flows=True)  # as find_limit_cycle
-        else:
-            par = model._par(pulse, self.rtol, mass_flows=True)  # as find_gait
+        par = model.par_for(pulse, self.rtol, mass_flows=True)  # as find_limit_cycle, find_gait
         self._cache = (lam, par)
         return par
 
@@ -221,14 +217,10 @@ class _Problem:
         return res
 
     def cycle(self, y, lam, ev):
-        """The orbit at a point of the branch: a LimitCycle, or what the model makes of
-        the kernels' summary (a walker's Gait)."""
-        from .limit_cycle import LimitCycle
-
+        """The orbit at a point of the branch: what the model makes of the kernels'
+        summary (a joint's LimitCycle, a walker's Gait)."""
         res = self.result(y, lam, ev)
         model, pulse = self.models(lam)
-        if self.kind == "joint":
-            return LimitCycle.from_result(pulse, model, res)
         return model.orbit_from(pulse, self.par(lam), res)
 
     # test functions

@@ -96,7 +96,7 @@ class Gait(PeriodicOrbit):
         return self.walker
 
     def map_vector(self, rtol: float):
-        return self.walker._par(self.pulse, rtol)
+        return self.walker.par_for(self.pulse, rtol)
 
     def section_point(self, rtol: float) -> np.ndarray:
         return section_of(self.map_vector(rtol), self.state)
@@ -257,7 +257,7 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
     else:
         _check_pulse(pulse, walker)
     rtol = check_rtol(rtol)
-    par = walker._par(pulse, rtol, mass_flows=True)
+    par = walker.par_for(pulse, rtol, mass_flows=True)
     m = section_size(par)
     g = np.zeros(SECTION_SIZE)
     if guess is not None:
@@ -450,7 +450,7 @@ def simulate_walk(
     if isinstance(walker, SimplestWalker):
         pulse = None
     steps = int(check_number("steps", steps, "", low=1.0, low_open=False, high=1e6))
-    par = walker._par(pulse, rtol).copy()
+    par = walker.par_for(pulse, rtol).copy()
     nd = state_size(par)
     if state is None:
         state = find_gait(walker, pulse, rtol=rtol).state
@@ -578,7 +578,7 @@ def find_period_two(walker, pulse=None, *, guess, rtol=1e-10, max_iter=30, tol=1
     walker = check_walker(walker)
     if isinstance(walker, PneumaticWalker) and pulse is None:
         pulse = LEVEL_GROUND_PULSE
-    par = walker._par(None if isinstance(walker, SimplestWalker) else pulse, rtol)
+    par = walker.par_for(None if isinstance(walker, SimplestWalker) else pulse, rtol)
     m = section_size(par)
     y = np.asarray(guess, float).copy()
     if y.shape != (m,):

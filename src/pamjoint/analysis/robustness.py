@@ -678,7 +678,7 @@ def _noisy_par(model, noise, value):
         return pack_simplest(value, rtol=1e-10)
     if noise == "slope":
         walker = model.walker.replace(slope=min(max(value, -0.1), 0.1))
-        return walker._par(model.cycle.pulse, 1e-10)
+        return walker.par_for(model.cycle.pulse, 1e-10)
     par = model.par.copy()
     set_setting(par, "delta_p", max(0.0, value))
     return par

@@ -28,6 +28,7 @@ from ..analysis.periodic import air_figures
 from ..errors import ParameterError
 from ..interrupts import POLL_S, deferred
 from ..model.joint import FIELDS, PULSE_FIELDS, Field, Joint, Pulse
+from ..model.plant import lacking
 from ..validate import check_instance, check_rtol, check_workers, format_value
 from . import engine
 
@@ -214,7 +215,7 @@ class _Grid:
             else:  # a model packs one pulse at a time
                 for i in sel:
                     pulse = Pulse(*(float(s[n][i]) for n in ("p_nominal", "delta_p", "width")))
-                    pars[i] = plant._par(pulse, rtol, mass_flows=True)
+                    pars[i] = plant.par_for(pulse, rtol, mass_flows=True)
         # along a row: extrapolate from up to three previous points; a new row starts from
         # the end of the previous one (the serpentine path)
         pos = np.arange(flat.size) % self.inner
@@ -397,7 +398,7 @@ def atlas(
         ``store``, ``client`` and ``progress`` as here; no ``joint``).
     model : dataclass, optional
         A registered plant's model (a frozen dataclass of numbers with ``replace`` and
-        ``_par(pulse, rtol, mass_flows)``, ``docs/internals.md``): map its cycles instead
+        ``par_for(pulse, rtol, mass_flows)``, ``docs/internals.md``): map its cycles instead
         of a joint's; ``axes`` may name its fields. Its dataset has no muscle power or
         air (those are a joint's).
     wait : bool
@@ -460,15 +461,14 @@ def _check_model(model):
     if isinstance(model, Joint | SimplestWalker | PneumaticWalker):
         kind = "joint" if isinstance(model, Joint) else "walker"
         raise ParameterError(f"model: give a {type(model).__name__} as {kind}=, not model=")
-    lacking = [n for n in ("_par", "replace") if not callable(getattr(model, n, None))] + (
-        [] if dataclasses.is_dataclass(model) else ["dataclass fields"]
-    )
     if isinstance(model, type):
         raise ParameterError(f"model must be an instance, got the class {model.__name__}")
-    if lacking:
+    missing = lacking(model)
+    if missing:
         raise ParameterError(
-            f"model must be a plant's model (a dataclass instance with replace and _par: "
-            f"docs/internals.md), got {type(model).__name__} without {', '.join(lacking)}"
+            f"model must be a plant's model (a dataclass instance with par_for, orbit_from "
+            f"and replace: pamjoint.model.plant), got {type(model).__name__} without "
+            f"{', '.join(missing)}"
         )
     return model
 

@@ -616,6 +616,21 @@ class Joint:
             gravity_term = gravity_term + rubber / self.inertia
         return np.sqrt(gravity_term + self._stiffness_slope() * np.asarray(p_nominal, float))
 
+    # --- the plant protocol (docs/architecture.md): what every plant gives the analyses
+    def par_for(self, pulse, rtol, mass_flows=False, guess=None):
+        """The kernels' parameter vector of this joint for ``pulse`` (``guess`` is a
+        walker's; the joint's cycles start from the kernels' own guess)."""
+        from .._numerics.pack import pack_one
+
+        return pack_one(self, pulse, rtol=rtol, mass_flows=mass_flows)
+
+    def orbit_from(self, pulse, par, res):
+        """The limit cycle (:class:`pamjoint.analysis.limit_cycle.LimitCycle`) a summary of
+        the kernels (at the vector ``par``) describes."""
+        from ..analysis.limit_cycle import LimitCycle  # the protocol's read-back
+
+        return LimitCycle.from_result(pulse, self, res)
+
     def settings_allowed(self, p_nominal, delta_p, width):
         """True where P_N + dP <= p_max and dt <= pi/omega_B (half the natural period)."""
         pn = np.asarray(p_nominal, float)

@@ -59,7 +59,7 @@ class SimplestWalker:
         """A copy with the slope changed (validated like the constructor)."""
         return _replace(self, changes)
 
-    def _par(self, pulse, rtol, mass_flows=False, guess=None):
+    def par_for(self, pulse, rtol, mass_flows=False, guess=None):
         return pack_simplest(self.slope, rtol=rtol)
 
     def orbit_from(self, pulse, par, res):
@@ -233,7 +233,7 @@ class PneumaticWalker:
         rate = math.sqrt(self.gravity / self.leg_length)
         return (0.2, -1.28 * 0.2 * rate, -0.83 * 0.2 * rate)
 
-    def _par(self, pulse, rtol, mass_flows=False, guess=None):
+    def par_for(self, pulse, rtol, mass_flows=False, guess=None):
         if pulse is None:
             raise ParameterError("a PneumaticWalker needs a pulse (Pulse(P_N, dP, dt))")
         check_instance("pulse", pulse, Pulse)

@@ -1,0 +1,53 @@
+"""The plant protocol: what a model gives the analyses, the joint's and the walkers' alike.
+
+The analyses (continuation, the atlas, robustness) hold "a model" and reach the compiled
+kernels through it; they never build a plant's parameter vector or read its orbit
+themselves. A plant of one's own is a compiled module of hooks registered under a tag
+(``docs/internals.md``) and a model class keeping these rules, as
+``tests/spring_pendulum.py`` does with nothing of pamjoint edited:
+
+- ``par_for(pulse, rtol, mass_flows=False, guess=None)`` returns the kernels' parameter
+  vector for one pulse (``pulse`` may be None for a plant without one, such as Garcia's
+  walker): a float64 array of ``layout.NPAR``, its header written by
+  :func:`pamjoint._numerics.pack.header` (the plant's tag, state and section sizes, rtol)
+  and the plant's own block from ``layout.P_BLOCK``. ``mass_flows`` asks for the
+  quadratures of the air; ``guess`` is a section point the plant may start from.
+- ``orbit_from(pulse, par, res)`` reads a periodic orbit back from the kernels' summary
+  ``res`` at the vector ``par``: a :class:`pamjoint.analysis.periodic.PeriodicOrbit`
+  (the joint's :class:`~pamjoint.analysis.limit_cycle.LimitCycle`, a walker's
+  :class:`~pamjoint.analysis.gait.Gait`).
+- ``replace(**changes)`` returns a copy with some fields changed, validated like the
+  constructor (a ParameterError naming the field, its range and the value); continuation
+  and the atlas vary a plant's fields through it.
+- The model is a frozen dataclass of numbers (the atlas takes its fields as axes, their
+  units from an optional ``units`` mapping) and immutable, so that it can be hashed,
+  pickled to a Dask worker and kept as an orbit's ``plant``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Protocol, runtime_checkable
+
+__all__ = ["Plant", "lacking"]
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """A model the analyses can solve (the rules are the module's docstring)."""
+
+    def par_for(self, pulse, rtol, mass_flows=False, guess=None): ...
+
+    def orbit_from(self, pulse, par, res): ...
+
+    def replace(self, **changes): ...
+
+
+def lacking(model) -> list[str]:
+    """What ``model`` lacks of the protocol (empty: it keeps it)."""
+    missing = [
+        n for n in ("par_for", "orbit_from", "replace") if not callable(getattr(model, n, None))
+    ]
+    if isinstance(model, type) or not dataclasses.is_dataclass(model):
+        missing.append("dataclass fields")
+    return missing
