@@ -387,14 +387,14 @@ def test_exact_gradients_against_differences(real_joint):
     the chain rule through d(P_N, dP)/d dt is in the way."""
     from types import SimpleNamespace
 
-    from pamjoint.analysis.design import _exact_gradients, _figures
+    from pamjoint.analysis._design_problem import exact_gradients, figures_of
 
     def figures(c):
-        return _figures(c, SimpleNamespace(walker=None))
+        return figures_of(c, SimpleNamespace(walker=None))
 
     pulse = pj.Pulse(26.2e3, 22.5e3, 0.039)
     c = pj.find_limit_cycle(pulse, joint=real_joint, gradients=True)
-    free = _exact_gradients(c, SimpleNamespace(hold=None))["delta_p"]
+    free = exact_gradients(c, SimpleNamespace(hold=None))["delta_p"]
     h = 5.0
     ends = [
         figures(pj.find_limit_cycle(pulse.replace(delta_p=pulse.delta_p + s * h), joint=real_joint))
@@ -402,7 +402,7 @@ def test_exact_gradients_against_differences(real_joint):
     ]
     held_c = settings_for(AMPLITUDE, PERIOD, 0.039, joint=real_joint)
     held_c = pj.find_limit_cycle(held_c.pulse, joint=real_joint, gradients=True)
-    held = _exact_gradients(held_c, SimpleNamespace(hold=(AMPLITUDE, PERIOD)))["width"]
+    held = exact_gradients(held_c, SimpleNamespace(hold=(AMPLITUDE, PERIOD)))["width"]
     g = (held_c.pulse.p_nominal, held_c.pulse.delta_p)
     hw = 1e-4
     held_ends = [
@@ -422,11 +422,11 @@ def test_exact_gradients_give_way_to_differences_at_a_fold():
     exact gradient would divide by nothing: none is given, the differences stand."""
     from types import SimpleNamespace
 
-    from pamjoint.analysis.design import _exact_gradients
+    from pamjoint.analysis._design_problem import exact_gradients
 
     c = pj.find_limit_cycle(pj.Pulse(1.5e5, 4e4, 0.1), gradients=True)
     held = SimpleNamespace(hold=(7.0, 0.8))
-    assert set(_exact_gradients(c, held)) == {"width"}
+    assert set(exact_gradients(c, held)) == {"width"}
     for q in ("amplitude_rad", "period"):  # make the two pressure columns parallel
         c.fixed_point_sensitivity[q]["delta_p"] = c.fixed_point_sensitivity[q]["p_nominal"]
-    assert _exact_gradients(c, held) == {}
+    assert exact_gradients(c, held) == {}
