@@ -94,12 +94,12 @@ def _indicator_norm(model, first_par, e, steps=300):
     """The indicators' deviations after one cycle with ``first_par`` (the disturbance e),
     iterating the map: sqrt(sum of squares) / e."""
     from pamjoint._numerics import layout as L
-    from pamjoint.analysis.continuation import map_once
+    from pamjoint._numerics.pack import one_period
 
     y, total, par = model.y.copy(), 0.0, first_par
-    period0 = map_once(model.work, model.m, model.par, model.y, int(model.par[L.P_NBASE]))[4]
+    period0 = one_period(model.work, model.m, model.par, model.y, int(model.par[L.P_NBASE]))[4]
     for _ in range(steps):
-        st, y, _, _, period, _ = map_once(model.work, model.m, par, y, int(par[L.P_NBASE]))
+        st, y, _, _, period, _ = one_period(model.work, model.m, par, y, int(par[L.P_NBASE]))
         assert st == 0
         par = model.par
         if model.walker is None:
@@ -241,7 +241,7 @@ def test_absorption_time_keeps_its_accuracy_when_failure_is_rare():
     back to the first otherwise: n/eps steps exactly (n a lap, 1/eps laps). The plain
     solve of (I - Q) m = 1 loses every digit once eps nears the round-off of 1; state
     reduction keeps them. A random chain agrees with the plain solve where both hold."""
-    from pamjoint.analysis.robustness import absorption_time
+    from pamjoint.analysis._markov import absorption_time
 
     n = 50
     for eps in (1e-3, 1e-12, 1e-20):

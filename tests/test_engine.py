@@ -337,8 +337,7 @@ def test_the_stability_guard_as_the_model_page_states_it():
 def test_every_orbit_answers_what_the_analyses_ask():
     """A LimitCycle and both walkers' Gaits: kind, plant, and a map vector and section point
     on which one period of the map returns to the point (so an analysis needs no type)."""
-    from pamjoint._numerics.pack import new_workspaces
-    from pamjoint.analysis.continuation import map_once
+    from pamjoint._numerics.pack import new_workspaces, one_period
     from pamjoint.analysis.gait import find_gait
     from pamjoint.analysis.periodic import PeriodicOrbit
     from pamjoint.model.walkers import PneumaticWalker, SimplestWalker
@@ -353,6 +352,6 @@ def test_every_orbit_answers_what_the_analyses_ask():
         assert orbit.kind in ("joint", "walker")
         assert orbit.plant is (orbit.joint if orbit.kind == "joint" else orbit.walker)
         par, y = orbit.map_vector(1e-10), orbit.section_point(1e-10)
-        st, y1, *_ = map_once(new_workspaces(), y.size, par, y, base_size(par))
+        st, y1, *_ = one_period(new_workspaces(), y.size, par, y, base_size(par))
         assert st == 0
         np.testing.assert_allclose(y1, y, rtol=1e-7, atol=1e-9)

@@ -20,10 +20,12 @@ SRC = Path(pamjoint.__file__).parent
 LEAF_IMPORTS = {"errors", "outputs", "progress", "validate", "model", "status", "units"}
 
 
-def _package_imports(path: Path) -> set[str]:
+def _package_imports(path: Path, level: int = 1) -> set[str]:
+    """The package's modules ``path`` imports (relative imports at ``level``: 1 for a module
+    of the package's top, 2 for one of its sub-packages)."""
     names = set()
     for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.level == 1:
+        if isinstance(node, ast.ImportFrom) and node.level == level:
             names.add((node.module or "").split(".")[0])
         elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("pamjoint"):
             names.add(node.module.split(".")[1] if "." in node.module else "")
@@ -31,13 +33,14 @@ def _package_imports(path: Path) -> set[str]:
 
 
 def test_plotting_imports_no_analysis():
-    used = _package_imports(SRC / "plotting.py")
+    used = set().union(*(_package_imports(p, 2) for p in (SRC / "plotting").glob("*.py")))
     assert used <= LEAF_IMPORTS, f"plotting imports {sorted(used - LEAF_IMPORTS)}"
 
 
 def test_the_walk_through_the_imports_finds_analyses():
     """The check above can fail: an analysis module's imports are found."""
     assert "limit_cycle" in _package_imports(SRC / "analysis" / "pneumatics.py")
+    assert "model" in _package_imports(SRC / "analysis" / "pneumatics.py", 2)
 
 
 def test_path_checks_are_output_checks():
@@ -393,3 +396,12 @@ def test_every_plant_keeps_the_protocol():
     for model in (*plants, spring.SpringPendulum()):
         assert isinstance(model, Plant) and lacking(model) == [], type(model).__name__
     assert lacking(object()) == ["par_for", "orbit_from", "replace", "dataclass fields"]
+
+
+def test_no_module_over_800_lines():
+    long = {
+        str(p.relative_to(SRC)): n
+        for p in SRC.rglob("*.py")
+        if (n := len(p.read_text().splitlines())) > 800
+    }
+    assert not long, f"modules over 800 lines: {long}"

@@ -242,7 +242,7 @@ def test_animation_poses_the_run(tmp_path, joint):
 
     traj = pj.simulate(PAPER_PULSE, 1.0, joint=joint)
     times = traj.t[::7]  # sample times: no interpolation between them
-    fig, draw = plotting._joint_figure(traj, joint, times)
+    fig, draw = plotting.animation._joint_figure(traj, joint, times)
     try:
         for i in range(times.size):
             m1, m2, c1, c2, rod, _, bob, *_ = draw(i)
@@ -273,7 +273,7 @@ def test_animation_poses_the_run(tmp_path, joint):
         joint=joint,
     )
     assert 0.7 > joint.slack_angle
-    fig, draw = plotting._joint_figure(slack_run, joint, np.array([0.0, 1.0]))
+    fig, draw = plotting.animation._joint_figure(slack_run, joint, np.array([0.0, 1.0]))
     try:
         styles = [tuple(c.get_linestyle() for c in draw(i)[2:4]) for i in range(2)]
     finally:

@@ -302,7 +302,7 @@ def test_animation_frames_and_replacing_its_own_file(tmp_path, monkeypatch):
     assert walk.animate(path) == path
     with Image.open(path) as im:
         assert im.n_frames == len(np.arange(0.0, walk.t[-1], 1 / 25)) and im.info["duration"] == 40
-    monkeypatch.setattr(plotting, "MAX_FRAMES", 12)
+    monkeypatch.setattr(plotting.animation, "MAX_FRAMES", 12)  # where animations read it
     walk.animate(path)  # its own file: replaced
     with Image.open(path) as im:
         assert im.n_frames == 12

@@ -11,6 +11,7 @@ quiet_interrupts_at_startup()  # first: Ctrl-C during the imports below is one l
 
 from . import _moved, errors, plotting, status
 from .analysis import identify, pneumatics, synthetic
+from .analysis.compare import compare
 from .analysis.continuation import Branch, SpecialPoint, continuation
 from .analysis.control import (
     ExactPulseWidthController,
@@ -21,7 +22,7 @@ from .analysis.control import (
 from .analysis.design import Design, design
 from .analysis.envelope import Envelope, envelope
 from .analysis.gait import find_gait, simulate_walk
-from .analysis.identify import Measurement, compare, fit_damping, fit_muscle
+from .analysis.identify import Measurement, fit_damping, fit_muscle
 from .analysis.inverse import LinearMap, linearize, settings_for
 from .analysis.limit_cycle import LimitCycle, find_limit_cycle
 from .analysis.robustness import (

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ import numpy as np
 from .errors import ParameterError
 
 __all__ = [
+    "Field",
     "RTOL_RANGE",
     "check_controller",
     "check_count",
@@ -147,3 +149,49 @@ def check_workers(workers) -> int:
     ):
         raise ParameterError(f"workers must be an integer >= 1, got {format_value(workers)}")
     return int(workers or default_workers())
+
+
+@dataclass(frozen=True)
+class Field:
+    """One parameter (a joint's field, a pulse setting): unit, meaning, allowed values.
+
+    Numbers have ``low``/``high`` bounds (``None``: unbounded); choices list ``options``.
+    """
+
+    name: str
+    unit: str
+    description: str
+    symbol: str
+    low: float | None = 0.0
+    low_open: bool = True
+    high: float | None = None
+    high_open: bool = False
+    options: tuple = ()
+    text: bool = False  # a free text (a file's path), not a number
+
+    @property
+    def is_choice(self) -> bool:
+        """Not a number: one of ``options``, or a text."""
+        return bool(self.options) or self.text
+
+    def check(self, value):
+        if self.text:
+            if not isinstance(value, str):
+                raise ParameterError(f"{self.name} must be a text, got {format_value(value)}")
+            return value
+        if self.is_choice:
+            if not isinstance(value, str) or value not in self.options:
+                raise ParameterError(
+                    f"{self.name} must be one of {', '.join(self.options)}, got "
+                    f"{format_value(value)}"
+                )
+            return value
+        return check_number(
+            self.name,
+            value,
+            self.unit,
+            low=self.low,
+            low_open=self.low_open,
+            high=self.high,
+            high_open=self.high_open,
+        )

@@ -50,6 +50,19 @@ def new_workspaces():
     )
 
 
+def one_period(work, m, par, y, n):
+    """One period of the return map from section coordinates ``y`` (``m`` of them) with
+    ``n`` integrated components, in the workspaces ``work`` (:func:`new_workspaces`):
+    (status, y', d y'/d y, d y'/d(width, P_N, dP), period, the kernels' output)."""
+    ws, out, _, _, tally, rec0, _ = work
+    y0 = np.zeros(SECTION_SIZE)
+    y0[:m] = y
+    tally[:] = 0.0
+    st = int(cycles_for(par).return_map(y0, par, n, ws, out, tally, rec0))
+    y1, jac, cols, period = after_one_period(out, m)
+    return st, y1, jac, cols, period, out.copy()
+
+
 def header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):
     """The common header of parameter vectors (rows of ``par``): the plant's tag, its
     dynamic dimension, section size and number of events, tolerance, step budget, and

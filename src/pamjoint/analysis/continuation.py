@@ -40,10 +40,8 @@ from .._numerics.pack import (
     RESULT_SIZE,
     SECTION_SIZE,
     Summary,
-    after_one_period,
     base_size,
     integrated_size,
-    period_and_valley,
     section_scale,
     section_size,
 )
@@ -74,34 +72,6 @@ MAX_TURN = 0.2  # rad between successive tangents
 _MAX_CORRECTION = 0.3  # corrector displacement over the step
 
 
-def joint_margins(joint, pulse, y, out):
-    """The joint's boundary test functions at section coordinates y with the map's output
-    ``out`` there (each zero on its boundary, negative on the side of the paper's cycles):
-    ``grazing`` max(theta_F, -theta_min) - U_0/r (the slack angle at P_N),
-    ``working-area-edge`` width - T/2, ``p-max`` P_N + dP - P_max, ``run-away``
-    max(theta_F, -theta_min) minus the braid's angle (or pi, the top, if that comes first)."""
-    period, valley = period_and_valley(out)
-    extent = max(y[0], -valley)
-    return {
-        "grazing": extent - joint.slack_angle_at(pulse.p_nominal),
-        "working-area-edge": pulse.width - 0.5 * period,
-        "p-max": pulse.p_nominal + pulse.delta_p - joint.p_max,
-        "run-away": extent - min(joint.braid_angle, math.pi),
-    }
-
-
-def map_once(work, m, par, y, n):
-    """One period of the map from section coordinates y with n integrated components:
-    (status, y', d y'/d y, d y'/d(width, P_N, dP), period, the kernels' output)."""
-    ws, out, _, _, tally, rec0, _ = work
-    y0 = np.zeros(SECTION_SIZE)
-    y0[:m] = y
-    tally[:] = 0.0
-    st = int(_pack.cycles_for(par).return_map(y0, par, n, ws, out, tally, rec0))
-    y1, jac, cols, period = after_one_period(out, m)
-    return st, y1, jac, cols, period, out.copy()
-
-
 # --- the model seen by continuation: the map and its derivatives -------------------------
 @dataclass
 class Evaluation:
@@ -124,7 +94,11 @@ class _Problem:
         self.model, self.pulse, self.kind = start.plant, start.pulse, start.kind
         self.y0 = start.section_point(rtol)
         self.nparam = 3 if self.pulse is not None else 0
-        self.backtrack = self.kind == "joint"  # halve Newton steps that pass the braid
+        # the boundaries the plant names (the joint's: the slack, the working area, P_max
+        # and the braid's run-away; a walker has none), and Newton's steps halved when
+        # they pass its run-away limit
+        self.margins = tuple(getattr(self.model, "MARGINS", ()))
+        self.backtrack = "run-away" in self.margins
         self.lam0 = float(self._get(parameter))
         self.column = PULSE_COLUMNS.get(parameter) if self.pulse is not None else None
         self._cache = (None, None)
@@ -157,7 +131,7 @@ class _Problem:
 
     # the map
     def _once(self, par, y, n):
-        return map_once(self.work, self.m, par, y, n)
+        return _pack.one_period(self.work, self.m, par, y, n)
 
     def _iterated(self, par, y, n):
         """P^iterate from y: (status, y', J, d y'/d(width, P_N, dP), period, out)."""
@@ -231,13 +205,18 @@ class _Problem:
         eig = np.linalg.eigvals(jac)
         pair = eig[np.abs(eig.imag) > 1e-12]
         t["neimark-sacker"] = float(np.abs(pair).max() ** 2 - 1.0) if pair.size else math.nan
-        if self.kind == "joint" and self.iterate == 1:
-            margins = joint_margins(*self.models(lam), y, ev.out)
-            t.update({k: margins[k] for k in ("grazing", "working-area-edge", "p-max")})
+        if self.margins and self.iterate == 1:
+            margins = self._margins(lam, y, ev.out)
+            t.update({k: v for k, v in margins.items() if k != "run-away"})
         return t
 
+    def _margins(self, lam, y, out) -> dict:
+        """The plant's boundary test functions at lam (Joint.margins)."""
+        model, pulse = self.models(lam)
+        return model.margins(pulse, y, out)
+
     def run_away_margin(self, y, lam, ev):
-        return joint_margins(*self.models(lam), y, ev.out)["run-away"]
+        return self._margins(lam, y, ev.out)["run-away"]
 
     # scaled coordinates w = (y / yscale, lambda / lscale)
     def w(self, y, lam):
@@ -627,7 +606,7 @@ def _trace(problem, first, stop, h, hmax, max_points, special=None):
             if turn > MAX_TURN or moved > _MAX_CORRECTION * h:
                 b, st = None, S.NOT_CONVERGED
         if b is None:
-            at_limit = st in _RUN_AWAY and problem.kind == "joint" and problem.iterate == 1
+            at_limit = st in _RUN_AWAY and problem.backtrack and problem.iterate == 1
             if at_limit and h < 1e-3 * hmax:  # the step shrank onto the model's limit
                 sp = _locate_run_away(problem, a, h, len(points) - 1)
                 if sp is not None:

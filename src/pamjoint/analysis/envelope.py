@@ -1,7 +1,7 @@
 """The operating envelope: the boundary curves of the limit cycles in the (dP, P_N) plane.
 
 Each boundary is a curve tau(P_N, dP) = 0 of one of the joint's test functions
-(:func:`pamjoint.analysis.continuation.joint_margins`): where a muscle starts to go slack
+(:meth:`pamjoint.Joint.margins`): where a muscle starts to go slack
 (``grazing``), where the pulse lasts half the period (``working-area-edge``) and where the
 cycle reaches the braid's limit (``run-away``: no cycle beyond). It is traced by
 two-parameter continuation: the unknowns are the cycle's section coordinates and both
@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import status as S
+from .._numerics import pack as _pack
 from .._numerics.pack import base_size, integrated_size, new_workspaces, pack_one
 from ..errors import NoLimitCycle, ParameterError
 from ..model.joint import Joint, Pulse
@@ -27,8 +28,6 @@ from .continuation import (
     Evaluation,
     continuation,
     correct,
-    joint_margins,
-    map_once,
     tangent_at,
 )
 from .limit_cycle import find_limit_cycle
@@ -74,11 +73,11 @@ class _BoundaryProblem:
     def _tau(self, q, y, n_par=None):
         """tau at (y, q) from one map evaluation (None where the map fails)."""
         par = self._par(q) if n_par is None else n_par
-        st, _, _, _, _, out = map_once(self.work, 2, par, y, base_size(par))
+        st, _, _, _, _, out = _pack.one_period(self.work, 2, par, y, base_size(par))
         if st != 0:
             return None
         pulse = Pulse(q[0], q[1], self.width)
-        return joint_margins(self.joint, pulse, y, out)[self.kind] + self.inside
+        return self.joint.margins(pulse, y, out)[self.kind] + self.inside
 
     def _tau_moved(self, q, y, par, i, step):
         """tau with unknown i moved by ``step`` (scaled)."""
@@ -99,12 +98,12 @@ class _BoundaryProblem:
         except ParameterError:
             return Evaluation(S.INVALID, y, None, None, math.nan, None)
         n = integrated_size(par, 2 + 3)  # the section's two and the three settings
-        st, y1, jac, cols, period, out = map_once(self.work, 2, par, y, n)
+        st, y1, jac, cols, period, out = _pack.one_period(self.work, 2, par, y, n)
         if st != 0:
             return Evaluation(st, y1, None, None, period, out)
         pulse = Pulse(q[0], q[1], self.width)
         ev = Evaluation(0, y1, jac, cols[:, 1:3], period, out)
-        ev.tau = joint_margins(self.joint, pulse, y, out)[self.kind] + self.inside
+        ev.tau = self.joint.margins(pulse, y, out)[self.kind] + self.inside
         ev.at, ev.par = self.w(y, q), par
         return ev
 

@@ -48,7 +48,7 @@ from ..errors import NoLimitCycle, ParameterError
 from ..interrupts import run_on_threads
 from ..model.joint import Joint, Pulse
 from ..validate import check_count, check_number, default_workers
-from .continuation import map_once
+from ._markov import absorption_time
 from .limit_cycle import find_limit_cycle
 from .periodic import PeriodicOrbit
 from .simulate import Impulse, SimulationStopped, simulate
@@ -84,7 +84,7 @@ class _Model:
 
     def step(self, y, par=None):
         par = self.par if par is None else par
-        st, y1, *_ = map_once(self.work, self.m, par, y, base_size(par))
+        st, y1, *_ = _pack.one_period(self.work, self.m, par, y, base_size(par))
         return st, y1
 
     def steps(self, tasks):
@@ -117,7 +117,7 @@ class _Model:
         """(A, B, the output of the map): the Jacobian and d y'/d(width) at the cycle."""
         par = self.par
         n = integrated_size(par, self.m + 3)  # the section's and the three settings
-        st, _, jac, cols, _, out = map_once(self.work, self.m, par, self.y, n)
+        st, _, jac, cols, _, out = _pack.one_period(self.work, self.m, par, self.y, n)
         return jac, cols[:, 0], out
 
     def fate(self, y, budget=RECOVERY_BUDGET, tol=RECOVERY_TOL, ball=None):
@@ -506,7 +506,9 @@ def _slope_sensitivity(model, h=1e-5):
     ys, ts = [], []
     for slope in (model.walker.slope + h, model.walker.slope - h):
         par = _noisy_par(model, "slope", slope)
-        st, y1, _, _, period, _ = map_once(model.work, model.m, par, model.y, base_size(par))
+        st, y1, _, _, period, _ = _pack.one_period(
+            model.work, model.m, par, model.y, base_size(par)
+        )
         if st != 0:
             raise NoLimitCycle(
                 f"the step on slope {slope:g} rad ends: {S.by_code(st).name}", S.by_code(st).name
@@ -604,10 +606,6 @@ def mean_first_passage(
     return absorption_time(q, absorbed, i0)
 
 
-_DENSE_CELLS = 1000  # a chain larger than this is tried by sparse LU first
-_SPARSE_TRUSTED = 1e8  # steps: below, LU's relative error (~ m * 1e-16 * growth) is < 1e-6
-
-
 def passage_text(m: float, unit: str = "cycles") -> str:
     """A mean first passage time as a reader should take it: an order of magnitude (the
     chain's cells and quadrature decide the second digit), or in words when the chain
@@ -621,52 +619,6 @@ def passage_text(m: float, unit: str = "cycles") -> str:
         return f"about {m:.2g} {unit}"
     mantissa, exponent = f"{m:.0e}".split("e")
     return f"about {mantissa}e{int(exponent)} {unit} (an order of magnitude)"
-
-
-def absorption_time(q, absorbed, start: int) -> float:
-    """Mean number of steps before absorption from state ``start`` of a chain with
-    transition matrix ``q`` among its states (dense or scipy sparse) and chance
-    ``absorbed[i]`` of absorption from state i, by state reduction (Grassmann, Taksar
-    and Heyman): the states other than ``start`` are censored out one by one, each
-    one's exit chance taken as the sum of its outflows (never as 1 - q_ii), so no step
-    subtracts and the answer keeps its relative accuracy however rare absorption is
-    (``solve(I - Q, 1)`` loses it once absorption per step nears the round-off of 1).
-    ``inf`` when absorption is never reached from ``start``.
-
-    A large sparse chain (a walker's mesh: thousands of cells) is solved by sparse LU
-    first: its relative error is about the answer times the round-off (cond(I - Q) grows
-    with the passage time), so an answer under ``_SPARSE_TRUSTED`` steps is kept and a
-    longer one is reduced densely."""
-    n = q.shape[0]
-    if hasattr(q, "tocsc") and n > _DENSE_CELLS:
-        from scipy.sparse import identity
-        from scipy.sparse.linalg import spsolve
-
-        m = float(spsolve((identity(n) - q).tocsc(), np.ones(n))[start])
-        if math.isfinite(m) and 0.0 < m < _SPARSE_TRUSTED:
-            return m
-    q = q.toarray() if hasattr(q, "toarray") else np.array(q, dtype=float)
-    order = [start] + [i for i in range(n) if i != start]  # ``start`` is censored last
-    q = q[np.ix_(order, order)]
-    a = np.asarray(absorbed, dtype=float)[order].copy()
-    r = np.ones(n)  # steps spent, accumulated onto the states left
-    for k in range(n - 1, 0, -1):
-        into = q[:k, k].copy()
-        out = a[k] + q[k, :k].sum()  # 1 - q_kk, as a sum of outflows
-        hit = into > 0.0
-        if out == 0.0:  # a trap that never fails: whoever enters it never fails either
-            r[:k][hit] = math.inf
-            continue
-        if not hit.any():
-            continue
-        w = into[hit] / out
-        q[np.ix_(hit, np.arange(k))] += np.outer(w, q[k, :k])
-        a[:k][hit] += w * a[k]
-        r[:k][hit] += w * r[k]
-    if a[0] == 0.0 or not math.isfinite(r[0]):
-        return math.inf
-    m = r[0] / a[0]
-    return float(m) if math.isfinite(m) else math.inf
 
 
 _WALKER_NOISES = {"slope": "rad", "delta_p": "Pa"}

@@ -205,7 +205,7 @@ def fit_muscle_cmd(
 @json_option
 def compare_cmd(file, p_nominal, delta_p, width, plot_path, overwrite, params_file, sets, as_json):
     """The model beside a measured pulsed run (time_s, theta_rad and/or omega_rad_s)."""
-    from ..analysis.identify import compare
+    from ..analysis.compare import compare
 
     joint = load_joint(params_file, sets)
     check_outputs(overwrite, plot=plot_path)

@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ParameterError
-from ..validate import check_instance, check_number, check_path, format_value
+from ..validate import Field, check_instance, check_number, check_path, format_value
 
 __all__ = [
     "FIELDS",
@@ -30,52 +30,6 @@ __all__ = [
     "check_path",
     "format_value",
 ]
-
-
-@dataclass(frozen=True)
-class Field:
-    """One parameter of the joint: unit, meaning, allowed values.
-
-    Numbers have ``low``/``high`` bounds (``None``: unbounded); choices list ``options``.
-    """
-
-    name: str
-    unit: str
-    description: str
-    symbol: str
-    low: float | None = 0.0
-    low_open: bool = True
-    high: float | None = None
-    high_open: bool = False
-    options: tuple = ()
-    text: bool = False  # a free text (a file's path), not a number
-
-    @property
-    def is_choice(self) -> bool:
-        """Not a number: one of ``options``, or a text."""
-        return bool(self.options) or self.text
-
-    def check(self, value):
-        if self.text:
-            if not isinstance(value, str):
-                raise ParameterError(f"{self.name} must be a text, got {format_value(value)}")
-            return value
-        if self.is_choice:
-            if not isinstance(value, str) or value not in self.options:
-                raise ParameterError(
-                    f"{self.name} must be one of {', '.join(self.options)}, got "
-                    f"{format_value(value)}"
-                )
-            return value
-        return check_number(
-            self.name,
-            value,
-            self.unit,
-            low=self.low,
-            low_open=self.low_open,
-            high=self.high,
-            high_open=self.high_open,
-        )
 
 
 _F = Field
@@ -630,6 +584,27 @@ class Joint:
         from ..analysis.limit_cycle import LimitCycle  # the protocol's read-back
 
         return LimitCycle.from_result(pulse, self, res)
+
+    # the boundaries continuation locates and the envelope traces (margins' keys)
+    MARGINS = ("grazing", "working-area-edge", "p-max", "run-away")
+
+    def margins(self, pulse, y, out) -> dict:
+        """The joint's boundary test functions at section coordinates ``y`` with the map's
+        output ``out`` there, each zero on its boundary and negative on the side of the
+        paper's cycles: ``grazing`` max(theta_F, -theta_min) - U_0/r (the slack angle at
+        P_N), ``working-area-edge`` width - T/2, ``p-max`` P_N + dP - P_max, ``run-away``
+        max(theta_F, -theta_min) minus the braid's angle (or pi, the top, if that comes
+        first)."""
+        from .._numerics.pack import period_and_valley
+
+        period, valley = period_and_valley(out)
+        extent = max(y[0], -valley)
+        return {
+            "grazing": extent - self.slack_angle_at(pulse.p_nominal),
+            "working-area-edge": pulse.width - 0.5 * period,
+            "p-max": pulse.p_nominal + pulse.delta_p - self.p_max,
+            "run-away": extent - min(self.braid_angle, math.pi),
+        }
 
     def settings_allowed(self, p_nominal, delta_p, width):
         """True where P_N + dP <= p_max and dt <= pi/omega_B (half the natural period)."""

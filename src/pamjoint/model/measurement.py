@@ -333,3 +333,39 @@ def check_force_unit(source, L, P, F):
             f"{_PLAUSIBLE_FORCE_AREA:g} or more): is the force in kN? force_n holds newtons "
             f"(multiply by 1000)"
         )
+
+
+# --- what a record's samples say ----------------------------------------------------------
+def angle_from_rate(t, omega):
+    """theta up to the constant that makes its mean zero (a swing about theta = 0)."""
+    theta = np.concatenate([[0.0], np.cumsum(0.5 * (omega[1:] + omega[:-1]) * np.diff(t))])
+    return theta - theta.mean()
+
+
+def peaks_of(t, y, floor=0.2):
+    """Times and values of the positive peaks of noisy samples y(t): one per positive
+    lobe higher than ``floor`` times the largest |y|, located by a least-squares parabola
+    through the lobe's top (samples above 90 % of its maximum)."""
+    pos = np.concatenate([[False], y > 0, [False]])
+    edges = np.flatnonzero(np.diff(pos.astype(int)))
+    starts, stops = edges[::2], edges[1::2]
+    limit = floor * np.max(np.abs(y))
+    tp, yp = [], []
+    for a, b in zip(starts, stops, strict=True):
+        seg = slice(a, b)
+        k = a + int(np.argmax(y[seg]))
+        if y[k] < limit or b - a < 3 or a == 0 or b == y.size:  # a lobe cut by the record
+            continue
+        top = np.flatnonzero(y[seg] >= 0.9 * y[k]) + a
+        if top.size < 3:
+            top = np.arange(max(k - 1, a), min(k + 2, b))
+        tc = t[top] - t[k]
+        c2, c1, c0 = np.polyfit(tc, y[top], 2)
+        if c2 >= 0:
+            tp.append(t[k])
+            yp.append(y[k])
+            continue
+        s = -c1 / (2 * c2)
+        tp.append(t[k] + s)
+        yp.append(c0 - c1 * c1 / (4 * c2))
+    return np.array(tp), np.array(yp)

@@ -19,6 +19,11 @@ themselves. A plant of one's own is a compiled module of hooks registered under 
 - ``replace(**changes)`` returns a copy with some fields changed, validated like the
   constructor (a ParameterError naming the field, its range and the value); continuation
   and the atlas vary a plant's fields through it.
+- Optionally, ``MARGINS`` names the plant's boundaries (the joint's: ``grazing``,
+  ``working-area-edge``, ``p-max``, ``run-away``) and ``margins(pulse, y, out)`` gives
+  their test functions at a section point (zero on each boundary): continuation locates
+  where one changes sign, and halves Newton's steps that pass ``run-away``. A plant
+  without them (the walkers) has no such boundaries.
 - The model is a frozen dataclass of numbers (the atlas takes its fields as axes, their
   units from an optional ``units`` mapping) and immutable, so that it can be hashed,
   pickled to a Dask worker and kept as an orbit's ``plant``.
