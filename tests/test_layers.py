@@ -405,3 +405,23 @@ def test_no_module_over_800_lines():
         if (n := len(p.read_text().splitlines())) > 800
     }
     assert not long, f"modules over 800 lines: {long}"
+
+
+def test_every_relative_import_names_a_module_of_the_package():
+    """After a module moves, an import inside a function still naming its old neighbour
+    fails only when that function runs: every relative import is checked here."""
+    wrong = []
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC.parent).with_suffix("").parts
+        name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
+        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = SRC.parent.joinpath(*up, *(node.module or "").split("."))
+                template = "_numerics/engine" in path.as_posix() and node.module == "model"
+                if template:  # the engine's template: .model is the plant bound at load
+                    continue
+                if not (target.with_suffix(".py").is_file() or (target / "__init__.py").is_file()):
+                    wrong.append(f"{path.relative_to(SRC)}:{node.lineno}")
+    assert not wrong, f"relative imports of no module: {wrong}"

@@ -86,9 +86,9 @@ def _animate(path, fps, overwrite, duration, figure, strip, blit=False, progress
     run plays faster (the title shows its time)."""
     import warnings
 
-    from .outputs import check_animation_path, writing
-    from .progress import Progress
-    from .validate import check_number
+    from ..outputs import check_animation_path, writing
+    from ..progress import Progress
+    from ..validate import check_number
 
     path = check_animation_path(path, overwrite=overwrite)
     ext = path.suffix.lower()
@@ -142,7 +142,7 @@ def animate_joint(traj, path, joint=None, fps=25, overwrite=False, progress=None
     their pressure, a slack muscle's cable dashed) beside theta and P_AM against time (see
     :func:`_animate`; the fallback for MP4 is the time plot; ``progress`` as
     :class:`pamjoint.progress.Progress` takes it, in frames). Returns the path written."""
-    from .model.joint import Joint
+    from ..model.joint import Joint
 
     joint = traj.joint if joint is None else joint
     joint = Joint.paper() if joint is None else joint
@@ -163,7 +163,7 @@ def joint_pose(traj, joint, times):
     """At each of ``times``: theta, P_AM, whether the valve feeds the high line, and each
     muscle's drawn length and outer diameter [m] and whether it is slack (a slack muscle
     keeps the length where it went slack; D from its volume, V = pi D^2 L/4)."""
-    from .model.muscle import volume
+    from ..model.muscle import volume
 
     theta = np.interp(times, traj.t, traj.theta)
     p = np.interp(times, traj.t, traj.p_activation)
@@ -319,7 +319,7 @@ def _write_gif(fig, draw, n, fps, path, blit=False, report=None):
 def plot_gait_map(ds, ax=None):
     """A gait atlas over (delta_p, width): speed as colour, contours of the largest
     multiplier, unstable and failed settings marked. Returns the axes."""
-    from .errors import ParameterError
+    from ..errors import ParameterError
 
     if set(ds["speed"].dims) != {"delta_p", "width"}:
         raise ParameterError("plot_gait_map needs a gait atlas over delta_p and width")

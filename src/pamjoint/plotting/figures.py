@@ -24,7 +24,7 @@ def save_figure(axes, path, dpi=120, *, overwrite: bool = False) -> Path:
     """Save the figure that holds ``axes`` (one Axes or an array of them) to an image file
     (whole, and recorded as pamjoint's so that a later run may replace it while nobody
     changed it: :mod:`pamjoint.outputs`) and close it."""
-    from .outputs import check_figure_path, writing
+    from ..outputs import check_figure_path, writing
 
     path = check_figure_path(path, overwrite=overwrite)
     fig = np.ravel(axes)[0].figure
@@ -193,8 +193,8 @@ def plot_atlas(ds, axes=None, levels=10, envelope=None):
     Extra dimensions are reduced to their first value (select with ``ds.sel`` first to
     choose another); the title names the slice drawn. Returns the 2 x 2 array of axes.
     """
-    from .errors import ParameterError
-    from .status import OK
+    from ..errors import ParameterError
+    from ..status import OK
 
     if "p_nominal" not in ds.dims or "delta_p" not in ds.dims:
         raise ParameterError("plot_atlas needs p_nominal and delta_p as dimensions of the atlas")
@@ -399,8 +399,8 @@ def plot_response(
 def plot_amplitude_vs_width(ds, ax=None):
     """The paper's Fig. 5: Theta_F against dt, one line per P_N, from an atlas over
     ``width`` and ``p_nominal`` (at one dP). Invalid points are left out."""
-    from .errors import ParameterError
-    from .status import OK
+    from ..errors import ParameterError
+    from ..status import OK
 
     if "width" not in ds.dims or "p_nominal" not in ds.dims:
         raise ParameterError("plot_amplitude_vs_width needs width and p_nominal as dimensions")
@@ -434,7 +434,7 @@ def plot_pneumatics(study, ds=None, axes=None):
     (b), from an atlas ``ds``, the pneumatic power each working-area cycle draws against
     the mechanical power Q it dissipates, with lines of constant efficiency. Returns the
     axes."""
-    from .status import OK
+    from ..status import OK
 
     plt = load_pyplot()
     if axes is None:

@@ -27,7 +27,7 @@ _BOUNDARY_STYLE = {  # kind: (colour, line style, label)
 def plot_branch(branch, y="amplitude_deg", ax=None, save=None, overwrite=False):
     """A branch: ``y`` (a variable of ``branch.ds``, or a section coordinate index) against
     the parameter; stable solid, unstable dashed, special points marked. Returns the axes."""
-    from .errors import ParameterError
+    from ..errors import ParameterError
 
     plt = load_pyplot()
     if ax is None:
