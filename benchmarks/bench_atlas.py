@@ -58,7 +58,8 @@ def per_valid_point(ds, wall):
 def steps_per_period(joint, pulses):
     """Mean (accepted, rejected, switches) of one period at the cycle of each pulse, with
     the variational columns Newton integrates."""
-    ws, out, _, _, tally, rec0, _ = new_workspaces()
+    work = new_workspaces()
+    ws, out, tally, rec0 = work.ws, work.out, work.tally, work.rec0
     counts = []
     for pulse in pulses:
         cycle = pj.find_limit_cycle(pulse, joint=joint)

@@ -201,7 +201,8 @@ def test_grazing_is_continuous():
 
     pulse = pj.Pulse(187692.3076923077, 121538.46153846153, 0.1)
     par = pack_one(pj.Joint(), pulse)
-    ws, out, y, _, tally, rec0, _ = new_workspaces()
+    work = new_workspaces()
+    ws, out, y, tally, rec0 = work.ws, work.out, work.y, work.tally, work.rec0
     thetas = np.linspace(0.5108, 0.5120, 25)
     d = []
     for th in thetas:
@@ -272,7 +273,8 @@ def _one_period(joint, pulse):
 
     cycle = pj.find_limit_cycle(pulse, joint=joint)
     par = pack_one(joint, pulse)
-    ws, out, y, _, tally, rec0, _ = new_workspaces()
+    work = new_workspaces()
+    ws, out, y, tally, rec0 = work.ws, work.out, work.y, work.tally, work.rec0
     y[:2] = cycle.amplitude_rad, cycle.p_activation
     n = int(par[layout.P_NBASE]) + 5 * int(par[layout.P_ND])
     assert cycles_for(par).return_map(y, par, n, ws, out, tally, rec0) == 0

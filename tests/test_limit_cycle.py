@@ -106,7 +106,8 @@ def test_sensitivities_match_finite_differences(paper_cycle, joint):
     from pamjoint._numerics.pack import cycles_for, new_workspaces, pack_one
 
     c = paper_cycle
-    ws, out, y, _, tally, rec0, _ = new_workspaces()
+    work = new_workspaces()
+    ws, out, y, tally, rec0 = work.ws, work.out, work.y, work.tally, work.rec0
 
     def theta1(pulse):
         par = pack_one(joint, pulse)

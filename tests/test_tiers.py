@@ -69,7 +69,8 @@ def test_the_interpreted_path_solver_and_integrator_give_the_compiled_numbers():
         results, np.zeros(MMAX), np.zeros(1),
     )  # fmt: skip
     np.testing.assert_allclose(twin[6], compiled[6], rtol=1e-12, atol=0.0)  # the results
-    ws, _, _, _, tally, rec0, _ = new_workspaces()
+    work = new_workspaces()
+    ws, tally, rec0 = work.ws, work.tally, work.rec0
     x = np.zeros(ws.shape[1])
     x[:3] = 0.2, 0.0, 1.5e5
     times = np.linspace(0.0, 3.0, 40)

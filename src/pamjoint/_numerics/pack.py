@@ -11,7 +11,10 @@ import numpy as np
 
 from . import chambers, joint_plant, muscle_laws, valve_laws
 from . import layout as L
+from .codes import OK
 from .engine import kernels_for
+
+_OK = np.int64(OK)  # typed: the kernels' status argument is an int64
 
 NEWTON_ITER = L.NEWTON_ITER  # Newton iterations of a cycle's first attempt
 SWING_BUDGET = L.SWING_BUDGET  # periods of the swing before a setting is not-converged
@@ -37,30 +40,64 @@ def integrator_for(par):
     return kernels_for(par).integrator
 
 
-def new_workspaces():
-    """(ws, out, y, res, tally, rec0, nw) for the kernels, allocated once per caller."""
-    return (
-        np.zeros((L.NWS, L.NFULL)),
-        np.zeros(L.NOUT),
-        np.zeros(L.MMAX),
-        np.zeros(L.NRES),
-        np.zeros(L.NTALLY),
-        np.empty((0, L.REC_COLS)),
-        np.zeros((L.NNW, L.MMAX)),
-    )
+class Workspaces:
+    """The kernels' scratch arrays, allocated once per caller and reused call after call:
+    the integrator's stages and events (``ws``), a period's output (``out``), section
+    coordinates (``y``), a summary (``res``), step counts (``tally``), no recording
+    (``rec0``) and Newton's workspace (``nw``). Only the entry points of this module and
+    the kernels read them."""
+
+    __slots__ = ("ws", "out", "y", "res", "tally", "rec0", "nw")
+
+    def __init__(self):
+        self.ws = np.zeros((L.NWS, L.NFULL))
+        self.out = np.zeros(L.NOUT)
+        self.y = np.zeros(L.MMAX)
+        self.res = np.zeros(L.NRES)
+        self.tally = np.zeros(L.NTALLY)
+        self.rec0 = np.empty((0, L.REC_COLS))
+        self.nw = np.zeros((L.NNW, L.MMAX))
+
+
+def new_workspaces() -> Workspaces:
+    """The scratch arrays for the entry points below (one set per caller and thread)."""
+    return Workspaces()
 
 
 def one_period(work, m, par, y, n):
     """One period of the return map from section coordinates ``y`` (``m`` of them) with
     ``n`` integrated components, in the workspaces ``work`` (:func:`new_workspaces`):
     (status, y', d y'/d y, d y'/d(width, P_N, dP), period, the kernels' output)."""
-    ws, out, _, _, tally, rec0, _ = work
     y0 = np.zeros(SECTION_SIZE)
     y0[:m] = y
-    tally[:] = 0.0
-    st = int(cycles_for(par).return_map(y0, par, n, ws, out, tally, rec0))
-    y1, jac, cols, period = after_one_period(out, m)
-    return st, y1, jac, cols, period, out.copy()
+    work.tally[:] = 0.0
+    st = int(cycles_for(par).return_map(y0, par, n, work.ws, work.out, work.tally, work.rec0))
+    y1, jac, cols, period = after_one_period(work.out, m)
+    return st, y1, jac, cols, period, work.out.copy()
+
+
+def summary_at(work, par, y, out, nparam):
+    """The kernels' summary of the periodic orbit whose section point is ``y``, from the
+    output ``out`` of its period (:func:`one_period`) and ``nparam`` sensitivities to the
+    pulse (read it with :class:`Summary`)."""
+    res = np.zeros(RESULT_SIZE)
+    yy = np.zeros(SECTION_SIZE)
+    yy[: len(y)] = y
+    cycles_for(par).summarize(_OK, 0, par, yy, out, work.nw, res, nparam)
+    return res
+
+
+def free_run(par, state, times):
+    """(status, rows of the first three state components at ``times``) of the plant at
+    ``par`` run freely (no pulse started) from ``state``."""
+    work = Workspaces()
+    x = np.zeros(work.ws.shape[1])
+    x[: len(state)] = state
+    rows = np.empty((len(times), 3))
+    st = integrator_for(par).free_run(
+        x, np.asarray(times, float), par, work.ws, rows, work.tally, work.rec0
+    )
+    return int(st), rows
 
 
 def header(par, plant, nd, nsec, nev, rtol, max_steps, mass_flows):

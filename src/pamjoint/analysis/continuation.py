@@ -37,8 +37,6 @@ import numpy as np
 from .. import status as S
 from .._numerics import pack as _pack
 from .._numerics.pack import (
-    RESULT_SIZE,
-    SECTION_SIZE,
     Summary,
     base_size,
     integrated_size,
@@ -66,7 +64,6 @@ SPECIAL_KINDS = {  # the one table of special points: kind -> what happens there
 PULSE_COLUMNS = {"width": 0, "p_nominal": 1, "delta_p": 2}  # the kernels' parameter columns
 _RUN_AWAY = (S.OVERSTRETCHED, S.OVER_TOP)
 _NEWTON_TOL = 1e-12  # scaled step that ends the corrector (quadratic: the error is far below)
-_OK = np.int64(S.OK)  # typed: the kernels' status argument is an int64
 _NEWTON_ITER = 10
 MAX_TURN = 0.2  # rad between successive tangents
 _MAX_CORRECTION = 0.3  # corrector displacement over the step
@@ -175,11 +172,7 @@ class _Problem:
         """The kernels' summary (read it with Summary) at a fixed point with its
         evaluation."""
         par = self.par(lam)
-        _, _, _, res, _, _, nw = self.work
-        res = np.zeros(RESULT_SIZE)
-        yy = np.zeros(SECTION_SIZE)
-        yy[: self.m] = y
-        _pack.cycles_for(par).summarize(_OK, 0, par, yy, ev.out, nw, res, self.nparam)
+        res = _pack.summary_at(self.work, par, y[: self.m], ev.out, self.nparam)
         if self.iterate > 1:  # the multipliers of the iterated map
             eig = np.linalg.eigvals(ev.jac)
             summary = Summary(res)

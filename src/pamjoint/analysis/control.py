@@ -162,7 +162,7 @@ class ExactPulseWidthController(PulseWidthController):
         )
         self.cycle = cycle
         self._joint = cycle.joint if joint is None else joint
-        self._ws, self._out, self._y, _, self._tally, self._rec0, _ = _pack.new_workspaces()
+        self._work = _pack.new_workspaces()
         self._par = pack_one(self._joint, cycle.pulse)
         columns = section_size(self._par) + 1  # the section and the width
         self._n = integrated_size(self._par, columns)
@@ -174,14 +174,15 @@ class ExactPulseWidthController(PulseWidthController):
     def _next_peak(self, theta, width):
         """The next peak and its sensitivity to the width, from a peak theta."""
         set_width(self._par, max(width, 1e-6))
-        self._y[0] = theta
-        self._y[1] = self.cycle.p_activation
+        w = self._work
+        w.y[0] = theta
+        w.y[1] = self.cycle.p_activation
         st = _pack.cycles_for(self._par).return_map(
-            self._y, self._par, self._n, self._ws, self._out, self._tally, self._rec0
+            w.y, self._par, self._n, w.ws, w.out, w.tally, w.rec0
         )
         if st != 0:
             return math.nan, math.nan
-        y, _, along, _ = after_one_period(self._out, 1)
+        y, _, along, _ = after_one_period(w.out, 1)
         return y[0], along[0, 0]  # the peak and d peak / d width
 
     def _law(self, theta_peak: float) -> float:

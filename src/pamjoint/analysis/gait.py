@@ -20,7 +20,6 @@ from .._numerics import walkers as _w
 from .._numerics.pack import (
     SECTION_SIZE,
     Summary,
-    after_one_period,
     integrated_size,
     section_of,
     section_size,
@@ -544,17 +543,12 @@ def _step(run, width, samples, t0):
 
 
 # --- the step map from Python: period two ----------------------------------------------
-def _step_map(par, y, ws_tuple, jacobian=True):
-    """One step from y; (status, y', J) with J = d y'/d y (m x m)."""
-    ws, out, _, _, tally, rec0, _ = ws_tuple
+def _step_map(par, y, work, jacobian=True):
+    """One step from y; (status, y', J, period) with J = d y'/d y (m x m)."""
     m = section_size(par)
     n = integrated_size(par, m if jacobian else 0)
-    y0 = np.zeros(SECTION_SIZE)
-    y0[:m] = y
-    tally[:] = 0.0
-    st = _pack.cycles_for(par).return_map(y0, par, n, ws, out, tally, rec0)
-    y1, jac, _, period = after_one_period(out, m)
-    return int(st), y1, jac, period
+    st, y1, jac, _, period, _ = _pack.one_period(work, m, par, y, n)
+    return st, y1, jac, period
 
 
 @dataclass(frozen=True)

@@ -65,11 +65,7 @@ def free_response(p_nominal: float, times, theta0: float, omega0: float = 0.0, *
     check_number("p_nominal", p_nominal, "Pa", high=joint.p_max)
     pulse = Pulse(p_nominal, 1.0, 1e-3)  # dP and dt unused: no pulse is ever started
     par = pack_one(joint, pulse)
-    ws, _, _, _, tally, rec0, _ = _pack.new_workspaces()
-    x = np.zeros(ws.shape[1])
-    x[0], x[1], x[2] = theta0, omega0, p_nominal
-    out = np.empty((times.size, 3))
-    st = _pack.integrator_for(par).free_run(x, times, par, ws, out, tally, rec0)
+    st, out = _pack.free_run(par, (theta0, omega0, p_nominal), times)
     if st != 0:
         from ..status import by_code
 
