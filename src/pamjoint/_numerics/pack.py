@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import math
+from enum import IntEnum
 
 import numpy as np
 
@@ -38,6 +39,27 @@ def cycles_for(par):
 def integrator_for(par):
     """The integrator compiled for the plant ``par`` names."""
     return kernels_for(par).integrator
+
+
+class Start(IntEnum):
+    """How the path kernel (``solve_path``) starts each point of a chunk: its ``predict``
+    codes. Passed to the kernels as plain integers (an IntEnum member would be typed, and
+    compiled, as a type of its own)."""
+
+    SKIP = -1  # not computed (an invalid setting)
+    COLD = 0  # the kernels' own first guess
+    PREVIOUS = 1  # from the point before
+    LINE = 2  # extrapolated from the two before
+    PARABOLA = 3  # extrapolated from the three before
+    GUESS = 4  # from the guess given
+
+
+class Sensitivities(IntEnum):
+    """How many sensitivities of a cycle to its pulse the kernels carry (``nparam``)."""
+
+    NONE = 0  # a plant without a pulse (Garcia's walker)
+    WIDTH = 1  # d/d(width): an atlas's dead-beat gain
+    PULSE = 3  # d/d(width, P_N, dP): a cycle's, a gait's
 
 
 class Workspaces:

@@ -90,7 +90,8 @@ class _Problem:
         self.rtol = rtol
         self.model, self.pulse, self.kind = start.plant, start.pulse, start.kind
         self.y0 = start.section_point(rtol)
-        self.nparam = 3 if self.pulse is not None else 0
+        sens = _pack.Sensitivities
+        self.nparam = int(sens.PULSE if self.pulse is not None else sens.NONE)
         # the boundaries the plant names (the joint's: the slack, the working area, P_max
         # and the braid's run-away; a walker has none), and Newton's steps halved when
         # they pass its run-away limit

@@ -58,8 +58,6 @@ __all__ = [
     "simulate_walk",
 ]
 
-_NPARAM_PULSE = 3  # sensitivities to (width, P_N, dP)
-
 
 # --- gaits ------------------------------------------------------------------------------------
 @dataclass(frozen=True)
@@ -269,7 +267,7 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
         g[:m] = guess
     else:
         g[0] = -1.0
-    nparam = _NPARAM_PULSE if pulse is not None else 0
+    nparam = int(_pack.Sensitivities.PULSE if pulse is not None else _pack.Sensitivities.NONE)
     res = _pack.cycles_for(par).solve_one(par, g, nparam, 1e-10, max_iter, swing_budget)
     code = int(Summary(res).status)
     if S.by_code(code).kind != "cycle":

@@ -296,7 +296,8 @@ def _guess_vector(guess, pulse):
 
 def solve(par, guess, *, xtol=1e-10, max_iter=_pack.NEWTON_ITER, swing_budget=_pack.SWING_BUDGET):
     """Run the compiled solver at one setting; returns the result vector (read it with Summary)."""
-    return _pack.cycles_for(par).solve_one(par, guess, 3, xtol, max_iter, swing_budget)
+    nparam = int(_pack.Sensitivities.PULSE)
+    return _pack.cycles_for(par).solve_one(par, guess, nparam, xtol, max_iter, swing_budget)
 
 
 def find_limit_cycle(

@@ -219,10 +219,11 @@ class _Grid:
         # along a row: extrapolate from up to three previous points; a new row starts from
         # the end of the previous one (the serpentine path)
         pos = np.arange(flat.size) % self.inner
-        predict = np.minimum(pos, 3).astype(np.int64)
-        predict[pos == 0] = 1
-        predict[0] = 0
-        predict[~valid] = -1
+        start = _pack.Start
+        predict = np.minimum(pos, start.PARABOLA).astype(np.int64)
+        predict[pos == 0] = start.PREVIOUS
+        predict[0] = start.COLD
+        predict[~valid] = start.SKIP
         return pars, predict, flat
 
 
@@ -243,7 +244,14 @@ def _solve_chunk(pars, predict, stop=None, interpret=True):
     results = empty_results(pars.shape[0])
     stop = np.zeros(1) if stop is None else stop
     solve = _pack.cycles_for(pars).solve_path
-    args = (pars, predict, 1, 1e-10, _pack.NEWTON_ITER, _pack.SWING_BUDGET)
+    args = (
+        pars,
+        predict,
+        int(_pack.Sensitivities.WIDTH),
+        1e-10,
+        _pack.NEWTON_ITER,
+        _pack.SWING_BUDGET,
+    )
     args += (results, _NO_GUESS, stop)
     if interpret and pars.shape[0] <= INTERPRETED_POINTS:
         solve(*args)
