@@ -332,7 +332,7 @@ def test_the_heavy_library_check_can_fail():
 
 
 def test_the_architecture_page_names_every_module_of_the_layers():
-    page = (SRC.parent.parent / "docs" / "architecture.md").read_text()
+    page = (Path(__file__).resolve().parent.parent / "docs" / "architecture.md").read_text()
     for folder in LAYERED:
         for path in sorted((SRC / folder).glob("[!_]*.py")):
             assert f"`{path.stem}`" in page, f"docs/architecture.md does not name {path}"
