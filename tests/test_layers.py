@@ -67,27 +67,36 @@ def _node(name: str) -> str:
     return ".".join(parts[:3] if len(parts) > 2 and parts[1] in LAYERED else parts[:2])
 
 
+def _imports_from():
+    """(path, module name, import node, the module it imports from, absolute) for every
+    ``from ... import`` in the package, relative ones resolved."""
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC.parent).with_suffix("").parts
+        name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
+        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    yield path, name, node, ".".join(up + ([node.module] if node.module else []))
+                else:
+                    yield path, name, node, node.module or ""
+
+
 def _module_graph() -> dict:
     """pamjoint's modules (nodes as :func:`_node` says) and the others each imports,
     function-level imports included."""
     graph = {}
-    for path in SRC.rglob("*.py"):
-        if "firmware" in path.parts:
+    for path, name, node, target in _imports_from():
+        if "firmware" in path.parts or not node.level:
             continue
-        rel = path.relative_to(SRC.parent).with_suffix("").parts
-        name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
-        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
         first = _node(name)
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.level:
-                base = package.split(".")[: len(package.split(".")) - node.level + 1]
-                target = ".".join(base + ([node.module] if node.module else []))
-                modules = not node.module or target in LAYERED_PACKAGES  # from ..model import x
-                targets = [target + "." + a.name for a in node.names] if modules else [target]
-                for t in targets:
-                    other = _node(t)
-                    if other != first and other != "pamjoint" and other not in LAYERED_PACKAGES:
-                        graph.setdefault(first, set()).add(other)
+        modules = not node.module or target in LAYERED_PACKAGES  # from ..model import x
+        targets = [target + "." + a.name for a in node.names] if modules else [target]
+        for t in targets:
+            other = _node(t)
+            if other != first and other != "pamjoint" and other not in LAYERED_PACKAGES:
+                graph.setdefault(first, set()).add(other)
     return graph
 
 
@@ -355,20 +364,8 @@ def test_the_kernels_hold_codes_not_sentences():
 def _private_imports() -> list[tuple[str, str]]:
     """(importing module, imported name) for every import of another module's ``_name``."""
     found = []
-    for path in SRC.rglob("*.py"):
-        rel = path.relative_to(SRC.parent).with_suffix("").parts
-        name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
-        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(path.read_text())):
-            if not isinstance(node, ast.ImportFrom):
-                continue
-            if not (node.level or (node.module or "").startswith("pamjoint")):
-                continue
-            if node.level:
-                up = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join(up + ([node.module] if node.module else []))
-            else:
-                base = node.module
+    for _, name, node, base in _imports_from():
+        if node.level or base.startswith("pamjoint"):
             for alias in node.names:
                 if alias.name.startswith("_") and not alias.name.startswith("__"):
                     found.append((name, f"{base}.{alias.name}"))
@@ -411,17 +408,12 @@ def test_every_relative_import_names_a_module_of_the_package():
     """After a module moves, an import inside a function still naming its old neighbour
     fails only when that function runs: every relative import is checked here."""
     wrong = []
-    for path in SRC.rglob("*.py"):
-        rel = path.relative_to(SRC.parent).with_suffix("").parts
-        name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
-        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.level:
-                up = package.split(".")[: len(package.split(".")) - node.level + 1]
-                target = SRC.parent.joinpath(*up, *(node.module or "").split("."))
-                template = "_numerics/engine" in path.as_posix() and node.module == "model"
-                if template:  # the engine's template: .model is the plant bound at load
-                    continue
-                if not (target.with_suffix(".py").is_file() or (target / "__init__.py").is_file()):
-                    wrong.append(f"{path.relative_to(SRC)}:{node.lineno}")
+    for path, _, node, target in _imports_from():
+        if not node.level:
+            continue
+        if "_numerics/engine" in path.as_posix() and node.module == "model":
+            continue  # the engine's template: .model is the plant bound at load
+        file = SRC.parent.joinpath(*target.split("."))
+        if not (file.with_suffix(".py").is_file() or (file / "__init__.py").is_file()):
+            wrong.append(f"{path.relative_to(SRC)}:{node.lineno}")
     assert not wrong, f"relative imports of no module: {wrong}"
