@@ -300,11 +300,15 @@ def _reads_the_layout(path: Path) -> bool:
 
 def test_no_module_outside_the_kernels_reads_their_layout():
     """The Python side reads the kernels' vectors by name (pamjoint._numerics.pack,
-    pamjoint._numerics.stepping), never by offset."""
+    pamjoint._numerics.stepping), never by offset; the kernels' own sources (a muscle
+    law's compiled parts among them) do."""
+    from pamjoint._numerics import kernel_sources
+
+    compiled = set(kernel_sources())
     readers = sorted(
         ".".join(path.relative_to(SRC).with_suffix("").parts)
         for path in SRC.rglob("*.py")
-        if "_numerics" not in path.parts and _reads_the_layout(path)
+        if "_numerics" not in path.parts and path not in compiled and _reads_the_layout(path)
     )
     assert not readers, f"these read the kernels' layout: {readers}"
 

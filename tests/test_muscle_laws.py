@@ -137,7 +137,7 @@ def test_fit_muscle_command(tmp_path):
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     assert d["model"] == "sarosi" and d["rms_force_error_n"] < 0.013
-    assert set(pj.model.joint.SAROSI) <= set(d) and d["max_force_n"] > 30
+    assert set(pj.model.muscle.law("sarosi").fitted) <= set(d) and d["max_force_n"] > 30
     fitted = pj.Joint.from_toml(out)
     assert fitted.muscle_model == "sarosi" and fitted.nominal_length == 0.085
     res = CliRunner().invoke(

@@ -24,7 +24,7 @@ _PACKAGE = Path(__file__).resolve().parent.parent
 _KERNEL_SOURCES = (
     "_numerics/*.py",
     "_numerics/engine/*.py",
-    "model/muscle.py",
+    "model/muscle/*.py",
     "model/valve.py",
 )
 # Python only: an edit there needs no recompilation
@@ -112,7 +112,8 @@ def _module_of(path: Path, root: Path) -> str:
 def sources_of(origins, root: Path = _PACKAGE) -> list[Path]:
     """The kernel sources compiled functions defined in ``origins`` ((source file, module
     name) pairs) depend on: those files, and every kernel source (:func:`kernel_sources`)
-    they import, transitively."""
+    they import, transitively; a package of laws (``model/muscle/``) brings every module
+    of it, which it imports by listing its folder."""
     allowed = set(kernel_sources(root))
     seen, todo = set(), [(Path(f), m) for f, m in origins]
     while todo:
@@ -120,10 +121,12 @@ def sources_of(origins, root: Path = _PACKAGE) -> list[Path]:
         if path in seen:
             continue
         seen.add(path)
-        for name in _imported(path, module):
-            found = _file_of(name, root)
-            if found is not None and found in allowed and found not in seen:
-                todo.append((found, _module_of(found, root)))
+        found = [_file_of(name, root) for name in _imported(path, module)]
+        if path.name == "__init__.py" and "_numerics" not in path.relative_to(root).parts:
+            found += sorted(path.parent.glob("*.py"))  # a package of laws imports them all
+        for f in found:
+            if f is not None and f in allowed and f not in seen:
+                todo.append((f, _module_of(f, root)))
     return sorted(seen)
 
 
@@ -150,10 +153,11 @@ class _KernelSetLocator:
     _origin = ()
 
     def get_source_stamp(self):
+        from ..model.muscle import outside_stamp
         from .engine import set_origins
 
         origins = set_origins(self._set) if self._set else None
-        return sources_stamp(self._origin if origins is None else origins)
+        return sources_stamp(self._origin if origins is None else origins) + outside_stamp()
 
     def get_disambiguator(self):
         base = super().get_disambiguator()

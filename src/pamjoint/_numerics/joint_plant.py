@@ -3,7 +3,7 @@
 Dynamic state (theta, omega, P_AM); muscle 2 stays at P_N. The mode bits say whether the
 valve connects the high line and whether each muscle is taut: inside a segment the vector
 field is smooth (a taut muscle keeps its formula), and crossing ``g(L) = 0`` (on a cable,
-``F(L, P) = 0``: the Sarosi and tabulated laws) is a located event that toggles the bit.
+``F(L, P) = 0``: the laws on a cable) is a located event that toggles the bit.
 Both sides agree on the state and the field there, so the saltation matrix is the
 identity.
 

@@ -51,9 +51,10 @@ P_YSCALE = P_PROJ + MMAX  # Newton's scale of each section coordinate
 P_YCOLD = P_YSCALE + MMAX  # where a swing starts when there is no better guess
 P_YPRES = P_YCOLD + MMAX  # 1 for a section coordinate that is a pressure (moves with P_N)
 P_BLOCK = P_YPRES + MMAX  # start of the plant's own block
-P_TABLE = P_BLOCK + 64  # a tabulated muscle law's curves (after the plants' blocks)
+P_LAW = P_BLOCK + 64  # the muscle law's coefficients (after the plants' blocks)
 TABLE_TERMS = 12  # the most terms of a tabulated law's Chebyshev series
-NPAR = P_TABLE + 3 + 2 * (2 * TABLE_TERMS + 6)
+LAW_SIZE = 3 + 2 * (2 * TABLE_TERMS + 6)  # what the largest law (a tabulated one) needs
+NPAR = P_LAW + LAW_SIZE
 
 # --- quadratures (offsets from nd) -----------------------------------------------------
 Q_WORK = 0  # eq. (10): integral of P_AM dV_1 (joint); muscle work (walker)
@@ -183,12 +184,8 @@ J_L0 = _b + 5  # rest length b/sqrt(3)
 J_B = _b + 6  # thread length
 J_DAMP = _b + 7  # 2 beta omega_B, eq. (8)
 J_DDAMP = _b + 8  # d J_DAMP / d P_N
-J_MUSCLE = _b + 9  # muscle law
-J_M_AREA = _b + 10  # Chou-Hannaford: b^2/(4 pi n^2); Tondu-Lopez: pi r_0^2
-J_TL_A = _b + 11
-J_TL_C = _b + 12
-J_TL_K = _b + 13
-J_TL_L0 = _b + 14  # Tondu-Lopez reference length l_0 (the mounted length)
+J_MUSCLE = _b + 9  # the muscle law's tag (its coefficients: from P_LAW)
+J_CABLE = _b + 10  # 1: the law hangs on a cable (slack where F <= 0), 0: a braid law
 J_VCOEF = _b + 15  # 1/(4 pi n^2) of the volume V(L)
 J_TH_SLACK = _b + 16  # muscle 1 is slack below this angle, muscle 2 above its negative
 J_TH_BRAID = _b + 17  # muscle 1 reaches its thread length at this angle
@@ -209,14 +206,6 @@ J_RT = _b + 31  # R_gas T_gas
 J_XLAM = _b + 32
 J_INV_XLAM = _b + 33  # 1 / x_lam
 J_INV_1MBC = _b + 34  # 1 / (1 - b_c)
-# the Sarosi law's coefficients share the braid laws' slots (one law per joint)
-J_SA_A = J_M_AREA  # [m^2]
-J_SA_B = J_TL_A  # [N]
-J_SA_C = J_TL_C
-J_SA_D = J_TL_K  # [m^2]
-J_SA_LN = J_TL_L0  # nominal length l_N [m]
-J_SA_E = _b + 35  # [m^2]
-J_SA_F = _b + 36  # [N]
 
 # --- a walker's block (after the joint's, which the compass walker's hip uses) ----------
 _w = P_BLOCK + 40
@@ -234,21 +223,6 @@ W_IMP_B11 = _w + 10
 W_IMP_B12 = _w + 11
 W_IMP_C = _w + 12
 
-MUSCLE_CHOU_HANNAFORD = 0
-MUSCLE_TONDU_LOPEZ = 1
-MUSCLE_SAROSI = 2
-MUSCLE_TABULATED = 3  # laws from MUSCLE_SAROSI on hang on a cable: slack where F <= 0
-
-# --- a tabulated muscle law: F = P G(L) + H(L), Chebyshev series over the measured L ----
-T_LO = P_TABLE  # the shortest measured length [m]
-T_HI = P_TABLE + 1  # the longest [m]
-T_COUNT = P_TABLE + 2  # the series' number of terms
-T_G = P_TABLE + 3  # G's coefficients [m^2]
-T_GD = T_G + TABLE_TERMS  # dG/dt's
-T_GE = T_GD + TABLE_TERMS  # (G, G', G'') at the shortest, then at the longest length
-T_H = T_GE + 6  # H's coefficients [N]
-T_HD = T_H + TABLE_TERMS
-T_HE = T_HD + TABLE_TERMS
 VALVE_RC = 0
 VALVE_ISO6358 = 1
 VOLUME_CONSTANT = 0

@@ -1,156 +1,89 @@
-"""The muscle's force law as a submodel of the kernels: the four laws of
-:mod:`pamjoint.model.muscle` compiled, their packing into the joint's block, and the events a
-muscle brings (slack, at its thread length).
+"""The muscle's force law as a submodel of the kernels: the laws of
+:mod:`pamjoint.model.muscle` dispatched on their tags, their packing into the joint's
+block, and the events a muscle brings (slack, at its thread length).
 
-A braid law (Chou-Hannaford, Tondu-Lopez) gives F = P g(u); a law on a cable (Sarosi, a
-tabulated law) gives F = P g(u) + h(u) and is slack wherever F <= 0. ``u`` is the muscle's
-stretch beyond its rest length L_0 (u = U_0 +- r theta, eq. 6).
+A braid law gives F = P g(u); a law on a cable gives F = P g(u) + h(u) and is slack
+wherever F <= 0. ``u`` is the muscle's stretch beyond its rest length L_0 (u = U_0 +- r
+theta, eq. 6). The dispatch is built from the registry, again at each registration until
+the first kernel set is loaded (:func:`_dispatch`): a chain of small compiled functions,
+one per law, each calling its law's ``parts`` when ``par[J_MUSCLE]`` is its tag.
 """
-
-import numpy as np
 
 from ..model import muscle as _m
 from . import kernel
 from .layout import (
-    J_L0,
-    J_M_AREA,
+    J_CABLE,
     J_MUSCLE,
     J_RADIUS,
-    J_SA_A,
-    J_SA_B,
-    J_SA_C,
-    J_SA_D,
-    J_SA_E,
-    J_SA_F,
-    J_SA_LN,
     J_TH_BRAID,
     J_TH_SLACK,
-    J_TL_A,
-    J_TL_C,
-    J_TL_K,
-    J_TL_L0,
     J_U0,
     MODE_TAUT1,
     MODE_TAUT2,
-    MUSCLE_CHOU_HANNAFORD,
-    MUSCLE_SAROSI,
-    MUSCLE_TABULATED,
-    MUSCLE_TONDU_LOPEZ,
-    T_COUNT,
-    T_G,
-    T_GD,
-    T_GE,
-    T_H,
-    T_HD,
-    T_HE,
-    T_HI,
-    T_LO,
 )
-
-ch_area = kernel(_m.chou_hannaford_area)
-ch_area_dstrain = kernel(_m.chou_hannaford_area_dstrain)
-tl_area = kernel(_m.tondu_lopez_area)
-tl_area_dcontraction = kernel(_m.tondu_lopez_area_dcontraction)
-sa_area = kernel(_m.sarosi_area)
-sa_area_dcontraction = kernel(_m.sarosi_area_dcontraction)
-sa_rubber = kernel(_m.sarosi_rubber)
-sa_rubber_dcontraction = kernel(_m.sarosi_rubber_dcontraction)
-tabulated_curve = kernel(_m.tabulated_curve)
 
 
 def pack(par, joint) -> None:
-    """The law's tag and coefficients into the joint's block of ``par`` (rows)."""
-    if joint.muscle_model == "chou-hannaford":
-        par[:, J_MUSCLE] = MUSCLE_CHOU_HANNAFORD
-        par[:, J_M_AREA] = joint.force_coefficient
-    elif joint.muscle_model == "sarosi":
-        par[:, J_MUSCLE] = MUSCLE_SAROSI
-        for slot, name in (
-            (J_SA_A, "a"),
-            (J_SA_B, "b"),
-            (J_SA_C, "c"),
-            (J_SA_D, "d"),
-            (J_SA_E, "e"),
-            (J_SA_F, "f"),
-        ):
-            par[:, slot] = getattr(joint, f"sarosi_{name}")
-        par[:, J_SA_LN] = joint.nominal_length
-    elif joint.muscle_model == "tabulated":
-        par[:, J_MUSCLE] = MUSCLE_TABULATED
-        t = joint.table
-        par[:, T_LO] = t.shortest
-        par[:, T_HI] = t.longest
-        par[:, T_COUNT] = t.count
-        curves = (T_G, t.g), (T_GD, t.g_derivative), (T_GE, t.g_ends)
-        curves += (T_H, t.h), (T_HD, t.h_derivative), (T_HE, t.h_ends)
-        for slot, values in curves:
-            par[:, slot : slot + len(values)] = values
-    else:
-        area, a, c = joint.tondu_lopez_constants
-        par[:, J_MUSCLE] = MUSCLE_TONDU_LOPEZ
-        par[:, J_M_AREA] = area
-        par[:, J_TL_A] = a
-        par[:, J_TL_C] = c
-        par[:, J_TL_K] = joint.end_effect
-        par[:, J_TL_L0] = joint.mounted_length
+    """The law's tag, its cable flag and its coefficients into the joint's block of
+    ``par`` (rows)."""
+    law = joint.law
+    par[:, J_MUSCLE] = law.tag
+    par[:, J_CABLE] = 1.0 if law.on_cable else 0.0
+    law.pack(par, joint)
 
 
 @kernel
+def _no_law(u, par):
+    """A tag no law has (never packed): nothing pulls."""
+    return 0.0, 0.0, 0.0, 0.0
+
+
+def _link(tag, parts, rest):
+    @kernel
+    def law_parts(u, par):
+        if par[J_MUSCLE] == tag:
+            return parts(u, par)
+        return rest(u, par)
+
+    return law_parts
+
+
+def _dispatch(laws):
+    """(u, par) -> (g, dg/du, h, dh/du) of the law ``par`` names, among ``laws``."""
+    chain = _no_law
+    for law in reversed(laws):
+        chain = _link(float(law.tag), _m.compiled_parts(law), chain)
+    return chain
+
+
+def _rebuild(laws) -> None:
+    """The dispatch over ``laws``, bound as ``muscle_parts`` (the functions that call it
+    find it there when they are compiled: after the registry is sealed)."""
+    globals()["muscle_parts"] = _dispatch(laws)
+
+
+muscle_parts = _no_law
+_m.on_register(_rebuild)
+
+
+@kernel(inline="always")
 def muscle_area(u, par):
     """(g, dg/du) of a taut muscle on a braid law stretched by u: F = P g."""
-    if par[J_MUSCLE] == MUSCLE_CHOU_HANNAFORD:
-        l0 = par[J_L0]
-        e = u / l0
-        return ch_area(e, par[J_M_AREA]), ch_area_dstrain(e, par[J_M_AREA]) / l0
-    lref = par[J_TL_L0]
-    cr = (par[J_U0] - u) / lref  # contraction ratio 1 - L/l_0 with L = L_0 + u
-    g = tl_area(cr, par[J_M_AREA], par[J_TL_A], par[J_TL_C], par[J_TL_K])
-    return g, -tl_area_dcontraction(cr, par[J_M_AREA], par[J_TL_A], par[J_TL_K]) / lref
-
-
-# a curve's slots (series, derivative, ends), typed: literal arguments would compile again
-_G_SLOTS = np.array([T_G, T_GD, T_GE], dtype=np.int64)
-_H_SLOTS = np.array([T_H, T_HD, T_HE], dtype=np.int64)
-
-
-@kernel
-def _table(length, par, slots):
-    """One curve of a tabulated law at a muscle length, and its derivative."""
-    n = int(par[T_COUNT])
-    series, derivative, ends = slots[0], slots[1], slots[2]
-    return tabulated_curve(
-        length,
-        par[T_LO],
-        par[T_HI],
-        n,
-        par[series : series + n],
-        par[derivative : derivative + n],
-        par[ends : ends + 6],
-    )
+    g, dg, _, _ = muscle_parts(u, par)
+    return g, dg
 
 
 @kernel(inline="always")
 def on_cable(par) -> bool:
     """True for the laws that hang on a cable (slack where F <= 0, at any pressure)."""
-    return par[J_MUSCLE] >= MUSCLE_SAROSI
+    return par[J_CABLE] != 0.0
 
 
-@kernel
+@kernel(inline="always")
 def cable_parts(u, par):
     """(g, dg/du, h, dh/du) of a taut muscle on a cable (see on_cable) stretched by u:
-    F = P g(u) + h(u), h the force at zero gauge pressure (the rubber's). Apart from
-    muscle_area, so that the braid laws' path stays as small as it was."""
-    if par[J_MUSCLE] == MUSCLE_TABULATED:  # G(L), H(L) with L = L_0 + u
-        g, dg = _table(par[J_L0] + u, par, _G_SLOTS)
-        h, dh = _table(par[J_L0] + u, par, _H_SLOTS)
-        return g, dg, h, dh
-    ln = par[J_SA_LN]
-    kappa = (ln - par[J_L0] - u) / ln  # contraction from the nominal length
-    a, c, d = par[J_SA_A], par[J_SA_C], par[J_SA_D]
-    g = sa_area(kappa, a, c, d, par[J_SA_E])
-    h = sa_rubber(kappa, par[J_SA_B], c, par[J_SA_F])
-    dg = -sa_area_dcontraction(kappa, a, c, d) / ln
-    return g, dg, h, -sa_rubber_dcontraction(kappa, par[J_SA_B], c) / ln
+    F = P g(u) + h(u), h the force at zero gauge pressure (the rubber's)."""
+    return muscle_parts(u, par)
 
 
 @kernel

@@ -14,7 +14,8 @@ import numpy as np
 from .._numerics import pack as _pack
 from .._numerics.pack import pack_one
 from ..errors import ParameterError
-from ..model.joint import FIELDS, SAROSI, Joint, Pulse
+from ..model import muscle
+from ..model.joint import FIELDS, Joint, Pulse
 from ..model.measurement import (
     COLUMNS,
     KINDS,
@@ -27,7 +28,6 @@ from ..model.measurement import (
     load,
     peaks_of,
 )
-from ..model.muscle import sarosi_area, sarosi_rubber
 from ..validate import check_instance, check_number, check_path, format_value
 from .compare import Comparison, compare  # noqa: F401 (pj.identify.compare, as before)
 
@@ -328,8 +328,9 @@ def _law_curves(joint, grid, pressures):
     """A law's force along ``grid`` at each pressure; NaN where a tabulated law has no
     measurement (shorter than its shortest row that pulls)."""
     inside = np.ones(grid.size, bool)
-    if joint.muscle_model == "tabulated":
-        inside = (grid >= joint.table.shortest) & (grid <= joint.table.longest)
+    measured = joint.law.measured(joint)
+    if measured is not None:
+        inside = (grid >= measured[0]) & (grid <= measured[1])
     out = np.full((pressures.size, grid.size), np.nan)
     for k, p in enumerate(pressures):
         out[k, inside] = joint.muscle_force(grid[inside], np.full(inside.sum(), p))
@@ -347,28 +348,6 @@ def _law_figures(fit) -> dict:
     }
 
 
-# what each law can fit, and what it fits by default
-MUSCLE_FREE = {
-    "chou-hannaford": ("thread_length", "turns"),
-    "tondu-lopez": ("thread_length", "turns", "end_effect"),
-    "sarosi": SAROSI,  # all six together (linear in five of them)
-    "tabulated": (),  # the stretch test's own force surface (pamjoint.model.muscle_table)
-}
-_TERMS_OF_THE_TABLE = 99  # sorts the tabulated law last: it has the most coefficients
-
-
-def _muscle_start(L, P, F, joint):
-    """b and n from the closed-form linear fit of eq. (5) on relative errors:
-    F/P = 3 L^2/(4 pi n^2) - b^2/(4 pi n^2)."""
-    A = np.column_stack([L**2, -np.ones_like(L)]) * (P / F)[:, None]
-    (a, c), *_ = np.linalg.lstsq(A, np.ones_like(F), rcond=None)
-    return {
-        "turns": math.sqrt(3 / (4 * math.pi * a)) if a > 0 else joint.turns,
-        "thread_length": math.sqrt(3 * c / a) if a > 0 and c > 0 else joint.thread_length,
-        "end_effect": 1.0,  # the Tondu-Lopez law with k = 1 is eq. (5)
-    }
-
-
 def _mounted_at_nominal(joint: Joint, nominal_length: float) -> Joint:
     """The joint with muscles of another nominal length l_N, mounted at it as a data
     sheet's muscle is (:func:`pamjoint.model.presets.muscle_from_datasheet`): the braid's thread,
@@ -382,14 +361,6 @@ def _mounted_at_nominal(joint: Joint, nominal_length: float) -> Joint:
         thread_length=s * joint.thread_length,
         pre_elongation=s * joint.pre_elongation,
         muscle_volume=s * joint.muscle_volume,
-    )
-
-
-def _nominal_question(joint):
-    """The advice of a law that does not fit where the joint mounts the muscle."""
-    return (
-        f"is {joint.nominal_length:g} m this muscle's nominal length? (give it: "
-        f"--nominal-length, nominal_length=; the muscle is mounted at it)"
     )
 
 
@@ -420,14 +391,15 @@ def fit_muscle(
 ) -> MuscleFit:
     """Fit a muscle law to a stretch test by least squares on relative force errors.
 
-    ``model`` is ``"chou-hannaford"`` (eq. 5; fits b and n), ``"tondu-lopez"`` (fits b,
-    n and the end-effect factor k), ``"sarosi"`` (the six coefficients of the empirical
-    law, on absolute force errors, with the contraction from the joint's
-    ``nominal_length``), or ``"auto"``: every law, the one kept whose RMS force error is
-    smallest once each coefficient is paid for (:func:`information_criterion`: six
-    coefficients must buy more than two); by default the joint's own law; ``free``
-    names a subset of one law's.
-    The start is the closed-form linear fit of eq. (5) (and k = 1). Other fields (the
+    ``model`` names a registered law (:mod:`pamjoint.model.muscle`), each fitting its own
+    coefficients: ``"chou-hannaford"`` (eq. 5; b and n), ``"tondu-lopez"`` (b, n and
+    the end-effect factor k), a law on a cable (its coefficients, on absolute force
+    errors, with the contraction from the joint's ``nominal_length``), ``"tabulated"``
+    (the file's own force surface); or ``"auto"``: every law, the one kept whose RMS
+    force error is smallest once each coefficient is paid for
+    (:func:`information_criterion`: six coefficients must buy more than two). By default
+    the joint's own law; ``free`` names a subset of one law's coefficients. The braid
+    laws start from the closed-form linear fit of eq. (5) (and k = 1). Other fields (the
     pre-elongation, which sets the Tondu-Lopez reference length) are the joint's.
 
     Parameters
@@ -439,12 +411,13 @@ def fit_muscle(
     joint : Joint, optional
         The joint whose muscle is fitted; the paper's Table I when omitted.
     model : str, optional
-        ``chou-hannaford``, ``tondu-lopez``, ``sarosi`` or ``auto``; the joint's own law
+        A law's name (``pamjoint.model.muscle.names()``) or ``auto``; the joint's own law
         when omitted.
     free : sequence of str, optional
         The coefficients to fit (a subset of the law's); all of them when omitted.
     nominal_length : float, optional
-        The muscle's nominal (free) length l_N [m]: the Sarosi law's reference, and what
+        The muscle's nominal (free) length l_N [m]: where a law's contraction is counted
+        from, and what
         turns a ``contraction`` column into lengths; the joint's when omitted (needed
         with a contraction column).
 
@@ -461,205 +434,68 @@ def fit_muscle(
     >>> {k: round(v, 3) for k, v in fit.values.items()}  # made with b = 0.1126 m, n = 1.83
     {'thread_length': 0.113, 'turns': 1.833}
     """
-    from scipy.optimize import least_squares
-
     joint = Joint.paper() if joint is None else check_instance("joint", joint, Joint)
     model = joint.muscle_model if model is None else model
     if model == "auto":
         return _fit_every_law(data, joint, free, nominal_length)
-    if model not in MUSCLE_FREE:
+    if model not in muscle.NAMES:
         raise ParameterError(
-            f"model must be one of {', '.join(MUSCLE_FREE)} or auto, got {model!r}"
+            f"model must be one of {', '.join(muscle.NAMES)} or auto, got {model!r}"
         )
-    if model == "tabulated":
-        if free is not None:
-            raise ParameterError("free names coefficients: the tabulated law has none to name")
-        return _fit_tabulated(data, joint, nominal_length)
-    free = MUSCLE_FREE[model] if free is None else tuple(free)
-    bad = [f for f in free if f not in MUSCLE_FREE[model]]
-    if model == "sarosi" and set(free) != set(SAROSI):
-        raise ParameterError(f"free must name all of {', '.join(SAROSI)} for the sarosi law")
-    if not free or bad:
-        raise ParameterError(
-            f"free must name some of {', '.join(MUSCLE_FREE[model])}, got {free!r}"
-        )
+    law = muscle.law(model)
+    free = law.check_free(free)
     m = as_measurement(data, "stretch_test")
+    # a law may keep the file itself (a tabulated law reads its own surface)
+    path = None if isinstance(data, Measurement) else str(check_path("file", data).resolve())
     L, P, F, joint = _stretch_rows(m, joint, nominal_length)
-    L_all, P_all, F_all = L, P, F
+    if free:
+        _check_rows(m.source, L, P, F, free)
+    check_force_unit(m.source, L, P, F)
+    fitted, values, ci, extra = law.fit(joint, (L, P, F), free, m.source, path=path)
+    L, P, F = extra.get("rows", (L, P, F))
+    pulls = F > 0.0
+    model_force = fitted.muscle_force(L[pulls], P[pulls])
+    return MuscleFit(
+        values=values,
+        ci95=ci,
+        mean_relative_error=extra.get(
+            "mean_relative_error", float(np.mean(np.abs(model_force / F[pulls] - 1.0)))
+        ),
+        model=model,
+        joint=fitted,
+        rms_force_error_n=extra.get(
+            "rms_force_error_n", float(np.sqrt(np.mean((model_force - F[pulls]) ** 2)))
+        ),
+        max_force_n=extra.get("max_force_n", float(np.max(F[pulls]))),
+        rows=(L, P, F),
+        coefficients=extra.get("coefficients", 0),
+    )
+
+
+def _check_rows(source, L, P, F, free):
+    """A stretch test that can tell the ``free`` coefficients apart: enough rows that
+    pull, at more than one length and more than one pressure."""
     use = F > 0.0  # slack points carry no information on the law
     if use.sum() < len(free) + 1:
         raise MeasurementError(
-            f"{m.source}, column force_n: fewer than {len(free) + 1} rows with force > 0"
+            f"{source}, column force_n: fewer than {len(free) + 1} rows with force > 0"
         )
-    L, P, F = L[use], P[use], F[use]
+    L, P = L[use], P[use]
     if np.unique(L).size < len(free):
         raise MeasurementError(
-            f"{m.source}, column length_m: every row with a force has the same length "
+            f"{source}, column length_m: every row with a force has the same length "
             f"({format_value(L[0])}): {' and '.join(free)} cannot be told apart (stretch to "
             f"several lengths)"
         )
     if np.unique(P).size < 2:
         raise MeasurementError(
-            f"{m.source}, column pressure_pa: every row with a force has the same pressure "
+            f"{source}, column pressure_pa: every row with a force has the same pressure "
             f"({P[0]:g} Pa): a muscle law's dependence on pressure needs a "
             f"stretch test at two pressures or more"
         )
-    check_force_unit(m.source, L, P, F)
-    if model == "sarosi":  # on a cable: its slack rows say where the law is <= 0
-        return _fit_sarosi(L_all, P_all, F_all, joint, m.source)
-    base = joint.replace(muscle_model=model)
-    start = _muscle_start(L, P, F, joint)
-
-    def law(z):
-        try:
-            return base.replace(**dict(zip(free, z, strict=True)))
-        except ParameterError:
-            return None  # outside the fields' ranges
-
-    def residual(z):
-        j = law(z)
-        if j is None:
-            return np.full(F.size, 1e3)
-        return j.muscle_force(L, P) / F - 1.0
-
-    z0 = np.array([start[f] for f in free])
-    if law(z0) is None:  # the linear start is outside the fields' ranges
-        z0 = np.array([getattr(joint, f) for f in free])
-    lower = np.array([1.0 if f == "end_effect" else 1e-6 for f in free])
-    fit = least_squares(residual, z0, bounds=(lower, np.inf), x_scale=z0)
-    fitted = law(fit.x)
-    if fitted is None:
-        raise MeasurementError(
-            f"{m.source}: the fitted {', '.join(free)} leave the joint's ranges "
-            f"({', '.join(f'{v:.4g}' for v in fit.x)}); is the record a stretch test of "
-            f"this muscle?"
-        )
-    values = {f: float(v) for f, v in zip(free, fit.x, strict=True)}
-    ci = {
-        f: (values[f] - float(_ci(fit, k)), values[f] + float(_ci(fit, k)))
-        for k, f in enumerate(free)
-    }
-    err = float(np.mean(np.abs(residual(fit.x))))
-    rms = float(np.sqrt(np.mean((fitted.muscle_force(L, P) - F) ** 2)))
-    return MuscleFit(
-        values=values,
-        ci95=ci,
-        mean_relative_error=err,
-        model=model,
-        joint=fitted,
-        rms_force_error_n=rms,
-        max_force_n=float(np.max(F)),
-        rows=(L, P, F),
-    )
 
 
-_SAROSI_SCAN = np.linspace(-60.0, 60.0, 241)  # the exponent c scanned for the start
-
-
-def _fit_tabulated(data, joint, nominal_length) -> MuscleFit:
-    """The tabulated law of a stretch-test file: the joint reads it (its force surface,
-    :mod:`pamjoint.model.muscle_table`), the fit's figures on the rows that pull."""
-    if isinstance(data, Measurement):
-        raise ParameterError(
-            "data must be a stretch-test file for the tabulated law (the joint keeps its path)"
-        )
-    path = str(check_path("measurement file", data).resolve())
-    m = load(path, "stretch_test")
-    L, P, F, joint = _stretch_rows(m, joint, nominal_length)
-    check_force_unit(m.source, L, P, F)
-    try:
-        fitted = joint.replace(muscle_model="tabulated", muscle_table=path)
-    except MeasurementError:
-        raise
-    except ParameterError as exc:
-        shortest, longest = float(L.min()), float(L.max())
-        if shortest <= joint.mounted_length <= longest:
-            raise MeasurementError(f"{m.source}: {exc}") from None
-        raise MeasurementError(
-            f"{m.source}: the joint mounts the muscle at {joint.mounted_length:.4g} m, outside "
-            f"the stretch test's {shortest:.4g} .. {longest:.4g} m: {_nominal_question(joint)}"
-        ) from None
-    table = fitted.table
-    pulls = F > 0.0
-    model_force = fitted.pull_at(L[pulls] - fitted.rest_length, P[pulls])
-    return MuscleFit(
-        values={},
-        ci95={},
-        mean_relative_error=float(np.mean(np.abs(model_force / F[pulls] - 1.0))),
-        model="tabulated",
-        joint=fitted,
-        rms_force_error_n=table.rms_force_error_n,
-        max_force_n=table.max_force_n,
-        rows=(L, P, F),
-        coefficients=2 * table.count,
-    )
-
-
-def _fit_sarosi(L, P, F, joint, source) -> MuscleFit:
-    """The Sarosi law by least squares on the force [N] of every row: a row with a force
-    (a data sheet's below zero too) is the law's value there, a zero row may be slack on
-    the cable (the law's max(F, 0) is compared). Start: the rows that pull, where for a
-    fixed exponent c the law is linear in a, b, d, e, f (solved exactly), c from a scan and
-    a bounded 1-D search of that projected problem; then all six polished together on
-    every row (their intervals from the full Jacobian)."""
-    from scipy.optimize import least_squares, minimize_scalar
-
-    ln = joint.nominal_length
-    pulls = F > 0.0
-    kappa_all = (ln - L) / ln
-    L_all, P_all, F_all = L, P, F
-    L, P, F, kappa = L[pulls], P[pulls], F[pulls], kappa_all[pulls]
-
-    def design(c):
-        ex = np.exp(c * kappa)
-        return np.column_stack([P * ex, ex, P * kappa, P, np.ones_like(P)])
-
-    def projected(c):
-        A = design(c)
-        coef = np.linalg.lstsq(A, F, rcond=None)[0]
-        return coef, float(np.sum((A @ coef - F) ** 2))
-
-    costs = [projected(c)[1] for c in _SAROSI_SCAN]
-    k = int(np.argmin(costs))
-    lo, hi = _SAROSI_SCAN[max(k - 1, 0)], _SAROSI_SCAN[min(k + 1, _SAROSI_SCAN.size - 1)]
-    c = minimize_scalar(lambda c: projected(c)[1], bounds=(lo, hi), method="bounded").x
-    coef = projected(c)[0]
-    z0 = np.array([coef[0], coef[1], c, coef[2], coef[3], coef[4]])
-
-    slack = F_all == 0.0  # a zero row may be slack: there the law need only be <= 0
-
-    def residual(z):
-        a, b, c, d, e, f = z
-        pull = (a * P_all + b) * np.exp(c * kappa_all) + d * P_all * kappa_all + e * P_all + f
-        return np.where(slack, np.maximum(pull, 0.0), pull) - F_all
-
-    fit = least_squares(residual, z0, x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    values = {name: float(v) for name, v in zip(SAROSI, fit.x, strict=True)}
-    a, b, c, d, e, f = fit.x
-    kappa = (ln - joint.mounted_length) / ln  # where the joint's check asks for a pull
-    pull = joint.p_max * sarosi_area(kappa, a, c, d, e) + sarosi_rubber(kappa, b, c, f)
-    if not pull > 0.0:
-        raise MeasurementError(
-            f"{source}: the sarosi law fitted to this stretch test pushes (F = {pull:.4g} N) "
-            f"where the joint mounts the muscle, {joint.mounted_length:.4g} m at p_max: "
-            f"{_nominal_question(joint)}"
-        )
-    fitted = joint.replace(muscle_model="sarosi", **values)
-    ci = {
-        name: (values[name] - _ci(fit, k), values[name] + _ci(fit, k))
-        for k, name in enumerate(SAROSI)
-    }
-    model_force = fitted.muscle_force(L, P)
-    return MuscleFit(
-        values=values,
-        ci95=ci,
-        mean_relative_error=float(np.mean(np.abs(model_force / F - 1.0))),
-        model="sarosi",
-        joint=fitted,
-        rms_force_error_n=float(np.sqrt(np.mean((model_force - F) ** 2))),
-        max_force_n=float(np.max(F)),
-        rows=(L_all, P_all, F_all),
-    )
+_TERMS_OF_THE_TABLE = 99  # sorts a law with no named coefficients last: it has the most
 
 
 def information_criterion(fit) -> float:
@@ -679,9 +515,9 @@ def _fit_every_law(data, joint, free, nominal_length):
     fits, failed, first = {}, {}, None
 
     def size(name):
-        return len(MUSCLE_FREE[name]) if MUSCLE_FREE[name] else _TERMS_OF_THE_TABLE
+        return len(muscle.law(name).fitted) or _TERMS_OF_THE_TABLE
 
-    for name in sorted(MUSCLE_FREE, key=size):  # simplest first
+    for name in sorted(muscle.NAMES, key=size):  # simplest first
         try:
             fits[name] = fit_muscle(data, joint=joint, model=name, nominal_length=nominal_length)
         except (MeasurementError, ParameterError) as exc:

@@ -197,7 +197,7 @@ CURVE_MUSCLES = (
     "festo-dmsp-20-300",
     "festo-dmsp-40-400",
 )
-LAWS = ("chou-hannaford", "tondu-lopez", "sarosi", "tabulated")
+LAWS = _m.names()  # the built-in laws (registered when the package is imported)
 
 
 def law_joint(muscle: str, law: str, valve: str = "festo-mha2") -> tuple:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..model import muscle
 from ..model.joint import FIELDS, Pulse
 from ._base import (
     LENGTH,
@@ -123,12 +124,12 @@ def fit_damping_cmd(
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option(
     "--model",
-    type=click.Choice(["chou-hannaford", "tondu-lopez", "sarosi", "tabulated", "auto"]),
+    type=click.Choice([*muscle.names(), "auto"]),
     default=None,
-    help="The muscle law to fit [default: the joint's]: chou-hannaford fits thread_length "
-    "and turns, tondu-lopez also end_effect, sarosi its six coefficients sarosi_a .. "
-    "sarosi_f (the contraction from --nominal-length), tabulated takes the file's own "
-    "force surface; auto fits every law and keeps "
+    help="The muscle law to fit [default: the joint's]: each fits its own coefficients "
+    "(chou-hannaford thread_length and turns, tondu-lopez also end_effect; `pamjoint "
+    "params` lists every law's), tabulated takes the file's own force surface; auto fits "
+    "every law and keeps "
     "the one with the smallest RMS force error once each coefficient is paid for "
     "(Schwarz's criterion).",
 )
@@ -142,7 +143,8 @@ def fit_damping_cmd(
     type=LENGTH,
     default=None,
     help="The muscle's nominal (free) length [m], e.g. 300mm (default: the joint's "
-    "nominal_length): the sarosi law's reference, and needed when the file gives "
+    "nominal_length): where a law's contraction is counted from, and needed when the "
+    "file gives "
     "contraction instead of length_m.",
 )
 @_toml_output

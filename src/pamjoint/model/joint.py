@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..validate import Field, check_instance, check_number, check_path, format_value
+from . import muscle
 
 __all__ = [
     "FIELDS",
@@ -33,17 +34,6 @@ __all__ = [
 
 
 _F = Field
-# the Sarosi law's coefficients: name, unit, |bound| (a P, d P kappa and e P are forces)
-_SAROSI_COEFFICIENTS = (
-    ("a", "m^2", 1.0),
-    ("b", "N", 1e6),
-    ("c", "", 1e3),
-    ("d", "m^2", 1.0),
-    ("e", "m^2", 1.0),
-    ("f", "N", 1e6),
-)
-SAROSI = tuple(f"sarosi_{name}" for name, _, _ in _SAROSI_COEFFICIENTS)
-CABLE_LAWS = ("sarosi", "tabulated")  # laws with a rubber's force: slack where F <= 0
 
 # ranges: wide enough for any joint one might build (a finger to a horse's leg), narrow
 # enough that the integrator's scales stay meaningful
@@ -83,7 +73,7 @@ FIELDS = {
             "",
             "muscle law",
             "",
-            options=("chou-hannaford", "tondu-lopez", "sarosi", "tabulated"),
+            options=muscle.NAMES,
         ),
         _F(
             "end_effect",
@@ -133,7 +123,7 @@ FIELDS = {
         _F(
             "nominal_length",
             "m",
-            "nominal (free) muscle length, the Sarosi law's reference",
+            "nominal (free, unpressurised) muscle length",
             "l_N",
             low=1e-3,
             high=10.0,
@@ -145,19 +135,7 @@ FIELDS = {
             "",
             text=True,
         ),
-        *(
-            _F(
-                f"sarosi_{name}",
-                unit,
-                f"Sarosi law's {name}"
-                + (": F = (a P + b) e^(c κ) + d P κ + e P + f" if name == "a" else ""),
-                name,
-                low=-bound,
-                low_open=False,
-                high=bound,
-            )
-            for name, unit, bound in _SAROSI_COEFFICIENTS
-        ),
+        *(f for law in muscle.laws() for f in getattr(law, "fields", ())),
     )
 }
 
@@ -306,19 +284,8 @@ class Joint:
                 f"{self.thread_length - self.rest_length:.6g} m (a muscle is never longer "
                 f"than its braid's thread), got {format_value(self.pre_elongation)}"
             )
-        if self.muscle_model == "tabulated" and not self.muscle_table:
-            raise ParameterError(
-                "muscle_table must name a stretch-test CSV for the tabulated law, got ''"
-            )
-        if self.muscle_model == "tabulated":
-            t = self.table
-            if not t.shortest <= self.mounted_length <= t.longest:
-                raise ParameterError(
-                    f"the muscle is mounted at {self.mounted_length:.6g} m (rest_length + "
-                    f"pre_elongation), outside its stretch test's {t.shortest:.6g} .. "
-                    f"{t.longest:.6g} m: set pre_elongation or thread_length to mount it"
-                )
-        if self.muscle_model in CABLE_LAWS:
+        self.law.check(self)
+        if self.law.on_cable:
             pull = float(self.pull_at(self.pre_elongation, self.p_max))
             if not pull > 0.0:
                 raise ParameterError(
@@ -395,9 +362,14 @@ class Joint:
     @property
     def tondu_lopez_constants(self) -> tuple[float, float, float]:
         """(pi r_0^2 [m^2], a, c) of the Tondu-Lopez law at l_0 = L_0 + U_0."""
-        from .muscle import tondu_lopez_constants
+        from .muscle.tondu_lopez import constants
 
-        return tondu_lopez_constants(self.thread_length, self.turns, self.mounted_length)
+        return constants(self.thread_length, self.turns, self.mounted_length)
+
+    @property
+    def law(self):
+        """The muscle law ``muscle_model`` names (:mod:`pamjoint.model.muscle`)."""
+        return muscle.law(self.muscle_model)
 
     def contraction_at(self, elongation):
         """The contraction kappa = (l_N - L)/l_N of a muscle elongated by u beyond L_0."""
@@ -407,43 +379,12 @@ class Joint:
     def area_at(self, elongation):
         """(g, dg/du) of a taut muscle elongated by u beyond L_0: F = P g(u) + h(u) [m^2, m]
         (h: :meth:`rubber_at`)."""
-        from . import muscle as m
-
-        u = np.asarray(elongation, float)
-        if self.muscle_model == "tabulated":
-            return self.table.area(self.rest_length + u)
-        if self.muscle_model == "sarosi":
-            k, ln = self.contraction_at(u), self.nominal_length
-            a, c, d, e = self.sarosi_a, self.sarosi_c, self.sarosi_d, self.sarosi_e
-            return m.sarosi_area(k, a, c, d, e), -m.sarosi_area_dcontraction(k, a, c, d) / ln
-        if self.muscle_model == "chou-hannaford":
-            e = u / self.rest_length
-            c = self.force_coefficient
-            return m.chou_hannaford_area(e, c), m.chou_hannaford_area_dstrain(e, c) / (
-                self.rest_length
-            )
-        area, a, c = self.tondu_lopez_constants
-        lref = self.mounted_length
-        cr = (self.pre_elongation - u) / lref
-        k = self.end_effect
-        g = m.tondu_lopez_area(cr, area, a, c, k)
-        return g, -m.tondu_lopez_area_dcontraction(cr, area, a, k) / lref
+        return self.law.area(self, np.asarray(elongation, float))
 
     def rubber_at(self, elongation):
         """(h, dh/du) [N, N/m]: the force of a taut muscle elongated by u at zero gauge
-        pressure (the Sarosi law's rubber; zero for the braid laws)."""
-        from . import muscle as m
-
-        u = np.asarray(elongation, float)
-        if self.muscle_model == "tabulated":
-            return self.table.rubber(self.rest_length + u)
-        if self.muscle_model != "sarosi":
-            return np.zeros_like(u), np.zeros_like(u)
-        k = self.contraction_at(u)
-        b, c, f = self.sarosi_b, self.sarosi_c, self.sarosi_f
-        return m.sarosi_rubber(k, b, c, f), -m.sarosi_rubber_dcontraction(k, b, c) / (
-            self.nominal_length
-        )
+        pressure (the rubber's, for a law on a cable; zero for the braid laws)."""
+        return self.law.rubber(self, np.asarray(elongation, float))
 
     @property
     def table(self):
@@ -466,22 +407,24 @@ class Joint:
         tabulated law is asked only within its measured lengths."""
         length = np.asarray(length, float)
         u = length - self.rest_length
-        if self.muscle_model in CABLE_LAWS:
-            if self.muscle_model == "tabulated":
-                self._check_measured(length)
+        if self.law.on_cable:
+            self._check_measured(length)
             force = self.pull_at(u, pressure)
             return np.where(force > 0.0, force, 0.0)
         g, _ = self.area_at(u)
         return np.where(u > self.slack_elongation, np.asarray(pressure, float) * g, 0.0)
 
     def _check_measured(self, length):
-        t = self.table
-        outside = (length < t.shortest - 1e-12) | (length > t.longest + 1e-12)
+        measured = self.law.measured(self)
+        if measured is None:
+            return
+        shortest, longest = measured
+        outside = (length < shortest - 1e-12) | (length > longest + 1e-12)
         if np.any(outside):
             bad = float(np.ravel(length)[np.flatnonzero(np.ravel(outside))[0]])
             raise ParameterError(
-                f"length must be within the tabulated law's measured {t.shortest:.6g} .. "
-                f"{t.longest:.6g} m ({self.muscle_table}), got {bad:.6g} m"
+                f"length must be within the {self.muscle_model} law's measured "
+                f"{shortest:.6g} .. {longest:.6g} m ({self.muscle_table}), got {bad:.6g} m"
             )
 
     @property
@@ -491,23 +434,24 @@ class Joint:
 
     @property
     def slack_elongation(self) -> float:
-        """Elongation u [m] below which a muscle is slack (g(u) <= 0; for the Sarosi law at
-        zero gauge pressure: :meth:`slack_elongation_at`)."""
-        if self.muscle_model in CABLE_LAWS:
+        """Elongation u [m] below which a muscle is slack (g(u) <= 0; for a law on a cable
+        at zero gauge pressure: :meth:`slack_elongation_at`)."""
+        if self.law.on_cable:
             return self.slack_elongation_at(0.0)
-        if self.muscle_model == "chou-hannaford":
-            return 0.0
-        area, a, c = self.tondu_lopez_constants
-        cr = (1.0 - math.sqrt(c / a)) / self.end_effect
-        return self.mounted_length * (1.0 - cr) - self.rest_length
+        return self.law.slack_elongation(self)
 
     def slack_elongation_at(self, pressure: float) -> float:
         """Elongation u [m] below which a muscle at gauge ``pressure`` is slack: F(u) = 0
-        (the braid laws: independent of the pressure). A Sarosi muscle that pulls over the
-        whole range (u from -L_0 to the thread length) gives -L_0; one that never pulls,
-        the thread length's."""
-        if self.muscle_model not in CABLE_LAWS:
+        (the braid laws: independent of the pressure)."""
+        if not self.law.on_cable:
             return self.slack_elongation
+        return self.zero_force_elongation(pressure)
+
+    def zero_force_elongation(self, pressure: float) -> float:
+        """The longest elongation u [m] at which the taut-side force P g(u) + h(u) at
+        gauge ``pressure`` is zero, by a scan from the longest length down and Brent's
+        method: a muscle that pulls over the whole range (u from -L_0 to the longest
+        length) gives -L_0; one that never pulls, the longest length's."""
         from scipy.optimize import brentq
 
         def force(u):
@@ -526,7 +470,7 @@ class Joint:
     @property
     def slack_angle(self) -> float:
         """``|theta|`` beyond which one muscle is slack [rad] (U_0/r for Chou-Hannaford; for
-        the Sarosi law at zero gauge pressure: :meth:`slack_angle_at`)."""
+        a law on a cable at zero gauge pressure: :meth:`slack_angle_at`)."""
         return (self.pre_elongation - self.slack_elongation) / self.radius
 
     def slack_angle_at(self, pressure: float) -> float:
@@ -537,9 +481,7 @@ class Joint:
     def longest_length(self) -> float:
         """The longest a muscle may be [m]: its thread length b (the braid's limit), or a
         tabulated law's longest measured length if that is shorter."""
-        if self.muscle_model == "tabulated":
-            return min(self.thread_length, self.table.longest)
-        return self.thread_length
+        return self.law.longest_length(self)
 
     @property
     def braid_angle(self) -> float:
@@ -562,10 +504,10 @@ class Joint:
         return float(self.natural_frequencies(p))
 
     def natural_frequencies(self, p_nominal):
-        """omega_B for an array of P_N (unchecked; see :meth:`natural_frequency`); the Sarosi
-        law's rubber adds its own stiffness 2 r^2 dh/du / I_P."""
+        """omega_B for an array of P_N (unchecked; see :meth:`natural_frequency`); a law on
+        a cable adds its rubber's own stiffness 2 r^2 dh/du / I_P."""
         gravity_term = self.mass * self.gravity * self.com_distance / self.inertia
-        if self.muscle_model in CABLE_LAWS:
+        if self.law.on_cable:
             rubber = 2.0 * self.radius**2 * float(self.rubber_at(self.pre_elongation)[1])
             gravity_term = gravity_term + rubber / self.inertia
         return np.sqrt(gravity_term + self._stiffness_slope() * np.asarray(p_nominal, float))

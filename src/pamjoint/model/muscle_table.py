@@ -7,7 +7,7 @@ length (no knots: the integrator's error control sees no kinks) with exact deriv
 which the kernels evaluate from the same series; affine and so monotone in the pressure
 where ``G > 0`` (checked over the measured range: a stretch test whose force does not grow
 with the pressure is refused). ``H`` is the force at zero gauge pressure, the rubber's. The
-law hangs on a cable, like the Sarosi law: slack where ``F <= 0``. Beyond the measured
+law hangs on a cable: slack where ``F <= 0``. Beyond the measured
 lengths each curve goes on as its second-order Taylor polynomial at the end (C^2);
 :meth:`pamjoint.Joint.muscle_force` refuses to be asked there, and a swing that stretches
 a muscle past the longest measured length stops as ``overstretched``.
@@ -25,7 +25,7 @@ from numpy.polynomial import chebyshev as C
 
 from .._numerics.pack import TABLE_TERMS
 from .measurement import MeasurementError, load
-from .muscle import tabulated_curve
+from .muscle.tabulated import curve as tabulated_curve
 
 __all__ = ["MuscleTable", "fit_table", "load_table"]
 

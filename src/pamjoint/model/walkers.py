@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields
 from .._numerics.pack import pack_compass, pack_simplest
 from ..errors import ParameterError
 from ..validate import check_instance, check_number, format_value
-from .joint import CABLE_LAWS, Joint, Pulse
+from .joint import Joint, Pulse
 
 __all__ = ["LEVEL_GROUND_PULSE", "PneumaticWalker", "SimplestWalker", "WalkerFell"]
 
@@ -180,10 +180,10 @@ class PneumaticWalker:
             v = check_number(name, getattr(self, name), unit, low=low, low_open=low_open, high=high)
             object.__setattr__(self, name, v)
         check_instance("joint", self.joint, Joint)
-        if self.joint.muscle_model in CABLE_LAWS:
+        if self.joint.law.on_cable:
             raise ParameterError(
-                "joint.muscle_model must be chou-hannaford or tondu-lopez for a walker's hip "
-                f"(the hip's slack switches are the braid laws' fixed angles), got "
+                "joint.muscle_model must be a braid law (chou-hannaford, tondu-lopez) for a "
+                f"walker's hip (the hip's slack switches are the braid laws' fixed angles), got "
                 f"{self.joint.muscle_model}"
             )
         if self.leg_com > self.leg_length:

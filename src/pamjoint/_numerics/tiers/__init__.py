@@ -357,13 +357,14 @@ class _Background:
             return False
 
     def request(self, where, sig) -> _Job:
+        from ...model.muscle import outside_laws
         from ..engine import plants
 
         job = _Job()
         with _LOCK:
             number = len(self.jobs)
             self.jobs[number] = job
-        if not self._send((number, plants(), where, sig)):
+        if not self._send((number, plants(), outside_laws(), where, sig)):
             job.done.set()
         return job
 
@@ -440,12 +441,17 @@ def _let_it_finish():
             b.proc.returncode = 0  # not ours to wait for: no ResourceWarning at exit
 
 
-def compile_request(where, sig, plants: dict[int, str]) -> None:
+def compile_request(where, sig, plants: dict[int, str], laws=()) -> None:
     """Compile the kernel ``where`` = (module, attribute) names for the argument types
-    ``sig`` into numba's cache (the background process's work)."""
+    ``sig`` into numba's cache (the background process's work), with the caller's plants
+    and its muscle laws from outside the package (imported first: they join the kernels'
+    dispatch)."""
     import importlib
 
+    from ...model.muscle import import_laws
     from .. import engine
+
+    import_laws(laws)
 
     for tag, module in plants.items():
         if engine.plants().get(tag) != module:
@@ -469,10 +475,10 @@ def _serve():
     for line in sys.stdin:
         if os.getppid() != parent:
             return
-        number, plants, where, sig = pickle.loads(base64.b64decode(line))
+        number, plants, laws, where, sig = pickle.loads(base64.b64decode(line))
         try:
             with _machine_lock():
-                compile_request(where, sig, plants)
+                compile_request(where, sig, plants, laws)
             word = "ok"
         except Exception as e:  # said to the caller, who then compiles it itself
             word = f"failed {type(e).__name__}: {e}".replace("\n", " ")
