@@ -1,7 +1,8 @@
-"""The muscle laws' registry: a law is one module, and a fifth one, defined in a test file
-(tests/fifth_law.py), works everywhere a law does without an edit of the package: the
-joint takes it, the kernels dispatch to it (interpreted and compiled), fit-muscle fits
-it, and its cycles are the paper's law's (the law restates eq. 5)."""
+"""The laws' registries: a law is one module, and a fifth muscle law and a third valve law,
+each defined in a test file (tests/fifth_law.py, tests/third_valve.py), work where a law
+does without an edit of the package: the joint takes them, the kernels dispatch to them
+(interpreted and compiled), fit-muscle fits the muscle law, and their cycles are those
+of the laws they restate (eq. 5; the hose's resistance)."""
 
 import json
 import os
@@ -76,18 +77,21 @@ def test_the_sarosi_law_is_named_in_three_modules_at_most():
 _RUN = """
 import json, sys
 sys.path.insert(0, {here!r})
-import fifth_law  # registers the law: before the first computation
+import fifth_law, third_valve  # register the laws: before the first computation
 import pamjoint as pj
+def figures(c):
+    return [c.status, c.amplitude_rad, c.period, c.multiplier]
 pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
 paper = pj.find_limit_cycle(pulse)
 joint = pj.Joint(muscle_model="original-eq5")
 fifth = pj.find_limit_cycle(pulse, joint=joint)
 fit = pj.fit_muscle(pj.synthetic.stretch_test(seed=1), joint=joint)
+rc = pj.find_limit_cycle(pulse, joint=pj.Joint(volume_model="geometric"))
+third = pj.find_limit_cycle(pulse, joint=pj.Joint(volume_model="geometric", valve="conductance"))
 print(json.dumps({{
-    "paper": [paper.status, paper.amplitude_rad, paper.period, paper.multiplier],
-    "fifth": [fifth.status, fifth.amplitude_rad, fifth.period, fifth.multiplier],
+    "paper": figures(paper), "fifth": figures(fifth), "rc": figures(rc),
+    "third": figures(third), "air": [rc.air_mass_high, third.air_mass_high],
     "fit": fit.values, "model": fit.model, "slack": joint.slack_elongation,
-    "compiled": {compiled},
 }}))
 """
 
@@ -96,7 +100,7 @@ def _run_fifth(compiled: bool, tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     if compiled:
         env["PAMJOINT_BACKGROUND_COMPILE"] = "0"
-    code = _RUN.format(here=str(HERE), compiled=compiled)
+    code = _RUN.format(here=str(HERE))
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900
     )
@@ -105,21 +109,29 @@ def _run_fifth(compiled: bool, tmp_path):
 
 
 def _same_swing(d):
-    assert d["fifth"][0] == d["paper"][0] == "ok"
-    for mine, paper in zip(d["fifth"][1:], d["paper"][1:], strict=True):
-        assert mine == pytest.approx(paper, rel=1e-9, abs=1e-12)
+    for mine, theirs in (("fifth", "paper"), ("third", "rc")):
+        assert d[mine][0] == d[theirs][0] == "ok"
+        for a, b in zip(d[mine][1:], d[theirs][1:], strict=True):
+            assert a == pytest.approx(b, rel=1e-9, abs=1e-12)
+    assert d["air"][1] == pytest.approx(d["air"][0], rel=1e-9)
     assert abs(d["slack"]) < 1e-14  # its slack length, by a root search, is L_0
     assert d["model"] == "original-eq5"
     assert d["fit"]["thread_length"] == pytest.approx(0.1126, rel=0.01)  # the record's b
     assert d["fit"]["turns"] == pytest.approx(1.83, rel=0.01)
 
 
-def test_a_fifth_law_from_a_test_file_swings_as_the_law_it_restates(tmp_path):
+def test_laws_from_test_files_swing_as_the_laws_they_restate(tmp_path):
     """Interpreted (a fresh cache: the background compiles while Python answers)."""
     _same_swing(_run_fifth(False, tmp_path))
 
 
 @pytest.mark.slow
-def test_a_fifth_law_compiled_swings_as_the_law_it_restates(tmp_path):
-    """Compiled in the calling process: the kernels' dispatch reaches the fifth law."""
+def test_laws_from_test_files_compiled_swing_as_the_laws_they_restate(tmp_path):
+    """Compiled in the calling process: the kernels' dispatch reaches both laws."""
     _same_swing(_run_fifth(True, tmp_path))
+
+
+def test_the_two_valve_laws_are_registered_in_order_of_their_tags():
+    assert pj.model.valve.names() == ("rc", "iso6358")
+    with pytest.raises(ParameterError, match="valve must be one of rc, iso6358, got 'orifice'"):
+        pj.Joint(valve="orifice")

@@ -109,6 +109,8 @@ UPWARD = {
     # the kernels call the laws' compiled formulas, which live with the laws
     ("pamjoint._numerics", "pamjoint.model.muscle"),
     ("pamjoint._numerics", "pamjoint.model.valve"),
+    # the kernels' dispatch on the laws and their cache stamp are built from the registry
+    ("pamjoint._numerics", "pamjoint.model.registry"),
     # the inverse's first guesses and the scheduled controller are read off a small atlas
     ("pamjoint.analysis.inverse", "pamjoint.atlas.atlas"),
     ("pamjoint.analysis.control", "pamjoint.atlas.atlas"),
@@ -274,6 +276,7 @@ def test_the_imports_that_run_up_are_made_inside_functions():
         - {("pamjoint._numerics", "pamjoint.model.muscle")}
         - {
             ("pamjoint._numerics", "pamjoint.model.valve"),
+            ("pamjoint._numerics", "pamjoint.model.registry"),
             ("pamjoint.status", "pamjoint._numerics"),
         }
     ):

@@ -110,7 +110,7 @@ def test_each_kernel_set_is_stamped_by_its_own_sources(tmp_path):
     assert {
         "_numerics/joint_plant.py", "_numerics/muscle_laws.py", "_numerics/valve_laws.py",
         "_numerics/chambers.py", "_numerics/engine/integrator.py", "_numerics/tableau.py",
-        "_numerics/layout.py", "model/muscle/__init__.py", "model/valve.py",
+        "_numerics/layout.py", "model/muscle/__init__.py", "model/valve/iso6358.py",
         "_numerics/codes.py", "model/muscle/sarosi.py", "model/muscle/tabulated.py",
     } <= joint  # fmt: skip
     assert not joint & _WALKER_FILES

@@ -25,7 +25,7 @@ _KERNEL_SOURCES = (
     "_numerics/*.py",
     "_numerics/engine/*.py",
     "model/muscle/*.py",
-    "model/valve.py",
+    "model/valve/*.py",
 )
 # Python only: an edit there needs no recompilation
 _NOT_COMPILED = (
@@ -153,7 +153,7 @@ class _KernelSetLocator:
     _origin = ()
 
     def get_source_stamp(self):
-        from ..model.muscle import outside_stamp
+        from ..model.registry import outside_stamp
         from .engine import set_origins
 
         origins = set_origins(self._set) if self._set else None

@@ -54,7 +54,9 @@ P_BLOCK = P_YPRES + MMAX  # start of the plant's own block
 P_LAW = P_BLOCK + 64  # the muscle law's coefficients (after the plants' blocks)
 TABLE_TERMS = 12  # the most terms of a tabulated law's Chebyshev series
 LAW_SIZE = 3 + 2 * (2 * TABLE_TERMS + 6)  # what the largest law (a tabulated one) needs
-NPAR = P_LAW + LAW_SIZE
+P_VALVE = P_LAW + LAW_SIZE  # the valve law's coefficients
+VALVE_SIZE = 8
+NPAR = P_VALVE + VALVE_SIZE
 
 # --- quadratures (offsets from nd) -----------------------------------------------------
 Q_WORK = 0  # eq. (10): integral of P_AM dV_1 (joint); muscle work (walker)
@@ -190,22 +192,16 @@ J_VCOEF = _b + 15  # 1/(4 pi n^2) of the volume V(L)
 J_TH_SLACK = _b + 16  # muscle 1 is slack below this angle, muscle 2 above its negative
 J_TH_BRAID = _b + 17  # muscle 1 reaches its thread length at this angle
 J_PAPER = _b + 18  # 1: the paper's pressure lag, eq. (1), exactly
-J_VALVE = _b + 19
+J_VALVE = _b + 19  # the valve law's tag (its coefficients: from P_VALVE)
 J_TAU = _b + 20
 J_INV_TAU = _b + 21
 J_INV_R = _b + 22  # 1 / hose resistance
-J_CQ = _b + 23  # ISO 6358: C rho_ref sqrt(T_ref/T)
-J_BCRIT = _b + 24
-J_KLAM = _b + 25  # laminar slope near x = 1
 J_PATM = _b + 26
 J_KAPPA = _b + 27
 J_VOLUME = _b + 28  # volume model
 J_VM = _b + 29
 J_VDEAD = _b + 30
 J_RT = _b + 31  # R_gas T_gas
-J_XLAM = _b + 32
-J_INV_XLAM = _b + 33  # 1 / x_lam
-J_INV_1MBC = _b + 34  # 1 / (1 - b_c)
 
 # --- a walker's block (after the joint's, which the compass walker's hip uses) ----------
 _w = P_BLOCK + 40
@@ -223,8 +219,6 @@ W_IMP_B11 = _w + 10
 W_IMP_B12 = _w + 11
 W_IMP_C = _w + 12
 
-VALVE_RC = 0
-VALVE_ISO6358 = 1
 VOLUME_CONSTANT = 0
 VOLUME_GEOMETRIC = 1
 

@@ -139,9 +139,7 @@ def pressure_time_constant(joint) -> float:
     """The shortest time constant of the pulsed muscle's pressure [s] (it sets the first
     step after a valve switch): tau = R C_M for the paper's hose; for an ISO 6358 valve
     C_M over its laminar slope (the flow near equal pressures, its steepest)."""
-    if joint.valve == "rc":
-        return joint.time_constant
-    return joint.capacitance / valve_laws.laminar_slope(joint)
+    return joint.valve_law.time_constant(joint)
 
 
 def pack_joint(

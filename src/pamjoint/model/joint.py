@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..validate import Field, check_instance, check_number, check_path, format_value
-from . import muscle
+from . import muscle, valve
 
 __all__ = [
     "FIELDS",
@@ -84,7 +84,7 @@ FIELDS = {
             low_open=False,
             high=3.0,
         ),
-        _F("valve", "", "valve model", "", options=("rc", "iso6358")),
+        _F("valve", "", "valve model", "", options=valve.NAMES),
         _F(
             "sonic_conductance",
             "m^3/(s Pa)",
@@ -371,6 +371,11 @@ class Joint:
         """The muscle law ``muscle_model`` names (:mod:`pamjoint.model.muscle`)."""
         return muscle.law(self.muscle_model)
 
+    @property
+    def valve_law(self):
+        """The valve law ``valve`` names (:mod:`pamjoint.model.valve`)."""
+        return valve.law(self.valve)
+
     def contraction_at(self, elongation):
         """The contraction kappa = (l_N - L)/l_N of a muscle elongated by u beyond L_0."""
         length = self.rest_length + np.asarray(elongation, float)
@@ -562,9 +567,7 @@ class Joint:
     @property
     def iso_flow_coefficient(self) -> float:
         """C rho_ref sqrt(T_ref/T) [kg/(s Pa)]: choked mass flow per upstream pressure."""
-        from .valve import flow_coefficient
-
-        return flow_coefficient(self.sonic_conductance, self.gas_temperature)
+        return valve.flow_coefficient(self.sonic_conductance, self.gas_temperature)
 
     @property
     def is_paper_model(self) -> bool:

@@ -124,9 +124,9 @@ def kernels(tag: int) -> types.ModuleType:
         if tag not in _PLANTS:
             known = ", ".join(f"{t} ({m})" for t, m in sorted(_PLANTS.items()))
             raise PlantError(f"no plant is registered under tag {tag} (known: {known})")
-        from ...model.muscle import seal
+        from ...model.registry import seal_all
 
-        seal()  # the plant's functions are compiled with the muscle laws' dispatch as it is
+        seal_all()  # the plant's functions are compiled with the laws' dispatch as it is
         model = importlib.import_module(_PLANTS[tag])
         missing = missing_hooks(model)
         if missing:

@@ -357,14 +357,14 @@ class _Background:
             return False
 
     def request(self, where, sig) -> _Job:
-        from ...model.muscle import outside_laws
+        from ...model.registry import outside_modules
         from ..engine import plants
 
         job = _Job()
         with _LOCK:
             number = len(self.jobs)
             self.jobs[number] = job
-        if not self._send((number, plants(), outside_laws(), where, sig)):
+        if not self._send((number, plants(), outside_modules(), where, sig)):
             job.done.set()
         return job
 
@@ -444,14 +444,14 @@ def _let_it_finish():
 def compile_request(where, sig, plants: dict[int, str], laws=()) -> None:
     """Compile the kernel ``where`` = (module, attribute) names for the argument types
     ``sig`` into numba's cache (the background process's work), with the caller's plants
-    and its muscle laws from outside the package (imported first: they join the kernels'
+    and its laws from outside the package (imported first: they join the kernels'
     dispatch)."""
     import importlib
 
-    from ...model.muscle import import_laws
+    from ...model.registry import import_modules
     from .. import engine
 
-    import_laws(laws)
+    import_modules(laws)
 
     for tag, module in plants.items():
         if engine.plants().get(tag) != module:

@@ -45,20 +45,16 @@ Chou-Hannaford law ``F = -P dV/dL``. The volume functions take ``1/(4 pi n^2)``.
 
 from __future__ import annotations
 
-import hashlib
 import importlib
-import inspect
 import math
 import pkgutil
-import sys
-import threading
 import warnings
-from pathlib import Path
 
 import numpy as np
 
 from ...errors import ParameterError
 from ..measurement import MeasurementError
+from ..registry import Registry, compiled
 
 __all__ = [
     "MuscleLaw",
@@ -184,135 +180,18 @@ def half_widths(fit) -> list[float]:
 
 
 # --- the registry -----------------------------------------------------------------------
-_LAWS: dict[str, MuscleLaw] = {}
-_LOCK = threading.RLock()
-_PACKAGE = Path(__file__).resolve().parent.parent.parent
-_sealed = [False]  # the kernels' dispatch is built: no law may join now
-
-
-class _Names:
-    """The registered laws' names, live (what ``Joint.muscle_model`` accepts)."""
-
-    def __iter__(self):
-        return iter(names())
-
-    def __contains__(self, name):
-        return name in _LAWS
-
-    def __len__(self):
-        return len(_LAWS)
-
-    def __repr__(self):
-        return repr(names())
-
-
-NAMES = _Names()
-
-
-def register(muscle_law: MuscleLaw) -> MuscleLaw:
-    """Register ``muscle_law`` (an instance of a :class:`MuscleLaw` subclass) under its
-    name; returns it. Refused: a name or a tag taken by another law, no compiled
-    ``parts``, or a registration after the kernels were loaded."""
-    if not isinstance(muscle_law, MuscleLaw):
-        raise TypeError(f"a muscle law must be a MuscleLaw, got {muscle_law!r}")
-    if not hasattr(compiled_parts(muscle_law), "py_func"):
-        raise TypeError(f"the muscle law {muscle_law.name!r} has no compiled parts")
-    with _LOCK:
-        known = _LAWS.get(muscle_law.name)
-        if known is not None and type(known) is type(muscle_law):
-            return known
-        if known is not None:
-            raise ValueError(f"a muscle law named {muscle_law.name!r} is registered")
-        if any(m.tag == muscle_law.tag for m in _LAWS.values()) or muscle_law.tag < 0:
-            raise ValueError(f"muscle law tag {muscle_law.tag} is taken or negative")
-        if _sealed[0]:
-            raise RuntimeError(
-                f"register the muscle law {muscle_law.name!r} before the first computation "
-                f"(the kernels are loaded)"
-            )
-        _LAWS[muscle_law.name] = muscle_law
-        for listener in _listeners:
-            listener(laws())
-    return muscle_law
-
-
-_listeners: list = []  # called with the laws at each registration (the kernels' dispatch)
-
-
-def on_register(listener) -> None:
-    """Call ``listener(laws)`` now and at each registration until the registry is sealed."""
-    with _LOCK:
-        _listeners.append(listener)
-        listener(laws())
+REGISTRY = Registry("muscle law", "muscle_model", MuscleLaw, ("parts",))
+NAMES = REGISTRY.names_view
+register = REGISTRY.register
+law = REGISTRY.law
+laws = REGISTRY.laws
+names = REGISTRY.names
+on_register = REGISTRY.on_register
 
 
 def compiled_parts(muscle_law: MuscleLaw):
-    """The law's compiled ``parts`` (the function itself: read through an instance, a
-    compiled function is bound to it as a method would be)."""
-    found = inspect.getattr_static(muscle_law, "parts")
-    return found.__func__ if isinstance(found, staticmethod) else found
-
-
-def law(name: str) -> MuscleLaw:
-    """The registered law ``name``."""
-    try:
-        return _LAWS[name]
-    except KeyError:
-        raise ParameterError(
-            f"muscle_model must be one of {', '.join(names())}, got {name!r}"
-        ) from None
-
-
-def laws() -> list[MuscleLaw]:
-    """Every registered law, by tag."""
-    return sorted(_LAWS.values(), key=lambda m: m.tag)
-
-
-def names() -> tuple[str, ...]:
-    """The registered laws' names, by tag."""
-    return tuple(m.name for m in laws())
-
-
-def seal() -> None:
-    """No more laws: a kernel set is being loaded (its dispatch on the tags is final)."""
-    with _LOCK:
-        _sealed[0] = True
-
-
-def outside_laws() -> list[str]:
-    """The modules of the registered laws from outside the package (the background
-    compiler imports them too)."""
-    found = []
-    for m in _LAWS.values():
-        path = getattr(sys.modules.get(type(m).__module__), "__file__", None)
-        if path and not Path(path).resolve().is_relative_to(_PACKAGE):
-            found.append(type(m).__module__)
-    return found
-
-
-def outside_stamp() -> str:
-    """sha256 over the sources of the laws from outside the package ("" for none): it
-    joins the kernels' cache stamp."""
-    if _outside_stamp:
-        return _outside_stamp[0]
-    modules = outside_laws()
-    h = hashlib.sha256()
-    for name in modules:
-        h.update(name.encode())
-        h.update(Path(sys.modules[name].__file__).read_bytes())
-    stamp = h.hexdigest() if modules else ""
-    if _sealed[0]:  # no law joins now: the stamp stands for the process
-        _outside_stamp.append(stamp)
-    return stamp
-
-
-_outside_stamp: list[str] = []
-
-
-def import_laws(modules) -> None:
-    """Import law modules by name (the background compiler, for its parent's laws)."""
-    for name in modules:
-        importlib.import_module(name)
+    """The law's compiled ``parts``."""
+    return compiled(muscle_law, "parts")
 
 
 # --- the braid's geometry ----------------------------------------------------------------

@@ -1,6 +1,6 @@
-"""Valve flow laws: the paper's linear hose resistance and ISO 6358.
+"""The ISO 6358 valve law: a data sheet's valve, on absolute pressures.
 
-The ISO 6358 law gives the mass flow through a valve from the absolute upstream pressure
+The law gives the mass flow through a valve from the absolute upstream pressure
 ``p_u`` to the downstream one ``p_d`` with two numbers from the valve's data sheet: the
 sonic conductance ``C`` [m^3/(s Pa)] and the critical pressure ratio ``b_c``. With
 ``x = p_d/p_u`` and the flow coefficient ``c_q = C rho_ref sqrt(T_ref/T)``:
@@ -20,6 +20,10 @@ from __future__ import annotations
 
 import math
 
+from ..._numerics import kernel
+from ..._numerics.layout import J_PATM, P_VALVE
+from . import ValveLaw, register
+
 __all__ = [
     "ISO_LAMINAR_RATIO",
     "ISO_REFERENCE_DENSITY",
@@ -31,6 +35,7 @@ __all__ = [
     "laminar_slope",
     "mass_flow",
     "sonic_conductance_from_nominal_flow",
+    "Iso6358",
 ]
 
 ISO_REFERENCE_DENSITY = 1.185  # kg/m^3, ISO 8778 standard reference atmosphere
@@ -103,3 +108,72 @@ def sonic_conductance_from_nominal_flow(
     mdot = nominal_flow * ISO_REFERENCE_DENSITY
     cq_per_c = ISO_REFERENCE_DENSITY * math.sqrt(ISO_REFERENCE_TEMPERATURE / temperature)
     return mdot / (cq_per_c * pu * math.sqrt(1.0 - s * s))
+
+
+# the law's block: c_q, b_c, x_lam, 1/x_lam, 1/(1 - b_c), the laminar slope
+_CQ, _BC, _XLAM, _INV_XLAM, _INV_1MBC, _KLAM = (P_VALVE + k for k in range(6))
+_piece = kernel(iso6358_piece)
+
+
+@kernel
+def flow(p_line, p, par, laminar):
+    """Mass flow [kg/s] from a line at gauge p_line into the chamber at gauge p, and its
+    derivatives (d/d p_line, d/d p), on the laminar piece when ``laminar``."""
+    pa = par[J_PATM]
+    cq, bc, inv, klam = par[_CQ], par[_BC], par[_INV_1MBC], par[_KLAM]
+    if p_line >= p:
+        m, du, dd = _piece(p_line + pa, p + pa, cq, bc, inv, klam, laminar)
+        return m, du, dd
+    m, du, dd = _piece(p + pa, p_line + pa, cq, bc, inv, klam, laminar)
+    return -m, -dd, -du
+
+
+@kernel
+def laminar(p_line, p, par):
+    """True where the flow between p_line and p (gauge) is on the laminar piece (the
+    pressure ratio above x_lam)."""
+    pa = par[J_PATM]
+    a = p_line + pa
+    b = p + pa
+    ratio = b / a if b <= a else a / b
+    return ratio > par[_XLAM]
+
+
+@kernel
+def events(line, p, pdot, par, on_laminar, g, gd, k):
+    """Events k, k+1: the laminar piece, where the ratio is above x_lam, lies between the
+    surfaces p_abs = x_lam a (the muscle below its line) and p_abs = a / x_lam (above
+    it), a the line's absolute pressure; oriented by ``on_laminar``."""
+    pa = par[J_PATM]
+    a = line + pa
+    b = p + pa
+    s = 1.0 if on_laminar else -1.0
+    g[k] = s * (b - par[_XLAM] * a)
+    gd[k] = s * pdot
+    g[k + 1] = s * (a * par[_INV_XLAM] - b)
+    gd[k + 1] = -s * pdot
+
+
+class Iso6358(ValveLaw):
+    """ISO 6358 with the joint's ``sonic_conductance`` and ``critical_ratio``."""
+
+    name = "iso6358"
+    tag = 1
+    flow = flow
+    laminar = laminar
+    events = events
+
+    def slope(self, joint) -> float:
+        """d mdot / d(pressure drop) [kg/(s Pa)] near equal pressures (the laminar piece)."""
+        return laminar_slope(joint.iso_flow_coefficient, joint.critical_ratio)
+
+    def pack(self, par, joint) -> None:
+        par[:, _CQ] = joint.iso_flow_coefficient
+        par[:, _BC] = joint.critical_ratio
+        par[:, _XLAM] = ISO_LAMINAR_RATIO
+        par[:, _INV_XLAM] = 1.0 / ISO_LAMINAR_RATIO
+        par[:, _INV_1MBC] = 1.0 / (1.0 - joint.critical_ratio)
+        par[:, _KLAM] = self.slope(joint)  # continuous with the subsonic law at x_lam
+
+
+register(Iso6358())
