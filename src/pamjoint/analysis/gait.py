@@ -30,8 +30,6 @@ from .._numerics.stepping import END, FULL, SECTION, Stepper, state_on_section
 from ..errors import NoGait, ParameterError, error_for_status
 from ..model.joint import Pulse
 from ..model.walkers import (
-    LEVEL_GROUND_PULSE,
-    PneumaticWalker,
     SimplestWalker,
     WalkerFell,
     check_walker,
@@ -40,7 +38,6 @@ from ..progress import Progress
 from ..validate import (
     check_controller,
     check_count,
-    check_instance,
     check_number,
     check_rtol,
     format_value,
@@ -108,8 +105,7 @@ class Gait(PeriodicOrbit):
         the step length (the muscles' net work; on a slope, gravity's for the passive
         walker)."""
         w = self.walker
-        gravity_work = w.total_mass * w.gravity * self.step_length * math.sin(w.slope)
-        work = self.muscle_work if isinstance(w, PneumaticWalker) else gravity_work
+        work = w.driving_work(self.step_length, self.muscle_work)
         return work / (w.total_mass * w.gravity * self.step_length)
 
     @property
@@ -247,12 +243,7 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
     (3.882, True)
     """
     walker = SimplestWalker() if walker is None else check_walker(walker)
-    if isinstance(walker, PneumaticWalker) and pulse is None:
-        pulse = LEVEL_GROUND_PULSE
-    if isinstance(walker, SimplestWalker):
-        pulse = None
-    else:
-        _check_pulse(pulse, walker)
+    pulse = walker.pulse_for(pulse)
     rtol = check_rtol(rtol)
     par = walker.par_for(pulse, rtol, mass_flows=True)
     m = section_size(par)
@@ -273,17 +264,6 @@ def find_gait(walker=None, pulse=None, *, guess=None, rtol=1e-10, max_iter=40, s
     if S.by_code(code).kind != "cycle":
         raise error_for_status(code, "for " + _where(walker, pulse), NoGait, "gait")
     return gait_from(walker, pulse, par, res)
-
-
-def _check_pulse(pulse, walker):
-    """The pulse fits the hip: P_N + dP within the muscles' p_max."""
-    check_instance("pulse", pulse, Pulse)
-    total = pulse.p_nominal + pulse.delta_p
-    if total > walker.joint.p_max:
-        raise ParameterError(
-            f"p_nominal + delta_p must be <= p_max = {walker.joint.p_max:g} Pa (the hip's "
-            f"muscles), got {total:g} Pa"
-        )
 
 
 def _where(walker, pulse):
@@ -442,10 +422,7 @@ def simulate_walk(
     (5, False)
     """
     walker = SimplestWalker() if walker is None else check_walker(walker)
-    if isinstance(walker, PneumaticWalker) and pulse is None:
-        pulse = LEVEL_GROUND_PULSE
-    if isinstance(walker, SimplestWalker):
-        pulse = None
+    pulse = walker.pulse_for(pulse)
     steps = int(check_number("steps", steps, "", low=1.0, low_open=False, high=1e6))
     par = walker.par_for(pulse, rtol).copy()
     nd = state_size(par)
@@ -568,9 +545,8 @@ def find_period_two(walker, pulse=None, *, guess, rtol=1e-10, max_iter=30, tol=1
     """The period-two gait near ``guess`` (section coordinates of one of its two steps) by
     Newton on the two-step map P(P(y)) = y, its Jacobian the product of the steps'."""
     walker = check_walker(walker)
-    if isinstance(walker, PneumaticWalker) and pulse is None:
-        pulse = LEVEL_GROUND_PULSE
-    par = walker.par_for(None if isinstance(walker, SimplestWalker) else pulse, rtol)
+    pulse = walker.pulse_for(pulse)
+    par = walker.par_for(pulse, rtol)
     m = section_size(par)
     y = np.asarray(guess, float).copy()
     if y.shape != (m,):

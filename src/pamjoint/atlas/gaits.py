@@ -14,10 +14,8 @@ from ..analysis.gait import find_gait
 from ..errors import NoGait, ParameterError
 from ..model.joint import PULSE_FIELDS, Pulse
 from ..model.walkers import (
-    LEVEL_GROUND_PULSE,
     PNEUMATIC_BOUNDS,
     WALK_UNITS,
-    PneumaticWalker,
     SimplestWalker,
     check_walker,
 )
@@ -85,8 +83,8 @@ class _GaitGrid:
         self.own_stretches = own_stretches  # each stretch from the cold start (Dask)
         walker = SimplestWalker() if walker is None else check_walker(walker)
         dims, coords = [], {}
-        if isinstance(walker, PneumaticWalker):
-            base = LEVEL_GROUND_PULSE
+        base = walker.pulse_for(None)  # the walker's default pulse; None: it takes none
+        if base is not None:
             for name, v in (("p_nominal", p_nominal), ("delta_p", delta_p), ("width", width)):
                 vals = np.atleast_1d(np.asarray(getattr(base, name) if v is None else v, float))
                 if vals.size > 1:
@@ -137,7 +135,7 @@ class _GaitGrid:
             else self.walker
         )
         pulse = None
-        if isinstance(w, PneumaticWalker):
+        if "p_nominal" in self.coords:  # a walker that takes a pulse
             pulse = Pulse(
                 *(point.get(n, float(self.coords[n][0])) for n in ("p_nominal", "delta_p", "width"))
             )
@@ -279,8 +277,8 @@ def _gait_point(grid, idx, guess, found):
     except (NoGait, ParameterError) as exc:
         row[len(_GAIT_NUMBERS)] = S.by_name(getattr(exc, "status", "invalid-setting")).code
         return row, None
-    m = 2 if isinstance(w, SimplestWalker) else 5
-    y = g.state[[0, 2]] if m == 2 else g.state[[0, 2, 3, 4, 5]]
+    y = g.section_point(1e-10)  # its section coordinates (rtol does not change them)
+    m = y.size
     row[: len(_GAIT_NUMBERS)] = _gait_row(g)
     row[len(_GAIT_NUMBERS)] = S.by_name(g.status).code
     row[len(_GAIT_NUMBERS) + 1 : len(_GAIT_NUMBERS) + 1 + m] = y

@@ -24,6 +24,11 @@ themselves. A plant of one's own is a compiled module of hooks registered under 
   their test functions at a section point (zero on each boundary): continuation locates
   where one changes sign, and halves Newton's steps that pass ``run-away``. A plant
   without them (the walkers) has no such boundaries.
+- A walker (a plant whose orbit is a gait) also gives ``pulse_for(pulse)``, the pulse it
+  walks with (None for a passive walker, which takes none; a pulsed one's default when
+  ``pulse`` is None, else ``pulse`` checked), and ``driving_work(step_length,
+  muscle_work)``, the work [J] that drives one step (gravity's down a slope, or the
+  muscles'): the gait's figures and the gait atlas ask these, not which walker it is.
 - The model is a frozen dataclass of numbers (the atlas takes its fields as axes, their
   units from an optional ``units`` mapping) and immutable, so that it can be hashed,
   pickled to a Dask worker and kept as an orbit's ``plant``.

@@ -62,6 +62,14 @@ class SimplestWalker:
     def par_for(self, pulse, rtol, mass_flows=False, guess=None):
         return pack_simplest(self.slope, rtol=rtol)
 
+    def pulse_for(self, pulse):
+        """The pulse this walker walks with: none (it is passive; ``pulse`` is ignored)."""
+        return None
+
+    def driving_work(self, step_length: float, muscle_work: float) -> float:
+        """The work [J] that drives a step of ``step_length``: gravity's down the slope."""
+        return self.total_mass * self.gravity * step_length * math.sin(self.slope)
+
     def orbit_from(self, pulse, par, res):
         """The gait (:class:`pamjoint.analysis.gait.Gait`) a summary of the kernels (at the
         vector ``par``) describes."""
@@ -232,6 +240,24 @@ class PneumaticWalker:
         """Where a walk starts when nothing better is known: (theta, theta', phi')."""
         rate = math.sqrt(self.gravity / self.leg_length)
         return (0.2, -1.28 * 0.2 * rate, -0.83 * 0.2 * rate)
+
+    def pulse_for(self, pulse):
+        """The pulse this walker walks with: ``pulse`` (checked: P_N + dP within the hip's
+        muscles' p_max), or :data:`LEVEL_GROUND_PULSE` when it is None."""
+        if pulse is None:
+            return LEVEL_GROUND_PULSE
+        check_instance("pulse", pulse, Pulse)
+        total = pulse.p_nominal + pulse.delta_p
+        if total > self.joint.p_max:
+            raise ParameterError(
+                f"p_nominal + delta_p must be <= p_max = {self.joint.p_max:g} Pa (the hip's "
+                f"muscles), got {total:g} Pa"
+            )
+        return pulse
+
+    def driving_work(self, step_length: float, muscle_work: float) -> float:
+        """The work [J] that drives a step: the hip muscles' net work."""
+        return muscle_work
 
     def par_for(self, pulse, rtol, mass_flows=False, guess=None):
         if pulse is None:
