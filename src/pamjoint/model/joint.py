@@ -194,12 +194,14 @@ class Joint:
         ``"sarosi"`` (the empirical law of Festo's muscles on a cable, with the rubber's
         own force; coefficients ``sarosi_a`` .. ``sarosi_f`` and ``nominal_length``), or
         ``"tabulated"`` (the force surface of the stretch test ``muscle_table``, on a
-        cable; see :mod:`pamjoint.model.muscle_table`).
+        cable; see :mod:`pamjoint.model.muscle_table`), or a law registered in
+        :mod:`pamjoint.model.muscle` (``Joint.law`` is the one chosen).
     end_effect : float
         The Tondu-Lopez end-effect factor k (1 .. 3).
     valve : str
         ``"rc"`` (eq. 1) or ``"iso6358"`` with ``sonic_conductance`` and
-        ``critical_ratio``, on absolute pressures.
+        ``critical_ratio``, on absolute pressures, or a law registered in
+        :mod:`pamjoint.model.valve` (``Joint.valve_law``).
     sonic_conductance : float
         ISO 6358 sonic conductance C [m^3/(s Pa)].
     critical_ratio : float
