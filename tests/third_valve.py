@@ -6,6 +6,7 @@ swing as one with the ``rc`` law off the paper's exact model (a geometric volume
 from pamjoint._numerics import kernel
 from pamjoint._numerics.layout import P_VALVE
 from pamjoint.model import valve
+from pamjoint.model.valve import rc
 
 _CONDUCTANCE = P_VALVE  # 1/R [kg/(s Pa)]
 
@@ -16,23 +17,12 @@ def flow(p_line, p, par, laminar):
     return k * (p_line - p), k, -k
 
 
-@kernel
-def laminar(p_line, p, par):
-    return False
-
-
-@kernel
-def events(line, p, pdot, par, on_laminar, g, gd, k):
-    g[k] = g[k + 1] = 1.0
-    gd[k] = gd[k + 1] = 0.0
-
-
 class Conductance(valve.ValveLaw):
     name = "conductance"
     tag = 9
     flow = flow
-    laminar = laminar
-    events = events
+    laminar = rc.laminar  # one piece, as the hose's
+    events = rc.events
 
     def pack(self, par, joint):
         par[:, _CONDUCTANCE] = 1.0 / joint.hose_resistance
