@@ -1,6 +1,7 @@
 """The README's two design questions as a user runs them (the CLI, kernels loaded), and the
 mean first passage's chain at the second one's answer: as computed (most images
-interpolated between exact ones) against every image computed (the same answer).
+interpolated between exact ones) against every image computed (the same answer), and the
+design's screening chain there.
 
     python benchmarks/bench_design.py [--save]
 
@@ -18,6 +19,7 @@ from _common import best_of, compiled_here, save
 
 import pamjoint as pj
 from pamjoint.analysis import _markov
+from pamjoint.analysis._design_problem import SCREEN_BINS
 
 PRESETS = ["--preset", "festo-dmsp-10-200", "--preset", "festo-mha2"]
 QUESTIONS = {
@@ -48,6 +50,7 @@ def main():
         seconds[name] = _command(args)
         print(f"pamjoint design, {name}: {seconds[name]:.1f} s", flush=True)
     chain_s = best_of(lambda: pj.mean_first_passage(cycle, 1.5e4), 3)
+    screen_s = best_of(lambda: pj.mean_first_passage(cycle, 1.5e4, bins=SCREEN_BINS), 3)
     every, _markov.EXACT_EVERY = _markov.EXACT_EVERY, 1
     try:
         exact_s = best_of(lambda: pj.mean_first_passage(cycle, 1.5e4), 3)
@@ -55,10 +58,20 @@ def main():
         _markov.EXACT_EVERY = every
     print(
         f"a mean first passage at the answer (600 cells x 9 nodes): {chain_s:.2f} s; every "
-        f"image computed: {exact_s:.2f} s: ratio {exact_s / chain_s:.1f}x"
+        f"image computed: {exact_s:.2f} s: ratio {exact_s / chain_s:.1f}x; the design's "
+        f"screening chain ({SCREEN_BINS} cells): {screen_s:.2f} s"
     )
     if "--save" in sys.argv:
-        save("design", {"questions_s": seconds, "chain_s": chain_s, "exact_chain_s": exact_s})
+        save(
+            "design",
+            {
+                "questions_s": seconds,
+                "chain_s": chain_s,
+                "exact_chain_s": exact_s,
+                "screen_chain_s": screen_s,
+                "screen_bins": SCREEN_BINS,
+            },
+        )
 
 
 if __name__ == "__main__":

@@ -352,3 +352,51 @@ def test_the_passage_is_the_one_of_exact_images(preset, pulse, std):
         assert pj.mean_first_passage(c, std) == m
     finally:
         _markov.EXACT_EVERY = every
+
+
+def test_nodes_clipped_alike_are_mapped_once(monkeypatch):
+    """dP's noise is clipped at zero: with dP 29 kPa and 15 kPa of noise the three lowest
+    of nine nodes are all dP = 0. Their maps are made once, and the chain is the one of
+    every node mapped, to the last bit."""
+
+    joint = pj.Joint.preset("festo-dmsp-10-200", "festo-mha2")
+    c = pj.find_limit_cycle(pj.Pulse(69923.9, 28933.4, 0.0680499), joint=joint)
+    maps = []
+    step = R._Model.step
+
+    def counted(self, *args):
+        maps.append(1)
+        return step(self, *args)
+
+    monkeypatch.setattr(R._Model, "step", counted)
+    m = pj.mean_first_passage(c, 1.5e4, bins=80)
+    once = len(maps)
+    maps.clear()
+    monkeypatch.setattr(R, "distinct", lambda v: (list(v), np.arange(len(v))))
+    assert pj.mean_first_passage(c, 1.5e4, bins=80) == m
+    assert once < len(maps) - 30  # two nodes' maps of 80 cells, most of them interpolated
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "pulse",
+    [
+        (77773.3, 56132.0, 0.0335355),
+        (70106.3, 100.0, 0.0679541),
+        (70431.9, 32662.0, 0.0575759),
+        (69928.4, 31410.5, 0.0633471),
+        (69923.9, 28933.4, 0.0680499),
+        (69923.9, 28929.8, 0.0694178),
+    ],
+)
+def test_the_design_screening_chain_is_within_an_order_of_the_full_one(pulse):
+    """The design's screening chain (1/8 of the cells, the same quadrature) at settings the
+    README's question meets, from 1e42 cycles to 3e5: within a factor of 10 of the full
+    chain (it is kept only two orders of magnitude from a bound), or both beyond the cap."""
+    from pamjoint.analysis._design_problem import PASSAGE_CAP, SCREEN_BINS, passage_log
+
+    joint = pj.Joint.preset("festo-dmsp-10-200", "festo-mha2")
+    c = pj.find_limit_cycle(pj.Pulse(*pulse), joint=joint)
+    full = passage_log(pj.mean_first_passage(c, 1.5e4))
+    screened = passage_log(pj.mean_first_passage(c, 1.5e4, bins=SCREEN_BINS))
+    assert abs(screened - full) < 1.0 or min(screened, full) == math.log10(PASSAGE_CAP)

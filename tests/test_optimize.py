@@ -432,31 +432,67 @@ def test_exact_gradients_give_way_to_differences_at_a_fold():
     assert exact_gradients(c, held) == {}
 
 
-def test_a_costly_figure_is_computed_once_per_setting(monkeypatch):
-    """SLSQP's line search and the answer's evaluation come back to settings within 1e-9
-    of one met before: the pushes and passages there are not computed again (the README's
-    question computed 63 chains for 42 settings); other settings or another joint are."""
+def _costly_memo(monkeypatch, passage, bound=None, objective="free_air_nl_min"):
+    """A design's memo of costly figures over fake ones: (the memo, a cycle maker, the
+    calls made as (pulse, screened)); ``passage(pulse, screened)`` gives the passage."""
     from types import SimpleNamespace
 
     from pamjoint.analysis import _design_search
+    from pamjoint.analysis._design_problem import Requirement
 
     made = []
 
-    def figures_of(cycle, problem, costly=()):
-        made.append(cycle)
-        return {name: float(len(made)) for name in costly}
+    def figures_of(cycle, problem, costly=(), screen=False):
+        made.append((cycle.pulse, screen))
+        return {name: passage(cycle.pulse, screen) for name in costly}
 
     monkeypatch.setattr(_design_search, "figures_of", figures_of)
-    memo = _design_search._Costly(problem=None)
+    needs = [] if bound is None else [Requirement("mean_first_passage", ">=", bound)]
+    problem = SimpleNamespace(constraints=needs, objective=objective)
     joint = pj.Joint.paper()
 
     def cycle(scale, joint=joint):
         return SimpleNamespace(joint=joint, pulse=pj.Pulse(7e4 * scale, 2.9e4, 0.068))
 
-    first = memo.of(cycle(1.0), {"mean_first_passage"})
-    assert memo.of(cycle(1.0 + 1e-12), {"mean_first_passage"}) == first
+    return _design_search._Costly(problem), cycle, made
+
+
+def test_a_costly_figure_is_computed_once_per_setting(monkeypatch):
+    """SLSQP's line search and the answer's evaluation come back to settings within 1e-9
+    of one met before: the pushes and passages there are not computed again (the README's
+    question computed 63 chains for 42 settings); other settings or another joint are."""
+    memo, cycle, made = _costly_memo(monkeypatch, lambda pulse, screened: float(len(made)))
+    names = {"mean_first_passage"}
+    first = memo.of(cycle(1.0), names)
+    assert memo.of(cycle(1.0 + 1e-12), names) == first
     assert len(made) == 1
-    assert memo.of(cycle(1.0 + 1e-6), {"mean_first_passage"}) != first
-    assert memo.of(cycle(1.0, joint.replace(mass=0.4)), {"mean_first_passage"}) != first
-    assert memo.of(cycle(1.0), {"largest_push", "mean_first_passage"})["largest_push"] == 4.0
+    assert memo.of(cycle(1.0 + 1e-6), names) != first
+    assert memo.of(cycle(1.0, pj.Joint.paper().replace(mass=0.4)), names) != first
+    assert memo.of(cycle(1.0), {"largest_push", "mean_first_passage"})[0]["largest_push"] == 4.0
     assert len(made) == 4
+
+
+def test_a_required_passage_is_screened_by_a_coarse_chain_far_from_its_bound(monkeypatch):
+    """A passage two orders of magnitude from the bound by the screening chain is kept (a
+    requirement clearly met or failed: the README's question's first twelve settings);
+    nearer, the full chain is computed, and near settings that needed it the screen is not
+    tried; asked for a chain, it is given; a passage as the objective is never screened."""
+    value = {1.0: 1e9, 2.0: 1e3, 3.0: 5e6}  # the passage at each P_N scale
+
+    def passage(pulse, screened):
+        return value[round(pulse.p_nominal / 7e4, 3)] * (1.5 if screened else 1.0)
+
+    memo, cycle, made = _costly_memo(monkeypatch, passage, bound=1e6)
+    names = {"mean_first_passage"}
+    assert memo.of(cycle(1.0), names, None) == ({"mean_first_passage": 1.5e9}, True)
+    assert memo.of(cycle(2.0), names, None) == ({"mean_first_passage": 1.5e3}, True)
+    assert len(made) == 2
+    assert memo.of(cycle(3.0), names, None) == ({"mean_first_passage": 5e6}, False)
+    assert [s for _, s in made[2:]] == [True, False]  # screened, then the full chain
+    made.clear()
+    value[3.001] = 5e9  # a line search's point beside it: no screen tried there
+    assert memo.of(cycle(3.001), names, None) == ({"mean_first_passage": 5e9}, False)
+    assert memo.of(cycle(1.0), names, False) == ({"mean_first_passage": 1e9}, False)
+    assert [s for _, s in made] == [False, False]
+    memo, cycle, made = _costly_memo(monkeypatch, passage, objective="mean_first_passage")
+    assert memo.of(cycle(1.0), names, None) == ({"mean_first_passage": 1e9}, False)

@@ -251,9 +251,10 @@ def table_timings() -> str:
         question = "`pamjoint design`, the README's least-air question"
         lines.append(f"| {question} | | {least:.0f} s | | |")
         lines.append(
-            f"| ... with a mean first passage required (a chain of 600 cells x 9 nodes at "
-            f"each setting tried: {des['chain_s']:.1f} s each, {des['exact_chain_s']:.1f} s "
-            f"with every image computed) | | {passage:.0f} s | | |"
+            f"| ... with a mean first passage required (a chain of 600 cells x 9 nodes: "
+            f"{des['chain_s']:.1f} s, {des['exact_chain_s']:.1f} s with every image "
+            f"computed; a screen of {des['screen_bins']} cells first, "
+            f"{des['screen_chain_s']:.1f} s, kept far from the bound) | | {passage:.0f} s | | |"
         )
     mem = _result("memory")
     if mem:

@@ -90,6 +90,9 @@ PASSAGE_CAP = 1e15  # cycles: a mean first passage beyond counts as this (order 
 FD_STEP = 1e-4  # relative step of the central differences of cheap figures
 FD_STEP_COSTLY = 2e-2  # ... of the forward differences of pushes and passages
 SAME_SETTINGS = 1e-9  # relative: pulse settings this close share their pushes and passages
+SCREEN_BINS = 75  # cells of the screening chain (the full one's quadrature, 1/8 of its cells)
+SCREEN_ORDERS = 2.0  # its passage stands this many orders of magnitude from every bound on it
+SCREEN_NEAR = 1e-2  # relative: not screened this close to settings that needed the full chain
 _COMPLEX_STEP = 1e-30  # the complex step of the exact derivatives of the figures' formulas
 _FOLD_COND = 1e8  # d(Theta_F, T_F)/d(P_N, dP) this ill-conditioned: a fold of the held swing
 SCAN = 8  # widths tried for the start
@@ -277,8 +280,9 @@ def _swing_figures(joint: Joint, amplitude, period, p_nominal, delta_p, width, m
 SWING_FIGURES = tuple(_swing_figures(Joint.paper(), *(1.0,) * 7))  # their names
 
 
-def figures_of(cycle, problem: Problem, costly=()) -> dict:
-    """Every figure of FIGURES a cycle has without further work, and the costly ones asked."""
+def figures_of(cycle, problem: Problem, costly=(), screen=False) -> dict:
+    """Every figure of FIGURES a cycle has without further work, and the costly ones asked
+    (``screen``: the passage by the screening chain of SCREEN_BINS cells)."""
     from .robustness import largest_push, mean_first_passage
 
     if problem.walker is not None:
@@ -298,7 +302,9 @@ def figures_of(cycle, problem: Problem, costly=()) -> dict:
         figs["largest_push"] = largest_push(cycle, recovery=False).delta_omega
     if "mean_first_passage" in costly:
         setting, std = problem.noise
-        figs["mean_first_passage"] = min(mean_first_passage(cycle, std, noise=setting), PASSAGE_CAP)
+        bins = {"bins": SCREEN_BINS} if screen else {}
+        m = mean_first_passage(cycle, std, noise=setting, **bins)
+        figs["mean_first_passage"] = min(m, PASSAGE_CAP)
     return {k: float(v) for k, v in figs.items()}
 
 

@@ -29,6 +29,8 @@ from ._design_problem import (
     PULSE_SETTINGS,
     SAME_SETTINGS,
     SCAN,
+    SCREEN_NEAR,
+    SCREEN_ORDERS,
     STALLED,
     Problem,
     Requirement,
@@ -47,6 +49,7 @@ class _Point:
     cycle: LimitCycle | None
     figures: dict = field(default_factory=dict)
     gradient: dict = field(default_factory=dict)  # name -> d figure / d x (SI)
+    screened: bool = False  # its passage is the screening chain's (_Costly)
 
 
 class _Costly:
@@ -54,26 +57,60 @@ class _Costly:
     once: a cycle of the same joint whose pulse settings lie within SAME_SETTINGS
     (relative) of one met before shares its figures. SLSQP's line search and the answer's
     evaluation come back to points that close, where a bisection or a chain of cells
-    cannot tell the difference."""
+    cannot tell the difference.
+
+    A passage that is only required (not the objective) is screened first: the chain of
+    SCREEN_BINS cells (the same quadrature) is kept where it lies SCREEN_ORDERS orders of
+    magnitude from every bound on it (the requirement clearly met or clearly failed: the
+    cells change it by well under one order), the full chain computed elsewhere. A
+    difference along x is taken with the chain its point had."""
 
     def __init__(self, problem: Problem):
         self.problem = problem
-        self.seen: list = []  # (joint, pulse settings, figures)
+        self.seen: list = []  # (joint, pulse settings, screened, figures)
+        self.bounds = [r.bound for r in problem.constraints if r.name == "mean_first_passage"]
+        if problem.objective == "mean_first_passage":
+            self.bounds = []
 
-    def of(self, cycle, names: set) -> dict:
-        """The costly figures ``names`` of ``cycle``."""
+    def of(self, cycle, names: set, screened: bool | None = False) -> tuple[dict, bool]:
+        """(The costly figures ``names`` of ``cycle``, whether its passage is the screening
+        chain's); ``screened`` None: screened where that stands, else as asked."""
+        if screened is None:
+            screened = "mean_first_passage" in names and bool(self.bounds) and self._stands(cycle)
         pulse = cycle.pulse
         settings = np.array([pulse.p_nominal, pulse.delta_p, pulse.width])
-        for joint, met, figs in self.seen:
+        for joint, met, was, figs in self.seen:
             if (
                 names <= figs.keys()
+                and was == screened
                 and joint == cycle.joint
                 and np.allclose(met, settings, rtol=SAME_SETTINGS, atol=0.0)
             ):
-                return {k: figs[k] for k in names}
-        figs = figures_of(cycle, self.problem, names)
-        self.seen.append((cycle.joint, settings, figs))
-        return {k: figs[k] for k in names}
+                return {k: figs[k] for k in names}, screened
+        figs = figures_of(cycle, self.problem, names, screen=screened)
+        self.seen.append((cycle.joint, settings, screened, figs))
+        return {k: figs[k] for k in names}, screened
+
+    def _stands(self, cycle) -> bool:
+        """Whether the screening chain's passage stands at ``cycle``: not tried near a
+        point where the full chain was needed (the line search's and the differences'
+        points, where it would not stand either)."""
+        pulse = cycle.pulse
+        settings = np.array([pulse.p_nominal, pulse.delta_p, pulse.width])
+        for joint, met, was, figs in self.seen:
+            if (
+                not was
+                and joint == cycle.joint
+                and np.allclose(met, settings, rtol=SCREEN_NEAR, atol=0.0)
+                and not self._far(figs.get("mean_first_passage", math.nan))
+            ):
+                return False
+        m = self.of(cycle, {"mean_first_passage"}, screened=True)[0]["mean_first_passage"]
+        return self._far(m)
+
+    def _far(self, m: float) -> bool:
+        """m lies SCREEN_ORDERS orders of magnitude from every bound on the passage."""
+        return all(abs(passage_log(m) - passage_log(b)) > SCREEN_ORDERS for b in self.bounds)
 
 
 class _Evaluator:
@@ -82,8 +119,9 @@ class _Evaluator:
     one solve. ``costly``: the pushes and passages met so far (shared with another
     evaluator of the same design)."""
 
-    def __init__(self, problem: Problem, costly: _Costly | None = None):
+    def __init__(self, problem: Problem, costly: _Costly | None = None, screen: bool = True):
         self.problem = problem
+        self.screen = screen  # False: every passage by the full chain (the answer's)
         self.costly = _Costly(problem) if costly is None else costly
         self.cache: dict = {}
         self.guess = None  # the last cycle's (peak, P_AM)
@@ -154,7 +192,10 @@ class _Evaluator:
             return point
         missing = self.problem.costly() - set(point.figures)
         if costly and missing:
-            point.figures.update(self.costly.of(point.cycle, missing))
+            figs, point.screened = self.costly.of(
+                point.cycle, missing, None if self.screen else False
+            )
+            point.figures.update(figs)
         if gradients and not point.gradient:
             point.gradient = self._gradient(point)
         return point
@@ -193,7 +234,7 @@ class _Evaluator:
         c = self.cycle(x, guess)
         if c is None:
             return
-        figs = self.costly.of(c, self.problem.costly())
+        figs = self.costly.of(c, self.problem.costly(), point.screened)[0]
         for name in self.problem.costly():
             f1, f0 = figs[name], point.figures[name]
             if FIGURES[name].log:  # differenced in log10, returned in the figure's unit
@@ -594,7 +635,7 @@ def solve_problem(problem: Problem, choice: dict, max_iter: int, starts=()) -> O
         and _violation(work, ev.at(x0, False))[0] < (_violation(work, point)[0])
     ):  # SQP lost its way: keep the start
         point = ev.at(x0, gradients=False)
-    full = _Evaluator(problem, ev.costly)
+    full = _Evaluator(problem, ev.costly, screen=False)
     c = point.cycle
     full.guess = None if c is None else _guess_of(c)
     if c is not None:

@@ -73,6 +73,13 @@ def cell_images(compute, maps: int, edges: np.ndarray) -> tuple[np.ndarray, np.n
     return inside, image
 
 
+def distinct(values: list) -> tuple[list, np.ndarray]:
+    """(the distinct values in their first order, each value's index among them): the
+    quadrature nodes of a noise clipped at zero map alike, and are mapped once."""
+    out = list(dict.fromkeys(values))
+    return out, np.array([out.index(v) for v in values], dtype=int)
+
+
 def _lagrange(t: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     """The weights of the cubic through ``nodes`` (rows of four) at ``t``."""
     w = np.ones_like(nodes)

@@ -47,7 +47,7 @@ from ..errors import NoLimitCycle, ParameterError
 from ..interrupts import run_on_threads
 from ..model.joint import Joint, Pulse
 from ..validate import check_count, check_number, default_workers
-from ._markov import absorption_time, cell_images
+from ._markov import absorption_time, cell_images, distinct
 from ._markov import passage_text as passage_text  # the chain's answer, as read
 from .limit_cycle import find_limit_cycle
 from .periodic import PeriodicOrbit
@@ -612,10 +612,11 @@ def _swing_first_passage(model, std, noise, bins, nodes):
     wts = wts / wts.sum()
     q = np.zeros((bins, bins))
     absorbed = np.zeros(bins)  # each cell's chance to fail in one cycle, summed, never 1 - sum
+    values, node = distinct([max(0.0, setting(model.par, noise) + std * zk) for zk in z])
     pars = []
-    for zk in z:
+    for value in values:
         par = model.par.copy()
-        set_setting(par, noise, max(0.0, setting(par, noise) + std * zk))
+        set_setting(par, noise, value)
         pars.append(par)
     starts = [np.array([th, p_of[i]]) for i, th in enumerate(centres)]
 
@@ -623,7 +624,8 @@ def _swing_first_passage(model, std, noise, bins, nodes):
         images = model.steps([_map_task(starts[i], pars[k]) for k, i in pairs])
         return [(st == 0 and 0.0 < y1[0] < limit, y1[0]) for st, y1 in images]
 
-    inside, image = cell_images(compute, nodes, edges)
+    inside, image = cell_images(compute, len(values), edges)
+    inside, image = inside[node], image[node]  # each node's map (nodes clipped alike share)
     for k, wk in enumerate(wts):
         for i in range(bins):
             if inside[k, i]:
@@ -681,8 +683,11 @@ def _walker_first_passage(model, std, noise, nodes, cell=5e-4, walks=40, steps=2
     z, wts = np.polynomial.hermite_e.hermegauss(nodes)
     wts = wts / wts.sum()
     n = len(keys)
-    pars = [_noisy_par(model, noise, base + std * zk) for zk in z]
-    images = model.steps([_map_task(c, par) for par in pars for c in centres])
+    low = -math.inf if noise == "slope" else 0.0  # dP is clipped at zero
+    values, node = distinct([max(low, base + std * zk) for zk in z])
+    pars = [_noisy_par(model, noise, value) for value in values]
+    computed = model.steps([_map_task(c, par) for par in pars for c in centres])
+    images = [computed[node[k] * n + i] for k in range(len(z)) for i in range(n)]
     rows, cols, vals, outside = [], [], [], []
     for k, wk in enumerate(wts):
         for i in range(n):
