@@ -200,6 +200,11 @@ def test_unmet_requirement_names_the_best_reachable(real_joint, real_toml, run_c
         (["--free", "width=100ms:10ms"], "contradict"),
         (["--free", "colour=1:2"], "no pulse setting"),
         (["--require", "mean_first_passage>=1e6"], "needs the noise"),
+        # beyond what the chain resolves: once counted as met at the cap, printed as 1e+20
+        (
+            ["--require", "mean_first_passage>=1e20", "--noise", "delta_p=1kPa"],
+            "mean_first_passage must be >= 1 cycles and <= 1e+15 cycles, got 1e+20",
+        ),
         (["--maximize", "beauty"], "unknown figure 'beauty'"),
         (["--plot", "front.png"], "--pareto"),
         (["--amplitude", "9deg:8deg"], "low end must be below"),
@@ -496,3 +501,14 @@ def test_a_required_passage_is_screened_by_a_coarse_chain_far_from_its_bound(mon
     assert [s for _, s in made] == [False, False]
     memo, cycle, made = _costly_memo(monkeypatch, passage, objective="mean_first_passage")
     assert memo.of(cycle(1.0), names, None) == ({"mean_first_passage": 1e9}, False)
+
+
+def test_a_passage_bound_beyond_the_chain_is_refused_in_python_too():
+    """A Requirement given as an object is checked as the text is: a bound the chain cannot
+    resolve (beyond 1e15 cycles) would count as met at the cap."""
+    from pamjoint.analysis.design import Requirement, parse_requirement
+    from pamjoint.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="<= 1e"):
+        parse_requirement(Requirement("mean_first_passage", ">=", 1e16))
+    assert parse_requirement(Requirement("multiplier", "<=", 0.9)).bound == 0.9

@@ -156,7 +156,7 @@ def parse_requirement(text) -> Requirement:
     from ..units import parse_quantity
 
     if isinstance(text, Requirement):
-        return text
+        text = (text.name, text.op, text.bound)
     if isinstance(text, tuple) and len(text) == 3:
         name, op, value = text
     else:
@@ -173,7 +173,10 @@ def parse_requirement(text) -> Requirement:
         raise ParameterError(f"require: the comparison must be >= or <=, got {op!r}")
     unit = FIGURES[name].unit
     value = parse_quantity(value, "" if unit in ("cycles", "NL/min", "mg", "mW") else unit, name)
-    return Requirement(name, op, check_number(name, value, unit, low_open=False, low=-1e300))
+    # a passage's chain resolves 1 .. PASSAGE_CAP cycles: a bound beyond would count as met
+    low, high = (1.0, PASSAGE_CAP) if FIGURES[name].log else (-1e300, None)
+    bound = check_number(name, value, unit, low=low, low_open=False, high=high)
+    return Requirement(name, op, bound)
 
 
 @dataclass
