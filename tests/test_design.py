@@ -223,6 +223,7 @@ def test_unreachable_names_the_boundary_and_the_start():
         pj.settings_for(40.0, 0.75, 0.1)
 
 
+@pytest.mark.slow  # 15 s: the reachable set searched from several starts
 def test_the_inverse_searches_the_reachable_set_before_it_answers_unreachable():
     """docs/design.md, "The exact inverse": DMSP-10-200 muscles behind an MHA2 valve,
     10 deg at 0.27456 s with 68 ms pulses lies just past the slack-muscle edge (the cycle

@@ -93,8 +93,15 @@ def _python_blocks(page):
     return re.findall(r"```python\n(.*?)```", (DOCS / page).read_text(), re.S)
 
 
+_LONG_PAGES = {"walking.md"}  # half a minute: two animations, three walkers (CI runs it slow)
+
+
 @pytest.mark.parametrize(
-    "page", sorted(p.name for p in DOCS.glob("*.md") if _python_blocks(p.name))
+    "page",
+    [
+        pytest.param(p, marks=pytest.mark.slow) if p in _LONG_PAGES else p
+        for p in sorted(p.name for p in DOCS.glob("*.md") if _python_blocks(p.name))
+    ],
 )
 def test_documentation_examples_run(page, tmp_path, monkeypatch):
     """Each page's python blocks, one after another as a reader would paste them, in a

@@ -30,6 +30,7 @@ def test_long_runs_stay_within_300_mb(tmp_path):
     assert all(v <= LIMIT_MB for v in peaks.values()), peaks
 
 
+@pytest.mark.slow  # 13 s: a 0.55 GB store written and read back
 def test_a_store_larger_than_the_limit_is_read_within_it(tmp_path):
     """An atlas store of 0.55 GB read back by the same call, summarised and drawn: the
     store opened lazily and reduced as it is read, the atlas's arrays never made (a

@@ -220,6 +220,7 @@ def test_bad_input_one_line_exit_2(run_cli, args, words):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow  # 13 s: every start of the scan tried before the answer
 def test_no_answer_exit_1(real_toml, run_cli):
     r = run_cli(
         "design",
