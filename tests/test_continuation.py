@@ -48,6 +48,7 @@ def reference_boundaries():
     return {"grazing": slack, "run-away": run_away}
 
 
+@pytest.mark.slow  # 7 s: the scipy reference along the branch
 def test_slack_onset_and_run_away_agree_with_the_reference(branch, reference_boundaries, report):
     found = {p.kind: p.value for p in branch.special_points}
     assert branch.end == "run-away"
@@ -100,6 +101,7 @@ def simplest_branch():
     return pj.continuation(find_gait(SimplestWalker(0.009)), "slope", 0.0175)
 
 
+@pytest.mark.slow  # 6 s
 def test_simplest_walker_period_doubling_to_1e_6(simplest_branch, report):
     pd = simplest_branch.points_of("period-doubling")[0]
     guess = [np.array(pd.state)]
@@ -174,6 +176,7 @@ def _cli(*args):
     return res.exit_code, res.stdout, res.stderr
 
 
+@pytest.mark.slow  # 3 s: a new process
 def test_cli_continue_envelope(tmp_path):
     import json
 

@@ -201,6 +201,7 @@ def test_port_in_use_or_out_of_range_is_refused():
             check_port(bad)
 
 
+@pytest.mark.slow  # 8 s: a server started and stopped
 def test_explore_serves_on_localhost_and_stops_on_ctrl_c():
     port = _free_port()
     proc = subprocess.Popen(

@@ -189,6 +189,7 @@ def test_the_muscles_work_is_what_the_impacts_take(phasic):
     assert 0.0 < gait.cost_of_transport < gait.supply_cost_of_transport
 
 
+@pytest.mark.slow  # 5 s
 def test_the_knee_is_held_straight_where_its_shank_would_swing_ahead():
     """Just after heel strike the pulse drives the thigh; the free shank would swing ahead
     of it (a hyperextension): the stop holds the knee straight, then lets it go."""
@@ -201,6 +202,7 @@ def test_the_knee_is_held_straight_where_its_shank_would_swing_ahead():
     assert held.size > 0  # straight for a while before it bends
 
 
+@pytest.mark.slow  # 11 s: the command in a new process
 def test_the_phasic_walker_from_the_command_line(tmp_path):
     import json
     import subprocess
@@ -248,6 +250,7 @@ def test_a_rough_slope_takes_the_passive_walker_many_steps_to_fell():
     assert 10.0 < steps < 1e6
 
 
+@pytest.mark.slow  # 14 s: a gait atlas written, read back and resumed
 def test_a_gait_atlas_of_the_kneed_walker_is_stored_and_read_back(tmp_path):
     from pamjoint.model.walkers import KNEED_PULSE
 
@@ -266,6 +269,7 @@ def test_a_gait_atlas_of_the_kneed_walker_is_stored_and_read_back(tmp_path):
     )
 
 
+@pytest.mark.slow  # 11 s: an atlas in a new process
 def test_an_atlas_over_the_slope_from_the_command_line(tmp_path):
     import subprocess
     import sys

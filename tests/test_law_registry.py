@@ -120,6 +120,7 @@ def _same_swing(d):
     assert d["fit"]["turns"] == pytest.approx(1.83, rel=0.01)
 
 
+@pytest.mark.slow  # 4 s
 def test_laws_from_test_files_swing_as_the_laws_they_restate(tmp_path):
     """Interpreted (a fresh cache: the background compiles while Python answers)."""
     _same_swing(_run_fifth(False, tmp_path))

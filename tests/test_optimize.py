@@ -87,6 +87,7 @@ def with_requirement(real_joint):
     return pj.design(AMPLITUDE, PERIOD, joint=real_joint, require=["multiplier<=0.83"])
 
 
+@pytest.mark.slow  # 5 s: a dense scan
 def test_the_question_no_worse_than_a_dense_scan(real_joint, with_requirement):
     d = with_requirement
     again = _check_targets(d)

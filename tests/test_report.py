@@ -105,6 +105,7 @@ def _chromium():
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
+@pytest.mark.slow  # 4 s: chromium started
 def test_report_in_headless_chromium(repro):
     """Debian's chromium opens report.html from disk: every image loads (naturalWidth > 0)
     and a screenshot is not blank. Required in CI (.ci/run installs chromium)."""

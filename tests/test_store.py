@@ -313,6 +313,7 @@ def test_a_damaged_store_is_one_line_at_the_command_line_and_lets_go(tmp_path):
     assert not (tmp_path / "a.nc.lock").exists()
 
 
+@pytest.mark.slow  # 6 s: writers in new processes
 def test_the_lock_of_a_dead_writer_goes_to_one_waiter_at_a_time(tmp_path):
     """10 races: a writer dies holding the lock; three waiters start at once, on a loaded
     machine (every file removal paused 30 ms). Each takes the lock in turn, never two at

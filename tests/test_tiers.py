@@ -365,7 +365,7 @@ print(x[0], x[1])
 """
 
 
-@pytest.mark.parametrize("part", [".nbi", ".nbc"])
+@pytest.mark.parametrize("part", [".nbi", pytest.param(".nbc", marks=pytest.mark.slow)])  # 8 s each
 def test_a_damaged_cache_file_is_set_aside_and_rebuilt(tmp_path, part):
     """A truncated index or data file of numba's cache: one line says it is set aside,
     the kernel compiles again and answers; the next run loads the rebuilt file quietly."""

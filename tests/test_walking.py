@@ -240,6 +240,7 @@ def _cli(*args):
     return res.exit_code, res.stdout, res.stderr
 
 
+@pytest.mark.slow  # 4 s: new processes
 def test_cli_walk(tmp_path):
     code, out, err = _cli(
         "walk",
@@ -344,6 +345,7 @@ def test_gait_atlas_store_is_read_back_and_resumed_with_the_same_numbers(tmp_pat
         pj.atlas(None, _GAIT_GRID["delta_p"][:6], _GAIT_GRID["width"], walker=walker, store=path)
 
 
+@pytest.mark.slow  # 5 s: a local cluster started
 def test_gait_atlas_on_a_dask_cluster(tmp_path):
     """client=: the walk's stretches as Dask tasks (in worker processes: the grid travels
     pickled), each from the cold start: the same statuses as the walk and its numbers to
