@@ -12,6 +12,9 @@ from pamjoint.analysis import robustness as R
 from pamjoint.errors import ParameterError
 
 PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
+# the README's design question: its parts and its answer with the passage required
+DESIGN_PARTS = ("festo-dmsp-10-200", "festo-mha2")
+DESIGN_ANSWER = (69923.9, 28933.4, 0.0680499)
 
 
 @pytest.fixture(scope="module")
@@ -335,7 +338,7 @@ def test_cell_images_interpolate_only_where_no_image_changes_its_cell():
     "preset, pulse, std",
     [
         ((), PULSE, 1e5),  # the README's robustness table: failure a 1e-15 event
-        (("festo-dmsp-10-200", "festo-mha2"), pj.Pulse(69923.9, 28933.4, 0.0680499), 1.5e4),
+        (DESIGN_PARTS, pj.Pulse(*DESIGN_ANSWER), 1.5e4),
     ],
     ids=["paper-100kPa", "dmsp-design"],
 )
@@ -359,8 +362,8 @@ def test_nodes_clipped_alike_are_mapped_once(monkeypatch):
     of nine nodes are all dP = 0. Their maps are made once, and the chain is the one of
     every node mapped, to the last bit."""
 
-    joint = pj.Joint.preset("festo-dmsp-10-200", "festo-mha2")
-    c = pj.find_limit_cycle(pj.Pulse(69923.9, 28933.4, 0.0680499), joint=joint)
+    joint = pj.Joint.preset(*DESIGN_PARTS)
+    c = pj.find_limit_cycle(pj.Pulse(*DESIGN_ANSWER), joint=joint)
     maps = []
     step = R._Model.step
 
@@ -385,7 +388,7 @@ def test_nodes_clipped_alike_are_mapped_once(monkeypatch):
         (70106.3, 100.0, 0.0679541),
         (70431.9, 32662.0, 0.0575759),
         (69928.4, 31410.5, 0.0633471),
-        (69923.9, 28933.4, 0.0680499),
+        DESIGN_ANSWER,
         (69923.9, 28929.8, 0.0694178),
     ],
 )
@@ -395,7 +398,7 @@ def test_the_design_screening_chain_is_within_an_order_of_the_full_one(pulse):
     chain (it is kept only two orders of magnitude from a bound), or both beyond the cap."""
     from pamjoint.analysis._design_problem import PASSAGE_CAP, SCREEN_BINS, passage_log
 
-    joint = pj.Joint.preset("festo-dmsp-10-200", "festo-mha2")
+    joint = pj.Joint.preset(*DESIGN_PARTS)
     c = pj.find_limit_cycle(pj.Pulse(*pulse), joint=joint)
     full = passage_log(pj.mean_first_passage(c, 1.5e4))
     screened = passage_log(pj.mean_first_passage(c, 1.5e4, bins=SCREEN_BINS))
