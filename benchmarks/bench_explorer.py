@@ -11,6 +11,7 @@ compiled kernel at all, as a new user's first `pamjoint explore` does.
 """
 
 import os
+import signal
 import socket
 import statistics
 import subprocess
@@ -60,6 +61,10 @@ def _session(browser, cache: str, updates: int) -> dict:
 
 
 def main():
+    # started in the background by a non-interactive shell, this process has Ctrl-C
+    # ignored and its children would inherit that: the server could not be stopped
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     updates = int(sys.argv[sys.argv.index("--updates") + 1]) if "--updates" in sys.argv else 8
     browser = chromium()
     if browser is None:

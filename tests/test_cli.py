@@ -199,7 +199,11 @@ def test_python_dash_m_and_broken_pipe():
         capture_output=True,
         text=True,
     )
-    assert res.stderr == "" and res.stdout.count("\n") == 2
+    assert res.stdout.count("\n") == 2
+    # the pipe's end is quiet: on stderr at most the compile notice and the run's
+    # progress lines (on an empty cache the run is interpreted, and long enough for them)
+    said = res.stderr.splitlines()
+    assert all(line.startswith(("pamjoint: ", "simulate: ")) for line in said), said
 
 
 def test_help_summaries_are_whole():

@@ -234,6 +234,8 @@ def test_one_signature_per_kernel(tmp_path, monkeypatch):
 
     from numba.core.dispatcher import Dispatcher
 
+    from pamjoint._numerics.numba_private import python_face
+
     monkeypatch.setenv("PAMJOINT_BACKGROUND_COMPILE", "0")  # every call compiled, here
 
     pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
@@ -259,11 +261,14 @@ def test_one_signature_per_kernel(tmp_path, monkeypatch):
     many = {}
     for mod in modules:
         for name, obj in vars(mod).items():
-            sigs = obj.signatures if isinstance(obj, Dispatcher) else None
-            if sigs is not None and len(sigs) > 1:
-                many[f"{mod.__name__}.{name}"] = len(sigs)
+            if not isinstance(obj, Dispatcher):
+                continue
+            for way, disp in (("", obj), (" from Python", python_face(obj))):
+                if len(disp.signatures) > 1:
+                    many[f"{mod.__name__}.{name}{way}"] = len(disp.signatures)
     assert not many
-    assert joint.integrator.segment.signatures and joint.cycles.solve_path.signatures
+    assert python_face(joint.integrator.segment).signatures
+    assert python_face(joint.cycles.solve_path).signatures
 
 
 def _one_period(joint, pulse):

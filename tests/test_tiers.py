@@ -17,6 +17,7 @@ import pamjoint as pj
 from pamjoint._numerics import kernel, tiers
 from pamjoint._numerics.engine import kernels
 from pamjoint._numerics.layout import MMAX, NRES, P_NBASE, P_PLANT, REC_COLS
+from pamjoint._numerics.numba_private import python_face
 from pamjoint._numerics.pack import NEWTON_ITER, SWING_BUDGET, new_workspaces, pack_joint, pack_one
 from pamjoint.model.walkers import LEVEL_GROUND_PULSE, PneumaticWalker, SimplestWalker
 
@@ -109,7 +110,7 @@ class _Job(tiers._Job):
         self.compile.start()
 
     def _run(self, kernel, sig):
-        kernel.compile(sig)
+        python_face(kernel).compile(sig)
         self.ok = True
         self.done.set()
 
@@ -157,7 +158,7 @@ def test_a_genuine_error_of_the_twin_surfaces_at_once(monkeypatch):
     entry = tiers.Tiered(never, ("tests.test_tiers", "_index_source"))
     with pytest.raises(IndexError):
         entry(5.0, np.zeros(1))
-    assert not never.signatures
+    assert not python_face(never).signatures
 
 
 def test_the_tiers_keep_their_state_per_signature(monkeypatch):
@@ -176,7 +177,7 @@ def test_the_tiers_keep_their_state_per_signature(monkeypatch):
     monkeypatch.setattr(background, "request", lambda where, sig: _Never())
     ints = np.zeros(1, dtype=np.int64)
     assert entry(4.0, ints) == 0.25  # the twin's answer: the new signature is not compiled
-    assert len(reciprocal.signatures) == 1
+    assert len(python_face(reciprocal).signatures) == 1
 
 
 def test_the_private_numba_entry_points_work_on_this_numba():
@@ -194,10 +195,60 @@ def test_the_private_numba_entry_points_work_on_this_numba():
 
     sig = (typeof(1.0), typeof(np.zeros(1)))
     assert not load_cached(fn, sig) and not fn.signatures  # cache=False: nothing to load
-    fn.compile(sig)
+    python_face(fn).compile(sig)  # what Python calls
     assert load_cached(fn, sig)
     with compiler_lock:
         pass
+
+
+def _double_source(x):
+    return 2.0 * x
+
+
+_DOUBLE = kernel(_double_source, cache=False)
+
+
+def _quadruple_source(x):
+    return 2.0 * _DOUBLE(x)
+
+
+def _wrappers(dispatcher):
+    """The CPython wrappers numba built into the libraries of a kernel's signatures."""
+    return [
+        f.name
+        for cres in dispatcher.overloads.values()
+        for f in cres.library.get_defined_functions()
+        if f.name.startswith("_ZN7cpython")
+    ]
+
+
+def test_only_what_python_calls_is_built_with_the_cpython_wrapper():
+    """A kernel is compiled without numba's CPython wrapper (boxing and unboxing each
+    argument: a sixth of a kernel set's compile time); the compiled functions that call
+    it call it natively, and a call from Python goes to its twin with the wrapper, made
+    once, with the same numbers and its own entries in numba's cache."""
+    quadruple = kernel(_quadruple_source, cache=False)
+    assert quadruple(3.0) == 12.0  # from Python: the twin, calling _DOUBLE natively
+    assert _DOUBLE.signatures and not _wrappers(_DOUBLE)  # compiled as a callee only
+    assert not quadruple.signatures  # Python's call compiled the twin alone
+    face = python_face(quadruple)
+    assert face is python_face(quadruple) and python_face(face) is face
+    assert _wrappers(face) and face.py_func.__qualname__ == "_quadruple_source.python"
+    assert _DOUBLE(1.5) == 3.0 and python_face(_DOUBLE).signatures  # no null pointer
+    both = kernel(_quadruple_source, python=True, cache=False)  # Python's way in, and ours
+    assert python_face(both) is both and both(1.0) == 4.0 and _wrappers(both)
+
+
+def test_the_ways_in_that_python_calls_are_built_once_with_their_wrapper():
+    from pamjoint._numerics.layout import PLANT_JOINT
+
+    joint = kernels(PLANT_JOINT)
+    for part, name in [("integrator", "segment"), ("integrator", "free_run"),
+                       ("cycles", "return_map"), ("cycles", "summarize"),
+                       ("cycles", "solve_path")]:  # fmt: skip
+        way_in = getattr(getattr(joint, part), name)
+        assert python_face(way_in) is way_in, name
+    assert python_face(joint.integrator.step) is not joint.integrator.step
 
 
 def test_with_the_background_off_a_call_compiles_in_the_caller(monkeypatch):
@@ -211,11 +262,11 @@ _CACHED = """
 import numpy as np
 from numba import typeof
 from pamjoint._numerics import kernels_cached, linalg
-from pamjoint._numerics.numba_private import load_cached
+from pamjoint._numerics.numba_private import load_cached, python_face
 a, b = np.eye(2), np.ones(2)
 sig = (typeof(a), typeof(b), typeof(2), typeof(b))
 print(kernels_cached(linalg.lin_solve), load_cached(linalg.lin_solve, sig),
-      sig in linalg.lin_solve.overloads)
+      sig in python_face(linalg.lin_solve).overloads, linalg.lin_solve.signatures == [])
 """
 
 
@@ -233,7 +284,8 @@ def test_the_background_compiles_a_kernel_into_numbas_cache(tmp_path, monkeypatc
         out = subprocess.run(
             [sys.executable, "-c", _CACHED], env=env, capture_output=True, text=True, check=True
         )
-        assert out.stdout.split() == ["True", "True", "True"]  # loaded from the cache
+        # loaded from the cache, as Python calls it (the twin with the wrapper) only
+        assert out.stdout.split() == ["True", "True", "True", "True"]
         failed = background.request(("pamjoint._numerics.linalg", "no_such_kernel"), sig)
         assert failed.done.wait(timeout=60) and not failed.ok
     finally:
@@ -296,7 +348,7 @@ def test_a_long_call_waits_for_the_compiled_kernel_and_a_stop_ends_the_wait(monk
     stop = np.zeros(1)
     threading.Timer(0.3, lambda: stop.__setitem__(0, 1.0)).start()
     assert waiting.compiled(2.0, np.zeros(1), stop=stop) is None  # stopped, not compiled
-    assert not never.signatures
+    assert not python_face(never).signatures
 
 
 _ATLAS = """
@@ -379,7 +431,8 @@ def test_a_damaged_cache_file_is_set_aside_and_rebuilt(tmp_path, part):
         return [line for line in r.stderr.splitlines() if "numba's cache" in line]
 
     assert solve() == []
-    damaged = next(p for p in tmp_path.rglob(f"linalg.lin_solve-*{part}"))
+    # the file of lin_solve as Python calls it
+    damaged = next(p for p in tmp_path.rglob(f"linalg.lin_solve.python-*{part}"))
     with open(damaged, "r+b") as fh:
         fh.truncate(10)
     said = solve()

@@ -243,13 +243,24 @@ class _CompileNotice(_event.Listener):
 _event.register("numba:compile", _CompileNotice())
 
 
-def kernel(fn=None, **extra):
-    """The decorator of every compiled function: cached, GIL released, and divisions
-    without Python's zero check (a kernel checks its results for non-finite values)."""
-    from numba import njit
+def kernel(fn=None, *, python: bool = False, **extra):
+    """The decorator of every compiled function: cached, GIL released, divisions without
+    Python's zero check (a kernel checks its results for non-finite values), and, unless
+    ``python`` (a way in that Python calls, and compiled functions too), no CPython
+    wrapper: compiled functions call it natively, and a call from Python goes to its twin
+    with the wrapper (:func:`numba_private.python_face`, compiled on its first such
+    call)."""
+    cache = extra.pop("cache", True)
+    # the wrapper (unboxing each argument, boxing the result) was a sixth of a plant's
+    # compile time when each of a set's 80 compiled functions had one
+    options = {"nopython": True, "nogil": True, "error_model": "numpy", **extra}
+    if not python:
+        options["no_cpython_wrapper"] = True
 
-    opts = {"cache": True, "nogil": True, "error_model": "numpy", **extra}
-    return njit(**opts) if fn is None else njit(**opts)(fn)
+    def compiled(f):
+        return numba_private.compiled_function(f, options, cache)
+
+    return compiled if fn is None else compiled(fn)
 
 
 _UserProvidedLocator, _InTreeLocator, _UserWideLocator = numba_private.install_locators(

@@ -1,7 +1,8 @@
 """Every use pamjoint makes of numba's private API, in one place: numba's public API does
 not give a cache stamped by more than one source file, a key of a call's argument types
 as cheap as numba's own dispatch, loading one signature from the cache without compiling
-it when it is missing, the compiler lock, nor a cache that survives a damaged file.
+it when it is missing, the compiler lock, a cache that survives a damaged file, nor a
+compiled function that refuses to be called from Python without its CPython wrapper.
 ``tests/test_tiers.py`` tests each entry point against the numba installed;
 ``pyproject.toml`` pins numba to the versions tested (``.ci/numba-range`` runs those tests
 on the lowest and the highest). This module is Python only, outside the kernels' stamp.
@@ -12,18 +13,23 @@ from __future__ import annotations
 import pickle
 import sys
 import threading
+import types
 
 from numba._dispatcher import compute_fingerprint
 from numba.core import caching as _caching
+from numba.core import config
 from numba.core.compiler_lock import global_compiler_lock
+from numba.core.registry import CPUDispatcher
 
 __all__ = [
     "CACHE_LOCATORS",
     "compiler_lock",
     "guard_cache_files",
     "has_cached",
+    "compiled_function",
     "install_locators",
     "load_cached",
+    "python_face",
     "type_key",
 ]
 
@@ -49,9 +55,62 @@ def install_locators(mixin) -> list[type]:
     return made
 
 
+class _Internal(CPUDispatcher):
+    """A compiled function built without numba's CPython wrapper (``no_cpython_wrapper``):
+    other compiled functions call it natively; numba's own call from Python would jump to
+    a null pointer, so a call from Python goes to :func:`python_face` instead."""
+
+    def __call__(self, *args, **kwargs):
+        return python_face(self)(*args, **kwargs)
+
+
+_FACES_LOCK = threading.Lock()
+
+
+def compiled_function(fn, options: dict, cache: bool):
+    """``fn`` compiled by numba with ``options`` (``cache``: in numba's cache). Asked for
+    no CPython wrapper (``no_cpython_wrapper``), a dispatcher that sends a call from
+    Python to its twin (:func:`python_face`); ``NUMBA_DISABLE_JIT=1``: ``fn`` itself, as
+    numba's decorators give."""
+    if config.DISABLE_JIT:
+        return fn
+    internal = options.get("no_cpython_wrapper", False)
+    disp = (_Internal if internal else CPUDispatcher)(py_func=fn, locals={}, targetoptions=options)
+    if cache:
+        disp.enable_caching()
+    disp._cached = cache
+    return disp
+
+
+def python_face(disp):
+    """What Python calls for the compiled function ``disp``: ``disp`` itself, or for one
+    built without the CPython wrapper by :func:`compiled_function` its twin with it (made
+    once, the same source; its own entries in numba's cache, ``<function>.python``)."""
+    if not isinstance(disp, _Internal):
+        return disp
+    face = disp.__dict__.get("_python_face")
+    if face is None:
+        with _FACES_LOCK:
+            face = disp.__dict__.get("_python_face")
+            if face is None:
+                py = disp.py_func
+                twin = types.FunctionType(
+                    py.__code__, py.__globals__, py.__name__, py.__defaults__, py.__closure__
+                )
+                twin.__qualname__ = f"{py.__qualname__}.python"
+                twin.__doc__ = py.__doc__
+                options = {k: v for k, v in disp.targetoptions.items() if k != "no_cpython_wrapper"}
+                face = CPUDispatcher(py_func=twin, locals={}, targetoptions=options)
+                if getattr(disp, "_cached", False):
+                    face.enable_caching()
+                disp.__dict__["_python_face"] = face
+    return face
+
+
 def has_cached(entry) -> bool:
     """True when the compiled function ``entry``'s cache index holds anything for the
     current sources (True too if numba's internals moved: say nothing rather than guess)."""
+    entry = python_face(entry)
     try:
         return bool(entry._cache._cache_file._load_index())
     except AttributeError:
@@ -71,6 +130,7 @@ def load_cached(kernel, sig) -> bool:
     """Load ``kernel`` for the argument types ``sig`` from numba's cache if it is there
     (numba's Dispatcher.compile without its fallback of compiling); True if ``kernel``
     now has that signature."""
+    kernel = python_face(kernel)
     if sig in kernel.overloads:
         return True
     with global_compiler_lock:

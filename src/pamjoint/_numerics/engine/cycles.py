@@ -177,7 +177,7 @@ def _one_period(x, par, mode, n, ws, tally, rec0, width, nbase, nd, m, ncols):
     return st, t, mode
 
 
-@kernel
+@kernel(python=True)  # called from Python too
 def return_map(y0, par, n, ws, out, tally, rec0):
     """One period from the section at coordinates y0 to the next crossing (eq. 9).
 
@@ -369,7 +369,7 @@ def _unresolved(par, y, out):
     )
 
 
-@kernel
+@kernel(python=True)  # called from Python too
 def summarize(status, iterations, par, y, out, nw, res, nparam):
     """Fill res (layout R_*) from the map evaluated at a fixed point y: multipliers,
     stability, the one-step and fixed-point sensitivities, the dead-beat gain (16), and the
@@ -579,7 +579,7 @@ def solve_one(par, guess, nparam, xtol, maxit, swing_budget):
     return results[0]
 
 
-@kernel
+@kernel(python=True)  # called from Python too
 def solve_path(pars, predict, nparam, xtol, maxit, swing_budget, results, guess0, stop):
     """Limit cycles along a path of settings (rows of ``pars``), each warm-started from its
     computed neighbours: predict[i] = 0 cold start, 1 from the previous point, 2 and 3 by

@@ -377,7 +377,7 @@ def _act_on_events(srestart, x, par, mode, n, nev, sev, ws, tally):
     return terminal, code, mode
 
 
-@kernel
+@kernel(python=True)  # called from Python too
 def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
     """Integrate x from t to t_end in the given mode.
 
@@ -486,7 +486,7 @@ def segment(x, t, t_end, h, par, mode, n, ws, rec, nrec, tally):
     return SEG_END, t, h, nrec, mode
 
 
-@kernel
+@kernel(python=True)  # called from Python too
 def free_run(x, times, par, ws, out, tally, rec0):
     """Integrate from times[0] with the valve closed through each later time, landing on
     each: out[k] = dynamic state at times[k]. Section crossings pass through (no pulses).

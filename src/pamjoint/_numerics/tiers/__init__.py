@@ -41,7 +41,7 @@ import types
 import numpy as np
 from numba.core.dispatcher import Dispatcher
 
-from ..numba_private import load_cached, type_key
+from ..numba_private import load_cached, python_face, type_key
 
 ENV = "PAMJOINT_BACKGROUND_COMPILE"  # "0": no interpreted tier, compile in the caller
 
@@ -197,7 +197,7 @@ class Tiered:
     is kept per signature: a call with new argument types goes through the tiers again."""
 
     def __init__(self, kernel, where: tuple[str, str]):
-        self.kernel = kernel
+        self.kernel = python_face(kernel)  # what Python calls: with the CPython wrapper
         self.where = where
         self._ready: set = set()  # type keys numba has compiled: call the kernel directly
         self._jobs: dict = {}  # argument types: the background's job
@@ -480,7 +480,7 @@ def compile_request(where, sig, plants: dict[int, str], laws=()) -> None:
     module, name = where
     if module.startswith(engine._PREFIX):  # a set's module: load the set first
         engine.kernels(int(module[len(engine._PREFIX) :].split("_", 1)[0]))
-    getattr(importlib.import_module(module), name).compile(sig)
+    python_face(getattr(importlib.import_module(module), name)).compile(sig)
 
 
 def _serve():
