@@ -10,6 +10,7 @@ on the lowest and the highest). This module is Python only, outside the kernels'
 
 from __future__ import annotations
 
+import os
 import pickle
 import sys
 import threading
@@ -64,7 +65,8 @@ class _Internal(CPUDispatcher):
         return python_face(self)(*args, **kwargs)
 
 
-_FACES_LOCK = threading.Lock()
+_FACES_LOCK = [threading.Lock()]  # made anew in a forked child (a thread may hold it)
+os.register_at_fork(after_in_child=lambda: _FACES_LOCK.__setitem__(0, threading.Lock()))
 
 
 def compiled_function(fn, options: dict, cache: bool):
@@ -90,7 +92,7 @@ def python_face(disp):
         return disp
     face = disp.__dict__.get("_python_face")
     if face is None:
-        with _FACES_LOCK:
+        with _FACES_LOCK[0]:
             face = disp.__dict__.get("_python_face")
             if face is None:
                 py = disp.py_func
@@ -153,8 +155,6 @@ _SET_ASIDE: list[str] = []
 def _set_aside(path, exc) -> None:
     """Move a damaged cache file out of numba's way (numba then compiles the kernel again
     and writes it anew) and say so, once per file."""
-    import os
-
     target = f"{path}.damaged"
     try:
         os.replace(path, target)
