@@ -91,3 +91,28 @@ def test_ctrl_c_while_the_command_starts_is_one_line(delay):
         pytest.skip("the signal came before Python's start or after its end")
     assert p.returncode == 130 and "Traceback" not in err, err
     assert err.strip().splitlines() == ["pamjoint: interrupted (nothing was kept)"], err
+
+
+def test_a_file_left_to_the_collector_is_not_a_users_warning():
+    """An interrupt inside an import can leave importlib's file for the collector, whose
+    ResourceWarning (ignored by Python's own filters) must not become a line beside the
+    interrupt's one: the command line shows the warnings a user can act on."""
+    import click
+    from click.testing import CliRunner
+
+    from pamjoint.cli._base import _Group
+
+    @click.group(cls=_Group)
+    def group():
+        pass
+
+    @group.command()
+    def leak():
+        import warnings
+
+        warnings.warn("unclosed file <_io.BufferedReader name='x.pyc'>", ResourceWarning)
+        warnings.warn("the cycle is slow", RuntimeWarning)
+
+    result = CliRunner().invoke(group, ["leak"])
+    assert result.exit_code == 0
+    assert result.stderr.splitlines() == ["pamjoint: warning: the cycle is slow"]

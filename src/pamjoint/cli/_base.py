@@ -84,6 +84,9 @@ class _Group(click.Group):
         code = 0
         with warnings.catch_warnings():
             warnings.simplefilter("default")  # a warning is a line, whatever the caller's filters
+            # but not a file left to the collector (an interrupt inside an import leaves
+            # importlib's): ignored as by Python's own filters, nothing a user can act on
+            warnings.simplefilter("ignore", ResourceWarning)
             warnings.showwarning = show
             try:
                 rv = super().main(args=args, prog_name=prog_name, standalone_mode=False, **kwargs)
