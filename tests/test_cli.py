@@ -302,6 +302,7 @@ BAD = [
         "--at must be > 0 Pa and <= 350000 Pa, got nan",
     ),
     (["walk", "--steps", "5", "--push", "1000:0.01"], "push step must be an integer from 0 to 4"),
+    (["compile", "walker"], "'walker' is not one of 'joint', 'simplest'"),
     # one rule for a bare number: the option's documented unit in every command (an angle:
     # rad), refused naming the option and the value as typed; no unit of another kind
     (

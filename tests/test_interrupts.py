@@ -110,8 +110,9 @@ def test_a_file_left_to_the_collector_is_not_a_users_warning():
     def leak():
         import warnings
 
-        warnings.warn("unclosed file <_io.BufferedReader name='x.pyc'>", ResourceWarning)
-        warnings.warn("the cycle is slow", RuntimeWarning)
+        left = "unclosed file <_io.BufferedReader name='x.pyc'>"
+        warnings.warn(left, ResourceWarning, stacklevel=1)
+        warnings.warn("the cycle is slow", RuntimeWarning, stacklevel=1)
 
     result = CliRunner().invoke(group, ["leak"])
     assert result.exit_code == 0

@@ -102,7 +102,7 @@ def _module_graph() -> dict:
 
 LAYERED_PACKAGES = {f"pamjoint.{f}" for f in LAYERED}  # their __init__ holds a docstring only
 # the layers, top down; a module outside them is a leaf any layer may use
-LAYERS = {"cli": 5, "explore": 5, "rig": 5, "report": 5, "claims": 5}
+LAYERS = {"cli": 5, "explore": 5, "rig": 5, "report": 5, "claims": 5, "kernels": 5}
 LAYERS |= {"atlas": 4, "analysis": 3, "model": 2, "_numerics": 1}
 # the imports that run up, each for a reason
 UPWARD = {
@@ -381,10 +381,13 @@ def _private_imports() -> list[tuple[str, str]]:
 
 def test_private_stays_private():
     """At most five imports of another module's private name, each deliberate: the package
-    installs its old paths' finder, the tiers' server runs as its package's __main__."""
+    installs its old paths' finder, the tiers hold back the compile notice of their
+    package (while ``compile_kernels`` says what it compiles), the tiers' server runs as
+    its package's __main__."""
     found = _private_imports()
     assert found == [
         ("pamjoint", "pamjoint._moved"),
+        ("pamjoint._numerics.tiers", "pamjoint._numerics._noticed"),
         ("pamjoint._numerics.tiers.__main__", "pamjoint._numerics.tiers._serve"),
     ], found
 

@@ -43,6 +43,7 @@ from .analysis.simulate import (
 )
 from .atlas.atlas import atlas
 from .atlas.atlas import summary as atlas_summary
+from .kernels import compile_kernels
 from .model import presets, valve
 from .model.joint import Joint, Pulse
 from .model.walkers import KneedWalker, PneumaticWalker, SimplestWalker
@@ -94,6 +95,7 @@ __all__ = [
     "atlas",
     "atlas_summary",
     "compare",
+    "compile_kernels",
     "fit_damping",
     "fit_muscle",
     "Trajectory",

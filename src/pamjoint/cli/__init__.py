@@ -8,7 +8,7 @@ exit code 2; a setting the model has no answer for (no cycle, no convergence, an
 unreachable target, a run stopped at the model's limit) with one line and exit code 1.
 """
 
-from . import atlas, cycle, design, explore, files, maps, rig, run, walk  # noqa: F401 - they register
+from . import atlas, cycle, design, explore, files, kernels, maps, rig, run, walk  # noqa: F401 - they register
 from ._base import QuantityParam, main
 
 __all__ = ["main", "QuantityParam"]

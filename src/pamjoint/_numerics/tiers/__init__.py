@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import atexit
 import base64
+import contextlib
 import os
 import pickle
 import subprocess
@@ -53,6 +54,7 @@ _noticed = threading.Event()
 _CALLS = [0]  # calls into a kernel set from Python, in this process
 _INTERPRETED = [0]  # ... of them answered by the interpreted tier
 _STOP_AT_WORK = [False]
+_HERE = [0]  # compile_here blocks open
 
 
 class WorkStarted(BaseException):
@@ -107,8 +109,39 @@ def _count_call():
 
 def background_enabled() -> bool:
     """Whether calls into a kernel set that numba has not compiled run interpreted while a
-    background process compiles it (``PAMJOINT_BACKGROUND_COMPILE``, default on)."""
+    background process compiles it (``PAMJOINT_BACKGROUND_COMPILE``, default on; off
+    inside :func:`compile_here`)."""
+    if _HERE[0]:
+        return False
     return os.environ.get(ENV, "1").strip().lower() not in ("0", "no", "off", "false")
+
+
+@contextlib.contextmanager
+def compile_notice_unsaid():
+    """Inside the block numba's compilations go without the compile notice (the caller
+    says what happens); a later one in the process is said as before."""
+    from .. import _noticed as said_by_numba
+
+    said = said_by_numba.is_set()
+    said_by_numba.set()
+    try:
+        yield
+    finally:
+        if not said:
+            said_by_numba.clear()
+
+
+@contextlib.contextmanager
+def compile_here():
+    """Inside the block, calls into kernels numba lacks compile in this process (and wait
+    for it), as with the background off."""
+    with _LOCK:
+        _HERE[0] += 1
+    try:
+        yield
+    finally:
+        with _LOCK:
+            _HERE[0] -= 1
 
 
 # --- the interpreted twins -----------------------------------------------------------
@@ -498,7 +531,7 @@ def _serve():
             return
         number, plants, laws, where, sig = pickle.loads(base64.b64decode(line))
         try:
-            with _machine_lock():
+            with machine_lock():
                 compile_request(where, sig, plants, laws)
             word = "ok"
         except Exception as e:  # said to the caller, who then compiles it itself
@@ -506,7 +539,7 @@ def _serve():
         print(f"{number} {word}", flush=True)
 
 
-class _machine_lock:
+class machine_lock:
     """One background compilation at a time into one numba cache (for this user): a
     second process asking for the same kernels waits, then loads what the first wrote."""
 
@@ -537,8 +570,11 @@ __all__ = [
     "Tiered",
     "TieredSet",
     "background_enabled",
+    "compile_here",
+    "compile_notice_unsaid",
     "interpreted",
     "kernel_calls",
+    "machine_lock",
     "stop_at_work",
     "tiered",
     "WorkStarted",
