@@ -126,13 +126,19 @@ def _result(name):
     return json.loads(path.read_text()) if path.exists() else None
 
 
+def _spread(runs) -> str:
+    """A compile time's runs as the table adds them to the median (they differ by seconds
+    from run to run: the range is what another run may give)."""
+    return f"; {min(runs):.0f}-{max(runs):.0f} s in {len(runs)} runs" if runs else ""
+
+
 def table_timings() -> str:
     """What a user waits for, from the benchmarks' saved results (run them with --save)."""
     lines = [
         "| what | first run (empty cache) | later runs | scipy reference | ratio |",
         "|---|---|---|---|---|",
     ]
-    comp = _result("compile")
+    comp, ahead = _result("compile"), _result("compile_ahead")
     if comp:
         first, cold, warm, entries = comp["first"], comp["cold"], comp["warm"], comp["entries"]
         lines.append(f"| import pamjoint | {first['import']:.1f} s | {warm['import']:.1f} s | | |")
@@ -147,9 +153,16 @@ def table_timings() -> str:
             e = entries.get(name)
             if e is None:
                 continue
+            spread = _spread(e.get("runs"))
             lines.append(
                 f"| {what} | {e['first_answer']:.1f} s (compiling its kernels in the "
-                f"background: {e['seconds']:.0f} s) | {later} | | |"
+                f"background: {e['seconds']:.0f} s{spread}) | {later} | | |"
+            )
+        if ahead:
+            lines.append(
+                "| `pamjoint compile`: every plant's kernels compiled ahead into the cache "
+                f"| {ahead['median']['total']:.0f} s{_spread(ahead['runs'])} | "
+                f"{ahead['loaded']:.1f} s (loaded) | | |"
             )
         alone = comp.get("submodels_alone")
         if alone:
@@ -261,7 +274,7 @@ def table_timings() -> str:
         for k, v in mem.items():
             if k not in ("machine", "date", "kernel_stamp"):
                 lines.append(f"| {k}: peak resident memory | | {v:.0f} MB | | |")
-    runs = [r for r in (comp, cyc, atl, env, wal, exp, des, mem) if r]
+    runs = [r for r in (comp, ahead, cyc, atl, env, wal, exp, des, mem) if r]
     machines = sorted({r["machine"] for r in runs})
     dates = sorted({r["date"] for r in runs})
     stamps = sorted({r.get("kernel_stamp", "?")[:12] for r in runs})
