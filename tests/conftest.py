@@ -68,40 +68,33 @@ def pytest_configure(config):
     # gives it, to this process and to the commands it starts.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    _start_compiling(config)
 
 
 _COMPILING: list = []  # the process compiling the kernel sets while the tests run
-_WARM_UP_FROM = 200  # tests selected at least: a run of a few files needs no warm-up
 
 
-def pytest_collection_finish(session):
-    """A run of the suite starts ``pamjoint compile`` beside itself: on a machine with two
-    cores the kernel sets compile on the second while the tests run on the first, and a
-    test that needs one waits for (or loads) what it compiled; on a warm cache it only
-    loads them. The tests are the same either way (the cache's lock makes each
-    compilation one, whoever asks first)."""
-    if len(session.items) >= _WARM_UP_FROM and os.environ.get("PAMJOINT_TEST_WARM_UP", "1") != "0":
-        import subprocess
-        import sys
+def _start_compiling(config):
+    """The suite run whole (no files named) starts ``pamjoint compile`` beside itself, as
+    it starts: on a machine with two cores the kernel sets compile on the second while
+    the tests are collected and run on the first, and a test that needs one waits for
+    (or loads) what it compiled; on a warm cache it only loads them. The tests are the
+    same either way (the cache's lock makes each compilation one, whoever asks first)."""
+    whole = config.args_source is pytest.Config.ArgsSource.TESTPATHS
+    if not whole or os.environ.get("PAMJOINT_TEST_WARM_UP", "1") == "0":
+        return
+    import subprocess
+    import sys
 
-        _COMPILING.append(
-            subprocess.Popen(
-                # in the order the files need them
-                [
-                    sys.executable,
-                    "-m",
-                    "pamjoint",
-                    "compile",
-                    "joint",
-                    "pneumatic",
-                    "simplest",
-                    "kneed",
-                ],
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-                start_new_session=True,  # its child with it: stopped together at the end
-            )
+    plants = ("joint", "pneumatic", "simplest", "kneed")  # in the order the files need them
+    _COMPILING.append(
+        subprocess.Popen(
+            [sys.executable, "-m", "pamjoint", "compile", *plants],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,  # its child with it: stopped together at the end
         )
+    )
 
 
 def pytest_sessionfinish(session):
