@@ -73,6 +73,32 @@ def pytest_configure(config):
 
 _COMPILING: list = []  # the process compiling the kernel sets while the tests run
 
+# the files whose tests call no kernel (test_warm_up.py checks it): the suite run whole
+# starts with them, while the kernel sets compile beside it
+KERNEL_FREE = (
+    "test_compile_ahead.py",
+    "test_examples.py",
+    "test_interrupts.py",
+    "test_joint.py",
+    "test_kneed_reference.py",
+    "test_layers.py",
+    "test_muscle.py",
+    "test_plants.py",
+    "test_readme.py",
+    "test_timings.py",
+    "test_units.py",
+    "test_warm_up.py",
+)
+
+
+def _run_whole(config) -> bool:
+    return config.args_source is pytest.Config.ArgsSource.TESTPATHS
+
+
+def pytest_collection_modifyitems(config, items):
+    if _run_whole(config):
+        items.sort(key=lambda item: item.path.name not in KERNEL_FREE)  # stable: in order
+
 
 def _start_compiling(config):
     """The suite run whole (no files named) starts ``pamjoint compile`` beside itself, as
@@ -80,8 +106,7 @@ def _start_compiling(config):
     the tests are collected and run on the first, and a test that needs one waits for
     (or loads) what it compiled; on a warm cache it only loads them. The tests are the
     same either way (the cache's lock makes each compilation one, whoever asks first)."""
-    whole = config.args_source is pytest.Config.ArgsSource.TESTPATHS
-    if not whole or os.environ.get("PAMJOINT_TEST_WARM_UP", "1") == "0":
+    if not _run_whole(config) or os.environ.get("PAMJOINT_TEST_WARM_UP", "1") == "0":
         return
     import subprocess
     import sys
