@@ -28,6 +28,17 @@ SPREAD = [
 PAPER_PULSE = pj.Pulse(1.5e5, 0.4e5, 0.1)
 
 
+def some_slow(values, keep, ids=None):
+    """``values`` as pytest parameters: those at the indices ``keep`` in the default suite,
+    the others with the long tests (marked slow); ``ids(value)`` names each."""
+    return [
+        pytest.param(
+            v, id=None if ids is None else ids(v), marks=() if i in keep else pytest.mark.slow
+        )
+        for i, v in enumerate(values)
+    ]
+
+
 def four_number_dmsp10(*valves: str) -> pj.Joint:
     """The paper's pendulum with the 100 mm DMSP-10 made from four data-sheet numbers under
     Tondu-Lopez (the retired preset ``festo-dmsp-10``): a real muscle under a braid law,

@@ -18,6 +18,7 @@ from pamjoint._numerics.pack import base_size
 from pamjoint.cli import main
 from pamjoint.errors import NoLimitCycle
 
+from .conftest import some_slow
 from .reference.joint_model import reference_cycle, reference_fate, reference_simulation
 
 # settings where a muscle goes slack during the cycle, on four joints, dt up to 0.2 s
@@ -41,7 +42,9 @@ def _ids(case):
     return f"{who}:PN{s[0]:g}_dP{s[1]:g}_dt{s[2]:g}"
 
 
-@pytest.mark.parametrize("case", SLACK_CASES, ids=_ids)
+@pytest.mark.parametrize(
+    "case", some_slow(SLACK_CASES, keep=(0, 3, 4, 6, 8), ids=_ids)
+)  # a joint each
 def test_slack_cycles_against_reference(case, report):
     """Theta_F within 1e-6 deg, T_F within 1e-8 s, multiplier within 1e-6."""
     changes, setting = case
@@ -86,7 +89,7 @@ RUNAWAY_CASES = [
 ]
 
 
-@pytest.mark.parametrize("case", RUNAWAY_CASES, ids=_ids)
+@pytest.mark.parametrize("case", some_slow(RUNAWAY_CASES, keep=(0, 2), ids=_ids))
 def test_runaway_agrees_with_reference(case):
     """Where the swing grows until a muscle reaches its thread length, both the engine and
     the reference (the map iterated from the same start) say overstretched."""

@@ -16,6 +16,7 @@ from pamjoint.errors import NoLimitCycle, ParameterError
 from pamjoint.model import presets
 from pamjoint.model.walkers import PneumaticWalker
 
+from .conftest import some_slow
 from .reference.joint_model import JointModel, reference_cycle, reference_muscle_force
 
 # a small fluidic muscle on the paper's pendulum, mounted 12 % contracted from its nominal
@@ -39,6 +40,12 @@ SETTINGS = [
     (0.2e5, 1.0e5, 0.15),
     (0.2e5, 2.0e5, 0.1),
 ]
+
+
+def _setting_id(s):
+    return f"{s[0]:g},{s[1]:g},{s[2]:g}"
+
+
 PNEUMATICS = dict(valve="iso6358", volume_model="geometric", dead_volume=2e-6)
 
 
@@ -220,7 +227,9 @@ def _table_joint(tmp_path, **extra):
     return pj.Joint(muscle_model="tabulated", muscle_table=str(path), **extra)
 
 
-@pytest.mark.parametrize("setting", SETTINGS, ids=[f"{s[0]:g},{s[1]:g},{s[2]:g}" for s in SETTINGS])
+@pytest.mark.parametrize(
+    "setting", some_slow(SETTINGS, keep=(0, 3), ids=_setting_id)
+)  # taut, slack
 def test_tabulated_cycle_agrees_with_the_reference(setting, tmp_path, report):
     cyc, ref = _against_reference(_table_joint(tmp_path), setting)
     report(

@@ -32,21 +32,21 @@ MODELS = {
         end_effect=1.25,
     ),
 }
-CASES = [(m, s) for m in MODELS for s in SETTINGS]
+# every model at one setting and every setting under two models by default; the other
+# 24 pairs (0.5 s each) with the long tests
+CASES = [
+    pytest.param(
+        (m, s),
+        id=f"{m}:{s[0]:g},{s[1]:g},{s[2]:g}",
+        marks=() if i % len(SETTINGS) == j else pytest.mark.slow,
+    )
+    for i, m in enumerate(MODELS)
+    for j, s in enumerate(SETTINGS)
+]
 
 
-def _ids(case):
-    m, (pn, dp, w) = case
-    return f"{m}:{pn:g},{dp:g},{w:g}"
-
-
-@pytest.fixture(scope="module")
-def results():
-    return {}
-
-
-@pytest.mark.parametrize("case", CASES, ids=[_ids(c) for c in CASES])
-def test_cycle_agrees_with_the_reference(case, results, report):
+@pytest.mark.parametrize("case", CASES)
+def test_cycle_agrees_with_the_reference(case, report):
     name, setting = case
     joint = pj.Joint(**MODELS[name])
     pulse = pj.Pulse(*setting)

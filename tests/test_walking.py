@@ -15,6 +15,7 @@ from pamjoint.analysis.gait import find_gait, find_period_two, simulate_walk
 from pamjoint.cli import main
 from pamjoint.model.walkers import LEVEL_GROUND_PULSE, PneumaticWalker, SimplestWalker, WalkerFell
 
+from .conftest import some_slow
 from .reference.joint_model import LimitReached
 from .reference.walkers import (
     CompassModel,
@@ -115,7 +116,9 @@ def _y(g):
 
 @pytest.mark.parametrize(
     "setting",
-    [(2e5, 1e5, 0.1), (1e5, 1e5, 0.05), (2e5, 0.5e5, 0.2), (1e5, 2e5, 0.05)],
+    some_slow(
+        [(2e5, 1e5, 0.1), (1e5, 1e5, 0.05), (2e5, 0.5e5, 0.2), (1e5, 2e5, 0.05)], keep=(0, 2)
+    ),
 )
 def test_pneumatic_walker_against_the_reference(setting, report):
     walker, pulse = PneumaticWalker(), pj.Pulse(*setting)
