@@ -1,10 +1,11 @@
-"""What lets the suite run on an empty numba cache while its kernels compile: the lock
-each kernel set compiles under, and the files run first because they call no kernel."""
+"""What lets the suite run on an empty numba cache while its kernels compile: the one
+lock every compile into a cache takes, and the files run first because they call no
+kernel."""
 
-import fcntl
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -12,30 +13,29 @@ from pamjoint._numerics.tiers import machine_lock
 
 from .conftest import KERNEL_FREE
 
-_JOINT = "pamjoint._numerics.engine_0_joint_plant.cycles"
-_KNEED = "pamjoint._numerics.engine_3_kneed_walker.integrator"
 
-
-def _taken(path: str) -> bool:
-    with open(path, "a") as f:
+@pytest.mark.slow  # 5 s
+def test_a_plant_compiles_only_when_no_other_compiles_into_the_cache(tmp_path, monkeypatch):
+    """Every compile into one cache waits for the one lock, whichever plant it is for: the
+    kernels the sets share (each law's link, a closure) are numbered in one numba index
+    per function, and two processes adding to it at once can give two closures' code
+    the same file (a lock per kernel set was tried, and dropped for this)."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
+    with machine_lock():
+        child = subprocess.Popen(
+            [sys.executable, "-m", "pamjoint", "compile", "kneed"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return True
-        return False
-
-
-def test_each_kernel_set_compiles_under_its_own_lock():
-    """While one plant's set compiles, the same set's lock is taken and another plant's,
-    or the shared kernels', is free (one lock per cache made a process compiling the
-    kneed walker wait for one compiling the joint)."""
-    with machine_lock(_JOINT) as held:
-        assert _taken(held.path)
-        assert machine_lock(_JOINT + ".other").path == held.path  # one set, one lock
-        assert not _taken(machine_lock(_KNEED).path)
-        assert not _taken(machine_lock("pamjoint._numerics.linalg").path)
-    assert not _taken(machine_lock(_JOINT).path)
-    assert machine_lock("pamjoint._numerics.linalg").path == machine_lock().path
+            time.sleep(5.0)
+            assert child.poll() is None
+            assert not (cache.exists() and list(cache.rglob("*.nbi")))  # it compiled nothing
+        finally:
+            os.killpg(child.pid, 9)
+            child.wait()
 
 
 _NO_KERNELS = """

@@ -5,9 +5,8 @@ so that a later process loads them instead of running them as Python while they 
 A kernel set is compiled by the calls a user makes first (a limit cycle and a simulation
 of the joint; a gait and a walk of each walker), so it holds exactly the compiled forms
 those calls load later. Each set compiles in a child process of its own, holding the
-set's lock in the cache as the background compiler does (a pamjoint process running
-meanwhile waits for it and then loads it); Ctrl-C stops the child at once and keeps what
-was written.
+cache's lock as the background compiler does (a pamjoint process running meanwhile waits
+for it and then loads it); Ctrl-C stops the child at once and keeps what was written.
 """
 
 from __future__ import annotations
@@ -157,13 +156,10 @@ def _compile_here(name: str, laws) -> None:
     join the kernels' dispatch), then the plant's calls compiled here, under the lock."""
     import warnings
 
-    from ._numerics import engine
     from ._numerics.tiers import compile_here, compile_notice_unsaid, machine_lock
     from .model.registry import import_modules
 
     import_modules(laws)
-    tag = next(t for t, m in engine.plants().items() if m.endswith(f".{PLANTS[name][1]}"))
-    lock = machine_lock(engine.kernels(tag).__name__)  # the set's, not another plant's
-    with warnings.catch_warnings(), lock, compile_here(), compile_notice_unsaid():
+    with warnings.catch_warnings(), machine_lock(), compile_here(), compile_notice_unsaid():
         warnings.simplefilter("ignore")  # the calls' own words are not the compile's
         PLANTS[name][2]()

@@ -170,17 +170,10 @@ def kernels_for(par):
     return tiered(kernels(np.asarray(par).reshape(-1)[P_PLANT]))
 
 
-def set_name_of(module_name: str) -> str | None:
-    """The name of the kernel set a module of compiled functions belongs to (as
-    ``engine_0_joint_plant``), None for a module of no set (the shared kernels)."""
-    if not module_name.startswith(_PREFIX):
-        return None
-    return module_name[len("pamjoint._numerics.") :].split(".", 1)[0]
-
-
 def set_origins(module_name: str) -> tuple | None:
     """The (source file, module) pairs whose sources, with the kernel sources they import,
     stamp the cache of the kernel set a compiled function belongs to (by its module's
     name): the machinery's and the plant's; None for a function of no set."""
-    name = set_name_of(module_name)
-    return None if name is None else _ORIGINS.get(name)
+    if not module_name.startswith(_PREFIX):
+        return None
+    return _ORIGINS.get(module_name[len("pamjoint._numerics.") :].split(".", 1)[0])

@@ -531,7 +531,7 @@ def _serve():
             return
         number, plants, laws, where, sig = pickle.loads(base64.b64decode(line))
         try:
-            with machine_lock(where[0]):
+            with machine_lock():
                 compile_request(where, sig, plants, laws)
             word = "ok"
         except Exception as e:  # said to the caller, who then compiles it itself
@@ -540,30 +540,22 @@ def _serve():
 
 
 class machine_lock:
-    """One compilation at a time of one kernel set into one numba cache (for this user):
-    a second process asking for the same set waits, then loads what the first wrote; one
-    asking for another plant's set compiles it meanwhile. ``module`` names the module of
-    the kernel to compile (a set's module or any other: the kernels the sets share)."""
+    """One background compilation at a time into one numba cache (for this user): a
+    second process asking for the same kernels waits, then loads what the first wrote."""
 
-    def __init__(self, module: str = ""):
+    def __enter__(self):
         import hashlib
         import tempfile
 
-        from ..engine import set_name_of
-
-        cache = hashlib.sha256(os.environ.get("NUMBA_CACHE_DIR", "").encode()).hexdigest()
-        user = os.environ.get("USER") or str(os.getuid())
-        key = set_name_of(module) or "shared"
-        name = f"pamjoint-compile-{user}-{cache[:12]}-{key}.lock"
-        self.path = os.path.join(tempfile.gettempdir(), name)
-        self.file = None
-
-    def __enter__(self):
         try:
             import fcntl
         except ImportError:  # not POSIX: no lock
+            self.file = None
             return self
-        self.file = open(self.path, "a")  # noqa: SIM115 (held until __exit__)
+        cache = hashlib.sha256(os.environ.get("NUMBA_CACHE_DIR", "").encode()).hexdigest()
+        user = os.environ.get("USER") or str(os.getuid())
+        path = os.path.join(tempfile.gettempdir(), f"pamjoint-compile-{user}-{cache[:12]}.lock")
+        self.file = open(path, "a")  # noqa: SIM115 (held until __exit__)
         fcntl.flock(self.file, fcntl.LOCK_EX)
         return self
 
