@@ -6,8 +6,11 @@ A fresh process with an empty numba cache makes the paper's first limit cycle; n
 compile events give each function's wall time, the time of the functions it compiled
 inside subtracted (its own share: its typing, lowering and the optimisation of its
 module, which links and optimises again everything it calls). Printed: the total, the
-largest shares, their sum and how many functions were compiled. A diagnostic, not a
-benchmark of record (nothing is saved).
+largest shares, their sum and how many functions were compiled; then the size of each
+compiled function's module (LLVM instructions after optimisation, its callees' code
+linked in) beside the code all modules hold without repeats, which is how much more
+LLVM optimises and emits than it would with each function's code in one module only.
+A diagnostic, not a benchmark of record (nothing is saved).
 """
 
 import sys
@@ -33,7 +36,21 @@ event.register("numba:compile", Listener())
 import pamjoint as pj
 s = time.perf_counter()
 pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
-print(json.dumps({"seconds": time.perf_counter() - s, "own": own.most_common()}))
+seconds = time.perf_counter() - s
+import sys
+from numba.core.registry import CPUDispatcher
+sizes, distinct, seen = {}, {}, set()
+for mod in list(sys.modules.values()):
+    for name, f in list(vars(mod).items()) if mod.__name__.startswith("pamjoint") else ():
+        if isinstance(f, CPUDispatcher) and id(f) not in seen:
+            seen.add(id(f))
+            for cres in f.overloads.values():
+                counts = {fn.name: sum(len(list(b.instructions)) for b in fn.blocks)
+                          for fn in cres.library._final_module.functions if not fn.is_declaration}
+                sizes[f"{mod.__name__.split('.')[-1]}.{name}"] = sum(counts.values())
+                distinct.update(counts)
+print(json.dumps({"seconds": seconds, "own": own.most_common(), "sizes": sizes,
+                  "distinct": sum(distinct.values())}))
 """
 
 
@@ -45,6 +62,13 @@ def main(top: int = 20) -> None:
         print(f"  {seconds:6.2f} s  {name}")
     total = sum(s for _, s in res["own"])
     print(f"  {total:6.2f} s  in all, {len(res['own'])} functions compiled")
+    sizes = sorted(res["sizes"].items(), key=lambda kv: -kv[1])
+    print("LLVM instructions in each compiled function's module (its callees linked in):")
+    for name, n in sizes[:top]:
+        print(f"  {n:7d}  {name}")
+    emitted = sum(n for _, n in sizes)
+    print(f"  {emitted:7d}  in all {len(sizes)} modules; {res['distinct']} without repeats "
+          f"({emitted / res['distinct']:.1f} times)")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -106,9 +106,18 @@ def _run_whole(config) -> bool:
     return config.args_source is pytest.Config.ArgsSource.TESTPATHS
 
 
+# and last: the docstrings' examples (one is pamjoint.compile_kernels, which waits for the
+# cache's lock while the warm-up compiles any plant)
+RUN_LAST = ("test_doctests.py",)
+
+
+def _place(item) -> int:
+    return 0 if item.path.name in KERNEL_FREE else 2 if item.path.name in RUN_LAST else 1
+
+
 def pytest_collection_modifyitems(config, items):
     if _run_whole(config):
-        items.sort(key=lambda item: item.path.name not in KERNEL_FREE)  # stable: in order
+        items.sort(key=_place)  # stable: each group in its usual order
 
 
 def _start_compiling(config):
