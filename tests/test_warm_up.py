@@ -13,29 +13,60 @@ from pamjoint._numerics.tiers import machine_lock
 
 from .conftest import KERNEL_FREE
 
+_FIRST_CYCLE = "import pamjoint as pj; pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))"
 
-@pytest.mark.slow  # 5 s
-def test_a_plant_compiles_only_when_no_other_compiles_into_the_cache(tmp_path, monkeypatch):
-    """Every compile into one cache waits for the one lock, whichever plant it is for: the
-    kernels the sets share (each law's link, a closure) are numbered in one numba index
-    per function, and two processes adding to it at once can give two closures' code
-    the same file (a lock per kernel set was tried, and dropped for this)."""
+
+@pytest.mark.slow  # 6 s each
+@pytest.mark.parametrize(
+    "command, tier",
+    [(["-m", "pamjoint", "compile", "kneed"], "1"), (["-c", _FIRST_CYCLE], "0")],
+    ids=["pamjoint compile", "a first cycle with the tier off"],
+)
+def test_nothing_compiles_into_a_cache_while_another_process_does(
+    command, tier, tmp_path, monkeypatch
+):
+    """Every compile into one cache waits for its one lock, whoever asks and whichever
+    plant it is for: here ``pamjoint compile`` of another plant than the one being
+    compiled, and a call compiling in its caller (the tier off, as two such jobs on a
+    shared home would). The kernels the sets share are numbered in one numba index per
+    function (each law's link, a closure, among them), and two processes adding to it at
+    once can give two closures' code the same file (a lock per kernel set was tried, and
+    dropped for this; the tier off took no lock before)."""
     cache = tmp_path / "cache"
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
+    env = {**os.environ, "PAMJOINT_BACKGROUND_COMPILE": tier}
     with machine_lock():
         child = subprocess.Popen(
-            [sys.executable, "-m", "pamjoint", "compile", "kneed"],
+            [sys.executable, *command],
+            env=env,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
             start_new_session=True,
         )
         try:
-            time.sleep(5.0)
+            time.sleep(6.0)
             assert child.poll() is None
             assert not (cache.exists() and list(cache.rglob("*.nbi")))  # it compiled nothing
         finally:
             os.killpg(child.pid, 9)
             child.wait()
+
+
+def test_the_lock_is_reentrant_in_a_process(tmp_path, monkeypatch):
+    """``pamjoint compile`` holds the lock while its calls, with the tier off, take it
+    again: a second flock of the same file in one process would wait for ever."""
+    import threading
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # not the suite's: none holds it
+
+    def nested():
+        with machine_lock(), machine_lock():
+            pass
+
+    worker = threading.Thread(target=nested, daemon=True)
+    worker.start()
+    worker.join(timeout=10.0)
+    assert not worker.is_alive()
 
 
 _NO_KERNELS = """

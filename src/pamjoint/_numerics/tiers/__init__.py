@@ -238,9 +238,25 @@ class Tiered:
     def __call__(self, *args):
         _count_call()
         key = type_key(args)
-        if key in self._ready or not background_enabled():
+        if key in self._ready:
             return self.kernel(*args)
+        if not background_enabled():
+            return self._in_caller(key, args)
         return self._first_calls(key, args)
+
+    def _in_caller(self, key, args):
+        """The tier off: the kernel loaded from the cache, or compiled here under the
+        cache's lock, for the call's argument types; then called."""
+        sig = tuple(self.kernel.typeof_pyval(a) for a in args)
+        with _LOCK:
+            loaded = load_cached(self.kernel, sig)
+        if not loaded:
+            with machine_lock():  # waits while another process compiles
+                self.kernel.compile(sig)  # or loads what that process wrote
+        if key is not None:
+            with _LOCK:
+                self._ready.add(key)
+        return self.kernel(*args)
 
     def _forget_jobs(self):
         """After a fork: the parent's jobs are answered in the parent only."""
@@ -286,8 +302,10 @@ class Tiered:
         one-element array; once another thread sets it, stop waiting and return None."""
         _count_call()
         key = type_key(args)
-        if key in self._ready or not background_enabled():
+        if key in self._ready:
             return self.kernel(*args)
+        if not background_enabled():
+            return self._in_caller(key, args)
         sig, job = self._job(key, args)
         if job is not None and not job.done.is_set():
             _notice(self.kernel, interpreted=False)
@@ -442,8 +460,9 @@ def _after_fork_in_child():
     and no reader of its parent's: it forgets the parent's jobs, so that its next call
     loads what the parent's background has compiled meanwhile, or asks a background of
     its own (which waits for the parent's compilation, then finds it in the cache)."""
-    global _LOCK
+    global _LOCK, _HELD
     _LOCK = threading.RLock()  # another thread may have held it at the fork
+    _HELD = types.SimpleNamespace(thread=threading.RLock(), depth=0, file=None)  # the parent's
     _BACKGROUND.clear()
     for t in list(_TIERED.values()):
         t._forget_jobs()
@@ -540,29 +559,48 @@ def _serve():
 
 
 class machine_lock:
-    """One background compilation at a time into one numba cache (for this user): a
-    second process asking for the same kernels waits, then loads what the first wrote."""
+    """One compilation at a time into one numba cache (for this user), by whatever asks
+    (the background, ``pamjoint compile``, a call compiling in its caller with the tier
+    off): a second process asking for the same kernels waits, then loads what the first
+    wrote. One lock for the whole cache, not one per kernel set: each law's link is a
+    closure, numba keeps every closure of one source line in one index and numbers a new
+    entry's file by what that index holds when read, so two processes adding different
+    closures at once could leave it naming the other's code. Re-entrant in a process."""
 
     def __enter__(self):
-        import hashlib
-        import tempfile
-
-        try:
-            import fcntl
-        except ImportError:  # not POSIX: no lock
-            self.file = None
-            return self
-        cache = hashlib.sha256(os.environ.get("NUMBA_CACHE_DIR", "").encode()).hexdigest()
-        user = os.environ.get("USER") or str(os.getuid())
-        path = os.path.join(tempfile.gettempdir(), f"pamjoint-compile-{user}-{cache[:12]}.lock")
-        self.file = open(path, "a")  # noqa: SIM115 (held until __exit__)
-        fcntl.flock(self.file, fcntl.LOCK_EX)
+        _HELD.thread.acquire()
+        if _HELD.depth == 0:
+            _HELD.file = _lock_file()
+        _HELD.depth += 1
         return self
 
     def __exit__(self, *exc):
-        if self.file is not None:
-            self.file.close()  # releases the lock
+        _HELD.depth -= 1
+        if _HELD.depth == 0 and _HELD.file is not None:
+            _HELD.file.close()  # releases the lock
+            _HELD.file = None
+        _HELD.thread.release()
         return False
+
+
+_HELD = types.SimpleNamespace(thread=threading.RLock(), depth=0, file=None)
+
+
+def _lock_file():
+    """The cache's lock file, locked (None where there are no such locks)."""
+    import hashlib
+    import tempfile
+
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock
+        return None
+    cache = hashlib.sha256(os.environ.get("NUMBA_CACHE_DIR", "").encode()).hexdigest()
+    user = os.environ.get("USER") or str(os.getuid())
+    path = os.path.join(tempfile.gettempdir(), f"pamjoint-compile-{user}-{cache[:12]}.lock")
+    file = open(path, "a")  # noqa: SIM115 (held until machine_lock's end)
+    fcntl.flock(file, fcntl.LOCK_EX)
+    return file
 
 
 __all__ = [
