@@ -90,7 +90,10 @@ def test_ctrl_c_while_the_command_starts_is_one_line(delay):
         # one it let through would print a traceback
         pytest.skip("the signal came before Python's start or after its end")
     assert p.returncode == 130 and "Traceback" not in err, err
-    assert err.strip().splitlines() == ["pamjoint: interrupted (nothing was kept)"], err
+    lines = err.strip().splitlines()
+    if len(lines) == 2 and lines[0].startswith("pamjoint: the numerical kernels run as Python"):
+        lines = lines[1:]  # on an empty cache the work had started: the compile's notice
+    assert lines == ["pamjoint: interrupted (nothing was kept)"], err
 
 
 def test_a_file_left_to_the_collector_is_not_a_users_warning():
@@ -117,3 +120,30 @@ def test_a_file_left_to_the_collector_is_not_a_users_warning():
     result = CliRunner().invoke(group, ["leak"])
     assert result.exit_code == 0
     assert result.stderr.splitlines() == ["pamjoint: warning: the cycle is slow"]
+
+
+def test_ctrl_c_while_python_ends_keeps_the_commands_answer():
+    """A Ctrl-C after the command has answered, while Python ends (here a thread holds its
+    end for 5 s; a first run's interpreter takes a fifth of a second to end), ends the
+    process at once with the command's exit code and its answer: no traceback, and no
+    death by the signal (exit -2) after the answer was printed."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = (
+        "import sys, threading, time; threading.Thread(target=time.sleep, args=(5,)).start(); "
+        "sys.argv = ['pamjoint', '--version']; from pamjoint.cli import program; program()"
+    )
+    p = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    answer = p.stdout.readline()  # the command has answered: Python is ending
+    time.sleep(0.3)
+    start = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    rest, err = p.communicate(timeout=30)
+    assert (p.returncode, err) == (0, ""), err
+    assert "pamjoint" in answer + rest
+    assert time.perf_counter() - start < 2.0  # at once, not when the thread ends

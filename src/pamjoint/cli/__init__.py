@@ -9,6 +9,6 @@ unreachable target, a run stopped at the model's limit) with one line and exit c
 """
 
 from . import atlas, cycle, design, explore, files, kernels, maps, rig, run, walk  # noqa: F401 - they register
-from ._base import QuantityParam, main
+from ._base import QuantityParam, main, program
 
-__all__ = ["main", "QuantityParam"]
+__all__ = ["main", "program", "QuantityParam"]

@@ -8,9 +8,11 @@ exit code 2; a setting the model has no answer for with one line and exit code 1
 
 from __future__ import annotations
 
+import atexit
 import json
 import math
 import os
+import signal
 import sys
 import warnings
 
@@ -126,6 +128,30 @@ class _Group(click.Group):
                 )
                 code = EXIT_INTERNAL
         sys.exit(code)
+
+
+def program():
+    """The ``pamjoint`` program (its console script and ``python -m pamjoint``): the
+    command; then, its work and its words done, a Ctrl-C while Python ends finishes the
+    process at once with the command's exit code, and once the command's own exit
+    handlers have run it is ignored. Left to its default, a Ctrl-C in the fifth of a
+    second a first run's interpreter takes to end killed it (exit -2) after its answer."""
+    atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)  # runs after theirs
+    try:
+        main()
+    except SystemExit as done:
+        code = done.code if isinstance(done.code, int) else int(done.code is not None)
+        signal.signal(signal.SIGINT, lambda *_: _end_now(code))
+        raise
+
+
+def _end_now(code: int):
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 def _silence_stdout():
