@@ -14,7 +14,16 @@ from pamjoint._numerics import compile_notice, first_compile_times, kernel_stamp
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
-KERNEL_BENCHMARKS = ("compile", "compile_ahead", "cycle", "atlas", "envelope", "walker", "memory")
+KERNEL_BENCHMARKS = (
+    "compile",
+    "compile_ahead",
+    "reproduce",
+    "cycle",
+    "atlas",
+    "envelope",
+    "walker",
+    "memory",
+)
 
 _COMPILE_TWICE = """
 import numpy as np

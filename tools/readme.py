@@ -142,6 +142,16 @@ def table_timings() -> str:
     if comp:
         first, cold, warm, entries = comp["first"], comp["cold"], comp["warm"], comp["entries"]
         lines.append(f"| import pamjoint | {first['import']:.1f} s | {warm['import']:.1f} s | | |")
+        rep = _result("reproduce")
+        if rep:
+            step = rep["longest"].split(" -> ")[0]
+            lines.append(
+                "| `pamjoint reproduce`, the quick start's main job "
+                f"| {rep['median']:.0f} s{_spread(rep['runs'])} (its longest step, the {step}: "
+                f"{rep['steps'][rep['longest']]:.0f} s of it, "
+                f"{rep['later_steps'][rep['longest']]:.1f} s in later runs) "
+                f"| {rep['later']:.0f} s | | |"
+            )
         rows = {
             "limit cycle": ("first limit cycle of a process", f"{warm['limit cycle']:.2f} s"),
             "simulate": ("first simulation of a process (`pj.simulate`, no cycle before it)", ""),
