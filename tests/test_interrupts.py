@@ -89,8 +89,8 @@ def test_ctrl_c_while_the_command_starts_is_one_line(delay):
         # delay, the end can meet it); an interrupt in pamjoint's code prints a line, and
         # one it let through would print a traceback
         pytest.skip("the signal came before Python's start or after its end")
-    assert p.returncode == 130 and "Traceback" not in err, err
-    lines = err.strip().splitlines()
+    assert p.returncode == 130 and "Traceback" not in err, (p.returncode, err)
+    lines = err.splitlines()  # exactly: no empty line either
     if len(lines) == 2 and lines[0].startswith("pamjoint: the numerical kernels run as Python"):
         lines = lines[1:]  # on an empty cache the work had started: the compile's notice
     assert lines == ["pamjoint: interrupted (nothing was kept)"], err

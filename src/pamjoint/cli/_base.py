@@ -76,8 +76,18 @@ def one_line(message: str) -> str:
     return " ".join(str(message).split())
 
 
+class _Interrupted(Exception):
+    """A Ctrl-C inside a command, past click (which would print an empty line first)."""
+
+
 class _Group(click.Group):
     """Every failure as one line on stderr: exit 2 for bad input, 1 for no answer."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:
+            raise _Interrupted from exc
 
     def main(self, args=None, prog_name=None, **kwargs):
         def show(message, category, filename, lineno, file=None, line=None):
@@ -108,7 +118,7 @@ class _Group(click.Group):
             except PamjointError as exc:
                 click.echo(f"pamjoint: error: {one_line(exc)}", err=True)
                 code = EXIT_BAD_INPUT
-            except (click.Abort, KeyboardInterrupt):
+            except (click.Abort, KeyboardInterrupt, _Interrupted):
                 click.echo(f"pamjoint: interrupted ({KEPT_ON_INTERRUPT[0]})", err=True)
                 code = 130
             except BrokenPipeError:  # the reader went away (| head): stop quietly
