@@ -219,7 +219,8 @@ def test_a_rig_log_is_never_lost(tmp_path):
     master, slave = os.openpty()
     tty.setraw(slave)
     try:
-        base = ["rig", "run", *PULSE_ARGS, "--port", os.ttyname(slave), "--log", log, "--quiet"]
+        base = ["rig", "run", *PULSE_ARGS, "--port", os.ttyname(slave), "--log", log, "--quiet",
+                "--reply-timeout", "0.2"]  # fmt: skip
         res = _invoke(*base)
         assert res.exit_code == 2 and "a measurement is never replaced unasked" in res.stderr
         res = _invoke(*base, "--overwrite")

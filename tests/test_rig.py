@@ -231,13 +231,22 @@ def test_a_session_repeats_exactly_with_the_same_seed(session_run):
         assert again[key] == first[key], key
 
 
-def test_a_session_log_round_trips_through_compare(session_run):
-    _, d = session_run
-    cmp = pj.compare(d / "log.csv", PULSE)
+def test_a_session_log_round_trips_through_compare(tmp_path):
+    """A session's two logs (a short one: the rig's time is real time) read back: the
+    samples through compare, the cycles one row for each peak the host answered."""
+    out = simulate_session(
+        PULSE, controller="deadbeat", duration=6.0, log=tmp_path / "log.csv",
+        cycles_log=tmp_path / "cycles.csv", sample_rate=1000, gyro_noise=0.01,
+        dead_time=0.005, latency=0.016, jitter=0.005,
+    )  # fmt: skip
+    cmp = pj.compare(tmp_path / "log.csv", PULSE)
     assert len(cmp.measured_peaks) >= 5
-    lines = (d / "cycles.csv").read_text().splitlines()
-    assert lines[0].startswith("# written by pamjoint") and len(lines) > 10
+    lines = (tmp_path / "cycles.csv").read_text().splitlines()
+    assert lines[0].startswith("# written by pamjoint")
     assert lines[1].startswith("cycle,time_s,peak_rad")
+    records = out["session"].records
+    assert len(records) >= 5 and len(lines) == 2 + len(records)
+    assert [int(row.split(",")[0]) for row in lines[2:]] == [r.seq for r in records]
 
 
 _HOST = """
@@ -422,11 +431,13 @@ def test_session_arguments_are_checked_before_the_port_is_opened():
         RigSession("/dev/nonexistent", cycle, 5)
     with pytest.raises(ParameterError, match="baudrate must be an integer"):
         RigSession("/dev/nonexistent", cycle, baudrate=-5)
+    with pytest.raises(ParameterError, match=r"reply_timeout must be > 0 s and <= 60 s, got 0\.0"):
+        RigSession("/dev/nonexistent", cycle, reply_timeout=0.0)
     with pytest.raises(ParameterError, match="duration must be > 0 s"):
         simulate_session(PULSE, duration=-1)
 
 
-# --- safety under faults (issue: a rig that never fires a wrong width) ---------------------
+# --- safety under faults: a rig that never fires a wrong width -----------------------------
 def test_the_loop_closes_the_valve_when_it_raises_inside_a_pulse():
     hal, dev = _started()
     _run(dev, hal, 2_000_000, host_every_us=100_000, answer=100_000)

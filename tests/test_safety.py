@@ -296,9 +296,9 @@ def _drive(script):
     assert dev.internal == 0
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(SCRIPT)
-def test_random_sequences_keep_the_invariants(script):
+def test_random_sequences_keep_the_invariants(script):  # 400 examples: the long one below
     _drive(script)
 
 
@@ -350,7 +350,8 @@ def _configured_sessions(seeds, drop, corrupt):
                            latency=0.004, jitter=0.002)  # fmt: skip
         sim.start()
         try:
-            with RigSession(sim.port, sim.cycle, heartbeat=0.1) as session:
+            # a dropped line costs the host one reply_timeout: 0.25 s is 40 times the link's delay
+            with RigSession(sim.port, sim.cycle, heartbeat=0.1, reply_timeout=0.25) as session:
                 session.configure(watchdog_ms=1000 + seed, log_every=5)
                 session.start()
                 want = {
@@ -419,8 +420,9 @@ def test_a_status_line_confirms_no_setting():
     device = threading.Thread(target=deaf_device, daemon=True)
     device.start()
     try:
-        with RigSession(os.ttyname(slave), pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))) as s:
-            with pytest.raises(RigError, match="no answer to CFG after 5 tries") as e:
+        cycle = pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
+        with RigSession(os.ttyname(slave), cycle, reply_timeout=0.2) as s:
+            with pytest.raises(RigError, match="no answer to CFG after 5 tries of 0.2 s") as e:
                 s.configure()
             assert e.value.status == "link-failed"
     finally:

@@ -85,6 +85,10 @@ def _check_logs(log, cycles_log, overwrite):
 @click.option(
     "--dead-time", type=TIME, default=0.005, show_default=True, help="Valve dead time [s]."
 )
+@click.option(
+    "--reply-timeout", type=TIME, default=1.0, show_default=True,
+    help="How long a command waits for the device's answer before it is sent again [s].",
+)  # fmt: skip
 @_rig_controller_option
 @_rig_logs
 @click.option("--quiet", "-q", is_flag=True, help="No live status.")
@@ -92,22 +96,25 @@ def _check_logs(log, cycles_log, overwrite):
 @joint_options
 @json_option
 def rig_run(
-    p_nominal, delta_p, width, port, duration, dead_time, controller, log, cycles_log, quiet,
-    overwrite, params_file, sets, as_json,
+    p_nominal, delta_p, width, port, duration, dead_time, reply_timeout, controller, log,
+    cycles_log, quiet, overwrite, params_file, sets, as_json,
 ):  # fmt: skip
     """Configure the device, start it, and answer each peak with the next pulse's width;
     Ctrl-C stops it cleanly (the valve is closed first)."""
     from ..analysis.control import controller_for
     from ..analysis.limit_cycle import find_limit_cycle
     from ..rig import RigSession
+    from ..rig.host import check_duration, check_settings
 
+    check_settings(dead_time=dead_time, reply_timeout=reply_timeout)  # before any work
+    check_duration(duration)
     joint = load_joint(params_file, sets)
     _check_logs(log, cycles_log, overwrite)
     cyc = find_limit_cycle(Pulse(p_nominal, delta_p, width), joint=joint)
     ctl = controller_for(controller, cyc, joint=joint)
     session = RigSession(
         port, cyc, ctl, log=log, cycles_log=cycles_log, status=_live(quiet),
-        dead_time=dead_time, overwrite=overwrite,
+        dead_time=dead_time, overwrite=overwrite, reply_timeout=reply_timeout,
     )  # fmt: skip
     with session:
         session.configure()

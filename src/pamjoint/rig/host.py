@@ -38,6 +38,23 @@ TRIES = 5  # sends of a command before the link is called failed
 SILENCE_S = 2.0  # s without a line from a running device: the link has failed
 
 
+def check_settings(*, baudrate=115200, heartbeat=0.25, dead_time=0.005, reply_timeout=1.0):
+    """A session's own settings checked (a ParameterError names the first bad one) and
+    returned as numbers, in this order: RigSession checks them as it is made, the command
+    line before any work."""
+    return (
+        check_count("baudrate", baudrate, 50, 10**8),
+        check_number("heartbeat", heartbeat, "s", high=60.0),
+        check_number("dead_time", dead_time, "s", low_open=False, high=1.0),
+        check_number("reply_timeout", reply_timeout, "s", high=60.0),
+    )
+
+
+def check_duration(duration) -> float:
+    """A session's run length [s], checked."""
+    return check_number("duration", duration, "s", high=1e7)
+
+
 @dataclass
 class CycleRecord:
     seq: int
@@ -83,7 +100,10 @@ class RigSession:
     p_activation_pa); ``cycles_log``: one row per cycle. Each is a measurement: an existing
     file is replaced only with ``overwrite``, and only when the session has recorded
     something (it is written beside the target and moved in place when the session
-    closes). ``status(record)`` is called at every peak (a live display)."""
+    closes). ``status(record)`` is called at every peak (a live display).
+    ``reply_timeout``: how long a command waits for its answer before it is sent again
+    (TRIES sends in all; a serial link answers in milliseconds, the default 1 s leaves
+    a slow board time)."""
 
     def __init__(
         self,
@@ -99,14 +119,15 @@ class RigSession:
         dead_time=0.005,
         predict=True,
         overwrite=False,
+        reply_timeout=1.0,
     ):
         import serial
 
         check_instance("cycle", cycle, LimitCycle)
         check_controller(controller)
-        baudrate = check_count("baudrate", baudrate, 50, 10**8)
-        heartbeat = check_number("heartbeat", heartbeat, "s", high=60.0)
-        dead_time = check_number("dead_time", dead_time, "s", low_open=False, high=1.0)
+        baudrate, heartbeat, dead_time, self.reply_timeout = check_settings(
+            baudrate=baudrate, heartbeat=heartbeat, dead_time=dead_time, reply_timeout=reply_timeout
+        )
         self.cycle, self.controller, self.status = cycle, controller, status
         self.heartbeat, self.predict, self.dead_time = heartbeat, predict, dead_time
         for path, name in ((log, "log"), (cycles_log, "cycles_log")):  # before the port
@@ -161,19 +182,20 @@ class RigSession:
                 )
             yield kind, f
 
-    def _ask(self, kind, fields, answers, timeout=1.0):
-        """Send a command and wait for its answer, sending it again up to TRIES times over
-        a lossy link. ``answers(kind, fields)`` says of each line received: the answer
-        (its fields are returned), None (not the answer: wait on), or raises."""
+    def _ask(self, kind, fields, answers):
+        """Send a command and wait for its answer (``reply_timeout``), sending it again up
+        to TRIES times over a lossy link. ``answers(kind, fields)`` says of each line
+        received: the answer (its fields are returned), None (not the answer: wait on), or
+        raises."""
         for _ in range(TRIES):
             self.send(kind, *fields)
-            end = time.monotonic() + timeout
+            end = time.monotonic() + self.reply_timeout
             while time.monotonic() < end:
                 for k, f in self._lines():
                     if answers(k, f):
                         return f
         raise RigError(
-            f"the link failed: no answer to {kind} after {TRIES} tries of {timeout:g} s",
+            f"the link failed: no answer to {kind} after {TRIES} tries of {self.reply_timeout:g} s",
             "link-failed",
         )
 
@@ -274,7 +296,7 @@ class RigSession:
     def run(self, duration):
         """Serve the rig for ``duration`` seconds (or until Ctrl-C: the valve is closed
         first)."""
-        end = time.monotonic() + check_number("duration", duration, "s", high=1e7)
+        end = time.monotonic() + check_duration(duration)
         try:
             while time.monotonic() < end:
                 for kind, f in self._lines():
