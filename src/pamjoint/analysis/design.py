@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import ParameterError, Unreachable
 from ..model.joint import FIELDS, Joint, Pulse
 from ..model.plant import fields_of
-from ..validate import check_count, check_instance, check_number, format_value
+from ..validate import check_count, check_instance, check_number, check_workers, format_value
 
 # parse_requirement and Met are the design's API: pamjoint.analysis.design.Met, ...
 from ._design_problem import (  # noqa: F401
@@ -456,6 +456,8 @@ def design(
     _check_figures([r.name for r in constraints] + [objective, pareto or objective], walker)
     _check_noise(noise, constraints, objective, pareto)
     max_iter = check_count("max_iter", max_iter, 1, 1000)
+    pareto_points = check_count("pareto_points", pareto_points, 3, 40)
+    workers = check_workers(workers)  # each checked here, before any work, used or not
     fixed = {k: check_number(k, v, PULSE_SETTINGS.get(k, "")) for k, v in (fixed or {}).items()}
     free = {k: tuple(map(float, v)) for k, v in (free or {}).items()}
     names, low, high = _variables(joint, free, fixed, walker)
@@ -468,9 +470,7 @@ def design(
         raise _unmet(best, max_iter)
     answer = _answer(best, outcomes, joint if walker is None else walker)
     if pareto is not None:
-        answer.front = _front(
-            best, pareto, check_count("pareto_points", pareto_points, 3, 40), max_iter
-        )
+        answer.front = _front(best, pareto, pareto_points, max_iter)
     return answer
 
 
@@ -527,12 +527,11 @@ def _run_all(problems, max_iter, workers, client) -> list:
         futures = [client.submit(solve_problem, p, c, max_iter, pure=False) for c, p in problems]
         return client.gather(futures)
     from ..interrupts import run_on_threads
-    from ..validate import check_workers
 
     def solve(problem):
         return solve_problem(problem[1], problem[0], max_iter)
 
-    return run_on_threads(solve, problems, check_workers(workers))
+    return run_on_threads(solve, problems, workers)
 
 
 def _best(outcomes) -> Outcome:
