@@ -74,7 +74,7 @@ def test_equal_to_find_limit_cycle(small):
 
 @pytest.mark.parametrize("ij", [(0, 0), (2, 3), (4, 6), (6, 1), (8, 2)])
 def test_against_scipy_reference(small, ij, joint):
-    """Tolerances of the core issue: 1e-4 deg, 1e-6 s, multiplier 1e-5, power 0.1 %."""
+    """The reproduction's tolerances: 1e-4 deg, 1e-6 s, multiplier 1e-5, power 0.1 %."""
     p = small.isel(p_nominal=ij[0], delta_p=ij[1])
     pulse = pj.Pulse(float(p.p_nominal), float(p.delta_p), 0.1)
     ref = reference_cycle(pulse, joint, guess=np.radians(float(p.amplitude_deg)) * 1.03)
@@ -375,6 +375,20 @@ def test_cli_bad_input(args, needle):
     code, out, err = run_cli("atlas", *args)
     assert code == 2, (out, err)
     assert needle in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("address", ["abc", "1:2:0"])
+def test_a_scheduler_address_dask_cannot_parse_is_one_line_as_the_process_ends(address):
+    """A dask Client made for an address without a port never closes: the refusal's line
+    was followed, 20 s later as the interpreter ended, by a traceback from its __del__."""
+    args = ["--p-nominal", "1e5:3e5:3", "--delta-p", "4e4", "--width", "0.1"]
+    res = subprocess.run(
+        [sys.executable, "-m", "pamjoint", "atlas", *args, "--scheduler", address],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert res.returncode == 2 and res.stdout == ""
+    assert res.stderr.startswith("pamjoint: error: --scheduler: cannot reach the Dask")
+    assert res.stderr.count("\n") == 1, res.stderr
 
 
 def test_plot_atlas_needs_the_two_pressures():

@@ -390,10 +390,25 @@ def pulse_text(p):
     return f"P_N = {p.p_nominal:g} Pa, dP = {p.delta_p:g} Pa, dt = {p.width:g} s"
 
 
+def _unreachable(scheduler, exc) -> ParameterError:
+    return ParameterError(
+        f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {one_line(exc)}"
+    )
+
+
 def connect_client(scheduler, timeout):
     from distributed import Client
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
 
     timeout = check_number("connect-timeout", timeout, "s", high=3600.0)
+    try:  # an address without a port: a Client made for it never closes (its __del__
+        # waits 20 s at the interpreter's end, then prints a traceback)
+        scheme, where = parse_address(scheduler)
+        if scheme in ("tcp", "tls"):
+            parse_host_port(where)
+    except ValueError as exc:
+        raise _unreachable(scheduler, exc) from None
     try:
         # not the default scheduler: pamjoint hands the client over, and a client that
         # fails to start would leave dask's global setting pointing at it
@@ -404,6 +419,4 @@ def connect_client(scheduler, timeout):
         # the client that failed to start is finalised now: left to a later collection, its
         # __del__ can run inside the next Client's start and deadlock on dask's loop lock
         gc.collect()
-        raise ParameterError(
-            f"--scheduler: cannot reach the Dask scheduler at {scheduler!r}: {one_line(exc)}"
-        ) from None
+        raise _unreachable(scheduler, exc) from None
