@@ -506,14 +506,25 @@ def _options(command):
     ]
 
 
+def _until_work(args):
+    """The command's result if it ends before its first call into the kernels; None if
+    the work started (stopped there)."""
+    from pamjoint._numerics.tiers import WorkStarted, stop_at_work
+
+    try:
+        with stop_at_work():
+            res = CliRunner().invoke(main, args)
+    except WorkStarted:
+        return None
+    return None if isinstance(res.exception, WorkStarted) else res
+
+
 @pytest.mark.parametrize("command", sorted(_BASES))
 def test_every_option_is_checked_before_any_work(command, tmp_path, monkeypatch):
     """Each option of each command, given each of a set of bad values: either refused in
     one line (exit 2) before the first call into the kernels, or taken (the work starts:
     stopped there; or, work without the kernels, done). Never a second line, a notice, a
     traceback or an answer of exit 1 before the work."""
-    from pamjoint._numerics.tiers import WorkStarted, stop_at_work
-
     monkeypatch.chdir(tmp_path)  # "nan" is a file name too
     files = {
         "swing": pj.synthetic.free_swing(seed=1, path=tmp_path / "swing.csv"),
@@ -525,16 +536,45 @@ def test_every_option_is_checked_before_any_work(command, tmp_path, monkeypatch)
     for opt in _options(command):
         for value in _BAD_VALUES:
             args = [*command.split(), *base, opt, value]
-            try:
-                with stop_at_work():
-                    res = CliRunner().invoke(main, args)
-            except WorkStarted:
-                continue  # taken: the work started (here, stopped at once)
-            if isinstance(res.exception, WorkStarted) or res.exit_code == 0:
-                continue
+            res = _until_work(args)
+            if res is None or res.exit_code == 0:
+                continue  # taken: the work started (here, stopped at once), or done
             err = res.stderr
             assert res.exit_code == 2, (args, res.exit_code, err, res.exception)
             assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, (args, err)
+
+
+_LATE = {
+    "rig run": ["rig", "run", *PAPER, "--port", "loop://"],
+    "design": ["design", *_BASES["design"]],
+}
+_IN_RANGE = "must be > 0 s and <= 60 s, got"
+_POINTS = "pareto_points must be an integer from 3 to 40, got"
+
+
+@pytest.mark.parametrize(
+    "command, extra, needle",
+    [
+        ("rig run", ["--dead-time", "5"], "dead_time must be >= 0 s and <= 1 s, got 5.0"),
+        ("rig run", ["--reply-timeout", "0"], f"reply_timeout {_IN_RANGE} 0.0"),
+        ("rig run", ["--reply-timeout", "2min"], f"reply_timeout {_IN_RANGE} 120.0"),
+        ("rig run", ["--duration", "1e300"], "duration must be > 0 s and <= 1e+07 s, got 1e+300"),
+        ("design", ["--workers", "0"], "workers must be an integer >= 1, got 0"),
+        ("design", ["--pareto-points", "-1"], f"{_POINTS} -1"),
+        ("design", ["--pareto", "multiplier", "--pareto-points", "100"], f"{_POINTS} 100"),
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, list) else None,
+)
+def test_options_used_late_or_not_at_all_are_refused_before_the_work(command, extra, needle):
+    """Values the every-option test above sees taken (the work started first, so it stops
+    there): a rig session's own settings, refused once the cycle was computed (the
+    duration once the device was configured), and the design's workers and front points,
+    refused after the design or not at all. Each is refused before any call into the
+    kernels, in one line."""
+    args = [*_LATE[command], *extra]
+    res = _until_work(args)
+    assert res is not None, f"{args}: the work started before the refusal"
+    assert res.exit_code == 2 and res.stderr.strip() == f"pamjoint: error: {needle}"
 
 
 _QUICK = {  # arguments that keep each command's work short, for the full runs below
@@ -543,15 +583,16 @@ _QUICK = {  # arguments that keep each command's work short, for the full runs b
     "rig simulate": ["--duration", "1"],
     "continue": ["--max-points", "3"],
     "atlas": ["--workers", "1"],
+    "design": ["--quiet"],
 }
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("command", sorted(set(_BASES) - {"design", "rig run", "robustness"}))
+@pytest.mark.slow  # rig run's work needs a device: its own settings are checked above
+@pytest.mark.parametrize("command", sorted(set(_BASES) - {"rig run"}))
 def test_no_option_is_refused_after_the_work_started(command, tmp_path, monkeypatch):
     """Each bad value that passes the checks before the work (above) run to its end: if it
     is refused after all (exit 2), no call into the kernels came before the refusal."""
-    from pamjoint._numerics.tiers import WorkStarted, kernel_calls, stop_at_work
+    from pamjoint._numerics.tiers import kernel_calls
 
     monkeypatch.chdir(tmp_path)
     for name in ("swing", "stretch"):
@@ -566,12 +607,8 @@ def test_no_option_is_refused_after_the_work_started(command, tmp_path, monkeypa
     for opt in _options(command):
         for value in _BAD_VALUES:
             args = [*command.split(), *base, *quick, opt, value]
-            try:
-                with stop_at_work():
-                    CliRunner().invoke(main, args)
+            if _until_work(args) is not None:
                 continue  # refused or done before the work: the test above
-            except WorkStarted:
-                pass
             before = kernel_calls()
             res = CliRunner().invoke(main, args)
             if res.exit_code == 2 and kernel_calls() > before:

@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -101,31 +102,51 @@ def test_exact_inverse(target):
     assert check.in_working_area
 
 
-@pytest.mark.parametrize("target", [(40.0, 0.75), (10.0, 0.5), (10.0, 1.2)])
-def test_unreachable_names_nearest(target):
-    with pytest.raises(Unreachable, match="outside the working area; nearest reachable") as e:
-        pj.settings_for(*target, 0.1)
+@pytest.fixture(scope="module")
+def out_of_reach():
+    """The refusal of 40 deg at 0.75 s (a search of about 2 s, which three tests read) and
+    the calls into the kernels it took."""
+    from pamjoint._numerics import tiers
+
+    before = tiers.kernel_calls()
+    with pytest.raises(Unreachable) as e:
+        pj.settings_for(40.0, 0.75, 0.1)
+    return e.value, tiers.kernel_calls() - before
+
+
+def _names_the_nearest(refusal):
+    assert "outside the working area; nearest reachable" in str(refusal)
     near = pj.find_limit_cycle(
-        pj.Pulse(*e.value.settings, 0.1), guess=math.radians(e.value.nearest[0])
+        pj.Pulse(*refusal.settings, 0.1), guess=math.radians(refusal.nearest[0])
     )
     assert near.in_working_area
-    assert near.amplitude_deg == pytest.approx(e.value.nearest[0], abs=1e-6)
+    assert near.amplitude_deg == pytest.approx(refusal.nearest[0], abs=1e-6)
 
 
-def test_unreachable_without_the_nearest_is_refused_sooner_and_the_same():
+@pytest.mark.parametrize("target", [(10.0, 0.5), (10.0, 1.2)])
+def test_unreachable_names_nearest(target):
+    with pytest.raises(Unreachable) as e:
+        pj.settings_for(*target, 0.1)
+    _names_the_nearest(e.value)
+
+
+def test_unreachable_names_the_nearest_the_boundary_and_the_start(out_of_reach):
+    refusal, _ = out_of_reach
+    _names_the_nearest(refusal)
+    assert re.search("where a muscle is about to go slack.*searched from", str(refusal))
+
+
+def test_unreachable_without_the_nearest_is_refused_sooner_and_the_same(out_of_reach):
     """nearest=False (the design's candidates) refuses the same targets without naming a
     nearest swing, in fewer of the kernels' calls, and finds the same settings where the
     target is reachable."""
     from pamjoint._numerics import tiers
 
-    calls = []
-    for nearest in (True, False):
-        before = tiers.kernel_calls()
-        with pytest.raises(Unreachable, match="outside the working area") as e:
-            pj.settings_for(40.0, 0.75, 0.1, nearest=nearest)
-        calls.append(tiers.kernel_calls() - before)
-        assert (e.value.nearest is None) == (not nearest)
-    assert calls[1] < calls[0]
+    before = tiers.kernel_calls()
+    with pytest.raises(Unreachable, match="outside the working area") as e:
+        pj.settings_for(40.0, 0.75, 0.1, nearest=False)
+    assert e.value.nearest is None and out_of_reach[0].nearest is not None
+    assert tiers.kernel_calls() - before < out_of_reach[1]
     both = [pj.settings_for(12.0, 0.8, 0.1, nearest=n) for n in (True, False)]
     assert both[0].to_dict() == both[1].to_dict()
 
@@ -194,7 +215,7 @@ def test_cli_inverse_bad_input(args, needle):
 
 def test_cli_unreachable_target_exits_1():
     """A target out of reach is no answer (exit 1), not bad input, and names the nearest."""
-    code, out, err = run("inverse", "--amplitude", "40deg", "--period", "0.75", "--width", "0.1")
+    code, out, err = run("inverse", "--amplitude", "10deg", "--period", "0.5", "--width", "0.1")
     assert code == 1 and "nearest reachable" in err and len(err.strip().splitlines()) == 1
 
 
@@ -216,11 +237,6 @@ def test_the_inverse_finds_its_own_way_on_real_parts(width):
 def test_the_inverse_from_a_start_without_a_cycle():
     cyc = pj.settings_for(12.0, 0.8, 0.1, guess=(1e5, 2.1e5))  # overstretched there
     assert abs(pj.find_limit_cycle(cyc.pulse).amplitude_deg - 12.0) < 1e-4
-
-
-def test_unreachable_names_the_boundary_and_the_start():
-    with pytest.raises(Unreachable, match="where a muscle is about to go slack.*searched from"):
-        pj.settings_for(40.0, 0.75, 0.1)
 
 
 @pytest.mark.slow  # 15 s: the reachable set searched from several starts

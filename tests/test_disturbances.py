@@ -338,8 +338,8 @@ def test_cell_images_interpolate_only_where_no_image_changes_its_cell():
     "preset, pulse, std",
     [
         ((), PULSE, 1e5),  # the README's robustness table: failure a 1e-15 event
-        (DESIGN_PARTS, pj.Pulse(*DESIGN_ANSWER), 1.5e4),
-    ],
+        pytest.param(DESIGN_PARTS, pj.Pulse(*DESIGN_ANSWER), 1.5e4, marks=pytest.mark.slow),
+    ],  # the design's answer: 3 s, with the long tests
     ids=["paper-100kPa", "dmsp-design"],
 )
 def test_the_passage_is_the_one_of_exact_images(preset, pulse, std):

@@ -139,7 +139,7 @@ def test_a_short_session_on_micropython(tmp_path):
 
     _tool("micropython")
     res = CliRunner().invoke(main, ["rig", "simulate", "--p-nominal", "1.5e5", "--delta-p",
-                                    "4e4", "--width", "0.1", "--duration", "5", "--runtime",
+                                    "4e4", "--width", "0.1", "--duration", "3", "--runtime",
                                     "micropython", "--json"])  # fmt: skip
     assert res.exit_code == 0, res.stderr
     d = json.loads(res.stdout)

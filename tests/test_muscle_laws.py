@@ -54,7 +54,7 @@ def _joint(**extra):
 
 
 def _against_reference(joint, setting, multiplier_tol=1e-6, **reference):
-    """The kernels' cycle and the scipy model's at one setting, checked to the issue's
+    """The kernels' cycle and the scipy model's at one setting, checked to tight
     bounds (Theta_F 1e-6 deg, T_F 1e-8 s, the multiplier); returns both."""
     pulse = pj.Pulse(*setting)
     cyc = pj.find_limit_cycle(pulse, joint=joint)

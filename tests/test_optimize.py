@@ -107,6 +107,7 @@ def test_the_question_no_worse_than_a_dense_scan(real_joint, with_requirement):
     assert met.active and met.multiplier < 0 and "costs" in met.price
 
 
+@pytest.mark.slow  # 7 s: three designs of the real joint (a target's price: the next test)
 def test_the_price_of_a_requirement_predicts_the_optimum(real_joint, with_requirement):
     """d free_air* / d bound from the KKT multiplier against designs at moved bounds."""
     met = next(m for m in with_requirement.requirements if m.requirement.name == "multiplier")

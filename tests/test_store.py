@@ -142,7 +142,7 @@ def test_cli_refuses_and_overwrites(tmp_path):
     assert res.exit_code == 0 and "read the finished atlas back" in res.stdout
 
 
-# --- one writer, a checksum (issue: stores no second writer can spoil) ---------------------
+# --- one writer, a checksum: stores no second writer can spoil ----------------------------
 _ATLAS_ARGS = ["--p-nominal", "1e5:3e5:50", "--delta-p", "2e4:1e5:50", "--width", "0.1"]
 
 
