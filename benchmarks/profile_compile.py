@@ -9,7 +9,9 @@ module, which links and optimises again everything it calls). Printed: the total
 largest shares, their sum and how many functions were compiled; then the size of each
 compiled function's module (LLVM instructions after optimisation, its callees' code
 linked in) beside the code all modules hold without repeats, which is how much more
-LLVM optimises and emits than it would with each function's code in one module only.
+LLVM optimises and emits than it would with each function's code in one module only;
+and the compile by stage: numba's lowering to LLVM IR, LLVM's passes and machine code,
+and the rest (typing above all), which no setting of LLVM's shortens.
 A diagnostic, not a benchmark of record (nothing is saved).
 """
 
@@ -33,6 +35,25 @@ class Listener(event.Listener):
         if stack:
             stack[-1][2] += spent
 event.register("numba:compile", Listener())
+from numba.core import codegen, lowering
+stages, inside = collections.Counter(), []  # a stage's time less the stages it ran
+def timed(cls, name, stage):
+    orig = getattr(cls, name)
+    def f(*a, **k):
+        inside.append(0.0)
+        start = time.perf_counter()
+        try:
+            return orig(*a, **k)
+        finally:
+            spent = time.perf_counter() - start
+            stages[stage] += spent - inside.pop()
+            if inside:
+                inside[-1] += spent
+    setattr(cls, name, f)
+timed(lowering.Lower, "lower", "lowering (numba IR to LLVM IR, in Python)")
+timed(codegen.CPUCodeLibrary, "add_ir_module", "LLVM: parse, function passes")
+timed(codegen.CPUCodeLibrary, "_optimize_final_module", "LLVM: module passes (O3)")
+timed(codegen.CPUCodeLibrary, "_finalize_final_module", "LLVM: machine code")
 import pamjoint as pj
 s = time.perf_counter()
 pj.find_limit_cycle(pj.Pulse(1.5e5, 0.4e5, 0.1))
@@ -50,7 +71,7 @@ for mod in list(sys.modules.values()):
                 sizes[f"{mod.__name__.split('.')[-1]}.{name}"] = sum(counts.values())
                 distinct.update(counts)
 print(json.dumps({"seconds": seconds, "own": own.most_common(), "sizes": sizes,
-                  "distinct": sum(distinct.values())}))
+                  "distinct": sum(distinct.values()), "stages": stages.most_common()}))
 """
 
 
@@ -62,6 +83,11 @@ def main(top: int = 20) -> None:
         print(f"  {seconds:6.2f} s  {name}")
     total = sum(s for _, s in res["own"])
     print(f"  {total:6.2f} s  in all, {len(res['own'])} functions compiled")
+    print("by stage (the functions' compiles together):")
+    for stage, seconds in res["stages"]:
+        print(f"  {seconds:6.2f} s  {stage}")
+    rest = total - sum(s for _, s in res["stages"])
+    print(f"  {rest:6.2f} s  typing and numba's other passes (the rest)")
     sizes = sorted(res["sizes"].items(), key=lambda kv: -kv[1])
     print("LLVM instructions in each compiled function's module (its callees linked in):")
     for name, n in sizes[:top]:
