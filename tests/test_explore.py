@@ -201,13 +201,20 @@ def test_port_in_use_or_out_of_range_is_refused():
             check_port(bad)
 
 
-@pytest.mark.slow  # 8 s: a server started and stopped
-def test_explore_serves_on_localhost_and_stops_on_ctrl_c():
+@pytest.mark.slow  # 8 s each: a server started and stopped
+@pytest.mark.parametrize("cache", ["warm", "empty"])
+def test_explore_serves_on_localhost_and_stops_on_ctrl_c(cache, tmp_path):
+    """On an empty cache too: there the warm-up's map waits, on the atlas's threads, for
+    the background's compile, which Python's end would wait for (25 s) before it stops."""
     port = _free_port()
+    env = dict(os.environ)
+    if cache == "empty":
+        env["NUMBA_CACHE_DIR"] = str(tmp_path)
     proc = subprocess.Popen(
         [sys.executable, "-m", "pamjoint", "explore", "--port", str(port), "--no-browser"],
         stderr=subprocess.PIPE,
         text=True,
+        env=env,
     )
     try:
         line = proc.stderr.readline()
@@ -218,10 +225,12 @@ def test_explore_serves_on_localhost_and_stops_on_ctrl_c():
         if outside is not None:  # 127.0.0.1 only: not reachable from another interface
             with pytest.raises(OSError):
                 socket.create_connection((outside, port), timeout=2).close()
+        time.sleep(2)  # the warm-up at work (on an empty cache: interpreted, or waiting)
         proc.send_signal(2)  # SIGINT, as Ctrl-C
-        rest = proc.communicate(timeout=30)[1]
-    finally:
+        rest = proc.communicate(timeout=10)[1]
+    finally:  # a process left running would warn in a later test, as its object goes
         proc.kill()
+        proc.communicate()
     assert proc.returncode == 0
     assert "stopped" in rest and "Traceback" not in rest
 
@@ -306,20 +315,23 @@ def test_a_closed_tab_frees_its_session(served, browser):
     """The session of a closed tab is discarded and its page's runner closed."""
     from pamjoint.explore.widgets import _RUNNERS
 
+    # the earlier tests' pages are discarded in their own time (their runners close, or
+    # are collected, while this test waits): only the new tab's runner is followed
+    earlier = [r for r in _RUNNERS if not r.closed]
     first = browser.current_window_handle
     browser.switch_to.new_window("tab")
     browser.get(served.url + "walker")
     wait_for(browser, "speed", lambda s: s not in ("–", ""))
     opened = served.sessions("/walker")
-    running = sum(not r.closed for r in _RUNNERS)
-    assert opened >= 1 and running >= 1
+    tab = [r for r in _RUNNERS if not r.closed and all(r is not e for e in earlier)]
+    assert opened >= 1 and len(tab) == 1
     browser.close()
     browser.switch_to.window(first)
     end = time.monotonic() + 30
-    while served.sessions("/walker") == opened and time.monotonic() < end:
+    while (served.sessions("/walker") == opened or not tab[0].closed) and time.monotonic() < end:
         time.sleep(0.2)
     assert served.sessions("/walker") == opened - 1
-    assert sum(not r.closed for r in _RUNNERS) == running - 1
+    assert tab[0].closed
 
 
 # --- warming up -------------------------------------------------------------------------

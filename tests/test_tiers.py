@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -349,6 +350,36 @@ def test_a_long_call_waits_for_the_compiled_kernel_and_a_stop_ends_the_wait(monk
     threading.Timer(0.3, lambda: stop.__setitem__(0, 1.0)).start()
     assert waiting.compiled(2.0, np.zeros(1), stop=stop) is None  # stopped, not compiled
     assert not python_face(never).signatures
+
+
+_WAITING_AT_THE_END = """
+import time, types
+from concurrent.futures import ThreadPoolExecutor
+from pamjoint._numerics import tiers
+# a kernel whose compilation never ends, waited for on a pool's thread
+tiers._TIERED[None] = types.SimpleNamespace(_jobs={0: tiers._Job()})
+future = ThreadPoolExecutor(1).submit(tiers.settle)
+time.sleep(0.3)
+print("waiting" if not future.done() else "done", flush=True)
+"""
+
+
+def test_a_pools_thread_waiting_for_the_background_does_not_hold_pythons_end():
+    """Python joins a pool's threads as it ends: one waiting for a compile would hold the
+    end until it is done (a Ctrl-C of `pamjoint explore` on an empty cache: 25 s)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _WAITING_AT_THE_END], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert proc.stdout.readline().strip() == "waiting"
+        start = time.monotonic()
+        out, err = proc.communicate(timeout=30)
+        assert time.monotonic() - start < 5
+    finally:
+        proc.kill()
+        proc.communicate()
+    assert proc.returncode == 0 and err == ""
 
 
 _ATLAS = """

@@ -9,11 +9,12 @@ from __future__ import annotations
 import threading
 import time
 
-from .._numerics.tiers import interpreted_calls, settle
+from .._numerics.tiers import PythonEnding, interpreted_calls, settle
 from ..model.joint import Joint, Pulse
 from . import compute as C
 
 ROUNDS = 5  # the most times a page's work is done before it is called ready
+STOP_WAIT_S = 0.5  # how long stop() waits for the work in hand
 NOTICE = (
     "<i>warming up: loading the numerical kernels (on this machine's first run they are "
     "compiled, about a minute for each of the two pages); answers come slower until then</i><br>"
@@ -46,12 +47,21 @@ class WarmUp:
         self._thread.start()
         return self
 
-    def stop(self) -> None:
+    def stop(self, wait: float = STOP_WAIT_S) -> None:
+        """Stop after the work in hand, waiting at most ``wait`` s: on an empty cache that
+        work runs interpreted for up to half a minute, and the thread, a daemon, ends
+        with the process (a Ctrl-C of ``pamjoint explore`` must not wait for it)."""
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(30)
+            self._thread.join(wait)
 
     def run(self) -> None:
+        try:
+            self._warm()
+        except PythonEnding:  # the server stopped while the work waited for the compile
+            pass
+
+    def _warm(self) -> None:
         t0 = time.perf_counter()
         for name, (unit, *_) in C.SETTINGS.items():  # the unit library's first parse
             C.parse_setting(name, f"1 {unit}")  # takes a third of a second

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import atexit
 import base64
+import concurrent.futures.thread  # noqa: F401 - its exit hook registered before _ENDING's
 import contextlib
 import os
 import pickle
@@ -56,6 +57,14 @@ _INTERPRETED = [0]  # ... of them answered by the interpreted tier
 _STOP_AT_WORK = [False]
 _HERE = [0]  # compile_here blocks open
 
+# Set as Python begins to end, before it joins the pools' threads (concurrent.futures
+# registers that join as one of threading's exit hooks, which run last registered first):
+# a pool's thread still waiting for the background would hold the process's end until the
+# compile is done, for an answer nobody reads (a Ctrl-C of `pamjoint explore` on an empty
+# cache took 25 s). threading._register_atexit is private (3.9+): without it, no hook.
+_ENDING = threading.Event()
+getattr(threading, "_register_atexit", lambda hook: None)(_ENDING.set)
+
 
 class WorkStarted(BaseException):
     """Raised at the first call into the kernels inside :func:`stop_at_work` (a
@@ -75,16 +84,34 @@ def interpreted_calls() -> int:
 
 def settle(stop=None) -> bool:
     """Wait until the background has compiled every kernel requested so far in this
-    process (True), or until ``stop`` (a threading.Event) is set (False)."""
+    process (True), or until ``stop`` (a threading.Event) is set (False);
+    :class:`PythonEnding` as Python ends."""
     while True:
         with _LOCK:
             jobs = [j for t in _TIERED.values() for j in t._jobs.values()]
         pending = [j for j in jobs if not j.done.is_set()]
         if not pending:
             return True
-        while not pending[0].done.wait(0.1):
-            if stop is not None and stop.is_set():
-                return False
+        if not _wait_for(pending[0], None if stop is None else stop.is_set):
+            return False
+
+
+def _wait_for(job, stop=None) -> bool:
+    """Wait for a background job: True once it is done, False as soon as ``stop()`` is
+    true; :class:`PythonEnding` once Python has begun to end."""
+    while not job.done.wait(0.1):
+        if _ENDING.is_set():
+            raise PythonEnding
+        if stop is not None and stop():
+            return False
+    return True
+
+
+class PythonEnding(BaseException):
+    """Raised in a thread waiting for the background once Python has begun to end: the
+    answer it waits for would be read by nobody, and the wait would hold the end. A
+    BaseException, so that no handler of errors turns it into an answer (an atlas's
+    store keeps no chunk of it)."""
 
 
 class stop_at_work:
@@ -293,13 +320,14 @@ class Tiered:
             for a, s in zip(args, saved, strict=True):  # wait for the compiled kernel
                 if s is not None:
                     a[...] = s
-            job.done.wait()
+            _wait_for(job)
             return self._compiled(key, sig, job, args)
 
     def compiled(self, *args, stop=None):
         """Call the compiled kernel, waiting for the background to compile it if it must
         (for work that is long even compiled, like an atlas of many chunks). ``stop``: a
-        one-element array; once another thread sets it, stop waiting and return None."""
+        one-element array; once another thread sets it, stop waiting and return None
+        (:class:`PythonEnding` as Python ends)."""
         _count_call()
         key = type_key(args)
         if key in self._ready:
@@ -309,9 +337,8 @@ class Tiered:
         sig, job = self._job(key, args)
         if job is not None and not job.done.is_set():
             _notice(self.kernel, interpreted=False)
-            while not job.done.wait(0.1):
-                if stop is not None and stop[0] != 0.0:
-                    return None
+            if not _wait_for(job, None if stop is None else lambda: stop[0] != 0.0):
+                return None
         return self._compiled(key, sig, job, args)
 
     def _compiled(self, key, sig, job, args):
