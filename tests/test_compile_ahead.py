@@ -68,6 +68,7 @@ def test_after_compile_the_first_calls_compile_nothing(plant, tmp_path):
     assert later.stderr == ""  # no notice: nothing to compile, nothing run as Python
 
 
+@pytest.mark.slow  # 4 s: a compile started in a child, then stopped
 def test_ctrl_c_stops_it_at_once_with_one_line(tmp_path):
     """Ctrl-C (to the whole process group, as a terminal sends it) while a plant compiles:
     the command stops within a second or two, says one line, and no child is left."""

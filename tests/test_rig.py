@@ -231,6 +231,7 @@ def test_a_session_repeats_exactly_with_the_same_seed(session_run):
         assert again[key] == first[key], key
 
 
+@pytest.mark.slow  # 6 s of real time; the logs kept or refused: test_files.py
 def test_a_session_log_round_trips_through_compare(tmp_path):
     """A session's two logs (a short one: the rig's time is real time) read back: the
     samples through compare, the cycles one row for each peak the host answered."""
