@@ -8,6 +8,7 @@ import subprocess
 import sys
 import threading
 import time
+import urllib.request
 
 import numpy as np
 import pytest
@@ -204,8 +205,9 @@ def test_port_in_use_or_out_of_range_is_refused():
 @pytest.mark.slow  # 8 s each: a server started and stopped
 @pytest.mark.parametrize("cache", ["warm", "empty"])
 def test_explore_serves_on_localhost_and_stops_on_ctrl_c(cache, tmp_path):
-    """On an empty cache too: there the warm-up's map waits, on the atlas's threads, for
-    the background's compile, which Python's end would wait for (25 s) before it stops."""
+    """On an empty cache too: there the warm-up's map and the page's wait, on the atlas's
+    threads, for the background's compile, which the server's stop and Python's end would
+    wait for (25-30 s)."""
     port = _free_port()
     env = dict(os.environ)
     if cache == "empty":
@@ -225,7 +227,9 @@ def test_explore_serves_on_localhost_and_stops_on_ctrl_c(cache, tmp_path):
         if outside is not None:  # 127.0.0.1 only: not reachable from another interface
             with pytest.raises(OSError):
                 socket.create_connection((outside, port), timeout=2).close()
-        time.sleep(2)  # the warm-up at work (on an empty cache: interpreted, or waiting)
+        urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30).read()  # a page open
+        time.sleep(2)  # the warm-up and the page at work (on an empty cache: as Python, or
+        # waiting for the compile)
         proc.send_signal(2)  # SIGINT, as Ctrl-C
         rest = proc.communicate(timeout=10)[1]
     finally:  # a process left running would warn in a later test, as its object goes

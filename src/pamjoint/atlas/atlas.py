@@ -449,7 +449,14 @@ class _CycleAtlas(engine.GridRun):
         def submit():
             for k in itertools.islice(todo, 2 * workers - len(running)):
                 pars, predict, _ = self.grid.chunk_inputs(self.chunks[k], self.rtol)
-                running[pool.submit(_solve_chunk, pars, predict, stop, interpret)] = k
+                try:
+                    running[pool.submit(_solve_chunk, pars, predict, stop, interpret)] = k
+                except RuntimeError:  # a thread's atlas as Python ends: no new work
+                    from .._numerics.tiers import PythonEnding, python_ending
+
+                    if python_ending():
+                        raise PythonEnding from None
+                    raise
 
         with deferred(lambda: stop.__setitem__(0, 1.0)) as interrupts:
             try:

@@ -94,7 +94,9 @@ def serve(port: int = DEFAULT_PORT, *, browser: bool = True, joint: Joint | None
 
         server.stop()
         warm.stop()
-        close_all()
+        # the pages' answers dropped, their running jobs not waited for: on an empty cache
+        # a job may wait for the compile, which Python's end no longer does (tiers)
+        close_all(wait=False)
         say("pamjoint explore: stopped")
 
 

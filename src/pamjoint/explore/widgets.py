@@ -70,10 +70,11 @@ class Latest:
             pool.shutdown(wait=wait, cancel_futures=True)
 
 
-def close_all():
-    """Close every page's runner and wait for its running job (the server stops)."""
+def close_all(wait=True):
+    """Close every page's runner (the server stops); with ``wait``, until its running
+    job ends."""
     for runner in list(_RUNNERS):
-        runner.close(wait=True)
+        runner.close(wait=wait)
 
 
 class Entry:

@@ -107,6 +107,11 @@ def _wait_for(job, stop=None) -> bool:
     return True
 
 
+def python_ending() -> bool:
+    """True once Python has begun to end (its pools then refuse new work)."""
+    return _ENDING.is_set()
+
+
 class PythonEnding(BaseException):
     """Raised in a thread waiting for the background once Python has begun to end: the
     answer it waits for would be read by nobody, and the wait would hold the end. A
