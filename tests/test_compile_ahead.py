@@ -32,7 +32,8 @@ print(json.dumps({{"compiled": compiled, "interpreted": tiers.interpreted_calls(
 FIRST_CALLS = {
     "joint": "pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)\n"
     "pj.find_limit_cycle(pulse)\n"
-    "pj.simulate(pulse, 2.0, disturbances=[pj.Impulse(time=1.0, delta_omega=0.2)])",
+    "pj.simulate(pulse, 2.0, disturbances=[pj.Impulse(time=1.0, delta_omega=0.2)])\n"
+    "pj.fit_damping(pj.synthetic.free_swing(seed=2, p_nominal=1.2e5), p_nominal=1.2e5)",
     "simplest": "w = pj.SimplestWalker(0.009)\npj.simulate_walk(w, 3, state=pj.find_gait(w).state)",
 }
 

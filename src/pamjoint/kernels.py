@@ -2,9 +2,10 @@
 so that a later process loads them instead of running them as Python while they compile
 (a lab machine before a session, a container image, a CI job before its tests).
 
-A kernel set is compiled by the calls a user makes first (a limit cycle and a simulation
-of the joint; a gait and a walk of each walker), so it holds exactly the compiled forms
-those calls load later. Each set compiles in a child process of its own, holding the
+A kernel set is compiled by the calls a user makes first (a limit cycle, a simulation and
+a damping fit of the joint; a gait and a walk of each walker), so it holds exactly the
+compiled forms those calls load later: every example of the README and the docs then
+compiles nothing. Each set compiles in a child process of its own, holding the
 cache's lock as the background compiler does (a pamjoint process running meanwhile waits
 for it and then loads it); Ctrl-C stops the child at once and keeps what was written.
 """
@@ -28,6 +29,7 @@ def _joint():
     pulse = pj.Pulse(1.5e5, 0.4e5, 0.1)
     pj.find_limit_cycle(pulse)
     pj.simulate(pulse, 1.0, disturbances=[pj.Impulse(time=0.5, delta_omega=0.3)])
+    pj.fit_damping(pj.synthetic.free_swing(seed=1), p_nominal=1.5e5)  # the free swing's
 
 
 def _walker(make):
