@@ -106,13 +106,20 @@ def _run_whole(config) -> bool:
     return config.args_source is pytest.Config.ArgsSource.TESTPATHS
 
 
+# then the files whose work waits for compiled kernels (a joint's atlas, a walker's largest
+# push, the docs' continuations, every kernel compiled once, the kneed walker's gaits): on
+# an empty cache they waited 4-20 s each early in the run; late in it, the warm-up has
+# compiled them
+RUN_LATE = ("test_atlas.py", "test_disturbances.py", "test_docs.py", "test_engine.py",
+            "test_kneed_walker.py")  # fmt: skip
 # and last: the docstrings' examples (one is pamjoint.compile_kernels, which waits for the
 # cache's lock while the warm-up compiles any plant)
 RUN_LAST = ("test_doctests.py",)
 
 
 def _place(item) -> int:
-    return 0 if item.path.name in KERNEL_FREE else 2 if item.path.name in RUN_LAST else 1
+    name = item.path.name
+    return 0 if name in KERNEL_FREE else 2 if name in RUN_LATE else 3 if name in RUN_LAST else 1
 
 
 def pytest_collection_modifyitems(config, items):
