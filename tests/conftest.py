@@ -107,11 +107,11 @@ def _run_whole(config) -> bool:
 
 
 # then the files whose work waits for compiled kernels (a joint's atlas, a walker's largest
-# push, the docs' continuations, every kernel compiled once, the kneed walker's gaits): on
-# an empty cache they waited 4-20 s each early in the run; late in it, the warm-up has
-# compiled them
+# push, the docs' continuations, every kernel compiled once, the kneed walker's gaits, the
+# explorer's gait map): on an empty cache they waited 4-20 s each early in the run; late
+# in it, the warm-up has compiled them
 RUN_LATE = ("test_atlas.py", "test_disturbances.py", "test_docs.py", "test_engine.py",
-            "test_kneed_walker.py")  # fmt: skip
+            "test_explore.py", "test_kneed_walker.py")  # fmt: skip
 # and last: the docstrings' examples (one is pamjoint.compile_kernels, which waits for the
 # cache's lock while the warm-up compiles any plant)
 RUN_LAST = ("test_doctests.py",)
